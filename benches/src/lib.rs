@@ -1,0 +1,1 @@
+//! Criterion benchmarks for the activetouch workspace; see `benches/` and `cargo xtask bench`.

@@ -1,0 +1,1 @@
+//! ABB robot drivers: RAPID socket client, Externally Guided Motion client, virtual controller.

@@ -1,0 +1,1 @@
+//! Active-touch policies (fixation, edge servoing, trajectory) and the perceive-act loop.

@@ -1,0 +1,1 @@
+//! Depth image to contour: point clouds, PlanePCA normals and curvature, region growing, visual prior.
