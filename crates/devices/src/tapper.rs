@@ -68,25 +68,36 @@ impl<R: Robot, S: TactileSensor> Tapper<R, S> {
 
     /// Taps at the planar position `(x, y)` mm, keeping the current orientation.
     pub fn tap_at(&mut self, x_mm: f64, y_mm: f64) -> Result<Tap, DeviceError> {
-        if !(x_mm.is_finite() && y_mm.is_finite()) {
+        let orientation = self.robot.pose()?.orientation;
+        self.tap_at_pose(&Pose {
+            position_mm: Vector3::new(x_mm, y_mm, 0.0),
+            orientation,
+        })
+    }
+
+    /// Taps at the planar position of `target` with its orientation (its z is ignored: the tap
+    /// motion sets the heights). The sensor is lifted before any sideways travel, so the pad is
+    /// never dragged over the object.
+    pub fn tap_at_pose(&mut self, target: &Pose) -> Result<Tap, DeviceError> {
+        if !target.is_finite() {
             return Err(DeviceError::InvalidArgument {
                 command: "tap".into(),
-                reason: format!("non-finite tap position ({x_mm}, {y_mm})"),
+                reason: format!("non-finite tap pose {:?}", target.to_wire()),
             });
         }
+        let (x_mm, y_mm) = (target.position_mm.x, target.position_mm.y);
         let current = self.robot.pose()?;
         let above = Pose {
             position_mm: Vector3::new(x_mm, y_mm, self.motion.approach_height_mm),
-            orientation: current.orientation,
+            orientation: target.orientation,
         };
         let pressed = Pose {
             position_mm: Vector3::new(x_mm, y_mm, -self.motion.press_depth_mm),
-            orientation: current.orientation,
+            orientation: target.orientation,
         };
-        if (current.position_mm.xy() - above.position_mm.xy()).norm() > 1e-9
-            || current.position_mm.z < above.position_mm.z - 1e-9
-        {
-            // Lift first if needed, then travel above the point: never drag the pad sideways.
+        let already_above = (current.position_mm - above.position_mm).norm() < 1e-9
+            && current.orientation.angle_to(&above.orientation) < 1e-9;
+        if !already_above {
             let lifted = Pose {
                 position_mm: Vector3::new(
                     current.position_mm.x,
@@ -95,7 +106,9 @@ impl<R: Robot, S: TactileSensor> Tapper<R, S> {
                 ),
                 orientation: current.orientation,
             };
-            self.robot.move_linear(&lifted)?;
+            if (lifted.position_mm - current.position_mm).norm() > 1e-9 {
+                self.robot.move_linear(&lifted)?;
+            }
             self.robot.move_linear(&above)?;
         }
         self.robot.move_linear(&pressed)?;
@@ -115,5 +128,133 @@ impl<R: Robot, S: TactileSensor> Tapper<R, S> {
     pub fn position_xy(&mut self) -> Result<(f64, f64), DeviceError> {
         let pose = self.robot.pose()?;
         Ok((pose.position_mm.x, pose.position_mm.y))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Speed;
+
+    #[derive(Default)]
+    struct FakeRobot {
+        pose: Pose,
+        moves: Vec<Pose>,
+    }
+
+    impl Robot for FakeRobot {
+        fn name(&self) -> &str {
+            "fake"
+        }
+        fn pose(&mut self) -> Result<Pose, DeviceError> {
+            Ok(self.pose)
+        }
+        fn move_linear(&mut self, target: &Pose) -> Result<(), DeviceError> {
+            self.moves.push(*target);
+            self.pose = *target;
+            Ok(())
+        }
+        fn move_joints(&mut self, _: &[f64; 6]) -> Result<(), DeviceError> {
+            Ok(())
+        }
+        fn set_speed(&mut self, _: Speed) -> Result<(), DeviceError> {
+            Ok(())
+        }
+        fn set_tcp(&mut self, _: &Pose) -> Result<(), DeviceError> {
+            Ok(())
+        }
+        fn set_work_object(&mut self, _: &Pose) -> Result<(), DeviceError> {
+            Ok(())
+        }
+        fn stop(&mut self) -> Result<(), DeviceError> {
+            Ok(())
+        }
+    }
+
+    struct FakeSensor {
+        fail: bool,
+        contexts: Vec<TapContext>,
+    }
+
+    impl TactileSensor for FakeSensor {
+        fn name(&self) -> &str {
+            "fake"
+        }
+        fn n_dims(&self) -> usize {
+            2
+        }
+        fn record_tap(&mut self, context: &TapContext) -> Result<Tap, DeviceError> {
+            self.contexts.push(*context);
+            if self.fail {
+                return Err(DeviceError::Other("sensor unplugged".into()));
+            }
+            Tap::new(context.n_samples, 2, vec![1.0; context.n_samples * 2])
+                .map_err(|e| DeviceError::Other(e.to_string()))
+        }
+    }
+
+    fn tapper(fail: bool) -> Tapper<FakeRobot, FakeSensor> {
+        Tapper::new(
+            FakeRobot::default(),
+            FakeSensor {
+                fail,
+                contexts: Vec::new(),
+            },
+            TapMotion {
+                approach_height_mm: 5.0,
+                press_depth_mm: 2.0,
+                n_samples: 4,
+            },
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn a_tap_lifts_travels_descends_records_at_the_bottom_and_lifts() {
+        let mut t = tapper(false);
+        let tap = t.tap_at(10.0, -3.0).unwrap();
+        assert_eq!(tap.n_samples(), 4);
+        let z: Vec<f64> = t.robot.moves.iter().map(|p| p.position_mm.z).collect();
+        assert_eq!(z, vec![5.0, 5.0, -2.0, 5.0]);
+        let bottom = t.sensor.contexts[0].pose.position_mm;
+        assert_eq!((bottom.x, bottom.y, bottom.z), (10.0, -3.0, -2.0));
+        // A second tap at the same place skips the travel moves.
+        t.tap_at(10.0, -3.0).unwrap();
+        assert_eq!(t.robot.moves.len(), 6);
+    }
+
+    #[test]
+    fn the_pad_is_lifted_even_when_recording_fails() {
+        let mut t = tapper(true);
+        assert!(t.tap_at(1.0, 1.0).is_err());
+        assert_eq!(t.robot.pose.position_mm.z, 5.0);
+    }
+
+    #[test]
+    fn bad_motions_and_positions_are_refused() {
+        let bad = TapMotion {
+            approach_height_mm: -1.0,
+            ..TapMotion::default()
+        };
+        assert!(bad.validate().is_err());
+        assert!(TapMotion {
+            n_samples: 0,
+            ..TapMotion::default()
+        }
+        .validate()
+        .is_err());
+        let mut t = tapper(false);
+        assert!(t.tap_at(f64::NAN, 0.0).is_err());
+        assert!(t.robot.moves.is_empty());
+    }
+
+    #[test]
+    fn pose_wire_layout_round_trips_and_rejects_garbage() {
+        let p = Pose::from_wire([1.0, 2.0, 3.0, 0.0, 0.0, 0.0, 2.0]).unwrap();
+        let w = p.to_wire();
+        assert_eq!(&w[..3], &[1.0, 2.0, 3.0]);
+        assert!((w[6].abs() - 1.0).abs() < 1e-12);
+        assert!(Pose::from_wire([0.0; 7]).is_none());
+        assert!(Pose::from_wire([f64::NAN, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]).is_none());
     }
 }

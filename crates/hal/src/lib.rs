@@ -1,1 +1,7 @@
-//! Hardware drivers: TacTip camera and pin tracking, iCub fingertip over CAN, Kinect V2, and the ABB drivers.
+//! Hardware drivers of activetouch (see the crate README).
+
+mod error;
+pub mod npz;
+pub mod tactip;
+
+pub use error::HalError;

@@ -1,0 +1,19 @@
+use activetouch_devices::DeviceError;
+use activetouch_perception::PerceptionError;
+
+/// Why a control run could not start or had to stop abnormally.
+///
+/// Stopping because the edge was lost or the step budget ran out is *not* an error: those are
+/// outcomes recorded in the run's status.
+#[derive(Debug, thiserror::Error)]
+pub enum ControlError {
+    /// The robot or the sensor failed.
+    #[error(transparent)]
+    Device(#[from] DeviceError),
+    /// The perceptual model rejected a tap or a prior.
+    #[error(transparent)]
+    Perception(#[from] PerceptionError),
+    /// A configuration value makes no sense; the message names the field.
+    #[error("invalid control configuration: {0}")]
+    InvalidConfig(String),
+}

@@ -1,0 +1,407 @@
+//! The edge-following perceive–act loop (contour following and exploratory edge servoing).
+//!
+//! One loop serves both papers: the angle/position paper's contour following is
+//! [`crate::Fixation`] with 2 mm exploratory steps, the exploration paper's is
+//! [`crate::EdgeServo`] with gain g; either may start every decision from a prior (uniform or
+//! visual). Each tap: record at the commanded position → Bayesian update → estimate
+//! `r_est` (eq. 4) → threshold decision on the angle marginal → move (radial correction along the
+//! outward normal of the last decided angle, plus a tangential exploratory step after a decision)
+//! → shift the belief with the radial move (eq. 6) or re-initialise it to the prior after a
+//! decision. Every tap is logged.
+
+use crate::geometry::{dist, outward_normal, tangent, wrap_deg, ClosureTracker, RadialAxis};
+use crate::perceiver::{decide, estimate, Fill, Perceiver};
+use crate::policy::EdgePolicy;
+use crate::ControlError;
+use activetouch_devices::{Robot, TactileSensor, Tapper};
+use serde::{Deserialize, Serialize};
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunStatus {
+    /// Went once around the outline and came back to the start.
+    Closed,
+    /// Recognised it had left the edge (see [`FollowConfig`]).
+    Lost,
+    /// A trajectory (manipulation) ran to its end.
+    Finished,
+    /// The tap or decision budget ran out first.
+    Budget,
+}
+
+/// Settings of the edge-following loop. Defaults are the project's, not per-figure tuning.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FollowConfig {
+    /// Decision threshold on the angle marginal (0.8 angle/position paper; 2/N_θ exploration).
+    pub threshold: f64,
+    /// How the grid's location axis maps to the radial displacement of the edge frame.
+    pub radial: RadialAxis,
+    /// Edge angle (deg) assumed for radial corrections before the first decision; `None` uses
+    /// the belief's current MAP angle.
+    pub start_angle_deg: Option<f64>,
+    /// Use the belief's current MAP angle (instead of the last decision) as the direction of the
+    /// radial corrections during perception.
+    pub correct_along_current_estimate: bool,
+    pub max_taps: usize,
+    pub max_decisions: usize,
+    /// Lost when this many taps pass without a decision.
+    pub max_taps_per_decision: usize,
+    /// Lost when this many consecutive taps put `r_est` at an end of the radial range (free
+    /// space, or wholly on the object) even though the corrections should have moved it back.
+    pub max_saturated_taps: usize,
+    /// Turning (deg) the decided angles must accumulate before the contour can close.
+    pub closure_min_turning_deg: f64,
+    /// Distance (mm) from the first decision that counts as "back at the start"; `None` is the
+    /// exploratory step plus 2 mm.
+    pub closure_radius_mm: Option<f64>,
+}
+
+impl Default for FollowConfig {
+    fn default() -> Self {
+        Self {
+            threshold: 0.8,
+            radial: RadialAxis {
+                edge_location_mm: 0.0,
+                outward_sign: 1.0,
+            },
+            start_angle_deg: None,
+            correct_along_current_estimate: false,
+            max_taps: 4000,
+            max_decisions: 1000,
+            max_taps_per_decision: 50,
+            max_saturated_taps: 6,
+            closure_min_turning_deg: 300.0,
+            closure_radius_mm: None,
+        }
+    }
+}
+
+impl FollowConfig {
+    pub fn validate(&self) -> Result<(), ControlError> {
+        let bad = |m: &str| Err(ControlError::InvalidConfig(m.into()));
+        if !(self.threshold > 0.0 && self.threshold <= 1.0) {
+            return bad("threshold must be in (0, 1]");
+        }
+        if !(self.radial.outward_sign == 1.0 || self.radial.outward_sign == -1.0) {
+            return bad("radial.outward_sign must be +1 or -1");
+        }
+        if !self.radial.edge_location_mm.is_finite() {
+            return bad("radial.edge_location_mm must be finite");
+        }
+        if self.max_taps == 0 || self.max_decisions == 0 || self.max_taps_per_decision == 0 {
+            return bad("max_taps, max_decisions and max_taps_per_decision must be positive");
+        }
+        if let Some(r) = self.closure_radius_mm {
+            if r.is_nan() || r <= 0.0 {
+                return bad("closure_radius_mm must be positive");
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What the environment knows about the true edge near a point (simulation only).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TrueEdge {
+    /// Signed distance (mm) to the outline: positive outside the object.
+    pub signed_distance_mm: f64,
+    /// Tangent angle (deg, object on the left) at the nearest outline point.
+    pub tangent_deg: f64,
+    /// Nearest outline point (mm).
+    pub nearest_mm: [f64; 2],
+}
+
+/// Prior for a new decision episode: `(sensor position, last decided angle) → class weights`.
+pub type PriorFn<'a> = dyn FnMut([f64; 2], Option<f64>) -> Option<Vec<f64>> + 'a;
+
+/// Optional hooks of a run.
+#[derive(Default)]
+pub struct FollowHooks<'a> {
+    /// Ground truth at a sensor position, when the environment can tell it.
+    pub truth: Option<&'a dyn Fn([f64; 2]) -> Option<TrueEdge>>,
+    /// Prior for a new decision episode at a sensor position, given the last decided angle;
+    /// `None` (or a `None` answer) means uniform. Class order, any positive weights.
+    pub prior: Option<&'a mut PriorFn<'a>>,
+}
+
+/// A decision recorded in the run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DecisionRecord {
+    pub tap: usize,
+    /// Sensor position (robot-reported) at the deciding tap.
+    pub sensor_mm: [f64; 2],
+    pub angle_deg: f64,
+    pub probability: f64,
+    pub radial_estimate_mm: f64,
+    /// Taps this decision took.
+    pub taps: usize,
+    pub truth: Option<TrueEdge>,
+    /// |θ_dec − true tangent| (deg), when the truth is known.
+    pub angle_error_deg: Option<f64>,
+    /// |r_est − true signed distance| (mm), when the truth is known.
+    pub radial_error_mm: Option<f64>,
+}
+
+/// One tap of the run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FollowStep {
+    pub tap: usize,
+    pub commanded_mm: [f64; 2],
+    pub sensor_mm: [f64; 2],
+    pub radial_estimate_mm: f64,
+    pub map_angle_deg: f64,
+    pub confidence: f64,
+    /// The believed edge point: sensor minus `r_est` along the outward normal used.
+    pub believed_edge_mm: [f64; 2],
+    pub decided: bool,
+    pub move_mm: [f64; 2],
+    pub truth: Option<TrueEdge>,
+}
+
+/// Summary errors of a run (means over decisions; `None` without ground truth).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FollowSummary {
+    pub n_taps: usize,
+    pub n_decisions: usize,
+    pub mean_taps_per_decision: Option<f64>,
+    pub mean_angle_error_deg: Option<f64>,
+    /// Mean perceptual radial error |r_est − r_true| (mm).
+    pub mean_radial_error_mm: Option<f64>,
+    /// Mean distance of the traced contour (sensor positions at decisions) to the true outline.
+    pub mean_position_error_mm: Option<f64>,
+    /// Mean distance of the believed edge points to the true outline.
+    pub mean_believed_edge_error_mm: Option<f64>,
+    pub turning_deg: f64,
+    pub path_mm: f64,
+}
+
+/// The full log of an edge-following run (the `run.json` of `activetouch follow`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FollowRun {
+    pub status: RunStatus,
+    /// Why the run stopped, in words.
+    pub reason: String,
+    pub summary: FollowSummary,
+    pub decisions: Vec<DecisionRecord>,
+    pub steps: Vec<FollowStep>,
+}
+
+impl FollowRun {
+    /// The traced contour: sensor positions at the decisions.
+    pub fn traced_contour_mm(&self) -> Vec<[f64; 2]> {
+        self.decisions.iter().map(|d| d.sensor_mm).collect()
+    }
+}
+
+/// Runs edge following from `start_mm` until the contour closes, the edge is lost, or the budget
+/// runs out. Device and perception failures are errors; the three outcomes are statuses.
+pub fn follow_edge<R, S, P, Pol>(
+    tapper: &mut Tapper<R, S>,
+    perceiver: &mut P,
+    policy: &Pol,
+    config: &FollowConfig,
+    start_mm: [f64; 2],
+    mut hooks: FollowHooks<'_>,
+) -> Result<FollowRun, ControlError>
+where
+    R: Robot,
+    S: TactileSensor,
+    P: Perceiver + ?Sized,
+    Pol: EdgePolicy + ?Sized,
+{
+    config.validate()?;
+    if !(start_mm[0].is_finite() && start_mm[1].is_finite()) {
+        return Err(ControlError::InvalidConfig(
+            "start position must be finite".into(),
+        ));
+    }
+    let locations = perceiver.locations_mm().to_vec();
+    let identities = perceiver.identities_deg().to_vec();
+    if locations.is_empty() || identities.is_empty() {
+        return Err(ControlError::InvalidConfig(
+            "perceiver has an empty grid".into(),
+        ));
+    }
+    let step_mm = perceiver.location_step_mm();
+    let exploratory = policy.exploratory_mm();
+    let mut closure = ClosureTracker::new(
+        config.closure_min_turning_deg,
+        config.closure_radius_mm.unwrap_or(exploratory.abs() + 2.0),
+    );
+
+    let mut reset = |perceiver: &mut P, at: [f64; 2], last: Option<f64>| {
+        let prior = hooks.prior.as_mut().and_then(|f| f(at, last));
+        perceiver.reset(prior.as_deref())
+    };
+    reset(perceiver, start_mm, config.start_angle_deg)?;
+
+    let mut p = start_mm;
+    let mut last_decision: Option<f64> = None;
+    let mut steps = Vec::new();
+    let mut decisions: Vec<DecisionRecord> = Vec::new();
+    let mut taps_since = 0usize;
+    let mut saturated = 0usize;
+    let (status, reason) = loop {
+        if steps.len() >= config.max_taps {
+            break (
+                RunStatus::Budget,
+                format!("tap budget of {} used", config.max_taps),
+            );
+        }
+        let tap = tapper.tap_at(p[0], p[1])?;
+        let sensor = tapper.position_xy().map(|(x, y)| [x, y])?;
+        perceiver.observe(&tap)?;
+        taps_since += 1;
+        let n = steps.len();
+
+        let est = estimate(perceiver);
+        let r_est = config.radial.radial_mm(locations[est.location]);
+        let map_angle = identities[est.identity];
+        let truth = hooks.truth.and_then(|f| f(sensor));
+        if est.location == 0 || est.location + 1 == locations.len() {
+            saturated += 1;
+        } else {
+            saturated = 0;
+        }
+
+        let decision = decide(perceiver, config.threshold);
+        let direction = match (decision, last_decision) {
+            (Some(d), _) => identities[d.identity],
+            (None, Some(last)) if !config.correct_along_current_estimate => last,
+            (None, None) => config.start_angle_deg.unwrap_or(map_angle),
+            (None, Some(_)) => map_angle,
+        };
+        let normal = outward_normal(direction);
+        let believed_edge = [sensor[0] - r_est * normal[0], sensor[1] - r_est * normal[1]];
+        let radial_move = policy.corrective_mm(r_est, step_mm);
+        let mut mv = [radial_move * normal[0], radial_move * normal[1]];
+        let mut closed = false;
+        if let Some(d) = decision {
+            let angle = identities[d.identity];
+            let t = tangent(angle);
+            mv[0] += exploratory * t[0];
+            mv[1] += exploratory * t[1];
+            decisions.push(DecisionRecord {
+                tap: n,
+                sensor_mm: sensor,
+                angle_deg: angle,
+                probability: d.probability,
+                radial_estimate_mm: r_est,
+                taps: taps_since,
+                truth,
+                angle_error_deg: truth.map(|t| wrap_deg(angle - t.tangent_deg).abs()),
+                radial_error_mm: truth.map(|t| (r_est - t.signed_distance_mm).abs()),
+            });
+            closed = closure.update(sensor, angle);
+            last_decision = Some(angle);
+            taps_since = 0;
+            saturated = 0;
+        }
+        steps.push(FollowStep {
+            tap: n,
+            commanded_mm: p,
+            sensor_mm: sensor,
+            radial_estimate_mm: r_est,
+            map_angle_deg: map_angle,
+            confidence: est.confidence,
+            believed_edge_mm: believed_edge,
+            decided: decision.is_some(),
+            move_mm: mv,
+            truth,
+        });
+        if closed {
+            break (
+                RunStatus::Closed,
+                format!(
+                    "back within {:.1} mm of the start after {:.0}° of turning",
+                    closure.radius_mm,
+                    closure.turning_deg()
+                ),
+            );
+        }
+        if saturated >= config.max_saturated_taps {
+            break (
+                RunStatus::Lost,
+                format!("{saturated} consecutive taps at the end of the radial range"),
+            );
+        }
+        if taps_since >= config.max_taps_per_decision {
+            break (
+                RunStatus::Lost,
+                format!("no decision within {taps_since} taps"),
+            );
+        }
+        if decisions.len() >= config.max_decisions {
+            break (
+                RunStatus::Budget,
+                format!("decision budget of {} used", config.max_decisions),
+            );
+        }
+        p = [p[0] + mv[0], p[1] + mv[1]];
+        if decision.is_some() {
+            reset(perceiver, p, last_decision)?;
+        } else {
+            let k = config.radial.shift_classes(radial_move, step_mm);
+            if k != 0 {
+                perceiver.shift_locations(k, Fill::Uniform);
+            }
+        }
+    };
+
+    let summary = summarise(&steps, &decisions, &closure, hooks.truth);
+    Ok(FollowRun {
+        status,
+        reason,
+        summary,
+        decisions,
+        steps,
+    })
+}
+
+pub(crate) fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {
+    let (mut s, mut n) = (0.0, 0usize);
+    for v in values {
+        s += v;
+        n += 1;
+    }
+    (n > 0).then(|| s / n as f64)
+}
+
+fn summarise(
+    steps: &[FollowStep],
+    decisions: &[DecisionRecord],
+    closure: &ClosureTracker,
+    truth: Option<&dyn Fn([f64; 2]) -> Option<TrueEdge>>,
+) -> FollowSummary {
+    let believed = truth.and_then(|f| {
+        mean(
+            steps
+                .iter()
+                .filter(|s| s.decided)
+                .filter_map(|s| f(s.believed_edge_mm))
+                .map(|t| t.signed_distance_mm.abs()),
+        )
+    });
+    FollowSummary {
+        n_taps: steps.len(),
+        n_decisions: decisions.len(),
+        mean_taps_per_decision: mean(decisions.iter().map(|d| d.taps as f64)),
+        mean_angle_error_deg: mean(decisions.iter().filter_map(|d| d.angle_error_deg)),
+        mean_radial_error_mm: mean(decisions.iter().filter_map(|d| d.radial_error_mm)),
+        mean_position_error_mm: mean(
+            decisions
+                .iter()
+                .filter_map(|d| d.truth.map(|t| t.signed_distance_mm.abs())),
+        ),
+        mean_believed_edge_error_mm: believed,
+        turning_deg: closure.turning_deg(),
+        path_mm: closure.path_mm(),
+    }
+}
+
+/// Distance between two points (mm); exposed for runners that compare traces.
+pub fn distance_mm(a: [f64; 2], b: [f64; 2]) -> f64 {
+    dist(a, b)
+}

@@ -1,0 +1,213 @@
+//! The trajectory-following perceive–act loop of the manipulation paper (Fig. 4).
+//!
+//! Each step t: (optionally) an unknown disturbance of the world → power-law prior from the
+//! previous posterior (eq. 6) → tap → Bayesian update (eqs. 4–5) → `x_est` = MAP location (eq. 7)
+//! → move `π = x_traj − x_est` clamped to ±10 mm as whole location classes (eq. 9) → shift the
+//! belief by the same number of classes with edge-replicate fill (eq. 10).
+//!
+//! The move computed at time t is aimed at the target of the *next* tap, `x_traj(t + Δt)`, so
+//! that the location tapped at time t is the one the policy chose for time t.
+
+use crate::follow::{mean, RunStatus};
+use crate::perceiver::{estimate, Fill, Perceiver};
+use crate::policy::Trajectory;
+use crate::ControlError;
+use activetouch_devices::{Robot, TactileSensor, Tapper};
+use serde::{Deserialize, Serialize};
+
+/// Settings of a manipulation run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ManipulateConfig {
+    pub policy: Trajectory,
+    /// Power-law exponent α of the prior (1 = recursive Bayes, 0 = maximum likelihood).
+    pub alpha: f64,
+    /// Duration (s) and time per step (s): 100 s at 1 s per tap in the paper.
+    pub duration_s: f64,
+    pub dt_s: f64,
+    /// Robot (x, y) of location 0 mm; locations run along +x.
+    pub origin_mm: [f64; 2],
+    /// Location (mm) the sensor starts at (it is placed there before the first tap).
+    pub start_location_mm: f64,
+}
+
+impl ManipulateConfig {
+    pub fn validate(&self) -> Result<(), ControlError> {
+        let bad = |m: &str| Err(ControlError::InvalidConfig(m.into()));
+        if !(0.0..=1.0).contains(&self.alpha) {
+            return bad("alpha must be in [0, 1]");
+        }
+        if !(self.dt_s > 0.0 && self.duration_s >= 0.0 && self.duration_s.is_finite()) {
+            return bad("dt_s must be positive and duration_s non-negative");
+        }
+        if self.policy.max_move_mm.is_nan() || self.policy.max_move_mm <= 0.0 {
+            return bad("policy.max_move_mm must be positive");
+        }
+        if !(self.origin_mm.iter().all(|v| v.is_finite()) && self.start_location_mm.is_finite()) {
+            return bad("origin_mm and start_location_mm must be finite");
+        }
+        Ok(())
+    }
+    pub fn n_steps(&self) -> usize {
+        (self.duration_s / self.dt_s).round() as usize + 1
+    }
+}
+
+/// True location (mm) of the sensor relative to the object, read from the world.
+pub type TruthFn<'a, R, S> = dyn FnMut(&mut Tapper<R, S>) -> Option<f64> + 'a;
+/// Applies disturbances to the world at a time (s).
+pub type DisturbanceFn<'a, R, S> = dyn FnMut(f64, &mut Tapper<R, S>) + 'a;
+
+/// Optional hooks of a manipulation run.
+pub struct ManipulateHooks<'a, R, S> {
+    /// True location (mm) of the sensor relative to the object, when the world can tell it.
+    pub truth: Option<&'a mut TruthFn<'a, R, S>>,
+    /// Called before each step with its time (s): apply unknown disturbances here.
+    pub disturbance: Option<&'a mut DisturbanceFn<'a, R, S>>,
+}
+
+impl<R, S> Default for ManipulateHooks<'_, R, S> {
+    fn default() -> Self {
+        Self {
+            truth: None,
+            disturbance: None,
+        }
+    }
+}
+
+/// One step of a manipulation run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ManipulateStep {
+    pub t_s: f64,
+    /// Target location x_traj(t).
+    pub target_mm: f64,
+    /// Location the sensor was commanded to (in the belief's frame).
+    pub commanded_mm: f64,
+    /// x_est(t), the MAP location after this tap.
+    pub believed_mm: f64,
+    /// True location, when known.
+    pub true_mm: Option<f64>,
+    pub move_classes: i64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ManipulateSummary {
+    pub n_steps: usize,
+    /// Mean |true − target| over the run (mm), when the truth is known.
+    pub mean_tracking_error_mm: Option<f64>,
+    /// Mean |believed − true| over the run (mm), when the truth is known.
+    pub mean_perception_error_mm: Option<f64>,
+}
+
+/// The log of a manipulation run (the `run.json` of `activetouch manipulate`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ManipulateRun {
+    pub status: RunStatus,
+    pub alpha: f64,
+    pub summary: ManipulateSummary,
+    pub steps: Vec<ManipulateStep>,
+}
+
+impl ManipulateRun {
+    /// Mean |true − target| over the steps with `from_s ≤ t < to_s`.
+    pub fn tracking_error_between(&self, from_s: f64, to_s: f64) -> Option<f64> {
+        mean(
+            self.steps
+                .iter()
+                .filter(|s| s.t_s >= from_s && s.t_s < to_s)
+                .filter_map(|s| s.true_mm.map(|x| (x - s.target_mm).abs())),
+        )
+    }
+
+    /// Time (s) after `from_s` until the tracking error first falls below `tolerance_mm` and
+    /// stays there for `hold_steps` steps; `None` if it never does.
+    pub fn recovery_time_s(
+        &self,
+        from_s: f64,
+        tolerance_mm: f64,
+        hold_steps: usize,
+    ) -> Option<f64> {
+        let after: Vec<&ManipulateStep> = self.steps.iter().filter(|s| s.t_s >= from_s).collect();
+        let ok: Vec<bool> = after
+            .iter()
+            .map(|s| {
+                s.true_mm
+                    .is_some_and(|x| (x - s.target_mm).abs() < tolerance_mm)
+            })
+            .collect();
+        let hold = hold_steps.max(1);
+        (0..ok.len())
+            .find(|&i| i + hold <= ok.len() && ok[i..i + hold].iter().all(|&b| b))
+            .map(|i| after[i].t_s - from_s)
+    }
+}
+
+/// Runs trajectory following for the configured duration.
+pub fn manipulate<R, S, P>(
+    tapper: &mut Tapper<R, S>,
+    perceiver: &mut P,
+    config: &ManipulateConfig,
+    mut hooks: ManipulateHooks<'_, R, S>,
+) -> Result<ManipulateRun, ControlError>
+where
+    R: Robot,
+    S: TactileSensor,
+    P: Perceiver + ?Sized,
+{
+    config.validate()?;
+    let locations = perceiver.locations_mm().to_vec();
+    if locations.is_empty() {
+        return Err(ControlError::InvalidConfig(
+            "perceiver has an empty grid".into(),
+        ));
+    }
+    let step = perceiver.location_step_mm();
+    perceiver.reset(None)?;
+    let mut x = config.start_location_mm;
+    let mut steps = Vec::with_capacity(config.n_steps());
+    for k in 0..config.n_steps() {
+        let t = k as f64 * config.dt_s;
+        if let Some(d) = hooks.disturbance.as_mut() {
+            d(t, tapper);
+        }
+        if k > 0 && config.alpha < 1.0 {
+            perceiver.temper(config.alpha);
+        }
+        let tap = tapper.tap_at(config.origin_mm[0] + x, config.origin_mm[1])?;
+        perceiver.observe(&tap)?;
+        let x_est = locations[estimate(perceiver).location];
+        let true_mm = hooks.truth.as_mut().and_then(|f| f(tapper));
+        let dl = config.policy.move_classes(t + config.dt_s, x_est, step);
+        steps.push(ManipulateStep {
+            t_s: t,
+            target_mm: config.policy.target.at(t),
+            commanded_mm: x,
+            believed_mm: x_est,
+            true_mm,
+            move_classes: dl,
+        });
+        x += dl as f64 * step;
+        if dl != 0 {
+            perceiver.shift_locations(dl, Fill::Replicate);
+        }
+    }
+    let summary = ManipulateSummary {
+        n_steps: steps.len(),
+        mean_tracking_error_mm: mean(
+            steps
+                .iter()
+                .filter_map(|s| s.true_mm.map(|x| (x - s.target_mm).abs())),
+        ),
+        mean_perception_error_mm: mean(
+            steps
+                .iter()
+                .filter_map(|s| s.true_mm.map(|x| (x - s.believed_mm).abs())),
+        ),
+    };
+    Ok(ManipulateRun {
+        status: RunStatus::Finished,
+        alpha: config.alpha,
+        summary,
+        steps,
+    })
+}

@@ -1,0 +1,423 @@
+//! The perceive–act loops against a tiny fake world: a robot that goes where it is told, a
+//! "sensor" whose tap carries the true (radial, angle) of the nearest edge plus noise, and a
+//! Gaussian-likelihood perceiver over a small grid.
+
+use activetouch_control::*;
+use activetouch_devices::{
+    DeviceError, Pose, Robot, Speed, TactileSensor, TapContext, TapMotion, Tapper,
+};
+use activetouch_perception::Tap;
+use std::cell::Cell;
+use std::rc::Rc;
+
+struct FakeRobot(Pose);
+impl Robot for FakeRobot {
+    fn name(&self) -> &str {
+        "fake"
+    }
+    fn pose(&mut self) -> Result<Pose, DeviceError> {
+        Ok(self.0)
+    }
+    fn move_linear(&mut self, t: &Pose) -> Result<(), DeviceError> {
+        self.0 = *t;
+        Ok(())
+    }
+    fn move_joints(&mut self, _: &[f64; 6]) -> Result<(), DeviceError> {
+        Ok(())
+    }
+    fn set_speed(&mut self, _: Speed) -> Result<(), DeviceError> {
+        Ok(())
+    }
+    fn set_tcp(&mut self, _: &Pose) -> Result<(), DeviceError> {
+        Ok(())
+    }
+    fn set_work_object(&mut self, _: &Pose) -> Result<(), DeviceError> {
+        Ok(())
+    }
+    fn stop(&mut self) -> Result<(), DeviceError> {
+        Ok(())
+    }
+}
+
+/// Tiny deterministic noise source (xorshift), enough for a fake.
+struct Noise(u64);
+impl Noise {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+}
+
+/// Polygon outline, counter-clockwise.
+fn truth_of(poly: &[[f64; 2]], p: [f64; 2]) -> TrueEdge {
+    let mut best = (f64::INFINITY, [0.0, 0.0], 0.0);
+    for i in 0..poly.len() {
+        let a = poly[i];
+        let b = poly[(i + 1) % poly.len()];
+        let d = [b[0] - a[0], b[1] - a[1]];
+        let l2 = d[0] * d[0] + d[1] * d[1];
+        let s = (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1]) / l2).clamp(0.0, 1.0);
+        let q = [a[0] + s * d[0], a[1] + s * d[1]];
+        let dist = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt();
+        if dist < best.0 {
+            best = (dist, q, d[1].atan2(d[0]).to_degrees());
+        }
+    }
+    // Inside test by winding (crossing number).
+    let mut inside = false;
+    for i in 0..poly.len() {
+        let a = poly[i];
+        let b = poly[(i + 1) % poly.len()];
+        if (a[1] > p[1]) != (b[1] > p[1])
+            && p[0] < a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0])
+        {
+            inside = !inside;
+        }
+    }
+    TrueEdge {
+        signed_distance_mm: if inside { -best.0 } else { best.0 },
+        tangent_deg: best.2,
+        nearest_mm: best.1,
+    }
+}
+
+struct EdgeSensor {
+    poly: Vec<[f64; 2]>,
+    noise: Noise,
+}
+impl TactileSensor for EdgeSensor {
+    fn name(&self) -> &str {
+        "fake-edge"
+    }
+    fn n_dims(&self) -> usize {
+        3
+    }
+    fn record_tap(&mut self, c: &TapContext) -> Result<Tap, DeviceError> {
+        let t = truth_of(&self.poly, [c.pose.position_mm.x, c.pose.position_mm.y]);
+        let r = t.signed_distance_mm.clamp(-12.0, 12.0) + 0.6 * self.noise.next();
+        let a = t.tangent_deg.to_radians() + 0.2 * self.noise.next();
+        Tap::new(1, 3, vec![r as f32, a.cos() as f32, a.sin() as f32])
+            .map_err(|e| DeviceError::Other(e.to_string()))
+    }
+}
+
+/// Gaussian likelihood over radial classes −9..=10 mm and 18 angles.
+struct FakePerceiver {
+    loc: Vec<f64>,
+    id: Vec<f64>,
+    p: Vec<f64>,
+}
+impl FakePerceiver {
+    fn edge() -> Self {
+        let loc: Vec<f64> = (-9..=10).map(|v| v as f64).collect();
+        let id: Vec<f64> = (0..18).map(|i| i as f64 * 20.0).collect();
+        let n = loc.len() * id.len();
+        Self {
+            loc,
+            id,
+            p: vec![1.0 / n as f64; n],
+        }
+    }
+    fn line(n: usize, step: f64) -> Self {
+        let loc: Vec<f64> = (0..n).map(|i| i as f64 * step).collect();
+        Self {
+            loc,
+            id: vec![0.0],
+            p: vec![1.0 / n as f64; n],
+        }
+    }
+    fn normalise(&mut self) {
+        let s: f64 = self.p.iter().sum();
+        self.p.iter_mut().for_each(|v| *v /= s);
+    }
+}
+impl Perceiver for FakePerceiver {
+    fn locations_mm(&self) -> &[f64] {
+        &self.loc
+    }
+    fn identities_deg(&self) -> &[f64] {
+        &self.id
+    }
+    fn reset(&mut self, prior: Option<&[f64]>) -> Result<(), ControlError> {
+        match prior {
+            Some(w) => self.p.copy_from_slice(w),
+            None => self.p.iter_mut().for_each(|v| *v = 1.0),
+        }
+        self.normalise();
+        Ok(())
+    }
+    fn observe(&mut self, tap: &Tap) -> Result<(), ControlError> {
+        let v = tap.values();
+        let n_id = self.id.len();
+        for (c, p) in self.p.iter_mut().enumerate() {
+            let (l, i) = (c / n_id, c % n_id);
+            let dr = (v[0] as f64 - self.loc[l]) / 1.0;
+            let mut ll = -0.5 * dr * dr;
+            if n_id > 1 {
+                let a = self.id[i].to_radians();
+                let dc = v[1] as f64 - a.cos();
+                let ds = v[2] as f64 - a.sin();
+                ll += -0.5 * (dc * dc + ds * ds) / 0.04;
+            }
+            *p *= ll.exp().max(1e-300);
+        }
+        self.normalise();
+        Ok(())
+    }
+    fn probabilities(&self) -> &[f64] {
+        &self.p
+    }
+    fn shift_locations(&mut self, delta: i64, fill: Fill) {
+        let n_id = self.id.len();
+        let n = self.loc.len() as i64;
+        let old = self.p.clone();
+        for l in 0..n {
+            let src = l - delta;
+            for i in 0..n_id {
+                self.p[l as usize * n_id + i] = if (0..n).contains(&src) {
+                    old[src as usize * n_id + i]
+                } else {
+                    match fill {
+                        Fill::Uniform => 1.0 / (n as f64 * n_id as f64),
+                        Fill::Replicate => old[src.clamp(0, n - 1) as usize * n_id + i],
+                    }
+                };
+            }
+        }
+        self.normalise();
+    }
+    fn temper(&mut self, alpha: f64) {
+        self.p.iter_mut().for_each(|v| *v = v.powf(alpha));
+        self.normalise();
+    }
+}
+
+fn tapper(sensor: EdgeSensor) -> Tapper<FakeRobot, EdgeSensor> {
+    Tapper::new(
+        FakeRobot(Pose::from_xyz_mm(0.0, 0.0, 5.0)),
+        sensor,
+        TapMotion::default(),
+    )
+    .unwrap()
+}
+
+fn circle(r: f64, n: usize) -> Vec<[f64; 2]> {
+    (0..n)
+        .map(|i| {
+            let t = i as f64 / n as f64 * std::f64::consts::TAU;
+            [r * t.cos(), r * t.sin()]
+        })
+        .collect()
+}
+
+fn star() -> Vec<[f64; 2]> {
+    (0..200)
+        .map(|i| {
+            let t = i as f64 / 200.0 * std::f64::consts::TAU;
+            let r = 30.0 + 7.0 * (4.0 * t).cos();
+            [r * t.cos(), r * t.sin()]
+        })
+        .collect()
+}
+
+fn run(poly: Vec<[f64; 2]>, start: [f64; 2], gain: f64) -> FollowRun {
+    let truth_poly = poly.clone();
+    let truth = move |p: [f64; 2]| Some(truth_of(&truth_poly, p));
+    let mut t = tapper(EdgeSensor {
+        poly,
+        noise: Noise(0x9e3779b97f4a7c15),
+    });
+    let mut perceiver = FakePerceiver::edge();
+    let config = FollowConfig {
+        threshold: 0.8,
+        start_angle_deg: Some(90.0),
+        ..FollowConfig::default()
+    };
+    follow_edge(
+        &mut t,
+        &mut perceiver,
+        &EdgeServo::paper(gain),
+        &config,
+        start,
+        FollowHooks {
+            truth: Some(&truth),
+            prior: None,
+        },
+    )
+    .unwrap()
+}
+
+#[test]
+fn follows_a_disk_closed_with_small_error() {
+    let r = run(circle(20.0, 360), [20.0, 0.0], 1.0);
+    assert_eq!(r.status, RunStatus::Closed, "{}", r.reason);
+    assert!(
+        r.summary.mean_position_error_mm.unwrap() < 2.0,
+        "{:?}",
+        r.summary
+    );
+    assert!(
+        r.summary.mean_angle_error_deg.unwrap() < 15.0,
+        "{:?}",
+        r.summary
+    );
+    // About one turn: the perimeter over the 3 mm step.
+    let n = r.summary.n_decisions as f64;
+    assert!((30.0..60.0).contains(&n), "{n} decisions");
+    let json = serde_json::to_string(&r).unwrap();
+    let back: FollowRun = serde_json::from_str(&json).unwrap();
+    assert_eq!(back.status, RunStatus::Closed);
+}
+
+#[test]
+fn follows_a_non_convex_outline_closed() {
+    let r = run(star(), [37.0, 0.0], 1.0);
+    assert_eq!(r.status, RunStatus::Closed, "{}", r.reason);
+    assert!(
+        r.summary.mean_position_error_mm.unwrap() < 2.5,
+        "{:?}",
+        r.summary
+    );
+    assert!(r.summary.turning_deg > 300.0);
+}
+
+#[test]
+fn a_large_disk_also_closes_with_a_large_gain() {
+    let r = run(circle(60.0, 720), [60.0, 0.0], 2.0);
+    assert_eq!(r.status, RunStatus::Closed, "{}", r.reason);
+}
+
+#[test]
+fn far_from_any_edge_the_follower_reports_lost() {
+    // Start 80 mm away: every tap is free space and corrections along the assumed normal lead
+    // nowhere useful.
+    let r = run(circle(10.0, 90), [10.0, 80.0], 1.0);
+    assert_eq!(r.status, RunStatus::Lost, "{}", r.reason);
+    assert!(r.steps.len() < 100);
+}
+
+#[test]
+fn visual_prior_hook_is_used_for_each_decision_episode() {
+    let poly = circle(20.0, 360);
+    let truth_poly = poly.clone();
+    let truth = move |p: [f64; 2]| Some(truth_of(&truth_poly, p));
+    let calls = Rc::new(Cell::new(0usize));
+    let c2 = calls.clone();
+    let mut prior = move |_: [f64; 2], _: Option<f64>| {
+        c2.set(c2.get() + 1);
+        None
+    };
+    let mut t = tapper(EdgeSensor {
+        poly,
+        noise: Noise(7),
+    });
+    let mut perceiver = FakePerceiver::edge();
+    let r = follow_edge(
+        &mut t,
+        &mut perceiver,
+        &Fixation {
+            target_mm: 0.0,
+            exploratory_step_mm: 2.0,
+        },
+        &FollowConfig {
+            start_angle_deg: Some(90.0),
+            ..FollowConfig::default()
+        },
+        [20.0, 0.0],
+        FollowHooks {
+            truth: Some(&truth),
+            prior: Some(&mut prior),
+        },
+    )
+    .unwrap();
+    assert_eq!(r.status, RunStatus::Closed, "{}", r.reason);
+    // Once at the start, once after every decision but the closing one.
+    assert_eq!(calls.get(), r.summary.n_decisions);
+}
+
+/// 1-D roller: tap value = location of the sensor relative to the object (+noise).
+struct Roller {
+    offset: Rc<Cell<f64>>,
+    noise: Noise,
+}
+impl TactileSensor for Roller {
+    fn name(&self) -> &str {
+        "fake-roller"
+    }
+    fn n_dims(&self) -> usize {
+        1
+    }
+    fn record_tap(&mut self, c: &TapContext) -> Result<Tap, DeviceError> {
+        let x = c.pose.position_mm.x - self.offset.get() + 1.5 * self.noise.next();
+        Tap::new(1, 1, vec![x as f32]).map_err(|e| DeviceError::Other(e.to_string()))
+    }
+}
+
+fn manipulation(alpha: f64, disturb: bool) -> ManipulateRun {
+    let offset = Rc::new(Cell::new(0.0));
+    let sensor = Roller {
+        offset: offset.clone(),
+        noise: Noise(42),
+    };
+    let mut t = Tapper::new(
+        FakeRobot(Pose::from_xyz_mm(40.0, 0.0, 5.0)),
+        sensor,
+        TapMotion::default(),
+    )
+    .unwrap();
+    let mut p = FakePerceiver::line(161, 0.5);
+    let o2 = offset.clone();
+    let mut truth =
+        move |t: &mut Tapper<FakeRobot, Roller>| Some(t.robot.0.position_mm.x - o2.get());
+    let mut disturbance = move |time: f64, _: &mut Tapper<FakeRobot, Roller>| {
+        if disturb && (time - 50.0).abs() < 1e-9 {
+            offset.set(offset.get() + 20.0);
+        }
+    };
+    let config = ManipulateConfig {
+        policy: Trajectory {
+            target: SineRamp::paper(40.0),
+            max_move_mm: 10.0,
+        },
+        alpha,
+        duration_s: 100.0,
+        dt_s: 1.0,
+        origin_mm: [0.0, 0.0],
+        start_location_mm: 40.0,
+    };
+    manipulate(
+        &mut t,
+        &mut p,
+        &config,
+        ManipulateHooks {
+            truth: Some(&mut truth),
+            disturbance: Some(&mut disturbance),
+        },
+    )
+    .unwrap()
+}
+
+#[test]
+fn recursive_bayes_tracks_best_without_disturbance() {
+    let a1 = manipulation(1.0, false);
+    let a0 = manipulation(0.0, false);
+    assert_eq!(a1.status, RunStatus::Finished);
+    assert_eq!(a1.steps.len(), 101);
+    assert!(
+        a1.summary.mean_tracking_error_mm.unwrap() < a0.summary.mean_tracking_error_mm.unwrap()
+    );
+}
+
+#[test]
+fn diminished_prior_recovers_from_a_disturbance_recursive_bayes_does_not() {
+    let a1 = manipulation(1.0, true);
+    let a0 = manipulation(0.0, true);
+    assert!(a1.recovery_time_s(50.0, 3.0, 5).is_none());
+    let r0 = a0
+        .recovery_time_s(50.0, 3.0, 5)
+        .expect("alpha = 0 recovers");
+    assert!(r0 <= 3.0, "{r0}");
+    assert!(a1.tracking_error_between(60.0, 100.0).unwrap() > 10.0);
+}

@@ -1,0 +1,20 @@
+//! The TacTip optical tactile sensor: pin detection ([`PinDetector`]), identification against a
+//! no-contact reference ([`PinReference`]), one-to-one frame-to-frame tracking ([`PinTracker`]),
+//! synthetic frames with a known ground truth ([`render_frame`]), frame sources ([`PngSequence`],
+//! [`MemorySource`]) and the [`TacTipSensor`] that turns frames into a `Tap`.
+//!
+//! Coordinates are pixels with pixel centres at integers (see [`GrayFrame`]).
+
+mod detect;
+mod frame;
+mod render;
+mod sensor;
+mod source;
+mod track;
+
+pub use detect::{DetectorConfig, Dome, Pin, PinDetector};
+pub use frame::GrayFrame;
+pub use render::{hex_lattice, render_frame, RenderConfig};
+pub use sensor::{process_frame, TacTipSensor};
+pub use source::{FrameSource, MemorySource, PngSequence};
+pub use track::{nearest_neighbour_distances, PinReference, PinTracker, TrackStep, TrackerConfig};

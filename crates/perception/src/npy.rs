@@ -1,0 +1,367 @@
+//! A minimal reader/writer of the numpy `.npy` format (v1.0 header on write; v1/v2/v3 on read,
+//! little-endian, C order) and of `.npz` archives (a zip of `.npy` entries), for the array types
+//! this project stores: `f32`, `f64`, `i32`, `i64` (read only), `u8` and a 0-d unicode string.
+//!
+//! Written by hand because the format is small and we want exact control over dtypes; the zip
+//! container uses the `zip` crate.
+
+use std::collections::BTreeMap;
+use std::io::{Read, Seek, Write};
+use std::path::Path;
+
+use crate::PerceptionError;
+
+const MAGIC: &[u8] = b"\x93NUMPY";
+
+/// The data of one array.
+#[derive(Debug, Clone, PartialEq)]
+pub enum NpyData {
+    F32(Vec<f32>),
+    F64(Vec<f64>),
+    I32(Vec<i32>),
+    I64(Vec<i64>),
+    U8(Vec<u8>),
+    /// A numpy unicode (`<U n`) array; only 0-d (a single string) is supported.
+    Str(String),
+}
+
+/// One array: shape (C order) and data.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NpyArray {
+    pub shape: Vec<usize>,
+    pub data: NpyData,
+}
+
+impl NpyArray {
+    pub fn new(shape: Vec<usize>, data: NpyData) -> Self {
+        Self { shape, data }
+    }
+
+    pub fn dtype_name(&self) -> &'static str {
+        match self.data {
+            NpyData::F32(_) => "float32",
+            NpyData::F64(_) => "float64",
+            NpyData::I32(_) => "int32",
+            NpyData::I64(_) => "int64",
+            NpyData::U8(_) => "uint8",
+            NpyData::Str(_) => "unicode string",
+        }
+    }
+
+    fn descr(&self) -> String {
+        match &self.data {
+            NpyData::F32(_) => "<f4".into(),
+            NpyData::F64(_) => "<f8".into(),
+            NpyData::I32(_) => "<i4".into(),
+            NpyData::I64(_) => "<i8".into(),
+            NpyData::U8(_) => "|u1".into(),
+            NpyData::Str(s) => format!("<U{}", s.chars().count().max(1)),
+        }
+    }
+
+    /// Serialises to `.npy` bytes (format v1.0).
+    pub fn to_npy_bytes(&self) -> Vec<u8> {
+        let shape = match (&self.data, self.shape.len()) {
+            (NpyData::Str(_), _) => "()".to_string(),
+            (_, 1) => format!("({},)", self.shape[0]),
+            _ => format!(
+                "({})",
+                self.shape
+                    .iter()
+                    .map(|d| d.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        };
+        let mut header = format!(
+            "{{'descr': '{}', 'fortran_order': False, 'shape': {}, }}",
+            self.descr(),
+            shape
+        );
+        // Pad with spaces so that magic + version + len + header + '\n' is a multiple of 64.
+        let unpadded = MAGIC.len() + 2 + 2 + header.len() + 1;
+        header.push_str(&" ".repeat((64 - unpadded % 64) % 64));
+        header.push('\n');
+        let mut out = Vec::with_capacity(header.len() + 10 + self.byte_len());
+        out.extend_from_slice(MAGIC);
+        out.extend_from_slice(&[1, 0]);
+        out.extend_from_slice(&(header.len() as u16).to_le_bytes());
+        out.extend_from_slice(header.as_bytes());
+        match &self.data {
+            NpyData::F32(v) => v.iter().for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
+            NpyData::F64(v) => v.iter().for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
+            NpyData::I32(v) => v.iter().for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
+            NpyData::I64(v) => v.iter().for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
+            NpyData::U8(v) => out.extend_from_slice(v),
+            NpyData::Str(s) => {
+                if s.is_empty() {
+                    out.extend_from_slice(&[0; 4]);
+                }
+                s.chars()
+                    .for_each(|c| out.extend_from_slice(&(c as u32).to_le_bytes()))
+            }
+        }
+        out
+    }
+
+    fn byte_len(&self) -> usize {
+        match &self.data {
+            NpyData::F32(v) => v.len() * 4,
+            NpyData::F64(v) => v.len() * 8,
+            NpyData::I32(v) => v.len() * 4,
+            NpyData::I64(v) => v.len() * 8,
+            NpyData::U8(v) => v.len(),
+            NpyData::Str(s) => 4 * s.chars().count().max(1),
+        }
+    }
+
+    /// Parses `.npy` bytes; `what` names the entry in error messages.
+    pub fn from_npy_bytes(bytes: &[u8], what: &str) -> Result<Self, String> {
+        if bytes.len() < 10 || &bytes[..6] != MAGIC {
+            return Err(format!("{what}: not a .npy array (bad magic)"));
+        }
+        let (header_len, start): (usize, usize) = match bytes[6] {
+            1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
+            2 | 3 => {
+                if bytes.len() < 12 {
+                    return Err(format!("{what}: truncated .npy header"));
+                }
+                (
+                    u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
+                    12,
+                )
+            }
+            v => return Err(format!("{what}: unsupported .npy format version {v}")),
+        };
+        let end = start
+            .checked_add(header_len)
+            .filter(|&e| e <= bytes.len())
+            .ok_or_else(|| format!("{what}: truncated .npy header"))?;
+        let header = std::str::from_utf8(&bytes[start..end])
+            .map_err(|_| format!("{what}: .npy header is not text"))?;
+        let descr = dict_value(header, "descr")
+            .ok_or_else(|| format!("{what}: .npy header has no 'descr'"))?;
+        let descr = descr.trim_matches(|c| c == '\'' || c == '"');
+        let fortran = dict_value(header, "fortran_order")
+            .ok_or_else(|| format!("{what}: .npy header has no 'fortran_order'"))?;
+        if fortran.trim() != "False" {
+            return Err(format!(
+                "{what}: Fortran-order arrays are not supported; save with C order"
+            ));
+        }
+        let shape_text = dict_value(header, "shape")
+            .ok_or_else(|| format!("{what}: .npy header has no 'shape'"))?;
+        let shape: Vec<usize> = shape_text
+            .trim()
+            .trim_start_matches('(')
+            .trim_end_matches(')')
+            .split(',')
+            .map(str::trim)
+            .filter(|s| !s.is_empty())
+            .map(|s| {
+                s.parse::<usize>()
+                    .map_err(|_| format!("{what}: bad shape entry '{s}'"))
+            })
+            .collect::<Result<_, _>>()?;
+        let count = shape
+            .iter()
+            .try_fold(1usize, |a, &d| a.checked_mul(d))
+            .ok_or_else(|| format!("{what}: shape {shape:?} is too large"))?;
+        let body = &bytes[end..];
+        let need = |size: usize| -> Result<(), String> {
+            match count.checked_mul(size) {
+                Some(n) if n <= body.len() => Ok(()),
+                _ => Err(format!(
+                    "{what}: truncated data: shape {shape:?} of {descr} needs {} bytes, found {}",
+                    count.saturating_mul(size),
+                    body.len()
+                )),
+            }
+        };
+        let data = match descr {
+            "<f4" => {
+                need(4)?;
+                NpyData::F32(
+                    body.chunks_exact(4)
+                        .take(count)
+                        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                        .collect(),
+                )
+            }
+            "<f8" => {
+                need(8)?;
+                NpyData::F64(
+                    body.chunks_exact(8)
+                        .take(count)
+                        .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+                        .collect(),
+                )
+            }
+            "<i4" => {
+                need(4)?;
+                NpyData::I32(
+                    body.chunks_exact(4)
+                        .take(count)
+                        .map(|c| i32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                        .collect(),
+                )
+            }
+            "<i8" => {
+                need(8)?;
+                NpyData::I64(
+                    body.chunks_exact(8)
+                        .take(count)
+                        .map(|c| i64::from_le_bytes(c.try_into().expect("8 bytes")))
+                        .collect(),
+                )
+            }
+            "|u1" | "<u1" | "u1" => {
+                need(1)?;
+                NpyData::U8(body[..count].to_vec())
+            }
+            d if d.starts_with("<U") => {
+                let n: usize = d[2..]
+                    .parse()
+                    .map_err(|_| format!("{what}: bad unicode dtype '{d}'"))?;
+                if count != 1 {
+                    return Err(format!(
+                        "{what}: only a single unicode string is supported, got shape {shape:?}"
+                    ));
+                }
+                need(4 * n)?;
+                let mut s = String::new();
+                for c in body[..4 * n].chunks_exact(4) {
+                    let code = u32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+                    if code == 0 {
+                        break;
+                    }
+                    s.push(char::from_u32(code).ok_or_else(|| {
+                        format!("{what}: invalid unicode code point {code:#x}")
+                    })?);
+                }
+                NpyData::Str(s)
+            }
+            d => return Err(format!("{what}: unsupported dtype '{d}'")),
+        };
+        Ok(Self { shape, data })
+    }
+}
+
+/// Extracts the text of a value from a Python dict literal like numpy writes.
+fn dict_value<'a>(header: &'a str, key: &str) -> Option<&'a str> {
+    let pos = header
+        .find(&format!("'{key}'"))
+        .or_else(|| header.find(&format!("\"{key}\"")))?;
+    let rest = &header[pos + key.len() + 2..];
+    let rest = rest.trim_start().strip_prefix(':')?.trim_start();
+    if rest.starts_with('(') {
+        let close = rest.find(')')?;
+        Some(&rest[..=close])
+    } else {
+        let end = rest.find([',', '}']).unwrap_or(rest.len());
+        Some(rest[..end].trim())
+    }
+}
+
+/// Writes the arrays as an uncompressed `.npz` (entries `<name>.npy`, in the given order).
+pub fn write_npz(path: &Path, arrays: &[(&str, NpyArray)]) -> Result<(), PerceptionError> {
+    let io_err = |source| PerceptionError::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    let zip_err = |e: zip::result::ZipError| PerceptionError::File {
+        path: path.display().to_string(),
+        reason: format!("writing zip archive: {e}"),
+    };
+    let file = std::fs::File::create(path).map_err(io_err)?;
+    let mut zip = zip::ZipWriter::new(std::io::BufWriter::new(file));
+    for (name, array) in arrays {
+        let bytes = array.to_npy_bytes();
+        let options = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Stored)
+            .large_file(bytes.len() as u64 >= u32::MAX as u64);
+        zip.start_file(format!("{name}.npy"), options)
+            .map_err(zip_err)?;
+        zip.write_all(&bytes).map_err(io_err)?;
+    }
+    let mut inner = zip.finish().map_err(zip_err)?;
+    inner.flush().map_err(io_err)?;
+    Ok(())
+}
+
+/// Reads every `.npy` entry of an `.npz` (stored or deflated) into a map keyed by the entry name
+/// without `.npy`.
+pub fn read_npz(path: &Path) -> Result<BTreeMap<String, NpyArray>, PerceptionError> {
+    let file = std::fs::File::open(path).map_err(|source| PerceptionError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    read_npz_from(std::io::BufReader::new(file), &path.display().to_string())
+}
+
+/// As [`read_npz`], from any reader; `name` is used in error messages.
+pub fn read_npz_from<R: Read + Seek>(
+    reader: R,
+    name: &str,
+) -> Result<BTreeMap<String, NpyArray>, PerceptionError> {
+    let file_err = |reason: String| PerceptionError::File {
+        path: name.to_string(),
+        reason,
+    };
+    let mut zip = zip::ZipArchive::new(reader).map_err(|e| {
+        file_err(format!(
+            "not a readable .npz (zip) archive ({e}); the file may be truncated"
+        ))
+    })?;
+    let mut out = BTreeMap::new();
+    for i in 0..zip.len() {
+        let mut entry = zip
+            .by_index(i)
+            .map_err(|e| file_err(format!("zip entry {i}: {e}")))?;
+        let entry_name = entry
+            .name()
+            .map_err(|e| file_err(format!("zip entry {i} name: {e}")))?
+            .to_string();
+        let Some(key) = entry_name.strip_suffix(".npy") else {
+            continue;
+        };
+        let mut bytes = Vec::new();
+        entry
+            .read_to_end(&mut bytes)
+            .map_err(|e| file_err(format!("reading entry '{entry_name}': {e}")))?;
+        let array = NpyArray::from_npy_bytes(&bytes, &format!("entry '{key}'")).map_err(file_err)?;
+        out.insert(key.to_string(), array);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn header_is_64_aligned_and_round_trips() {
+        let arrays = [
+            NpyArray::new(vec![2, 3], NpyData::F32(vec![1.0, 2.0, 3.0, 4.0, 5.0, -6.5])),
+            NpyArray::new(vec![3], NpyData::I32(vec![1, -2, 3])),
+            NpyArray::new(vec![0], NpyData::F64(vec![])),
+            NpyArray::new(vec![], NpyData::Str("{\"a\": \"µm ☃\"}".into())),
+            NpyArray::new(vec![4], NpyData::U8(vec![1, 2, 3, 255])),
+        ];
+        for a in arrays {
+            let bytes = a.to_npy_bytes();
+            let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
+            assert_eq!((10 + header_len) % 64, 0);
+            assert_eq!(NpyArray::from_npy_bytes(&bytes, "t").unwrap(), a);
+        }
+    }
+
+    #[test]
+    fn truncated_data_is_refused() {
+        let a = NpyArray::new(vec![4], NpyData::F64(vec![1.0; 4]));
+        let bytes = a.to_npy_bytes();
+        let e = NpyArray::from_npy_bytes(&bytes[..bytes.len() - 3], "x").unwrap_err();
+        assert!(e.contains("truncated"), "{e}");
+        assert!(NpyArray::from_npy_bytes(b"garbage!!!!!", "x").is_err());
+    }
+}

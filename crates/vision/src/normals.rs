@@ -1,0 +1,403 @@
+//! PlanePCA surface normals and curvature (exploration paper §III-C.1, eq. 8).
+//!
+//! For each point `q`, the covariance of its neighbourhood `C = Σᵢ (pᵢ − p₀)(pᵢ − p₀)ᵀ` (p₀ the
+//! neighbourhood centroid) is decomposed, `C vⱼ = λⱼ vⱼ` with `λ₀ ≤ λ₁ ≤ λ₂`; the normal is `v₀`
+//! (least significant eigenvector) and the surface curvature (variation) is `λ₀ / (λ₀ + λ₁ + λ₂)`
+//! ∈ [0, 1/3]. Normals are flipped to point towards the viewpoint, `n · (p_view − p) > 0`.
+//!
+//! Two neighbourhood searches:
+//! - [`NeighbourSearch::Window`]: the organized search — the valid pixels of the
+//!   `(2h+1) × (2h+1)` image window around the pixel (`k` ≤ (2h+1)², the image-neighbourhood
+//!   approximation of the k nearest neighbours that organized clouds allow). Computed in constant
+//!   time per pixel from integral images of the first and second moments, so it meets the 30 ms
+//!   frame budget on one core.
+//! - [`NeighbourSearch::KdTree`]: the exact `k` nearest neighbours in 3D (query point included,
+//!   as in PCL and Open3D) from a kiddo kd-tree, parallel over points with rayon.
+
+use crate::cloud::OrganizedCloud;
+use crate::eigen::sym_eigen3_upper;
+use crate::error::{Result, VisionError};
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::num::NonZero;
+
+/// How the neighbours of a point are found.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NeighbourSearch {
+    /// Valid pixels in the image window of half-width `half_width` (window side 2h+1).
+    Window { half_width: usize },
+    /// The `k` nearest neighbours in 3D (including the point itself).
+    KdTree { k: usize },
+}
+
+/// Parameters of [`estimate_normals`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct NormalParams {
+    pub search: NeighbourSearch,
+    /// Points with fewer valid neighbours get no normal (NaN); at least 3.
+    pub min_neighbours: usize,
+    /// Viewpoint the normals are turned towards, in the cloud's frame (mm); the camera origin
+    /// for a camera-frame cloud.
+    pub viewpoint_mm: [f64; 3],
+}
+
+impl Default for NormalParams {
+    /// A 5 × 5 window (k ≤ 25): at 1.2 m a Kinect V2 pixel spans ≈ 3.3 mm, so the patch is
+    /// ≈ 16 mm wide — wide enough to average the ≈ 1–2 mm axial noise to a few degrees of normal
+    /// error, small enough to resolve a 100 mm object.
+    fn default() -> Self {
+        Self {
+            search: NeighbourSearch::Window { half_width: 2 },
+            min_neighbours: 6,
+            viewpoint_mm: [0.0; 3],
+        }
+    }
+}
+
+/// Per-pixel unit normals and curvatures of an organized cloud; `NaN` where there is none.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SurfaceNormals {
+    pub width: usize,
+    pub height: usize,
+    /// Row-major unit normals pointing towards the viewpoint.
+    pub normals: Vec<[f64; 3]>,
+    /// Row-major curvature `λ₀ / (λ₀ + λ₁ + λ₂)`.
+    pub curvature: Vec<f64>,
+}
+
+impl SurfaceNormals {
+    /// True when pixel `i` has a normal.
+    #[inline]
+    pub fn is_valid(&self, i: usize) -> bool {
+        self.curvature[i].is_finite()
+    }
+    /// Number of pixels with a normal.
+    pub fn valid_count(&self) -> usize {
+        self.curvature.iter().filter(|c| c.is_finite()).count()
+    }
+}
+
+/// PlanePCA normals and curvature (eq. 8) for every valid point of `cloud`.
+pub fn estimate_normals(cloud: &OrganizedCloud, params: &NormalParams) -> Result<SurfaceNormals> {
+    if params.min_neighbours < 3 {
+        return Err(VisionError::Parameter {
+            name: "min_neighbours",
+            reason: format!("{} < 3: a plane needs three points", params.min_neighbours),
+        });
+    }
+    if !params.viewpoint_mm.iter().all(|v| v.is_finite()) {
+        return Err(VisionError::Parameter {
+            name: "viewpoint_mm",
+            reason: "must be finite".into(),
+        });
+    }
+    match params.search {
+        NeighbourSearch::Window { half_width } => {
+            if half_width == 0 || half_width > 32 {
+                return Err(VisionError::Parameter {
+                    name: "half_width",
+                    reason: format!("{half_width} must be in 1..=32"),
+                });
+            }
+            Ok(window_normals(cloud, half_width, params))
+        }
+        NeighbourSearch::KdTree { k } => {
+            if k < params.min_neighbours || k > 1024 {
+                return Err(VisionError::Parameter {
+                    name: "k",
+                    reason: format!("{k} must be in min_neighbours..=1024"),
+                });
+            }
+            kdtree_normals(cloud, k, params)
+        }
+    }
+}
+
+/// Normal, curvature from the upper triangle of a covariance; flipped towards `view - p`.
+#[inline]
+fn plane_from_cov(cov: [f64; 6], to_view: [f64; 3]) -> Option<([f64; 3], f64)> {
+    let e = sym_eigen3_upper(cov)?;
+    let trace = cov[0] + cov[3] + cov[5];
+    if !(trace > 0.0) {
+        return None;
+    }
+    let lam0 = e.values[0].max(0.0);
+    let mut n = e.vectors[0];
+    if n.x * to_view[0] + n.y * to_view[1] + n.z * to_view[2] < 0.0 {
+        n = -n;
+    }
+    Some(([n.x, n.y, n.z], lam0 / trace))
+}
+
+const CH: usize = 10;
+
+fn window_normals(cloud: &OrganizedCloud, h: usize, params: &NormalParams) -> SurfaceNormals {
+    let (w, ht) = (cloud.width(), cloud.height());
+    let pts = cloud.points();
+    // Offset coordinates by a reference point so the moment sums stay well conditioned.
+    let mut reference = [0.0f64; 3];
+    let mut n_valid = 0.0;
+    for p in pts.iter().filter(|p| p[2].is_finite()) {
+        for a in 0..3 {
+            reference[a] += p[a];
+        }
+        n_valid += 1.0;
+    }
+    if n_valid > 0.0 {
+        reference = reference.map(|r| r / n_valid);
+    }
+    // Integral image of [1, x, y, z, xx, xy, xz, yy, yz, zz], (w+1) × (ht+1).
+    let stride = w + 1;
+    let mut integral = vec![[0.0f64; CH]; stride * (ht + 1)];
+    for v in 0..ht {
+        let mut row = [0.0f64; CH];
+        for u in 0..w {
+            let p = pts[v * w + u];
+            if p[2].is_finite() {
+                let (x, y, z) = (p[0] - reference[0], p[1] - reference[1], p[2] - reference[2]);
+                let m = [1.0, x, y, z, x * x, x * y, x * z, y * y, y * z, z * z];
+                for c in 0..CH {
+                    row[c] += m[c];
+                }
+            }
+            let above = integral[v * stride + u + 1];
+            let cell = &mut integral[(v + 1) * stride + u + 1];
+            for c in 0..CH {
+                cell[c] = above[c] + row[c];
+            }
+        }
+    }
+    let mut normals = vec![[f64::NAN; 3]; w * ht];
+    let mut curvature = vec![f64::NAN; w * ht];
+    let min_n = params.min_neighbours as f64;
+    for v in 0..ht {
+        let v0 = v.saturating_sub(h);
+        let v1 = (v + h + 1).min(ht);
+        for u in 0..w {
+            let i = v * w + u;
+            let p = pts[i];
+            if !p[2].is_finite() {
+                continue;
+            }
+            let u0 = u.saturating_sub(h);
+            let u1 = (u + h + 1).min(w);
+            let a = &integral[v1 * stride + u1];
+            let b = &integral[v0 * stride + u1];
+            let c = &integral[v1 * stride + u0];
+            let d = &integral[v0 * stride + u0];
+            let mut s = [0.0f64; CH];
+            for ch in 0..CH {
+                s[ch] = a[ch] - b[ch] - c[ch] + d[ch];
+            }
+            let n = s[0];
+            if n < min_n {
+                continue;
+            }
+            let (mx, my, mz) = (s[1] / n, s[2] / n, s[3] / n);
+            let cov = [
+                s[4] - s[1] * mx,
+                s[5] - s[1] * my,
+                s[6] - s[1] * mz,
+                s[7] - s[2] * my,
+                s[8] - s[2] * mz,
+                s[9] - s[3] * mz,
+            ];
+            let vp = params.viewpoint_mm;
+            if let Some((nrm, curv)) =
+                plane_from_cov(cov, [vp[0] - p[0], vp[1] - p[1], vp[2] - p[2]])
+            {
+                normals[i] = nrm;
+                curvature[i] = curv;
+            }
+        }
+    }
+    SurfaceNormals {
+        width: w,
+        height: ht,
+        normals,
+        curvature,
+    }
+}
+
+fn kdtree_normals(cloud: &OrganizedCloud, k: usize, params: &NormalParams) -> Result<SurfaceNormals> {
+    let (pts, idx) = cloud.valid_points();
+    if pts.len() < k {
+        return Err(VisionError::Parameter {
+            name: "k",
+            reason: format!("{k} neighbours requested but the cloud has {} valid points", pts.len()),
+        });
+    }
+    let results = normals_of_points(&pts, k, params.viewpoint_mm)?;
+    let n = cloud.width() * cloud.height();
+    let mut normals = vec![[f64::NAN; 3]; n];
+    let mut curvature = vec![f64::NAN; n];
+    for (r, &i) in results.into_iter().zip(&idx) {
+        if let Some((nrm, c)) = r {
+            normals[i] = nrm;
+            curvature[i] = c;
+        }
+    }
+    Ok(SurfaceNormals {
+        width: cloud.width(),
+        height: cloud.height(),
+        normals,
+        curvature,
+    })
+}
+
+/// PlanePCA (eq. 8) on an unorganized point list with the exact `k` nearest neighbours (query
+/// point included) from a kd-tree: per point `Some((unit normal towards viewpoint, curvature))`,
+/// `None` for degenerate neighbourhoods (all points coincide) or non-finite points.
+pub fn normals_of_points(
+    points: &[[f64; 3]],
+    k: usize,
+    viewpoint_mm: [f64; 3],
+) -> Result<Vec<Option<([f64; 3], f64)>>> {
+    if k < 3 || k > points.len() {
+        return Err(VisionError::Parameter {
+            name: "k",
+            reason: format!("{k} must be at least 3 and at most the {} points", points.len()),
+        });
+    }
+    if points.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
+        return Err(VisionError::Parameter {
+            name: "points",
+            reason: "all points of an unorganized cloud must be finite".into(),
+        });
+    }
+    let tree: ImmutableKdTree<f64, 3> = ImmutableKdTree::new_from_slice(points).map_err(|e| {
+        VisionError::Parameter {
+            name: "points",
+            reason: format!("kd-tree construction failed: {e:?}"),
+        }
+    })?;
+    let kk = NonZero::new(k).expect("k >= 3");
+    Ok(points
+        .par_iter()
+        .map(|q| {
+            let nn = tree.query(q).nearest_n::<SquaredEuclidean<f64>>(kk).execute();
+            let mut mean = [0.0f64; 3];
+            for r in &nn {
+                let p = points[r.item as usize];
+                for a in 0..3 {
+                    mean[a] += p[a];
+                }
+            }
+            let m = nn.len() as f64;
+            mean = mean.map(|s| s / m);
+            let mut cov = [0.0f64; 6];
+            for r in &nn {
+                let p = points[r.item as usize];
+                let (x, y, z) = (p[0] - mean[0], p[1] - mean[1], p[2] - mean[2]);
+                cov[0] += x * x;
+                cov[1] += x * y;
+                cov[2] += x * z;
+                cov[3] += y * y;
+                cov[4] += y * z;
+                cov[5] += z * z;
+            }
+            plane_from_cov(
+                cov,
+                [viewpoint_mm[0] - q[0], viewpoint_mm[1] - q[1], viewpoint_mm[2] - q[2]],
+            )
+        })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::Intrinsics;
+    use crate::cloud::DepthImage;
+
+    /// Depth image of the plane through (0,0,z0) with normal n, seen by `k`.
+    fn plane_depth(k: &Intrinsics, n: [f64; 3], z0: f64) -> DepthImage {
+        let mut d = Vec::new();
+        for v in 0..k.height {
+            for u in 0..k.width {
+                let ray = [(u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0];
+                // n · (t ray − (0,0,z0)) = 0
+                let t = n[2] * z0 / (n[0] * ray[0] + n[1] * ray[1] + n[2] * ray[2]);
+                d.push(t as f32);
+            }
+        }
+        DepthImage::from_f32_mm(k.width, k.height, d).unwrap()
+    }
+
+    fn small() -> Intrinsics {
+        Intrinsics {
+            width: 40,
+            height: 30,
+            fx: 40.0,
+            fy: 40.0,
+            cx: 19.5,
+            cy: 14.5,
+        }
+    }
+
+    #[test]
+    fn tilted_plane_normals_point_to_camera_with_zero_curvature() {
+        let k = small();
+        let n_true = nalgebra::Vector3::new(0.0, -0.5, -1.0).normalize();
+        let depth = plane_depth(&k, n_true.into(), 1000.0);
+        let cloud = OrganizedCloud::from_depth(&depth, &k).unwrap();
+        for search in [
+            NeighbourSearch::Window { half_width: 2 },
+            NeighbourSearch::KdTree { k: 12 },
+        ] {
+            let params = NormalParams {
+                search,
+                ..Default::default()
+            };
+            let s = estimate_normals(&cloud, &params).unwrap();
+            assert_eq!(s.valid_count(), 40 * 30);
+            for i in 0..s.normals.len() {
+                let n = nalgebra::Vector3::from(s.normals[i]);
+                // Depth is stored as f32, so allow its rounding.
+                assert!(n.dot(&n_true) > 0.9999, "{search:?} pixel {i}: {n}");
+                assert!(s.curvature[i] < 1e-5, "{search:?} curvature {}", s.curvature[i]);
+            }
+        }
+    }
+
+    #[test]
+    fn step_edge_has_high_curvature_and_invalid_pixels_have_none() {
+        let k = small();
+        let mut d = vec![1000.0f32; 40 * 30];
+        for v in 0..30 {
+            for u in 20..40 {
+                d[v * 40 + u] = 1300.0;
+            }
+        }
+        d[5 * 40 + 5] = 0.0;
+        let depth = DepthImage::from_f32_mm(40, 30, d).unwrap();
+        let cloud = OrganizedCloud::from_depth(&depth, &k).unwrap();
+        let s = estimate_normals(&cloud, &NormalParams::default()).unwrap();
+        // Windows straddling the step either look curved or, PCA fitting a ramp through the two
+        // levels, have a normal tilted far from the flat parts' — both stop region growing.
+        for u in 17..=22 {
+            let i = 15 * 40 + u;
+            let tilt = s.normals[i][2].abs().acos().to_degrees();
+            assert!(s.curvature[i] > 0.1 || tilt > 8.0, "u = {u}: curvature {} tilt {tilt}", s.curvature[i]);
+        }
+        assert!(s.curvature[15 * 40 + 10] < 1e-6);
+        assert!(!s.is_valid(5 * 40 + 5));
+    }
+
+    #[test]
+    fn bad_parameters_are_refused() {
+        let k = small();
+        let cloud = OrganizedCloud::from_depth(&plane_depth(&k, [0.0, 0.0, -1.0], 900.0), &k).unwrap();
+        let mut p = NormalParams::default();
+        p.min_neighbours = 2;
+        assert!(estimate_normals(&cloud, &p).is_err());
+        p.min_neighbours = 6;
+        p.search = NeighbourSearch::Window { half_width: 0 };
+        assert!(estimate_normals(&cloud, &p).is_err());
+        p.search = NeighbourSearch::KdTree { k: 5 };
+        assert!(estimate_normals(&cloud, &p).is_err());
+        assert!(normals_of_points(&[[0.0; 3]; 2], 3, [0.0; 3]).is_err());
+    }
+}

@@ -1,0 +1,337 @@
+//! Region-growing segmentation of the organized cloud (exploration paper §III-C.2, Algorithm 1).
+//!
+//! Starting from seed pixels, a neighbouring pixel `p_j` of a region pixel `p_i` (8-connected in
+//! the image) joins the region — and becomes a seed itself — when all three criteria hold:
+//!
+//! a) distance: `‖p_i − p_j‖ < d0` (mm);
+//! b) curvature: `λ(p_j) < λ0` (curvature of the *candidate*, so growth terminates on the surface
+//!    edge, as the paper's text says; its pseudocode's `λ(p_i)` would let one rim pixel in);
+//! c) normals: `∠(n_i, n_j) < ϑ0` (normals are consistently oriented towards the camera, so the
+//!    plain angle is used).
+//!
+//! **Units of d0.** The paper gives `d0 = 0.5` without a unit and says the distance criterion is
+//! only "for outliers", the curvature and normal criteria doing the work. Its MATLAB Kinect point
+//! clouds are in metres, so we read d0 = 0.5 m = **500 mm** (default [`RegionParams::d0_mm`]).
+//! Reading it as 0.5 cm = 5 mm would not be an outlier filter: at 1.2 m a Kinect V2 pixel spans
+//! ≈ 3.3 mm across and, on a table seen at ≈ 40° elevation, ≈ 5 mm along the viewing direction, so
+//! diagonal neighbours on the very surface we want are > 5 mm apart and growth would stall. With
+//! 500 mm the criterion removes what it is meant to remove: invalid returns projected to the
+//! origin, and spikes far off the surface.
+
+use crate::cloud::OrganizedCloud;
+use crate::error::{Result, VisionError};
+use crate::normals::SurfaceNormals;
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+
+/// The three membership criteria of Algorithm 1 and the acceptance rules of a region.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RegionParams {
+    /// d0: maximum distance between a region pixel and a joining neighbour, mm (paper 0.5 m).
+    pub d0_mm: f64,
+    /// λ0: maximum curvature `λ₀/(λ₀+λ₁+λ₂)` of a joining pixel (paper 0.1).
+    pub curvature_max: f64,
+    /// ϑ0: maximum angle between the normals of neighbouring pixels, degrees (paper 8°).
+    pub normal_angle_max_deg: f64,
+    /// Regions with fewer pixels are rejected as noise.
+    pub min_region_pixels: usize,
+    /// With automatic seeding: how many seeds to try before giving up.
+    pub max_seed_attempts: usize,
+}
+
+impl Default for RegionParams {
+    fn default() -> Self {
+        Self {
+            d0_mm: 500.0,
+            curvature_max: 0.1,
+            normal_angle_max_deg: 8.0,
+            min_region_pixels: 30,
+            max_seed_attempts: 12,
+        }
+    }
+}
+
+impl RegionParams {
+    fn validate(&self) -> Result<()> {
+        let bad = |name, reason: &str| {
+            Err(VisionError::Parameter {
+                name,
+                reason: reason.into(),
+            })
+        };
+        if !(self.d0_mm.is_finite() && self.d0_mm > 0.0) {
+            return bad("d0_mm", "must be a positive distance in mm");
+        }
+        if !(self.curvature_max > 0.0 && self.curvature_max <= 1.0) {
+            return bad("curvature_max", "must be in (0, 1]");
+        }
+        if !(self.normal_angle_max_deg > 0.0 && self.normal_angle_max_deg <= 180.0) {
+            return bad("normal_angle_max_deg", "must be in (0, 180]");
+        }
+        if self.max_seed_attempts == 0 {
+            return bad("max_seed_attempts", "must be at least 1");
+        }
+        Ok(())
+    }
+}
+
+/// A rectangle of pixels, `u0..u1` × `v0..v1` (exclusive ends).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PixelRect {
+    pub u0: usize,
+    pub v0: usize,
+    pub u1: usize,
+    pub v1: usize,
+}
+
+impl PixelRect {
+    /// The central `fraction` of an image of the given size (e.g. 0.5 = the middle half).
+    pub fn central(width: usize, height: usize, fraction: f64) -> Self {
+        let f = fraction.clamp(0.0, 1.0);
+        let (mw, mh) = (
+            ((1.0 - f) * 0.5 * width as f64) as usize,
+            ((1.0 - f) * 0.5 * height as f64) as usize,
+        );
+        Self {
+            u0: mw,
+            v0: mh,
+            u1: width - mw,
+            v1: height - mh,
+        }
+    }
+}
+
+/// Where region growing starts.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Seeds {
+    /// The lowest-curvature pixel inside `roi` (whole image if `None`); if its region does not
+    /// close (touches the image border, e.g. the table) or is too small, the lowest-curvature pixel
+    /// outside the regions tried so far, up to `max_seed_attempts` times.
+    Auto { roi: Option<PixelRect> },
+    /// Grow one region from all these `(u, v)` pixels.
+    Pixels(Vec<(usize, usize)>),
+}
+
+/// A segmented region: a mask over the image.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Region {
+    pub width: usize,
+    pub height: usize,
+    pub mask: Vec<bool>,
+    pub pixel_count: usize,
+    /// The seed pixels the region was grown from.
+    pub seeds: Vec<(usize, usize)>,
+}
+
+impl Region {
+    #[inline]
+    pub fn contains(&self, u: isize, v: isize) -> bool {
+        u >= 0
+            && v >= 0
+            && (u as usize) < self.width
+            && (v as usize) < self.height
+            && self.mask[v as usize * self.width + u as usize]
+    }
+    /// True when a region pixel lies on the image border (the region is cut by the frame).
+    pub fn touches_border(&self) -> bool {
+        let (w, h) = (self.width, self.height);
+        (0..w).any(|u| self.mask[u] || self.mask[(h - 1) * w + u])
+            || (0..h).any(|v| self.mask[v * w] || self.mask[v * w + w - 1])
+    }
+}
+
+const NEIGHBOURS: [(isize, isize); 8] = [
+    (1, 0),
+    (1, 1),
+    (0, 1),
+    (-1, 1),
+    (-1, 0),
+    (-1, -1),
+    (0, -1),
+    (1, -1),
+];
+
+/// Algorithm 1 from the given seeds; `blocked` pixels are never added.
+fn grow(
+    cloud: &OrganizedCloud,
+    normals: &SurfaceNormals,
+    params: &RegionParams,
+    seeds: &[(usize, usize)],
+    blocked: Option<&[bool]>,
+) -> Region {
+    let (w, h) = (cloud.width(), cloud.height());
+    let mut mask = vec![false; w * h];
+    let mut queue = VecDeque::new();
+    let d0_sq = params.d0_mm * params.d0_mm;
+    let cos_max = params.normal_angle_max_deg.to_radians().cos();
+    let pts = cloud.points();
+    let mut count = 0;
+    for &(u, v) in seeds {
+        let i = v * w + u;
+        if !mask[i] {
+            mask[i] = true;
+            count += 1;
+            queue.push_back(i);
+        }
+    }
+    while let Some(i) = queue.pop_front() {
+        let (u, v) = ((i % w) as isize, (i / w) as isize);
+        let (pi, ni) = (pts[i], normals.normals[i]);
+        for (du, dv) in NEIGHBOURS {
+            let (uj, vj) = (u + du, v + dv);
+            if uj < 0 || vj < 0 || uj >= w as isize || vj >= h as isize {
+                continue;
+            }
+            let j = vj as usize * w + uj as usize;
+            if mask[j] || blocked.is_some_and(|b| b[j]) || !normals.is_valid(j) {
+                continue;
+            }
+            // b) curvature of the candidate
+            if !(normals.curvature[j] < params.curvature_max) {
+                continue;
+            }
+            // a) distance
+            let pj = pts[j];
+            let d2 = (pi[0] - pj[0]).powi(2) + (pi[1] - pj[1]).powi(2) + (pi[2] - pj[2]).powi(2);
+            if !(d2 < d0_sq) {
+                continue;
+            }
+            // c) normal angle
+            let nj = normals.normals[j];
+            if !(ni[0] * nj[0] + ni[1] * nj[1] + ni[2] * nj[2] > cos_max) {
+                continue;
+            }
+            mask[j] = true;
+            count += 1;
+            queue.push_back(j);
+        }
+    }
+    Region {
+        width: w,
+        height: h,
+        mask,
+        pixel_count: count,
+        seeds: seeds.to_vec(),
+    }
+}
+
+/// Segments the surface region (Algorithm 1) that contains the seed(s). The region must close
+/// inside the image: a region touching the image border is an error for given seeds and a reason
+/// to try the next seed with automatic seeding.
+pub fn grow_region(
+    cloud: &OrganizedCloud,
+    normals: &SurfaceNormals,
+    params: &RegionParams,
+    seeds: &Seeds,
+) -> Result<Region> {
+    params.validate()?;
+    let (w, h) = (cloud.width(), cloud.height());
+    if normals.width != w || normals.height != h {
+        return Err(VisionError::Parameter {
+            name: "normals",
+            reason: format!(
+                "normals are {}x{} but the cloud is {w}x{h}",
+                normals.width, normals.height
+            ),
+        });
+    }
+    match seeds {
+        Seeds::Pixels(list) => {
+            if list.is_empty() {
+                return Err(VisionError::Seed("no seed pixel given".into()));
+            }
+            for &(u, v) in list {
+                if u >= w || v >= h {
+                    return Err(VisionError::Seed(format!(
+                        "seed ({u}, {v}) lies outside the {w}x{h} image"
+                    )));
+                }
+                let i = v * w + u;
+                if !normals.is_valid(i) {
+                    return Err(VisionError::Seed(format!(
+                        "seed ({u}, {v}) has no valid depth/normal"
+                    )));
+                }
+                if !(normals.curvature[i] < params.curvature_max) {
+                    return Err(VisionError::Seed(format!(
+                        "seed ({u}, {v}) has curvature {:.3} ≥ λ0 = {}: not on a flat surface",
+                        normals.curvature[i], params.curvature_max
+                    )));
+                }
+            }
+            let region = grow(cloud, normals, params, list, None);
+            check_closed(&region, params)?;
+            Ok(region)
+        }
+        Seeds::Auto { roi } => {
+            let roi = roi.unwrap_or(PixelRect {
+                u0: 0,
+                v0: 0,
+                u1: w,
+                v1: h,
+            });
+            if roi.u0 >= roi.u1 || roi.v0 >= roi.v1 || roi.u1 > w || roi.v1 > h {
+                return Err(VisionError::Seed(format!(
+                    "region of interest {roi:?} is empty or outside the {w}x{h} image"
+                )));
+            }
+            let mut candidates: Vec<(f64, usize)> = (roi.v0..roi.v1)
+                .flat_map(|v| (roi.u0..roi.u1).map(move |u| v * w + u))
+                .filter(|&i| normals.is_valid(i) && normals.curvature[i] < params.curvature_max)
+                .map(|i| (normals.curvature[i], i))
+                .collect();
+            if candidates.is_empty() {
+                return Err(VisionError::Seed(format!(
+                    "no pixel in the region of interest {roi:?} has curvature below λ0 = {}",
+                    params.curvature_max
+                )));
+            }
+            candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            let mut tried = vec![false; w * h];
+            let mut reasons = Vec::new();
+            let mut attempts = 0;
+            for &(_, i) in &candidates {
+                if tried[i] {
+                    continue;
+                }
+                if attempts == params.max_seed_attempts {
+                    break;
+                }
+                attempts += 1;
+                let seed = (i % w, i / w);
+                let region = grow(cloud, normals, params, &[seed], Some(&tried));
+                match check_closed(&region, params) {
+                    Ok(()) => return Ok(region),
+                    Err(e) => {
+                        reasons.push(format!("seed {seed:?}: {e}"));
+                        for (t, m) in tried.iter_mut().zip(&region.mask) {
+                            *t |= *m;
+                        }
+                    }
+                }
+            }
+            Err(VisionError::RegionNotClosed(format!(
+                "no closed region from {attempts} automatic seed(s) in {roi:?} (give a seed or a \
+                 tighter region of interest); {}",
+                reasons.join("; ")
+            )))
+        }
+    }
+}
+
+fn check_closed(region: &Region, params: &RegionParams) -> Result<()> {
+    if region.touches_border() {
+        return Err(VisionError::RegionNotClosed(format!(
+            "the region of {} pixels reaches the image border",
+            region.pixel_count
+        )));
+    }
+    if region.pixel_count < params.min_region_pixels {
+        return Err(VisionError::RegionNotClosed(format!(
+            "the region has only {} pixels (< {})",
+            region.pixel_count, params.min_region_pixels
+        )));
+    }
+    Ok(())
+}

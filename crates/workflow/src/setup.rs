@@ -1,0 +1,423 @@
+//! Setup files: one TOML document describing a rig — robot, sensor, class grid, tap motion,
+//! camera and (for simulation) the object — read with serde and validated with errors that name
+//! the offending key.
+//!
+//! ```toml
+//! name = "TacTip on an IRB 120, exploration paper"
+//! seed = 1
+//!
+//! [robot]
+//! kind = "sim"                 # sim | rapid | egm
+//! address = "127.0.0.1:5000"   # rapid/egm only
+//! tool = [0, 0, 101, 1, 0, 0, 0]          # x, y, z mm, qw, qx, qy, qz
+//! work_object = [400, 0, 60, 0, 0, 1, 0]
+//! speed = { linear_mm_s = 20, angular_deg_s = 20 }
+//!
+//! [robot.safety]
+//! box_min_mm = [-60, -60, -10]
+//! box_max_mm = [60, 60, 30]
+//! max_step_mm = 10
+//! max_speed_mm_s = 50
+//! z_floor_mm = -6
+//! on_violation = "refuse"     # refuse | clamp
+//!
+//! [sensor]
+//! kind = "tactip-edge"         # tactip-edge | icub-edge | tactip-roller (simulated), tactip-camera, icub-can
+//! device = "/dev/video0"       # hardware only
+//!
+//! [grid]
+//! locations = { start_mm = -10, step_mm = 1, count = 20 }
+//! identities = { start_deg = 0, step_deg = 20, count = 18 }
+//! repeats = 5
+//!
+//! [tap]
+//! approach_height_mm = 5
+//! press_depth_mm = 3
+//! n_samples = 25
+//!
+//! [rig]                        # where the training edge is, in the work object
+//! edge_origin_mm = [0, 0]
+//! edge_normal_deg = 90
+//! ```
+
+use activetouch_devices::{Pose, Speed, TapMotion};
+use activetouch_perception::ClassGrid;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    #[error("{path}: {source}")]
+    Read {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: {message}")]
+    Parse { path: String, message: String },
+    #[error("{path}: `{key}` {message}")]
+    Invalid {
+        path: String,
+        key: String,
+        message: String,
+    },
+}
+
+/// A whole rig, as read from a setup file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Setup {
+    /// Free-form name written into run directories.
+    #[serde(default)]
+    pub name: String,
+    /// Seed for everything random (simulated noise, Monte Carlo).
+    #[serde(default)]
+    pub seed: u64,
+    pub robot: RobotSetup,
+    pub sensor: SensorSetup,
+    pub grid: GridSetup,
+    #[serde(default)]
+    pub tap: TapMotion,
+    #[serde(default)]
+    pub rig: RigSetup,
+    #[serde(default)]
+    pub camera: Option<CameraSetup>,
+    /// Object under the sensor for simulated robots: `disk:radius=20`, `ellipse:a=30,b=20`, a JSON
+    /// outline path, or `edge` (a straight edge, the training stimulus).
+    #[serde(default)]
+    pub object: Option<String>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RobotKind {
+    Sim,
+    Rapid,
+    Egm,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSetup {
+    pub kind: RobotKind,
+    /// `host:port` of the RAPID server or the EGM listening address.
+    #[serde(default)]
+    pub address: Option<String>,
+    /// Tool frame `x, y, z, qw, qx, qy, qz` (mm, scalar-first quaternion).
+    #[serde(default = "identity_wire")]
+    pub tool: [f64; 7],
+    /// Work object `x, y, z, qw, qx, qy, qz`.
+    #[serde(default = "identity_wire")]
+    pub work_object: [f64; 7],
+    #[serde(default = "default_speed")]
+    pub speed: Speed,
+    #[serde(default)]
+    pub safety: SafetySetup,
+}
+
+fn identity_wire() -> [f64; 7] {
+    [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
+}
+
+fn default_speed() -> Speed {
+    Speed {
+        linear_mm_s: 20.0,
+        angular_deg_s: 20.0,
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum OnViolation {
+    #[default]
+    Refuse,
+    Clamp,
+}
+
+/// The safety envelope every robot is wrapped in (work-object frame, mm).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SafetySetup {
+    pub box_min_mm: [f64; 3],
+    pub box_max_mm: [f64; 3],
+    pub max_step_mm: f64,
+    pub max_speed_mm_s: f64,
+    pub z_floor_mm: f64,
+    #[serde(default)]
+    pub on_violation: OnViolation,
+}
+
+impl Default for SafetySetup {
+    fn default() -> Self {
+        Self {
+            box_min_mm: [-150.0, -150.0, -10.0],
+            box_max_mm: [150.0, 150.0, 50.0],
+            max_step_mm: 10.0,
+            max_speed_mm_s: 50.0,
+            z_floor_mm: -10.0,
+            on_violation: OnViolation::Refuse,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SensorKind {
+    /// Simulated 127-pin TacTip (exploration paper).
+    TactipEdge,
+    /// Simulated 12-taxel iCub fingertip (angle/position paper).
+    IcubEdge,
+    /// Simulated 18-pin TacTip over a rolling cylinder (manipulation paper).
+    TactipRoller,
+    /// A real TacTip camera (needs the `opencv` feature, or a PNG frame directory as `device`).
+    TactipCamera,
+    /// A real iCub fingertip on SocketCAN (needs the `socketcan` feature).
+    IcubCan,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorSetup {
+    pub kind: SensorKind,
+    #[serde(default)]
+    pub device: Option<String>,
+    /// Pins (TacTip) or taxels (iCub) expected from the device.
+    #[serde(default)]
+    pub elements: Option<usize>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LocationAxis {
+    pub start_mm: f64,
+    pub step_mm: f64,
+    pub count: usize,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IdentityAxis {
+    pub start_deg: f64,
+    pub step_deg: f64,
+    pub count: usize,
+}
+
+impl Default for IdentityAxis {
+    fn default() -> Self {
+        Self {
+            start_deg: 0.0,
+            step_deg: 0.0,
+            count: 1,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GridSetup {
+    pub locations: LocationAxis,
+    #[serde(default)]
+    pub identities: IdentityAxis,
+    /// Taps per class (the angle/position paper: 5 taps at 0.2 mm steps per 1 mm class).
+    #[serde(default = "one")]
+    pub repeats: usize,
+    /// Spread the repeats of a class evenly over its width instead of tapping one point
+    /// (the angle/position paper's 0.2 mm sub-steps).
+    #[serde(default)]
+    pub substeps: bool,
+}
+
+fn one() -> usize {
+    1
+}
+
+/// Where the training stimulus is: a straight edge through `edge_origin_mm` whose outward normal
+/// points at `edge_normal_deg` in the work object. Location class r puts the sensor at
+/// `origin + r·normal`; identity class θ rotates the sensor about its axis by −θ, so the edge is
+/// seen at angle θ in the sensor frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigSetup {
+    pub edge_origin_mm: [f64; 2],
+    pub edge_normal_deg: f64,
+}
+
+impl Default for RigSetup {
+    fn default() -> Self {
+        Self {
+            edge_origin_mm: [0.0, 0.0],
+            edge_normal_deg: 0.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraSetup {
+    /// `kinect2` or explicit `{ width, height, fx, fy, cx, cy }`.
+    pub intrinsics: IntrinsicsSetup,
+    /// Camera pose in the work object: `x, y, z, qw, qx, qy, qz`.
+    pub extrinsics: [f64; 7],
+    /// Depth source: `sim`, a 16-bit PNG path, or `kinect2` (feature `kinect2`).
+    #[serde(default)]
+    pub source: Option<String>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum IntrinsicsSetup {
+    Named(String),
+    Explicit {
+        width: u32,
+        height: u32,
+        fx: f64,
+        fy: f64,
+        cx: f64,
+        cy: f64,
+    },
+}
+
+impl Setup {
+    /// Reads and validates a setup file.
+    pub fn load(path: &Path) -> Result<Self, SetupError> {
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| SetupError::Read {
+            path: shown.clone(),
+            source,
+        })?;
+        Self::parse(&text, &shown)
+    }
+
+    /// Parses and validates setup text; `origin` names the source in error messages.
+    pub fn parse(text: &str, origin: &str) -> Result<Self, SetupError> {
+        let setup: Setup = toml::from_str(text).map_err(|e| SetupError::Parse {
+            path: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        setup.validate(origin)?;
+        Ok(setup)
+    }
+
+    /// Checks every value that serde cannot: finite numbers, positive sizes, consistent boxes.
+    pub fn validate(&self, origin: &str) -> Result<(), SetupError> {
+        let invalid = |key: &str, message: String| SetupError::Invalid {
+            path: origin.to_string(),
+            key: key.to_string(),
+            message,
+        };
+        let r = &self.robot;
+        if matches!(r.kind, RobotKind::Rapid | RobotKind::Egm) && r.address.is_none() {
+            return Err(invalid(
+                "robot.address",
+                "is required for rapid and egm robots (e.g. \"192.168.125.1:5000\")".into(),
+            ));
+        }
+        if Pose::from_wire(r.tool).is_none() {
+            return Err(invalid("robot.tool", "must be 7 finite numbers with a non-zero quaternion".into()));
+        }
+        if Pose::from_wire(r.work_object).is_none() {
+            return Err(invalid(
+                "robot.work_object",
+                "must be 7 finite numbers with a non-zero quaternion".into(),
+            ));
+        }
+        if !(r.speed.linear_mm_s > 0.0 && r.speed.linear_mm_s.is_finite()) {
+            return Err(invalid("robot.speed.linear_mm_s", "must be positive".into()));
+        }
+        if !(r.speed.angular_deg_s > 0.0 && r.speed.angular_deg_s.is_finite()) {
+            return Err(invalid("robot.speed.angular_deg_s", "must be positive".into()));
+        }
+        let s = &r.safety;
+        for axis in 0..3 {
+            if !(s.box_min_mm[axis].is_finite()
+                && s.box_max_mm[axis].is_finite()
+                && s.box_min_mm[axis] < s.box_max_mm[axis])
+            {
+                return Err(invalid(
+                    "robot.safety.box_min_mm",
+                    format!("must be finite and below box_max_mm on axis {axis}"),
+                ));
+            }
+        }
+        if !(s.max_step_mm > 0.0 && s.max_step_mm.is_finite()) {
+            return Err(invalid("robot.safety.max_step_mm", "must be positive".into()));
+        }
+        if !(s.max_speed_mm_s > 0.0 && s.max_speed_mm_s.is_finite()) {
+            return Err(invalid("robot.safety.max_speed_mm_s", "must be positive".into()));
+        }
+        if !s.z_floor_mm.is_finite() {
+            return Err(invalid("robot.safety.z_floor_mm", "must be finite".into()));
+        }
+        if r.speed.linear_mm_s > s.max_speed_mm_s {
+            return Err(invalid(
+                "robot.speed.linear_mm_s",
+                format!("{} exceeds robot.safety.max_speed_mm_s = {}", r.speed.linear_mm_s, s.max_speed_mm_s),
+            ));
+        }
+        if matches!(self.sensor.kind, SensorKind::TactipCamera | SensorKind::IcubCan)
+            && self.sensor.device.is_none()
+        {
+            return Err(invalid("sensor.device", "is required for hardware sensors".into()));
+        }
+        let g = &self.grid;
+        if g.locations.count == 0 {
+            return Err(invalid("grid.locations.count", "must be at least 1".into()));
+        }
+        if !(g.locations.step_mm.is_finite() && g.locations.start_mm.is_finite())
+            || (g.locations.count > 1 && g.locations.step_mm <= 0.0)
+        {
+            return Err(invalid("grid.locations.step_mm", "must be finite and positive".into()));
+        }
+        if g.identities.count == 0 {
+            return Err(invalid("grid.identities.count", "must be at least 1".into()));
+        }
+        if !(g.identities.step_deg.is_finite() && g.identities.start_deg.is_finite())
+            || (g.identities.count > 1 && g.identities.step_deg <= 0.0)
+        {
+            return Err(invalid("grid.identities.step_deg", "must be finite and positive".into()));
+        }
+        if g.repeats == 0 {
+            return Err(invalid("grid.repeats", "must be at least 1".into()));
+        }
+        self.tap
+            .validate()
+            .map_err(|e| invalid("tap", e.to_string()))?;
+        if !(self.rig.edge_origin_mm.iter().all(|v| v.is_finite()) && self.rig.edge_normal_deg.is_finite()) {
+            return Err(invalid("rig", "edge_origin_mm and edge_normal_deg must be finite".into()));
+        }
+        if let Some(camera) = &self.camera {
+            if let IntrinsicsSetup::Named(name) = &camera.intrinsics {
+                if name != "kinect2" {
+                    return Err(invalid(
+                        "camera.intrinsics",
+                        format!("unknown preset `{name}` (known: kinect2, or give width/height/fx/fy/cx/cy)"),
+                    ));
+                }
+            }
+            if Pose::from_wire(camera.extrinsics).is_none() {
+                return Err(invalid(
+                    "camera.extrinsics",
+                    "must be 7 finite numbers with a non-zero quaternion".into(),
+                ));
+            }
+        }
+        self.class_grid().map_err(|e| invalid("grid", e.to_string()))?;
+        Ok(())
+    }
+
+    /// The perceptual class grid the setup describes.
+    pub fn class_grid(&self) -> Result<ClassGrid, activetouch_perception::PerceptionError> {
+        let l = self.grid.locations;
+        let i = self.grid.identities;
+        ClassGrid::new(
+            (0..l.count).map(|k| l.start_mm + k as f64 * l.step_mm).collect(),
+            (0..i.count).map(|k| i.start_deg + k as f64 * i.step_deg).collect(),
+        )
+    }
+
+    /// A stable fingerprint of everything that determines the collected data.
+    pub fn fingerprint(&self) -> String {
+        let json = serde_json::to_vec(self).expect("setup serialises");
+        format!("{:08x}-{}", crate::journal::crc32(&json), json.len())
+    }
+}
