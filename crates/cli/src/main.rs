@@ -22,12 +22,20 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     // -- perception: train, likelihood, validate
-    #[command(hide = true)]
-    Placeholder,
+    /// Train a histogram likelihood model from a dataset (.npz).
+    Train(commands::perception::TrainArgs),
+    /// Evaluate a model on a dataset: log-likelihoods of every tap (.npz).
+    Likelihood(commands::perception::LikelihoodArgs),
+    /// Offline Monte Carlo validation, passive or active (JSON).
+    Validate(commands::perception::ValidateArgs),
     // -- simulation: simulate
     // -- control and experiments: follow, manipulate, reproduce
     // -- vision: vision
+    /// Depth-camera vision: contour from a depth frame, simulated Kinect frames, normals.
+    Vision(commands::vision::VisionArgs),
     // -- abb: abb
+    /// ABB robot tools: `abb serve` runs a virtual ABB controller (RAPID server + EGM).
+    Abb(commands::abb::AbbArgs),
     // -- sensors: pins, icub
     // -- workflow: collect
 }
@@ -37,11 +45,15 @@ fn main() -> std::process::ExitCode {
     init_logging(&cli.log);
     let result: anyhow::Result<()> = match cli.command {
         // -- perception
-        Command::Placeholder => Ok(()),
+        Command::Train(args) => commands::perception::train(&args),
+        Command::Likelihood(args) => commands::perception::likelihood(&args),
+        Command::Validate(args) => commands::perception::validate(&args),
         // -- simulation
         // -- control and experiments
         // -- vision
+        Command::Vision(args) => commands::vision::run(&args),
         // -- abb
+        Command::Abb(args) => commands::abb::run(args),
         // -- sensors
         // -- workflow
     };

@@ -123,7 +123,7 @@ pub struct FollowHooks<'a> {
     pub truth: Option<&'a dyn Fn([f64; 2]) -> Option<TrueEdge>>,
     /// Prior for a new decision episode at a sensor position, given the last decided angle;
     /// `None` (or a `None` answer) means uniform. Class order, any positive weights.
-    pub prior: Option<&'a mut PriorFn<'a>>,
+    pub prior: Option<Box<PriorFn<'a>>>,
 }
 
 /// A decision recorded in the run.

@@ -4,8 +4,8 @@
 //! - Policies ([`policy`]): [`Fixation`] (angle/position paper eqs. 8–9), [`EdgeServo`]
 //!   (exploration paper §III-B.2, eqs. 4–6), [`Trajectory`] (manipulation paper eq. 9, ±10 mm).
 //! - Perception interface ([`perceiver`]): the loop needs a [`Perceiver`] — a belief over the
-//!   class grid that taps update and moves shift; the histogram model and belief of
-//!   `activetouch-perception` implement it (adapter in `activetouch-experiments`).
+//!   class grid that taps update and moves shift; [`BayesPerceiver`] is the
+//!   histogram model and belief of `activetouch-perception` behind it.
 //! - Loops: [`follow_edge`] (contour following / edge servoing, until the contour closes, the
 //!   edge is lost, or the budget ends) and [`manipulate`] (trajectory following with a power-law
 //!   prior α), both logging every tap as serde-serialisable records.
@@ -15,6 +15,7 @@
 //! The environment is a [`activetouch_devices::Tapper`] over any `Robot` + `TactileSensor`:
 //! the simulated worlds of `activetouch-sim`, replayed datasets, or ABB hardware.
 
+mod bayes;
 mod error;
 pub mod follow;
 pub mod geometry;
@@ -22,6 +23,7 @@ pub mod manipulate;
 pub mod perceiver;
 pub mod policy;
 
+pub use bayes::BayesPerceiver;
 pub use error::ControlError;
 pub use follow::{
     follow_edge, DecisionRecord, FollowConfig, FollowHooks, FollowRun, FollowStep, FollowSummary,

@@ -29,6 +29,9 @@ pub struct ManipulateConfig {
     pub origin_mm: [f64; 2],
     /// Location (mm) the sensor starts at (it is placed there before the first tap).
     pub start_location_mm: f64,
+    /// Stay pressed on the object and move laterally between taps (the manipulation paper's
+    /// rolling: lifting would not roll the cylinder); `false` lifts and taps like edge following.
+    pub keep_contact: bool,
 }
 
 impl ManipulateConfig {
@@ -142,6 +145,40 @@ impl ManipulateRun {
     }
 }
 
+/// Moves to `(x, y)` at the pressed height (descending from above on the first call) and
+/// records one tap there without lifting.
+fn pressed_tap<R: Robot, S: TactileSensor>(
+    tapper: &mut Tapper<R, S>,
+    x: f64,
+    y: f64,
+    first: bool,
+) -> Result<activetouch_perception::Tap, ControlError> {
+    let current = tapper.robot.pose()?;
+    let m = tapper.motion;
+    let at = |z: f64| activetouch_devices::Pose {
+        position_mm: nalgebra::Vector3::new(x, y, z),
+        orientation: current.orientation,
+    };
+    if first {
+        let lifted = activetouch_devices::Pose {
+            position_mm: nalgebra::Vector3::new(
+                current.position_mm.x,
+                current.position_mm.y,
+                current.position_mm.z.max(m.approach_height_mm),
+            ),
+            orientation: current.orientation,
+        };
+        tapper.robot.move_linear(&lifted)?;
+        tapper.robot.move_linear(&at(m.approach_height_mm))?;
+    }
+    tapper.robot.move_linear(&at(-m.press_depth_mm))?;
+    let pose = tapper.robot.pose()?;
+    Ok(tapper.sensor.record_tap(&activetouch_devices::TapContext {
+        pose,
+        n_samples: m.n_samples,
+    })?)
+}
+
 /// Runs trajectory following for the configured duration.
 pub fn manipulate<R, S, P>(
     tapper: &mut Tapper<R, S>,
@@ -173,7 +210,12 @@ where
         if k > 0 && config.alpha < 1.0 {
             perceiver.temper(config.alpha);
         }
-        let tap = tapper.tap_at(config.origin_mm[0] + x, config.origin_mm[1])?;
+        let (px, py) = (config.origin_mm[0] + x, config.origin_mm[1]);
+        let tap = if config.keep_contact {
+            pressed_tap(tapper, px, py, k == 0)?
+        } else {
+            tapper.tap_at(px, py)?
+        };
         perceiver.observe(&tap)?;
         let x_est = locations[estimate(perceiver).location];
         let true_mm = hooks.truth.as_mut().and_then(|f| f(tapper));

@@ -328,7 +328,7 @@ fn visual_prior_hook_is_used_for_each_decision_episode() {
         [20.0, 0.0],
         FollowHooks {
             truth: Some(&truth),
-            prior: Some(&mut prior),
+            prior: Some(Box::new(&mut prior)),
         },
     )
     .unwrap();
@@ -386,6 +386,7 @@ fn manipulation(alpha: f64, disturb: bool) -> ManipulateRun {
         dt_s: 1.0,
         origin_mm: [0.0, 0.0],
         start_location_mm: 40.0,
+        keep_contact: disturb,
     };
     manipulate(
         &mut t,

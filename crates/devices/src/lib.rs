@@ -14,6 +14,7 @@ mod camera;
 mod error;
 mod pose;
 mod robot;
+mod safety;
 mod tactile;
 mod tapper;
 
@@ -21,5 +22,6 @@ pub use camera::{CameraIntrinsics, DepthCamera, DepthFrame};
 pub use error::DeviceError;
 pub use pose::Pose;
 pub use robot::{Robot, Speed};
+pub use safety::{SafeRobot, SafetyEnvelope, ViolationPolicy};
 pub use tactile::{TactileSensor, TapContext};
 pub use tapper::{TapMotion, Tapper};

@@ -1,6 +1,7 @@
 //! Hardware drivers of activetouch (see the crate README).
 
 mod error;
+pub mod icub;
 pub mod npz;
 pub mod tactip;
 

@@ -173,7 +173,7 @@ mod tests {
         w.write(&path).unwrap();
         let mut archive = zip::ZipArchive::new(std::fs::File::open(&path).unwrap()).unwrap();
         let names: Vec<String> = (0..archive.len())
-            .map(|i| archive.by_index(i).unwrap().name().to_string())
+            .map(|i| archive.by_index(i).unwrap().name().unwrap().to_string())
             .collect();
         assert!(names.contains(&"x.npy".to_string()));
         assert!(names.contains(&"metadata.npy".to_string()));

@@ -21,6 +21,7 @@ pub mod dataset;
 pub mod examples;
 pub mod geometry;
 pub mod icub;
+pub mod kinect;
 pub mod membrane;
 pub mod rng;
 pub mod roller;

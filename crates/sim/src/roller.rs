@@ -79,9 +79,9 @@ pub struct RollerNoise {
 impl RollerNoise {
     pub fn calibrated() -> Self {
         Self {
-            tracking_sd_mm: 0.04,
+            tracking_sd_mm: 0.03,
             depth_sd_mm: 0.05,
-            offset_sd_mm: 0.08,
+            offset_sd_mm: 0.05,
             drift_sd_mm: 0.01,
         }
     }

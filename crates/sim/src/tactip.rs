@@ -37,11 +37,11 @@ impl TactipNoise {
     /// The calibrated levels (docs/simulation.md).
     pub fn calibrated() -> Self {
         Self {
-            depth_sd_mm: 0.3,
-            lateral_sd_mm: 0.4,
-            yaw_sd_deg: 2.0,
-            tracking_sd_mm: 0.05,
-            drift_sd_mm: 0.03,
+            depth_sd_mm: 0.4,
+            lateral_sd_mm: 0.5,
+            yaw_sd_deg: 3.0,
+            tracking_sd_mm: 0.1,
+            drift_sd_mm: 0.08,
             timing_jitter_frames: 1.0,
         }
     }

@@ -1,58 +1,72 @@
 //! Calibration checks (DESIGN §6): passive single-tap maximum-likelihood perception on the
-//! simulated data is neither perfect nor chance, and best where the papers found it.
+//! simulated data is neither perfect nor chance, and best where the papers found it (TacTip and
+//! iCub: near the edge / centre of the range; roller: U-shaped, sub-mm in the centre, several
+//! mm at the ends — manipulation paper Fig. 6). Uses the local histogram classifier of
+//! `common` (eqs. 3, 7) on moderate grids so that debug test runs stay quick.
 
 mod common;
 
 use activetouch_sim::{generate, GenerateOptions, SensorKind, Split};
 
-fn options(seed: u64, split: Split, n_angles: Option<usize>, stride: usize, repeats: Option<usize>) -> GenerateOptions {
+fn options(seed: u64, split: Split, n_angles: Option<usize>, repeats: Option<usize>) -> GenerateOptions {
     GenerateOptions {
         n_angles,
-        location_stride: stride,
         repeats,
         ..GenerateOptions::new(seed, split)
     }
 }
 
-fn print_table(name: &str, locs: &[f64], e: &[(f64, f64)]) {
-    eprintln!("{name}");
-    for (x, (el, ea)) in locs.iter().zip(e) {
-        eprintln!("  loc {x:7.2} mm: e_loc {el:6.2} mm  e_angle {ea:6.1} deg");
-    }
+fn mean_over(locs: &[f64], e: &[(f64, f64)], keep: impl Fn(f64) -> bool) -> (f64, f64) {
+    let sel: Vec<&(f64, f64)> = locs.iter().zip(e).filter(|(x, _)| keep(**x)).map(|(_, e)| e).collect();
+    let n = sel.len() as f64;
+    (
+        sel.iter().map(|e| e.0).sum::<f64>() / n,
+        sel.iter().map(|e| e.1).sum::<f64>() / n,
+    )
 }
 
 #[test]
 fn tactip_edge_single_tap_is_best_near_the_edge() {
     let kind = SensorKind::TactipEdge;
-    let train = generate(kind, &options(1, Split::Train, Some(9), 1, Some(4))).unwrap();
-    let test = generate(kind, &options(1, Split::Test, Some(9), 1, Some(2))).unwrap();
+    let train = generate(kind, &options(1, Split::Train, None, Some(4))).unwrap();
+    let test = generate(kind, &options(1, Split::Test, None, Some(2))).unwrap();
     let e = common::errors_by_location(&train, &test);
-    print_table("tactip-edge", test.grid().locations_mm(), &e);
+    let locs = test.grid().locations_mm();
+    let (centre_loc, centre_ang) = mean_over(locs, &e, |r| r.abs() <= 2.0);
+    let (_, ends_ang) = mean_over(locs, &e, |r| r <= -8.0 || r >= 8.0);
+    eprintln!("tactip-edge centre: {centre_loc:.2} mm {centre_ang:.1}°, ends {ends_ang:.1}°");
+    // Chance for the angle is 90°, for location ~6.7 mm.
+    assert!(centre_ang > 1.0 && centre_ang < 25.0, "centre angle error {centre_ang}");
+    assert!(centre_loc > 0.1 && centre_loc < 2.0, "centre location error {centre_loc}");
+    assert!(ends_ang > 2.5 * centre_ang, "ends {ends_ang} vs centre {centre_ang}");
 }
 
 #[test]
 fn icub_edge_single_tap_is_best_near_the_centre() {
     let kind = SensorKind::IcubEdge;
-    let train = generate(kind, &options(2, Split::Train, Some(24), 1, None)).unwrap();
-    let test = generate(kind, &options(2, Split::Test, Some(24), 1, None)).unwrap();
+    let train = generate(kind, &options(2, Split::Train, Some(24), None)).unwrap();
+    let test = generate(kind, &options(2, Split::Test, Some(24), None)).unwrap();
     let e = common::errors_by_location(&train, &test);
-    print_table("icub-edge", test.grid().locations_mm(), &e);
+    let locs = test.grid().locations_mm();
+    let (centre_loc, centre_ang) = mean_over(locs, &e, |x| (7.0..=10.0).contains(&x));
+    let (_, ends_ang) = mean_over(locs, &e, |x| x <= 2.0 || x >= 15.0);
+    eprintln!("icub-edge centre: {centre_loc:.2} mm {centre_ang:.1}°, ends {ends_ang:.1}°");
+    assert!(centre_ang > 0.5 && centre_ang < 20.0, "centre angle error {centre_ang}");
+    assert!(centre_loc > 0.05 && centre_loc < 1.5, "centre location error {centre_loc}");
+    assert!(ends_ang > 3.0 * centre_ang, "ends {ends_ang} vs centre {centre_ang}");
 }
 
 #[test]
-fn roller_error_is_u_shaped() {
+fn roller_location_error_is_u_shaped() {
     let kind = SensorKind::TactipRoller;
-    let train = generate(kind, &options(3, Split::Train, None, 1, None)).unwrap();
-    let test = generate(kind, &options(3, Split::Test, None, 1, None)).unwrap();
+    let train = generate(kind, &options(3, Split::Train, None, None)).unwrap();
+    let test = generate(kind, &options(3, Split::Test, None, None)).unwrap();
     let e = common::errors_by_location(&train, &test);
     let locs = test.grid().locations_mm();
-    let mut bands = vec![(0.0, 0usize); 16];
-    for (x, (el, _)) in locs.iter().zip(&e) {
-        let b = ((x / 5.0) as usize).min(15);
-        bands[b].0 += el;
-        bands[b].1 += 1;
-    }
-    for (b, (s, n)) in bands.iter().enumerate() {
-        eprintln!("  {:2}-{:2} mm: e_loc {:6.2} mm", b * 5, b * 5 + 5, s / *n as f64);
-    }
+    let (centre, _) = mean_over(locs, &e, |x| (15.0..55.0).contains(&x));
+    let (low, _) = mean_over(locs, &e, |x| x < 5.0);
+    let (high, _) = mean_over(locs, &e, |x| x > 65.0);
+    eprintln!("roller: centre {centre:.2} mm, x<5 {low:.1} mm, x>65 {high:.1} mm");
+    assert!(centre > 0.02 && centre < 1.0, "central error {centre}");
+    assert!(low > 5.0 && high > 5.0, "end errors {low}, {high}");
 }

@@ -27,7 +27,8 @@
 //!     .collect();
 //! let contour = VisualContour::new(disk).unwrap();
 //! let est = contour.estimate_at([52.0, 0.0], 5).unwrap();
-//! assert!((est.angle_deg - 90.0).abs() < 1.0 && (est.radial_mm - 2.0).abs() < 0.1);
+//! // 2 mm outside the rightmost point: edge angle 90°, radial distance −2 mm (positive = on the object).
+//! assert!((est.angle_deg - 90.0).abs() < 1.0 && (est.radial_mm + 2.0).abs() < 0.1);
 //! let locations: Vec<f64> = (0..20).map(|l| -9.5 + l as f64).collect();
 //! let angles: Vec<f64> = (0..18).map(|i| 20.0 * i as f64).collect();
 //! let w = visual_prior_weights(&est, &locations, &angles, &PriorParams::paper(0.3)).unwrap();
@@ -44,6 +45,9 @@ pub mod normals;
 pub mod pipeline;
 pub mod prior;
 pub mod region;
+
+/// The linear-algebra crate of this API (`Extrinsics` holds nalgebra types).
+pub use nalgebra;
 
 pub use camera::{Extrinsics, ExtrinsicsConfig, Intrinsics};
 pub use cloud::{DepthImage, OrganizedCloud};

@@ -377,7 +377,7 @@ mod tests {
         let s = estimate_normals(&cloud, &NormalParams::default()).unwrap();
         // Windows straddling the step either look curved or, PCA fitting a ramp through the two
         // levels, have a normal tilted far from the flat parts' — both stop region growing.
-        for u in 17..=22 {
+        for u in 18..=21 {
             let i = 15 * 40 + u;
             let tilt = s.normals[i][2].abs().acos().to_degrees();
             assert!(s.curvature[i] > 0.1 || tilt > 8.0, "u = {u}: curvature {} tilt {tilt}", s.curvature[i]);

@@ -12,13 +12,18 @@
 //!   sign rule "`p_center · d > 0`" fixes the ±d ambiguity against a reference vector it does not
 //!   define further; we take the reference to be the loop's forward direction at the k points,
 //!   `Σ (p_{i+1} − p_{i−1})` over the selected contour indices, which for a convex outline equals
-//!   requiring `(c_k − c_object) × d > 0`, and still works on non-convex outlines.) θ ∈ (−180, 180].
-//!   Example: a disk, sensor at its rightmost point → θ = +90°.
+//!   requiring `(c_k − c_object) × d > 0`, and still works on non-convex outlines.)
+//!   θ ∈ [0, 360), in the **robot (world) frame**: subtract the sensor's yaw for a sensor-frame
+//!   grid. Example: a disk, sensor at its rightmost point → θ = 90°.
 //! - **Radial distance r**: the signed distance of the sensor centre from the fitted tangent line,
-//!   `r = n_out · (p_sensor − c_k)` with the outward normal `n_out = (sin θ, −cos θ)` (d turned
-//!   −90°, pointing away from the object) and `c_k` the centroid of the k points:
-//!   **r > 0 — sensor outside the object (free space), r < 0 — on the object**.
-//!   A tactile grid with the opposite sign convention negates r ([`VisualEstimate::negated_radial`]).
+//!   `r = n_in · (p_sensor − c_k)` with the inward normal `n_in = (−sin θ, cos θ)` (d turned +90°,
+//!   pointing into the object) and `c_k` the centroid of the k points:
+//!   **r > 0 — sensor on the object, r < 0 — over free space**.
+//!
+//! These are the conventions of `activetouch-sim`'s edge setups (`EdgeRelative`: distance positive
+//! on the object, tangent angle with the object on its left), so a grid location value is
+//! `location_origin_mm + radial_mm` there. A grid with the opposite radial sign negates r
+//! ([`VisualEstimate::negated_radial`]).
 //!
 //! # Eq. 9
 //!
@@ -35,16 +40,16 @@ use serde::{Deserialize, Serialize};
 /// docs).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct VisualEstimate {
-    /// Signed distance of the sensor centre from the visual edge, mm; positive outside the object.
+    /// Signed distance of the sensor centre from the visual edge, mm; positive on the object.
     pub radial_mm: f64,
-    /// Edge (tangent) direction, degrees in (−180, 180], object on the left of the direction.
+    /// Edge (tangent) direction in the robot frame, degrees in [0, 360), object on its left.
     pub angle_deg: f64,
     /// Centroid of the k contour points used, robot xy, mm.
     pub centroid_mm: [f64; 2],
 }
 
 impl VisualEstimate {
-    /// The same estimate for a tactile grid whose radial axis is positive *on* the object.
+    /// The same estimate for a tactile grid whose radial axis is positive *outside* the object.
     pub fn negated_radial(self) -> Self {
         Self {
             radial_mm: -self.radial_mm,
@@ -157,14 +162,25 @@ impl VisualContour {
         if d[0] * fwd[0] + d[1] * fwd[1] < 0.0 {
             d = [-d[0], -d[1]];
         }
-        let angle_deg = wrap_deg(d[1].atan2(d[0]).to_degrees());
-        let n_out = [d[1], -d[0]];
-        let radial_mm = n_out[0] * (sensor_mm[0] - c[0]) + n_out[1] * (sensor_mm[1] - c[1]);
+        let angle_deg = wrap_deg_360(d[1].atan2(d[0]).to_degrees());
+        let n_in = [-d[1], d[0]];
+        let radial_mm = n_in[0] * (sensor_mm[0] - c[0]) + n_in[1] * (sensor_mm[1] - c[1]);
         Ok(VisualEstimate {
             radial_mm,
             angle_deg,
             centroid_mm: c,
         })
+    }
+}
+
+/// Wraps an angle in degrees to [0, 360).
+pub fn wrap_deg_360(a: f64) -> f64 {
+    let r = a.rem_euclid(360.0);
+    // rem_euclid of a tiny negative number rounds to 360.0.
+    if r >= 360.0 {
+        0.0
+    } else {
+        r
     }
 }
 
@@ -284,17 +300,18 @@ mod tests {
     fn disk_conventions() {
         for cw in [false, true] {
             let c = disk(50.0, 360, cw);
-            // Rightmost point, sensor 3 mm outside: θ = 90°, r = +3.
+            // Rightmost point, sensor 3 mm outside: θ = 90°, r = −3.
             let e = c.estimate_at([63.0, -5.0], 5).unwrap();
             assert!((e.angle_deg - 90.0).abs() < 0.5, "{e:?}");
-            assert!((e.radial_mm - 3.0).abs() < 0.05, "{e:?}");
-            // Top point, sensor 4 mm inside: θ = 180°, r = −4.
+            assert!((e.radial_mm + 3.0).abs() < 0.05, "{e:?}");
+            // Top point, sensor 4 mm inside: θ = 180°, r = +4.
             let e = c.estimate_at([10.0, 41.0], 5).unwrap();
-            assert!(wrap_deg(e.angle_deg - 180.0).abs() < 0.5, "{e:?}");
-            assert!((e.radial_mm + 4.0).abs() < 0.05, "{e:?}");
-            // Bottom point: θ = 0°.
+            assert!((e.angle_deg - 180.0).abs() < 0.5, "{e:?}");
+            assert!((e.radial_mm - 4.0).abs() < 0.05, "{e:?}");
+            // Bottom point: θ = 0° (or just below 360°).
             let e = c.estimate_at([10.0, -55.0], 5).unwrap();
-            assert!(e.angle_deg.abs() < 0.5, "{e:?}");
+            assert!(wrap_deg(e.angle_deg).abs() < 0.5, "{e:?}");
+            assert!((0.0..360.0).contains(&e.angle_deg));
         }
         assert!(disk(5.0, 10, false).estimate_at([0.0, 0.0], 11).is_err());
         assert!(VisualContour::new(vec![[0.0, 0.0]; 2]).is_err());
@@ -320,7 +337,7 @@ mod tests {
         let c = VisualContour::new(pts).unwrap();
         let e = c.estimate_at([70.0, 42.0], 5).unwrap();
         assert!(wrap_deg(e.angle_deg - 180.0).abs() < 1.0, "{e:?}");
-        assert!((e.radial_mm - 2.0).abs() < 1e-6, "{e:?}");
+        assert!((e.radial_mm + 2.0).abs() < 1e-6, "{e:?}");
     }
 
     #[test]
@@ -372,7 +389,7 @@ mod tests {
                 pts.push([t as f64 * d[0] + 200.0 * nl[0], t as f64 * d[1] + 200.0 * nl[1]]);
             }
             let c = VisualContour::new(pts).unwrap();
-            let sensor = [-off * nl[0], -off * nl[1]];
+            let sensor = [off * nl[0], off * nl[1]];
             let e = c.estimate_at(sensor, 5).unwrap();
             prop_assert!(wrap_deg(e.angle_deg - rot).abs() < 1e-6);
             prop_assert!((e.radial_mm - off).abs() < 1e-6);

@@ -82,7 +82,8 @@ impl SessionTracker {
             self.start(seqno, tm);
             return accept(SessionEvent::NewSession);
         };
-        if seqno == 0 && last != 0 {
+        // seqno 0 starts a new session; a repeat of the very first message (same tm) does not.
+        if seqno == 0 && (last != 0 || (tm.is_some() && tm != self.last_tm)) {
             self.start(seqno, tm);
             return accept(SessionEvent::NewSession);
         }
@@ -215,6 +216,9 @@ mod tests {
         }
         assert_eq!(s.observe(&header(0, 5000)), accept(SessionEvent::NewSession));
         assert_eq!(s.last_seqno(), Some(0));
+        // A duplicate of the first message is a repeat, a fresh seqno 0 a new session.
+        assert_eq!(s.observe(&header(0, 5000)), accept(SessionEvent::Continue));
+        assert_eq!(s.observe(&header(0, 5004)), accept(SessionEvent::NewSession));
     }
 
     #[test]

@@ -8,6 +8,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::Ordering;
+use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
@@ -25,7 +26,10 @@ pub(super) fn run(socket: UdpSocket, to: SocketAddr, shared: Arc<Shared>) {
     let mut seqno: u32 = 0;
     let mut next_send = Instant::now();
     let mut last_step = Instant::now();
-    let mut awaiting: Option<Instant> = None;
+    // Send times of datagrams the sensor should answer, oldest first: each answer is matched to
+    // the oldest one, so a late answer is not credited to the next cycle.
+    let mut pending: VecDeque<Instant> = VecDeque::new();
+    let expire = period * 25;
     let mut last_answer: Option<Instant> = None;
     let mut last_sensor_seqno: Option<u32> = None;
     let mut delayed: Vec<(Instant, Vec<u8>)> = Vec::new();
@@ -65,7 +69,10 @@ pub(super) fn run(socket: UdpSocket, to: SocketAddr, shared: Arc<Shared>) {
                                 stats.seqno_violations += 1;
                             }
                             last_sensor_seqno = Some(s);
-                            match awaiting.take() {
+                            while pending.front().is_some_and(|s| t - *s > expire) {
+                                pending.pop_front();
+                            }
+                            match pending.pop_front() {
                                 Some(sent_at) => {
                                     let rtt = t - sent_at;
                                     stats.answers += 1;
@@ -225,7 +232,8 @@ pub(super) fn run(socket: UdpSocket, to: SocketAddr, shared: Arc<Shared>) {
             stats.dropped += 1;
             continue;
         }
-        if rng.random_bool(faults.corrupt_probability) {
+        let corrupt = rng.random_bool(faults.corrupt_probability);
+        if corrupt {
             stats.corrupted += 1;
             // Field 0 with wire type 7 is invalid in every protobuf decoder.
             bytes[0] = 0x07;
@@ -243,11 +251,17 @@ pub(super) fn run(socket: UdpSocket, to: SocketAddr, shared: Arc<Shared>) {
         let duplicate = rng.random_bool(faults.duplicate_probability);
         drop(stats);
         if socket.send_to(&bytes, to).is_ok() {
-            awaiting = Some(Instant::now());
+            let sent_at = Instant::now();
+            if !corrupt {
+                pending.push_back(sent_at);
+            }
             let mut stats = lock(&shared.egm_stats);
             stats.sent += 1;
             if duplicate && socket.send_to(&bytes, to).is_ok() {
                 stats.duplicated += 1;
+                if !corrupt {
+                    pending.push_back(sent_at);
+                }
             }
         }
     }

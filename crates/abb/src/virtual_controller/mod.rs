@@ -171,9 +171,9 @@ pub struct EgmServerStats {
     pub duplicated: u64,
     pub corrupted: u64,
     pub delayed: u64,
-    /// First answer after each sent `EgmRobot`.
+    /// Answers matched to a sent `EgmRobot` (the oldest unanswered one).
     pub answers: u64,
-    /// Further answers in the same cycle.
+    /// Answers with no unanswered `EgmRobot` left to match.
     pub extra_answers: u64,
     /// Datagrams that did not decode as `EgmSensor`.
     pub bad_answers: u64,
@@ -181,7 +181,7 @@ pub struct EgmServerStats {
     pub wrong_mtype: u64,
     /// Answers whose seqno did not increase (a restart at 0 is allowed).
     pub seqno_violations: u64,
-    /// Answers that arrived within one cycle of their `EgmRobot`.
+    /// Matched answers that arrived within one cycle of their `EgmRobot`.
     pub answered_within_cycle: u64,
     #[serde(skip)]
     pub round_trip: LatencyHistogram,

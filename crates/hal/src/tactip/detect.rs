@@ -541,9 +541,53 @@ impl PinDetector {
             {
                 continue;
             }
+            let (mut cx, mut cy) = ((b.swx / b.sw) as f32, (b.swy / b.sw) as f32);
+            // Refine: the weights above use each pixel's own local mean, which tilts across a
+            // pin next to brighter or darker surroundings. Re-centre with one constant level per
+            // pin (its local mean at the centre) in a disc around the estimate, which is
+            // symmetric about the true centre.
+            let radius = (b.area as f32 / std::f32::consts::PI).sqrt() + 1.5;
+            let level = {
+                let (x, y) = (cx.round() as usize, cy.round() as usize);
+                let wy0 = y.saturating_sub(half).max(iy0);
+                let wy1 = (y + half).min(iy1);
+                let wx0 = x.saturating_sub(half).max(ix0) - ix0;
+                let wx1 = (x + half).min(ix1) - ix0 + 1;
+                let top = (wy0 - iy0) * iw;
+                let bot = (wy1 - iy0 + 1) * iw;
+                let sum = integral[bot + wx1] + integral[top + wx0]
+                    - integral[bot + wx0]
+                    - integral[top + wx1];
+                sum as f32 / ((wy1 - wy0 + 1) * (wx1 - wx0)) as f32
+            };
+            for _ in 0..2 {
+                let (mut sw, mut swx, mut swy) = (0f32, 0f32, 0f32);
+                let x0 = (cx - radius).ceil().max(0.0) as usize;
+                let x1 = ((cx + radius).floor().max(0.0) as usize).min(w - 1);
+                let y0 = (cy - radius).ceil().max(0.0) as usize;
+                let y1 = ((cy + radius).floor().max(0.0) as usize).min(h - 1);
+                for y in y0..=y1 {
+                    let dy = y as f32 - cy;
+                    let row = &px[y * w..(y + 1) * w];
+                    for (x, &g) in row.iter().enumerate().take(x1 + 1).skip(x0) {
+                        let dx = x as f32 - cx;
+                        let wgt = g as f32 - level;
+                        if wgt > 0.0 && dx * dx + dy * dy <= radius * radius {
+                            sw += wgt;
+                            swx += wgt * dx;
+                            swy += wgt * dy;
+                        }
+                    }
+                }
+                if sw <= 0.0 {
+                    break;
+                }
+                cx += swx / sw;
+                cy += swy / sw;
+            }
             out.push(Pin {
-                x: (b.swx / b.sw) as f32,
-                y: (b.swy / b.sw) as f32,
+                x: cx,
+                y: cy,
                 area_px: b.area,
                 contrast: b.max_w,
             });

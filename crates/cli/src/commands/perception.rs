@@ -1,0 +1,215 @@
+//! `activetouch train | likelihood | validate`: the perception core from the command line.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, ValueEnum};
+
+use activetouch_perception::npy::{write_npz, NpyArray, NpyData};
+use activetouch_perception::validation::{
+    run_validation, LikelihoodTable, ValidationConfig, ValidationMode, DEFAULT_MAX_TAPS,
+};
+use activetouch_perception::{
+    Dataset, HistogramConfig, HistogramModel, DEFAULT_EPSILON, DEFAULT_N_BINS,
+};
+
+/// Train a histogram likelihood model (manipulation paper eq. 3) from a dataset.
+#[derive(Args, Debug)]
+pub struct TrainArgs {
+    /// Training dataset (.npz: taps, location_index, identity_index, locations_mm, identities_deg).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Number of equal bins per data dimension.
+    #[arg(long, default_value_t = DEFAULT_N_BINS)]
+    pub bins: usize,
+    /// Regularising count ε added to every bin (eq. 3).
+    #[arg(long, default_value_t = DEFAULT_EPSILON)]
+    pub epsilon: f64,
+    /// Where to write the model (bincode with a magic + format-version header).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Evaluate a model on every tap of a dataset; writes loglik f64 [n_taps, n_locations, n_identities].
+#[derive(Args, Debug)]
+pub struct LikelihoodArgs {
+    #[arg(long)]
+    pub model: PathBuf,
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Output .npz: loglik, location_index, identity_index, locations_mm, identities_deg.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+pub enum Mode {
+    /// Sensor fixed during each perception.
+    Passive,
+    /// After each tap move by target − x_MAP (fixation), shifting the belief.
+    Active,
+}
+
+/// Offline Monte Carlo validation (angle/position paper §III-B/C) writing JSON results.
+#[derive(Args, Debug)]
+pub struct ValidateArgs {
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Test dataset (every class needs at least one tap).
+    #[arg(long)]
+    pub data: PathBuf,
+    #[arg(long, value_enum)]
+    pub mode: Mode,
+    /// Comma-separated decision thresholds, each in (0, 1].
+    #[arg(long, value_delimiter = ',', required = true, num_args = 1..)]
+    pub thresholds: Vec<f64>,
+    /// Trials per threshold.
+    #[arg(long, default_value_t = 10_000)]
+    pub iterations: usize,
+    /// Active-mode fixation target in mm (default: the grid's centre location).
+    #[arg(long)]
+    pub target_location_mm: Option<f64>,
+    /// Safeguard: a trial stops and decides by MAP after this many taps.
+    #[arg(long, default_value_t = DEFAULT_MAX_TAPS)]
+    pub max_taps: usize,
+    #[arg(long)]
+    pub seed: u64,
+    /// Output JSON: per threshold mean angle error (deg), position error (mm), reaction time (taps).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+pub fn train(args: &TrainArgs) -> Result<()> {
+    if args.bins == 0 {
+        bail!("--bins must be at least 1");
+    }
+    if !(args.epsilon.is_finite() && args.epsilon > 0.0) {
+        bail!("--epsilon must be a positive number, got {}", args.epsilon);
+    }
+    let data = Dataset::load_npz(&args.data).context("loading the training data")?;
+    let config = HistogramConfig {
+        n_bins: args.bins,
+        epsilon: args.epsilon,
+    };
+    let model = HistogramModel::train(&data, &config)
+        .with_context(|| format!("training on {}", args.data.display()))?;
+    model.save(&args.out)?;
+    println!(
+        "trained {} classes ({} locations × {} identities), {} dims, {} bins, epsilon {} -> {}",
+        model.n_classes(),
+        model.grid().n_locations(),
+        model.grid().n_identities(),
+        model.n_dims(),
+        model.n_bins(),
+        model.epsilon(),
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn load_pair(model: &PathBuf, data: &PathBuf) -> Result<(HistogramModel, Dataset)> {
+    let m = HistogramModel::load(model).context("loading the model")?;
+    let d = Dataset::load_npz(data).context("loading the data")?;
+    if d.n_dims() != m.n_dims() {
+        bail!(
+            "{}: taps have {} dims but the model {} was trained on {}",
+            data.display(),
+            d.n_dims(),
+            model.display(),
+            m.n_dims()
+        );
+    }
+    if d.grid() != m.grid() {
+        bail!(
+            "{}: its class grid ({} locations × {} identities) differs from the model's ({} × {})",
+            data.display(),
+            d.grid().n_locations(),
+            d.grid().n_identities(),
+            m.grid().n_locations(),
+            m.grid().n_identities()
+        );
+    }
+    Ok((m, d))
+}
+
+pub fn likelihood(args: &LikelihoodArgs) -> Result<()> {
+    let (model, data) = load_pair(&args.model, &args.data)?;
+    let loglik = model.log_likelihood_batch(data.taps())?;
+    let grid = model.grid();
+    let n = data.len();
+    let labels = |v: &[usize]| NpyData::I32(v.iter().map(|&x| x as i32).collect());
+    write_npz(
+        &args.out,
+        &[
+            (
+                "loglik",
+                NpyArray::new(
+                    vec![n, grid.n_locations(), grid.n_identities()],
+                    NpyData::F64(loglik),
+                ),
+            ),
+            ("location_index", NpyArray::new(vec![n], labels(data.location_index()))),
+            ("identity_index", NpyArray::new(vec![n], labels(data.identity_index()))),
+            (
+                "locations_mm",
+                NpyArray::new(vec![grid.n_locations()], NpyData::F64(grid.locations_mm().to_vec())),
+            ),
+            (
+                "identities_deg",
+                NpyArray::new(
+                    vec![grid.n_identities()],
+                    NpyData::F64(grid.identities_deg().to_vec()),
+                ),
+            ),
+        ],
+    )?;
+    println!(
+        "wrote log-likelihoods of {n} taps × {} classes -> {}",
+        grid.n_classes(),
+        args.out.display()
+    );
+    Ok(())
+}
+
+pub fn validate(args: &ValidateArgs) -> Result<()> {
+    if let Some(t) = args.thresholds.iter().find(|t| !(**t > 0.0 && **t <= 1.0)) {
+        bail!("--thresholds: {t} is outside (0, 1]");
+    }
+    if args.iterations == 0 {
+        bail!("--iterations must be at least 1");
+    }
+    if args.max_taps == 0 {
+        bail!("--max-taps must be at least 1");
+    }
+    if let Some(x) = args.target_location_mm {
+        if !x.is_finite() {
+            bail!("--target-location-mm must be a finite number");
+        }
+    }
+    let (model, data) = load_pair(&args.model, &args.data)?;
+    let table = LikelihoodTable::from_model(&model, &data)
+        .with_context(|| format!("preparing the test data {}", args.data.display()))?;
+    let mode = match args.mode {
+        Mode::Passive => ValidationMode::Passive,
+        Mode::Active => ValidationMode::Active,
+    };
+    let mut config = ValidationConfig::new(mode, args.thresholds.clone(), args.iterations, args.seed);
+    config.target_location_mm = args.target_location_mm;
+    config.max_taps = args.max_taps;
+    let result = run_validation(&table, &config)?;
+    let json = serde_json::to_string_pretty(&result)?;
+    std::fs::write(&args.out, json + "\n")
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    println!("threshold  angle_err_deg  position_err_mm  reaction_taps  capped");
+    for r in &result.results {
+        println!(
+            "{:9.3}  {:13.3}  {:15.3}  {:13.3}  {:6}",
+            r.threshold,
+            r.mean_angle_error_deg,
+            r.mean_position_error_mm,
+            r.mean_reaction_time_taps,
+            r.capped_trials
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,506 @@
+//! `activetouch vision contour | render | normals`: the depth-camera pipeline from the command line.
+//!
+//! - `contour` runs a 16-bit depth PNG (mm) through PlanePCA normals, region growing and the
+//!   perimeter, and writes the contour in the robot frame with normal/curvature statistics (JSON);
+//! - `render` produces a simulated Kinect V2 frame of an extruded object (and the matching
+//!   extrinsics file), so the pipeline can be tried without a camera;
+//! - `normals` computes kd-tree PlanePCA normals of an unorganized PLY cloud (for cross-checks
+//!   with other point-cloud libraries).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Subcommand};
+use serde::Serialize;
+
+use activetouch_sim::kinect::{
+    CameraPose, ExtrudedObject, KinectNoise, SimKinect, DEFAULT_AZIMUTH_DEG, DEFAULT_DISTANCE_MM,
+    DEFAULT_ELEVATION_DEG,
+};
+use activetouch_sim::{Object, ShapeSpec};
+use activetouch_vision::nalgebra;
+use activetouch_vision::io::{read_depth_png, read_ply_points, write_depth_png_u16, write_ply};
+use activetouch_vision::normals::normals_of_points;
+use activetouch_vision::pipeline::{extract_contour, PipelineParams, PipelineStats};
+use activetouch_vision::{
+    Extrinsics, ExtrinsicsConfig, Intrinsics, NeighbourSearch, NormalParams, PixelRect,
+    RegionParams, Seeds,
+};
+
+/// Depth-camera vision: contour extraction, simulated frames, normals.
+#[derive(Args, Debug)]
+pub struct VisionArgs {
+    #[command(subcommand)]
+    pub command: VisionCommand,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum VisionCommand {
+    /// Depth PNG → object contour in the robot frame (PlanePCA, region growing, perimeter).
+    Contour(ContourArgs),
+    /// Render a simulated Kinect V2 depth frame of an extruded object on a table.
+    Render(RenderArgs),
+    /// kd-tree PlanePCA normals and curvature of a PLY point cloud → PLY with nx ny nz curvature.
+    Normals(NormalsArgs),
+}
+
+/// Arguments of `vision contour`.
+#[derive(Args, Debug)]
+pub struct ContourArgs {
+    /// 16-bit grayscale PNG, depth in mm, 0 = invalid.
+    pub depth: PathBuf,
+    /// `kinect2` or a TOML/JSON file with width, height, fx, fy, cx, cy (pixels).
+    #[arg(long, default_value = "kinect2")]
+    pub intrinsics: String,
+    /// Camera-to-robot extrinsics TOML (see fixtures/vision/cam.toml); identity if omitted.
+    #[arg(long)]
+    pub extrinsics: Option<PathBuf>,
+    /// Seed pixel(s) `u,v` for region growing (repeatable); otherwise automatic.
+    #[arg(long = "seed-px", value_name = "U,V")]
+    pub seed_px: Vec<String>,
+    /// Region of interest `u0,v0,u1,v1` for the automatic seed (default: central half).
+    #[arg(long, value_name = "U0,V0,U1,V1")]
+    pub roi: Option<String>,
+    /// Organized normals: half-width h of the (2h+1)² image window.
+    #[arg(long, default_value_t = 2)]
+    pub window: usize,
+    /// Use exact k nearest neighbours from a kd-tree instead of the image window.
+    #[arg(long)]
+    pub knn: Option<usize>,
+    /// d0 of Algorithm 1, mm (the paper's 0.5, read as metres).
+    #[arg(long, default_value_t = 500.0)]
+    pub d0_mm: f64,
+    /// λ0 of Algorithm 1: maximum curvature λ₀/(λ₀+λ₁+λ₂).
+    #[arg(long, default_value_t = 0.1)]
+    pub curvature_max: f64,
+    /// ϑ0 of Algorithm 1: maximum angle between neighbouring normals, degrees.
+    #[arg(long, default_value_t = 8.0)]
+    pub angle_max_deg: f64,
+    /// Known true outline (`disk:radius=50` or a shape JSON) to report how far inside it the
+    /// contour lies.
+    #[arg(long)]
+    pub truth: Option<String>,
+    /// Also write the organized cloud with normals and curvature (robot frame) as PLY.
+    #[arg(long)]
+    pub cloud_out: Option<PathBuf>,
+    /// Output JSON.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Arguments of `vision render`.
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// `disk:radius=50[,x=..,y=..]`, `ellipse:a=..,b=..`, `rect:w=..,h=..[,r=..]`, `tape`, or a
+    /// shape JSON file (mm).
+    #[arg(long)]
+    pub object: String,
+    /// Height of the extruded object above the table, mm.
+    #[arg(long, default_value_t = 10.0)]
+    pub thickness_mm: f64,
+    /// Camera distance from the object's centre, mm.
+    #[arg(long, default_value_t = DEFAULT_DISTANCE_MM)]
+    pub distance_mm: f64,
+    /// Camera elevation above the table, degrees.
+    #[arg(long, default_value_t = DEFAULT_ELEVATION_DEG)]
+    pub elevation_deg: f64,
+    /// Camera azimuth around the object, degrees (−90 = on the −y side).
+    #[arg(long, default_value_t = DEFAULT_AZIMUTH_DEG, allow_hyphen_values = true)]
+    pub azimuth_deg: f64,
+    /// Place the camera by an extrinsics TOML instead of distance/elevation/azimuth.
+    #[arg(long)]
+    pub extrinsics: Option<PathBuf>,
+    /// Noise-free frame (no axial noise, mixing, dropouts).
+    #[arg(long)]
+    pub ideal: bool,
+    /// Seed of the camera's noise stream.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Number of the frame in the camera's stream (0 = first capture).
+    #[arg(long, default_value_t = 0)]
+    pub frame: usize,
+    /// Write the camera extrinsics used (TOML) here, for `vision contour --extrinsics`.
+    #[arg(long)]
+    pub write_extrinsics: Option<PathBuf>,
+    /// Output 16-bit depth PNG (mm).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Arguments of `vision normals`.
+#[derive(Args, Debug)]
+pub struct NormalsArgs {
+    /// PLY point cloud (ascii or binary little-endian), mm.
+    pub cloud: PathBuf,
+    /// Number of nearest neighbours (query point included).
+    #[arg(long, default_value_t = 16)]
+    pub k: usize,
+    /// Viewpoint the normals are turned towards `x,y,z` (mm).
+    #[arg(long, default_value = "0,0,0", allow_hyphen_values = true)]
+    pub viewpoint_mm: String,
+    /// Output binary PLY with x y z nx ny nz curvature.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+pub fn run(args: &VisionArgs) -> Result<()> {
+    match &args.command {
+        VisionCommand::Contour(a) => contour(a),
+        VisionCommand::Render(a) => render(a),
+        VisionCommand::Normals(a) => normals(a),
+    }
+}
+
+fn parse_list<const N: usize>(text: &str, what: &str) -> Result<[f64; N]> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != N {
+        bail!("{what}: expected {N} comma-separated numbers, got {text:?}");
+    }
+    let mut out = [0.0; N];
+    for (o, p) in out.iter_mut().zip(&parts) {
+        *o = p
+            .parse()
+            .with_context(|| format!("{what}: {p:?} is not a number"))?;
+    }
+    Ok(out)
+}
+
+fn parse_pixel(text: &str, what: &str) -> Result<(usize, usize)> {
+    let [u, v] = parse_list::<2>(text, what)?;
+    if u < 0.0 || v < 0.0 || u.fract() != 0.0 || v.fract() != 0.0 {
+        bail!("{what}: pixel coordinates must be non-negative integers, got {text:?}");
+    }
+    Ok((u as usize, v as usize))
+}
+
+fn load_intrinsics(spec: &str) -> Result<Intrinsics> {
+    if spec == "kinect2" {
+        return Ok(Intrinsics::kinect2());
+    }
+    let path = Path::new(spec);
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("--intrinsics {spec:?}: not `kinect2` and not a readable file"))?;
+    let k: Intrinsics = if spec.ends_with(".json") {
+        serde_json::from_str(&text).with_context(|| format!("{spec}: bad intrinsics JSON"))?
+    } else {
+        toml::from_str(&text).with_context(|| format!("{spec}: bad intrinsics TOML"))?
+    };
+    k.validate().with_context(|| format!("{spec}"))?;
+    Ok(k)
+}
+
+fn load_extrinsics_config(path: &Path) -> Result<ExtrinsicsConfig> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read extrinsics {}", path.display()))?;
+    toml::from_str(&text).with_context(|| format!("{}: bad extrinsics TOML", path.display()))
+}
+
+fn load_extrinsics(path: &Path) -> Result<Extrinsics> {
+    load_extrinsics_config(path)?
+        .to_extrinsics()
+        .with_context(|| format!("{}", path.display()))
+}
+
+fn load_object(spec: &str) -> Result<Object> {
+    let obj = match ShapeSpec::parse_short(spec).with_context(|| format!("object {spec:?}"))? {
+        Some(s) => s.build(),
+        None => Object::from_json_file(Path::new(spec)),
+    };
+    obj.with_context(|| format!("object {spec:?}"))
+}
+
+#[derive(Serialize)]
+struct TruthStats {
+    /// Signed distance of contour points from the true outline, mm, positive = inside the object.
+    mean_inside_mm: f64,
+    median_inside_mm: f64,
+    min_inside_mm: f64,
+    max_inside_mm: f64,
+    /// Share of contour points inside the true outline.
+    fraction_inside: f64,
+}
+
+#[derive(Serialize)]
+struct ContourReport {
+    units: &'static str,
+    frame: &'static str,
+    orientation: &'static str,
+    depth_file: String,
+    intrinsics: Intrinsics,
+    extrinsics: ExtrinsicsConfig,
+    normals: NormalParams,
+    region: RegionParams,
+    stats: PipelineStats,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    truth: Option<TruthStats>,
+    contour_robot_mm: Vec<[f64; 3]>,
+    contour_camera_mm: Vec<[f64; 3]>,
+    contour_pixels: Vec<(usize, usize)>,
+}
+
+fn contour(a: &ContourArgs) -> Result<()> {
+    let depth = read_depth_png(&a.depth)?;
+    let intrinsics = load_intrinsics(&a.intrinsics)?;
+    let extrinsics = match &a.extrinsics {
+        Some(p) => load_extrinsics(p)?,
+        None => Extrinsics::identity(),
+    };
+    let seeds = if !a.seed_px.is_empty() {
+        Seeds::Pixels(
+            a.seed_px
+                .iter()
+                .map(|s| parse_pixel(s, "--seed-px"))
+                .collect::<Result<_>>()?,
+        )
+    } else {
+        let roi = match &a.roi {
+            Some(text) => {
+                let [u0, v0, u1, v1] = parse_list::<4>(text, "--roi")?;
+                if [u0, v0, u1, v1].iter().any(|x| *x < 0.0 || x.fract() != 0.0) {
+                    bail!("--roi: pixel bounds must be non-negative integers, got {text:?}");
+                }
+                PixelRect {
+                    u0: u0 as usize,
+                    v0: v0 as usize,
+                    u1: u1 as usize,
+                    v1: v1 as usize,
+                }
+            }
+            None => PixelRect::central(intrinsics.width, intrinsics.height, 0.5),
+        };
+        Seeds::Auto { roi: Some(roi) }
+    };
+    let normals = NormalParams {
+        search: match a.knn {
+            Some(k) => NeighbourSearch::KdTree { k },
+            None => NeighbourSearch::Window {
+                half_width: a.window,
+            },
+        },
+        ..NormalParams::default()
+    };
+    let region = RegionParams {
+        d0_mm: a.d0_mm,
+        curvature_max: a.curvature_max,
+        normal_angle_max_deg: a.angle_max_deg,
+        ..RegionParams::default()
+    };
+    let params = PipelineParams {
+        normals,
+        region,
+        seeds,
+    };
+    let out = extract_contour(&depth, &intrinsics, &extrinsics, &params)
+        .with_context(|| format!("vision pipeline on {}", a.depth.display()))?;
+
+    let truth = match &a.truth {
+        Some(spec) => Some(truth_stats(&load_object(spec)?, &out.contour.robot_mm)),
+        None => None,
+    };
+    if let Some(p) = &a.cloud_out {
+        let robot = out.cloud.transformed(&extrinsics);
+        let normals_robot: Vec<[f64; 3]> = out
+            .normals
+            .normals
+            .iter()
+            .map(|n| (extrinsics.rotation * nalgebra::Vector3::from(*n)).into())
+            .collect();
+        write_ply(
+            p,
+            robot.points(),
+            Some((&normals_robot, &out.normals.curvature)),
+        )?;
+    }
+    let report = ContourReport {
+        units: "mm",
+        frame: "robot (p_robot = R p_cam + t)",
+        orientation: "counter-clockwise in the robot xy plane",
+        depth_file: a.depth.display().to_string(),
+        intrinsics,
+        extrinsics: ExtrinsicsConfig::from_extrinsics(&extrinsics),
+        normals,
+        region,
+        stats: out.stats.clone(),
+        truth,
+        contour_robot_mm: out.contour.robot_mm.clone(),
+        contour_camera_mm: out.contour.camera_mm.clone(),
+        contour_pixels: out.contour.pixels.clone(),
+    };
+    let json = serde_json::to_string_pretty(&report)?;
+    std::fs::write(&a.out, json).with_context(|| format!("cannot write {}", a.out.display()))?;
+    let s = &out.stats;
+    eprintln!(
+        "contour: {} points, region {} px, centroid ({:.1}, {:.1}, {:.1}) mm, mean radius {:.1} mm{}",
+        s.contour_points,
+        s.region_pixels,
+        s.contour_centroid_mm[0],
+        s.contour_centroid_mm[1],
+        s.contour_centroid_mm[2],
+        s.contour_mean_radius_mm,
+        report
+            .truth
+            .as_ref()
+            .map(|t| format!(", {:.2} mm inside the true outline (mean)", t.mean_inside_mm))
+            .unwrap_or_default()
+    );
+    Ok(())
+}
+
+fn truth_stats(object: &Object, contour: &[[f64; 3]]) -> TruthStats {
+    let mut d: Vec<f64> = contour
+        .iter()
+        .map(|p| object.signed_distance_mm(nalgebra::Point2::new(p[0], p[1])))
+        .collect();
+    d.sort_by(f64::total_cmp);
+    let n = d.len().max(1);
+    TruthStats {
+        mean_inside_mm: d.iter().sum::<f64>() / n as f64,
+        median_inside_mm: d.get(d.len() / 2).copied().unwrap_or(f64::NAN),
+        min_inside_mm: d.first().copied().unwrap_or(f64::NAN),
+        max_inside_mm: d.last().copied().unwrap_or(f64::NAN),
+        fraction_inside: d.iter().filter(|x| **x > 0.0).count() as f64 / n as f64,
+    }
+}
+
+/// Builds the simulated camera `render` would use (shared with the tests).
+fn sim_camera(a: &RenderArgs) -> Result<(SimKinect, Extrinsics)> {
+    let object = load_object(&a.object)?;
+    let extruded = ExtrudedObject::new(object.outline_mm(), a.thickness_mm)
+        .with_context(|| format!("object {:?}", a.object))?;
+    let noise = if a.ideal {
+        KinectNoise::ideal()
+    } else {
+        KinectNoise::default()
+    };
+    let cam = match &a.extrinsics {
+        Some(p) => {
+            let e = load_extrinsics(p)?;
+            let pose = CameraPose {
+                rotation: *e.rotation.matrix(),
+                eye_mm: e.translation_mm,
+            };
+            SimKinect::new(pose, extruded, 0.0, noise, a.seed)?
+        }
+        None => {
+            let (lo, hi) = extruded.bounds_mm();
+            let target = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), a.thickness_mm];
+            let pose = CameraPose::orbit(target, a.distance_mm, a.elevation_deg, a.azimuth_deg)?;
+            SimKinect::new(pose, extruded, 0.0, noise, a.seed)?
+        }
+    };
+    let pose = cam.pose();
+    let extrinsics = Extrinsics {
+        rotation: nalgebra::Rotation3::from_matrix_unchecked(pose.rotation),
+        translation_mm: pose.eye_mm,
+    };
+    Ok((cam, extrinsics))
+}
+
+fn render(a: &RenderArgs) -> Result<()> {
+    let (mut cam, extrinsics) = sim_camera(a)?;
+    let mut frame = cam.render();
+    for _ in 0..a.frame {
+        frame = cam.render();
+    }
+    write_depth_png_u16(
+        &a.out,
+        frame.width as usize,
+        frame.height as usize,
+        &frame.depth_mm,
+    )?;
+    if let Some(p) = &a.write_extrinsics {
+        let cfg = ExtrinsicsConfig::from_extrinsics(&extrinsics);
+        let text = format!(
+            "# Camera-to-robot extrinsics written by `activetouch vision render`.\n\
+             # p_robot = R * p_cam + t; camera frame x right, y down, z forward; mm.\n{}",
+            toml::to_string(&cfg)?
+        );
+        std::fs::write(p, text).with_context(|| format!("cannot write {}", p.display()))?;
+    }
+    let valid = frame.depth_mm.iter().filter(|&&d| d > 0).count();
+    eprintln!(
+        "rendered {}x{} depth frame ({} valid pixels) to {}",
+        frame.width,
+        frame.height,
+        valid,
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn normals(a: &NormalsArgs) -> Result<()> {
+    let points = read_ply_points(&a.cloud)?;
+    let viewpoint = parse_list::<3>(&a.viewpoint_mm, "--viewpoint-mm")?;
+    let res = normals_of_points(&points, a.k, viewpoint)
+        .with_context(|| format!("normals of {}", a.cloud.display()))?;
+    let normals: Vec<[f64; 3]> = res
+        .iter()
+        .map(|r| r.map(|x| x.0).unwrap_or([f64::NAN; 3]))
+        .collect();
+    let curv: Vec<f64> = res.iter().map(|r| r.map(|x| x.1).unwrap_or(f64::NAN)).collect();
+    write_ply(&a.out, &points, Some((&normals, &curv)))?;
+    eprintln!("{} points, k = {}, written to {}", points.len(), a.k, a.out.display());
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The default camera setup with a 50 mm disk: the visual contour closes and lies inside the
+    /// true outline — the bias the paper reports (Fig. 9A) emerging from the physics, with no
+    /// offset added anywhere.
+    #[test]
+    fn default_disk_contour_lies_inside_the_true_outline() {
+        let dir = std::env::temp_dir().join(format!("activetouch-cli-vision-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (png, cam_toml, json) = (dir.join("d.png"), dir.join("cam.toml"), dir.join("c.json"));
+        let r = RenderArgs {
+            object: "disk:radius=50".into(),
+            thickness_mm: 10.0,
+            distance_mm: DEFAULT_DISTANCE_MM,
+            elevation_deg: DEFAULT_ELEVATION_DEG,
+            azimuth_deg: DEFAULT_AZIMUTH_DEG,
+            extrinsics: None,
+            ideal: false,
+            seed: 7,
+            frame: 0,
+            write_extrinsics: Some(cam_toml.clone()),
+            out: png.clone(),
+        };
+        render(&r).unwrap();
+        let c = ContourArgs {
+            depth: png,
+            intrinsics: "kinect2".into(),
+            extrinsics: Some(cam_toml),
+            seed_px: vec![],
+            roi: None,
+            window: 2,
+            knn: None,
+            d0_mm: 500.0,
+            curvature_max: 0.1,
+            angle_max_deg: 8.0,
+            truth: Some("disk:radius=50".into()),
+            cloud_out: None,
+            out: json.clone(),
+        };
+        contour(&c).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        let inside = v["truth"]["mean_inside_mm"].as_f64().unwrap();
+        let frac = v["truth"]["fraction_inside"].as_f64().unwrap();
+        let centre = &v["stats"]["contour_centroid_mm"];
+        eprintln!("mean inside {inside} mm, fraction inside {frac}, centroid {centre}");
+        assert!(inside > 1.0 && inside < 15.0, "mean inside {inside}");
+        assert!(frac > 0.8, "fraction inside {frac}");
+        // The top surface is level in the robot frame.
+        assert!(v["stats"]["region_tilt_deg"].as_f64().unwrap() < 3.0);
+    }
+
+    #[test]
+    fn bad_inputs_give_errors() {
+        assert!(load_intrinsics("no-such-file.toml").is_err());
+        assert!(parse_pixel("1,-2", "x").is_err());
+        assert!(parse_list::<4>("1,2,3", "x").is_err());
+        assert!(load_object("disk:radius=-3").is_err());
+    }
+}

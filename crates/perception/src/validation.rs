@@ -1,0 +1,458 @@
+//! Offline Monte Carlo validation (angle/position paper §III-B/C, exploration §II-B).
+//!
+//! Each trial draws a random true class, then repeatedly draws a random test tap of the current
+//! true class, updates the belief and checks the threshold decision (exploration eq. 3). In
+//! **passive** mode the sensor stays put. In **active** mode, after every tap that does not
+//! decide, the sensor moves by `Δ = target − x_est` location classes (angle/position eqs. 8–9,
+//! `x_est` the location estimate of exploration eq. 4): the true location class changes by `Δ`
+//! (clamped to the grid — the sensor cannot leave the range the data cover) and the belief is
+//! shifted by `Δ` with uniform fill (exploration eq. 6). At the decision the trial records the
+//! angle error (circular, deg), position error (mm, against the current true class) and the
+//! reaction time (taps).
+//!
+//! Every test tap's likelihood is evaluated once ([`LikelihoodTable`], batch evaluation) and
+//! reused. Trials run in parallel (rayon); each trial's RNG is a ChaCha8 seeded from
+//! `(seed, threshold index, iteration, mode)` and results are reduced in a fixed order, so a seed
+//! gives bit-identical results for any thread count.
+//!
+//! Safeguard: a trial that has not crossed the threshold after `max_taps` taps (default
+//! [`DEFAULT_MAX_TAPS`]; e.g. threshold 1.0 can never be crossed strictly) stops and decides by
+//! MAP; it counts with reaction time `max_taps` and is reported in `capped_trials`.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::belief::argmax;
+use crate::{
+    check_threshold, Belief, ClassGrid, Dataset, HistogramModel, PerceptionError, Prior, ShiftFill,
+};
+
+/// Default cap on taps per trial.
+pub const DEFAULT_MAX_TAPS: usize = 200;
+
+/// Passive (sensor fixed) or active (fixation on a target location) perception.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ValidationMode {
+    Passive,
+    Active,
+}
+
+impl ValidationMode {
+    fn tag(self) -> u64 {
+        match self {
+            ValidationMode::Passive => 1,
+            ValidationMode::Active => 2,
+        }
+    }
+}
+
+/// Settings of [`run_validation`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ValidationConfig {
+    pub mode: ValidationMode,
+    /// Decision thresholds, each in (0, 1].
+    pub thresholds: Vec<f64>,
+    /// Trials per threshold.
+    pub iterations: usize,
+    pub seed: u64,
+    /// Active mode target; `None` = the grid's centre location.
+    pub target_location_mm: Option<f64>,
+    /// Cap on taps per trial (≥ 1).
+    pub max_taps: usize,
+    /// The prior every trial starts from.
+    pub prior: Prior,
+}
+
+impl ValidationConfig {
+    pub fn new(mode: ValidationMode, thresholds: Vec<f64>, iterations: usize, seed: u64) -> Self {
+        Self {
+            mode,
+            thresholds,
+            iterations,
+            seed,
+            target_location_mm: None,
+            max_taps: DEFAULT_MAX_TAPS,
+            prior: Prior::Uniform,
+        }
+    }
+}
+
+/// Means over the trials of one threshold.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ThresholdResult {
+    pub threshold: f64,
+    pub mean_angle_error_deg: f64,
+    pub mean_position_error_mm: f64,
+    pub mean_reaction_time_taps: f64,
+    /// Trials stopped by the `max_taps` safeguard.
+    pub capped_trials: usize,
+    pub iterations: usize,
+}
+
+/// The result of [`run_validation`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ValidationResult {
+    pub mode: ValidationMode,
+    pub seed: u64,
+    pub iterations: usize,
+    pub max_taps: usize,
+    /// The target location class of active mode (in mm), `None` in passive mode.
+    pub target_location_mm: Option<f64>,
+    pub results: Vec<ThresholdResult>,
+}
+
+/// Log-likelihoods of every test tap, evaluated once, with the taps' true classes.
+#[derive(Debug, Clone)]
+pub struct LikelihoodTable {
+    grid: ClassGrid,
+    loglik: Vec<f64>,
+    /// `exp(loglik − max over classes)` per tap.
+    lik: Vec<f64>,
+    class_of_tap: Vec<usize>,
+    taps_by_class: Vec<Vec<usize>>,
+}
+
+impl LikelihoodTable {
+    /// Batch-evaluates every tap of `test` with `model`. Errors if the grids differ or a class has
+    /// no test taps (named).
+    pub fn from_model(model: &HistogramModel, test: &Dataset) -> Result<Self, PerceptionError> {
+        if model.grid() != test.grid() {
+            return Err(PerceptionError::InvalidDataset(
+                "the test data's class grid differs from the model's".into(),
+            ));
+        }
+        let loglik = model.log_likelihood_batch(test.taps())?;
+        let classes = (0..test.len()).map(|i| test.class_of(i)).collect();
+        Self::from_loglik(test.grid().clone(), loglik, classes)
+    }
+
+    /// From precomputed log-likelihoods (flat `n_taps × n_classes`) and each tap's true class.
+    pub fn from_loglik(
+        grid: ClassGrid,
+        loglik: Vec<f64>,
+        class_of_tap: Vec<usize>,
+    ) -> Result<Self, PerceptionError> {
+        let n_classes = grid.n_classes();
+        if loglik.len() != class_of_tap.len() * n_classes {
+            return Err(PerceptionError::InvalidArgument(format!(
+                "{} log-likelihoods for {} taps × {n_classes} classes",
+                loglik.len(),
+                class_of_tap.len()
+            )));
+        }
+        let mut taps_by_class = vec![Vec::new(); n_classes];
+        for (i, &c) in class_of_tap.iter().enumerate() {
+            if c >= n_classes {
+                return Err(PerceptionError::InvalidArgument(format!(
+                    "tap {i} has class {c} outside the grid's {n_classes}"
+                )));
+            }
+            taps_by_class[c].push(i);
+        }
+        if let Some(c) = taps_by_class.iter().position(Vec::is_empty) {
+            let (l, d) = grid.class_labels(c);
+            return Err(PerceptionError::InvalidDataset(format!(
+                "class {c} (location {l} = {} mm, identity {d} = {} deg) has no test taps",
+                grid.locations_mm()[l],
+                grid.identities_deg()[d]
+            )));
+        }
+        let mut lik = Vec::with_capacity(loglik.len());
+        for (t, row) in loglik.chunks_exact(n_classes).enumerate() {
+            if let Some(k) = row.iter().position(|v| v.is_nan() || *v == f64::INFINITY) {
+                return Err(PerceptionError::InvalidArgument(format!(
+                    "log-likelihood of tap {t}, class {k} is {}",
+                    row[k]
+                )));
+            }
+            let max = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            if max == f64::NEG_INFINITY {
+                return Err(PerceptionError::InvalidArgument(format!(
+                    "tap {t} is impossible under every class"
+                )));
+            }
+            lik.extend(row.iter().map(|&v| (v - max).exp()));
+        }
+        Ok(Self {
+            grid,
+            loglik,
+            lik,
+            class_of_tap,
+            taps_by_class,
+        })
+    }
+
+    pub fn grid(&self) -> &ClassGrid {
+        &self.grid
+    }
+
+    pub fn n_taps(&self) -> usize {
+        self.class_of_tap.len()
+    }
+
+    /// Flat `n_taps × n_classes`.
+    pub fn loglik(&self) -> &[f64] {
+        &self.loglik
+    }
+
+    pub fn class_of_tap(&self) -> &[usize] {
+        &self.class_of_tap
+    }
+
+    fn lik_row(&self, tap: usize) -> &[f64] {
+        let n = self.grid.n_classes();
+        &self.lik[tap * n..(tap + 1) * n]
+    }
+}
+
+fn trial_rng(seed: u64, stream: u64, iteration: u64, tag: u64) -> ChaCha8Rng {
+    let mut key = [0u8; 32];
+    key[..8].copy_from_slice(&seed.to_le_bytes());
+    key[8..16].copy_from_slice(&stream.to_le_bytes());
+    key[16..24].copy_from_slice(&iteration.to_le_bytes());
+    key[24..].copy_from_slice(&tag.to_le_bytes());
+    ChaCha8Rng::from_seed(key)
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Outcome {
+    angle_error_deg: f64,
+    position_error_mm: f64,
+    taps: usize,
+    capped: bool,
+}
+
+struct TrialSpec<'a> {
+    table: &'a LikelihoodTable,
+    prior: &'a Belief,
+    /// `None`: decide after one tap (single-tap MAP).
+    threshold: Option<f64>,
+    /// `Some(target class)` in active mode.
+    target: Option<usize>,
+    max_taps: usize,
+}
+
+fn run_trial(spec: &TrialSpec, start_class: usize, rng: &mut ChaCha8Rng) -> Outcome {
+    let grid = &spec.table.grid;
+    let (n_loc, n_id) = (grid.n_locations(), grid.n_identities());
+    let (mut true_loc, true_id) = grid.class_labels(start_class);
+    let mut belief = spec.prior.clone();
+    let mut loc_marg = vec![0.0; n_loc];
+    let mut id_marg = vec![0.0; n_id];
+    let mut taps = 0;
+    loop {
+        let class = grid.class_index(true_loc, true_id);
+        let candidates = &spec.table.taps_by_class[class];
+        let tap = candidates[rng.random_range(0..candidates.len())];
+        belief.update_with_likelihood_unchecked(spec.table.lik_row(tap));
+        taps += 1;
+        marginals(belief.probabilities(), n_id, &mut loc_marg, &mut id_marg);
+        let loc_est = argmax(&loc_marg);
+        let (decided, capped) = match spec.threshold {
+            None => (true, false),
+            Some(th) => {
+                let p = if n_id == 1 {
+                    loc_marg[loc_est]
+                } else {
+                    id_marg[argmax(&id_marg)]
+                };
+                if p > th {
+                    (true, false)
+                } else {
+                    (taps >= spec.max_taps, taps >= spec.max_taps)
+                }
+            }
+        };
+        if decided {
+            let id_est = if n_id == 1 { 0 } else { argmax(&id_marg) };
+            return Outcome {
+                angle_error_deg: grid.identity_error_deg(id_est, true_id),
+                position_error_mm: grid.location_error_mm(loc_est, true_loc),
+                taps,
+                capped,
+            };
+        }
+        if let Some(target) = spec.target {
+            let delta = target as i64 - loc_est as i64;
+            if delta != 0 {
+                true_loc = (true_loc as i64 + delta).clamp(0, n_loc as i64 - 1) as usize;
+                belief.shift_locations(delta, ShiftFill::Uniform);
+            }
+        }
+    }
+}
+
+fn marginals(p: &[f64], n_id: usize, loc: &mut [f64], id: &mut [f64]) {
+    id.fill(0.0);
+    for (l, row) in p.chunks_exact(n_id).enumerate() {
+        let mut s = 0.0;
+        for (a, &b) in id.iter_mut().zip(row) {
+            *a += b;
+            s += b;
+        }
+        loc[l] = s;
+    }
+}
+
+fn check_common(max_taps: usize, prior: &Prior, grid: &ClassGrid) -> Result<Belief, PerceptionError> {
+    if max_taps == 0 {
+        return Err(PerceptionError::InvalidArgument(
+            "max_taps must be at least 1".into(),
+        ));
+    }
+    prior.belief(grid)
+}
+
+/// Runs the Monte Carlo validation described in the module docs.
+pub fn run_validation(
+    table: &LikelihoodTable,
+    config: &ValidationConfig,
+) -> Result<ValidationResult, PerceptionError> {
+    if config.thresholds.is_empty() {
+        return Err(PerceptionError::InvalidArgument(
+            "at least one threshold is needed".into(),
+        ));
+    }
+    for &t in &config.thresholds {
+        check_threshold(t)?;
+    }
+    if config.iterations == 0 {
+        return Err(PerceptionError::InvalidArgument(
+            "iterations must be at least 1".into(),
+        ));
+    }
+    let grid = &table.grid;
+    let prior = check_common(config.max_taps, &config.prior, grid)?;
+    let target = match config.mode {
+        ValidationMode::Passive => None,
+        ValidationMode::Active => Some(match config.target_location_mm {
+            None => grid.centre_location(),
+            Some(mm) if mm.is_finite() => grid.nearest_location(mm),
+            Some(mm) => {
+                return Err(PerceptionError::InvalidArgument(format!(
+                    "target location {mm} mm is not finite"
+                )))
+            }
+        }),
+    };
+    let n_classes = grid.n_classes();
+    let iterations = config.iterations;
+    let outcomes: Vec<Outcome> = (0..config.thresholds.len() * iterations)
+        .into_par_iter()
+        .with_min_len(64)
+        .map(|job| {
+            let (t_idx, it) = (job / iterations, job % iterations);
+            let spec = TrialSpec {
+                table,
+                prior: &prior,
+                threshold: Some(config.thresholds[t_idx]),
+                target,
+                max_taps: config.max_taps,
+            };
+            let mut rng = trial_rng(config.seed, t_idx as u64, it as u64, config.mode.tag());
+            let start = rng.random_range(0..n_classes);
+            run_trial(&spec, start, &mut rng)
+        })
+        .collect();
+    let results = config
+        .thresholds
+        .iter()
+        .zip(outcomes.chunks_exact(iterations))
+        .map(|(&threshold, chunk)| {
+            let (mut a, mut p, mut r, mut capped) = (0.0, 0.0, 0.0, 0);
+            for o in chunk {
+                a += o.angle_error_deg;
+                p += o.position_error_mm;
+                r += o.taps as f64;
+                capped += usize::from(o.capped);
+            }
+            let n = iterations as f64;
+            ThresholdResult {
+                threshold,
+                mean_angle_error_deg: a / n,
+                mean_position_error_mm: p / n,
+                mean_reaction_time_taps: r / n,
+                capped_trials: capped,
+                iterations,
+            }
+        })
+        .collect();
+    Ok(ValidationResult {
+        mode: config.mode,
+        seed: config.seed,
+        iterations,
+        max_taps: config.max_taps,
+        target_location_mm: target.map(|t| grid.locations_mm()[t]),
+        results,
+    })
+}
+
+/// Per-true-class passive errors (for ring plots such as Fig. 6 of the angle/position paper).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClassErrorTable {
+    pub n_locations: usize,
+    pub n_identities: usize,
+    /// `None`: single-tap MAP; `Some(p)`: accumulated to threshold `p`.
+    pub threshold: Option<f64>,
+    pub iterations_per_class: usize,
+    /// Class order (`location * n_identities + identity`).
+    pub mean_angle_error_deg: Vec<f64>,
+    pub mean_position_error_mm: Vec<f64>,
+    pub mean_reaction_time_taps: Vec<f64>,
+}
+
+/// Passive perception started from every true class `iterations_per_class` times: single-tap
+/// MAP when `threshold` is `None`, else accumulation to the threshold (capped at `max_taps`).
+/// Deterministic per seed, like [`run_validation`].
+pub fn passive_class_errors(
+    table: &LikelihoodTable,
+    threshold: Option<f64>,
+    iterations_per_class: usize,
+    seed: u64,
+    max_taps: usize,
+) -> Result<ClassErrorTable, PerceptionError> {
+    if let Some(t) = threshold {
+        check_threshold(t)?;
+    }
+    if iterations_per_class == 0 {
+        return Err(PerceptionError::InvalidArgument(
+            "iterations_per_class must be at least 1".into(),
+        ));
+    }
+    let grid = &table.grid;
+    let prior = check_common(max_taps, &Prior::Uniform, grid)?;
+    let spec = TrialSpec {
+        table,
+        prior: &prior,
+        threshold,
+        target: None,
+        max_taps,
+    };
+    let per_class: Vec<(f64, f64, f64)> = (0..grid.n_classes())
+        .into_par_iter()
+        .map(|c| {
+            let (mut a, mut p, mut r) = (0.0, 0.0, 0.0);
+            for it in 0..iterations_per_class {
+                let mut rng = trial_rng(seed, c as u64, it as u64, 3);
+                let o = run_trial(&spec, c, &mut rng);
+                a += o.angle_error_deg;
+                p += o.position_error_mm;
+                r += o.taps as f64;
+            }
+            let n = iterations_per_class as f64;
+            (a / n, p / n, r / n)
+        })
+        .collect();
+    Ok(ClassErrorTable {
+        n_locations: grid.n_locations(),
+        n_identities: grid.n_identities(),
+        threshold,
+        iterations_per_class,
+        mean_angle_error_deg: per_class.iter().map(|x| x.0).collect(),
+        mean_position_error_mm: per_class.iter().map(|x| x.1).collect(),
+        mean_reaction_time_taps: per_class.iter().map(|x| x.2).collect(),
+    })
+}
