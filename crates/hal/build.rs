@@ -12,7 +12,10 @@ mod kinect2 {
         println!("cargo:rerun-if-changed=src/kinect2/shim.cpp");
         println!("cargo:rerun-if-env-changed=FREENECT2_DIR");
         let mut build = cc::Build::new();
-        build.cpp(true).file("src/kinect2/shim.cpp").flag_if_supported("-std=c++11");
+        build
+            .cpp(true)
+            .file("src/kinect2/shim.cpp")
+            .flag_if_supported("-std=c++11");
         // A from-source install goes to $FREENECT2_DIR (e.g. ~/freenect2); else the system paths.
         if let Ok(dir) = std::env::var("FREENECT2_DIR") {
             build.include(format!("{dir}/include"));

@@ -20,12 +20,16 @@ impl RobotUrl {
             command: "robot url".into(),
             reason,
         };
-        let (scheme, rest) = url
-            .split_once("://")
-            .ok_or_else(|| bad(format!("`{url}` is not of the form rapid://host:port or egm://addr:port")))?;
+        let (scheme, rest) = url.split_once("://").ok_or_else(|| {
+            bad(format!(
+                "`{url}` is not of the form rapid://host:port or egm://addr:port"
+            ))
+        })?;
         let rest = rest.trim_end_matches('/');
         if rest.is_empty() || rest.contains('/') || rest.contains('?') {
-            return Err(bad(format!("`{url}`: expected only host:port after `{scheme}://`")));
+            return Err(bad(format!(
+                "`{url}`: expected only host:port after `{scheme}://`"
+            )));
         }
         let with_port = |default: u16| {
             let has_port = match rest.rsplit_once(':') {
@@ -40,8 +44,12 @@ impl RobotUrl {
             }
         };
         match scheme {
-            "rapid" => Ok(RobotUrl::Rapid { addr: with_port(5000) }),
-            "egm" => Ok(RobotUrl::Egm { bind: with_port(6510) }),
+            "rapid" => Ok(RobotUrl::Rapid {
+                addr: with_port(5000),
+            }),
+            "egm" => Ok(RobotUrl::Egm {
+                bind: with_port(6510),
+            }),
             other => Err(bad(format!(
                 "unknown robot scheme `{other}` in `{url}` (expected rapid:// or egm://)"
             ))),
@@ -63,7 +71,10 @@ pub fn connect_robot_url(url: &str) -> Result<Box<dyn Robot + Send>, DeviceError
             addr.as_str(),
             RapidClientConfig::default(),
         )?)),
-        RobotUrl::Egm { bind } => Ok(Box::new(EgmRobot::bind(bind.as_str(), EgmConfig::default())?)),
+        RobotUrl::Egm { bind } => Ok(Box::new(EgmRobot::bind(
+            bind.as_str(),
+            EgmConfig::default(),
+        )?)),
     }
 }
 
@@ -75,19 +86,27 @@ mod tests {
     fn parses_both_schemes_with_default_ports() {
         assert_eq!(
             RobotUrl::parse("rapid://127.0.0.1:5000").unwrap(),
-            RobotUrl::Rapid { addr: "127.0.0.1:5000".into() }
+            RobotUrl::Rapid {
+                addr: "127.0.0.1:5000".into()
+            }
         );
         assert_eq!(
             RobotUrl::parse("rapid://192.168.125.1").unwrap(),
-            RobotUrl::Rapid { addr: "192.168.125.1:5000".into() }
+            RobotUrl::Rapid {
+                addr: "192.168.125.1:5000".into()
+            }
         );
         assert_eq!(
             RobotUrl::parse("egm://0.0.0.0:6511/").unwrap(),
-            RobotUrl::Egm { bind: "0.0.0.0:6511".into() }
+            RobotUrl::Egm {
+                bind: "0.0.0.0:6511".into()
+            }
         );
         assert_eq!(
             RobotUrl::parse("egm://[::1]").unwrap(),
-            RobotUrl::Egm { bind: "[::1]:6510".into() }
+            RobotUrl::Egm {
+                bind: "[::1]:6510".into()
+            }
         );
         assert!(RobotUrl::parse("sim").is_err());
         assert!(RobotUrl::parse("ftp://x:1").is_err());

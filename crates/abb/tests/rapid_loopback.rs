@@ -108,7 +108,10 @@ fn move_circular_ends_at_the_end_pose_via_the_arc() {
     c.move_circular(via, end).unwrap();
     assert_pose_near(c.pose().unwrap(), end, 1e-2);
     let max_y = watcher.join().unwrap();
-    assert!(max_y > 40.0, "the arc passes near the via point (max y {max_y})");
+    assert!(
+        max_y > 40.0,
+        "the arc passes near the via point (max y {max_y})"
+    );
 }
 
 #[test]
@@ -120,7 +123,8 @@ fn set_tool_and_work_object_change_the_reported_pose() {
     c.set_tool([0.0, 0.0, 100.0, 1.0, 0.0, 0.0, 0.0]).unwrap();
     assert_pose_near(c.pose().unwrap(), pose_down(400.0, 0.0, 100.0), 1e-2);
     // A work object shifted by (300, 0, 0): x shrinks by 300.
-    c.set_work_object([300.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]).unwrap();
+    c.set_work_object([300.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+        .unwrap();
     assert_pose_near(c.pose().unwrap(), pose_down(100.0, 0.0, 100.0), 1e-2);
     assert!((vc.work_object().position_mm.x - 300.0).abs() < 1e-9);
     assert!((vc.tool().position_mm.z - 100.0).abs() < 1e-9);
@@ -140,8 +144,16 @@ fn set_speed_and_zone_reach_the_controller_and_set_motion_time() {
     // 20 mm at 200 mm/s in real time: about 100 ms, with the ack after the move.
     let start = c.pose().unwrap();
     let t0 = Instant::now();
-    c.move_linear([start[0] + 20.0, start[1], start[2], start[3], start[4], start[5], start[6]])
-        .unwrap();
+    c.move_linear([
+        start[0] + 20.0,
+        start[1],
+        start[2],
+        start[3],
+        start[4],
+        start[5],
+        start[6],
+    ])
+    .unwrap();
     let took = t0.elapsed();
     assert!(took >= Duration::from_millis(95), "move took {took:?}");
 }
@@ -165,7 +177,8 @@ fn unknown_code_gets_ack_zero_raw_bytes() {
     let vc = controller(100.0);
     let mut s = TcpStream::connect(vc.rapid_addr().unwrap()).unwrap();
     s.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
-    s.write_all(&RapidRequest::Unknown { code: 42 }.encode()).unwrap();
+    s.write_all(&RapidRequest::Unknown { code: 42 }.encode())
+        .unwrap();
     let mut reply = [0u8; 2];
     s.read_exact(&mut reply).unwrap();
     assert_eq!(reply, [0, 0]);
@@ -292,7 +305,10 @@ fn slow_reply_times_out_and_drops_the_connection() {
     });
     let err = c.pose().unwrap_err();
     assert!(matches!(err, DeviceError::Timeout { .. }), "{err}");
-    assert!(!c.is_connected(), "a timed-out stream is out of step: dropped");
+    assert!(
+        !c.is_connected(),
+        "a timed-out stream is out of step: dropped"
+    );
     vc.set_rapid_faults(RapidFaults::default());
     std::thread::sleep(Duration::from_millis(500));
     c.reconnect().unwrap();
@@ -313,7 +329,10 @@ fn connecting_to_a_closed_port_is_an_error() {
         },
     )
     .unwrap_err();
-    assert!(matches!(err, DeviceError::Io { .. } | DeviceError::Timeout { .. }), "{err}");
+    assert!(
+        matches!(err, DeviceError::Io { .. } | DeviceError::Timeout { .. }),
+        "{err}"
+    );
 }
 
 #[test]

@@ -29,7 +29,15 @@ enum Command {
     /// Offline Monte Carlo validation, passive or active (JSON).
     Validate(commands::perception::ValidateArgs),
     // -- simulation: simulate
+    /// Simulated sensors: generate datasets, example taps, single physics taps.
+    Simulate(commands::simulate::SimulateArgs),
     // -- control and experiments: follow, manipulate, reproduce
+    /// Follow an object's edge with active touch (JSON run log: status, trajectory, errors).
+    Follow(commands::control::FollowArgs),
+    /// Roll the cylinder along the paper's trajectory with tactile feedback (JSON run log).
+    Manipulate(commands::control::ManipulateArgs),
+    /// Reproduce the papers' figures and write REPORT.md (claim · paper · ours · holds).
+    Reproduce(commands::control::ReproduceArgs),
     // -- vision: vision
     /// Depth-camera vision: contour from a depth frame, simulated Kinect frames, normals.
     Vision(commands::vision::VisionArgs),
@@ -37,7 +45,13 @@ enum Command {
     /// ABB robot tools: `abb serve` runs a virtual ABB controller (RAPID server + EGM).
     Abb(commands::abb::AbbArgs),
     // -- sensors: pins, icub
+    /// TacTip pins: `pins detect frame.png`, `pins track frames/ --reference ref.png`.
+    Pins(commands::sensors::PinsArgs),
+    /// iCub fingertip over CAN: `icub dump --candump file.log --out taps.npz`.
+    Icub(commands::sensors::IcubArgs),
     // -- workflow: collect
+    /// Collect a dataset over a setup's class grid (resumable; simulated or real rig).
+    Collect(commands::workflow::CollectArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -49,13 +63,20 @@ fn main() -> std::process::ExitCode {
         Command::Likelihood(args) => commands::perception::likelihood(&args),
         Command::Validate(args) => commands::perception::validate(&args),
         // -- simulation
+        Command::Simulate(args) => commands::simulate::run(&args),
         // -- control and experiments
+        Command::Follow(args) => commands::control::follow(&args),
+        Command::Manipulate(args) => commands::control::manipulate(&args),
+        Command::Reproduce(args) => commands::control::reproduce(&args),
         // -- vision
         Command::Vision(args) => commands::vision::run(&args),
         // -- abb
         Command::Abb(args) => commands::abb::run(args),
         // -- sensors
+        Command::Pins(args) => commands::sensors::pins(&args),
+        Command::Icub(args) => commands::sensors::icub(&args),
         // -- workflow
+        Command::Collect(args) => commands::workflow::collect_command(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -168,7 +168,7 @@ fn bad_models_and_arguments_are_refused() {
     write_dataset(&data, 3);
     let out = run(&["train", "--data", s(&data), "--bins", "0", "--out", s(&model)]);
     assert_fails_with(&out, "--bins must be at least 1");
-    let out = run(&["train", "--data", s(&data), "--epsilon", "-1", "--out", s(&model)]);
+    let out = run(&["train", "--data", s(&data), "--epsilon=-1", "--out", s(&model)]);
     assert_fails_with(&out, "--epsilon");
     assert!(run(&["train", "--data", s(&data), "--out", s(&model)]).status.success());
 

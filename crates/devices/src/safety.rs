@@ -417,9 +417,13 @@ mod tests {
     fn refuses_big_steps_and_targets_outside() {
         let mut r = SafeRobot::new(robot_at(400.0, 0.0, 100.0), SafetyEnvelope::default());
         assert!(r.move_linear(&Pose::from_xyz_mm(405.0, 0.0, 100.0)).is_ok());
-        let err = r.move_linear(&Pose::from_xyz_mm(430.0, 0.0, 100.0)).unwrap_err();
+        let err = r
+            .move_linear(&Pose::from_xyz_mm(430.0, 0.0, 100.0))
+            .unwrap_err();
         assert!(matches!(err, DeviceError::Refused { .. }), "{err}");
-        let err = r.move_linear(&Pose::from_xyz_mm(405.0, 0.0, 35.0)).unwrap_err();
+        let err = r
+            .move_linear(&Pose::from_xyz_mm(405.0, 0.0, 35.0))
+            .unwrap_err();
         assert!(err.to_string().contains("floor"), "{err}");
         assert_eq!(r.inner().sent.len(), 1);
     }
@@ -431,9 +435,11 @@ mod tests {
             ..SafetyEnvelope::with_box([300.0, -100.0, 50.0], [500.0, 100.0, 200.0])
         };
         let mut r = SafeRobot::new(robot_at(400.0, 0.0, 55.0), envelope);
-        r.move_linear(&Pose::from_xyz_mm(400.0, 0.0, -100.0)).unwrap();
+        r.move_linear(&Pose::from_xyz_mm(400.0, 0.0, -100.0))
+            .unwrap();
         assert_eq!(r.inner().pose.position_mm, Vector3::new(400.0, 0.0, 50.0));
-        r.move_linear(&Pose::from_xyz_mm(1000.0, 0.0, 50.0)).unwrap();
+        r.move_linear(&Pose::from_xyz_mm(1000.0, 0.0, 50.0))
+            .unwrap();
         assert!((r.inner().pose.position_mm.x - 410.0).abs() < 1e-9);
         r.set_speed(Speed {
             linear_mm_s: 500.0,
@@ -470,7 +476,9 @@ mod tests {
             ..SafetyEnvelope::with_box([300.0, -100.0, 50.0], [500.0, 100.0, 200.0])
         };
         let mut r = SafeRobot::new(robot_at(600.0, 0.0, 100.0), envelope);
-        assert!(r.move_linear(&Pose::from_xyz_mm(600.0, 0.0, 100.0)).is_err());
+        assert!(r
+            .move_linear(&Pose::from_xyz_mm(600.0, 0.0, 100.0))
+            .is_err());
         assert!(r.inner().sent.is_empty());
     }
 
@@ -482,6 +490,8 @@ mod tests {
         };
         assert!(SafeRobot::try_new(robot_at(400.0, 0.0, 100.0), envelope).is_err());
         let mut r = SafeRobot::new(robot_at(400.0, 0.0, 100.0), envelope);
-        assert!(r.move_linear(&Pose::from_xyz_mm(401.0, 0.0, 100.0)).is_err());
+        assert!(r
+            .move_linear(&Pose::from_xyz_mm(401.0, 0.0, 100.0))
+            .is_err());
     }
 }

@@ -8,6 +8,8 @@ pub enum ExperimentError {
     #[error(transparent)]
     Sim(#[from] activetouch_sim::SimError),
     #[error(transparent)]
+    Geometry(#[from] activetouch_sim::GeometryError),
+    #[error(transparent)]
     Device(#[from] activetouch_devices::DeviceError),
     #[error("{path}: {source}")]
     Io {

@@ -5,7 +5,16 @@
 //! directory; [`reproduce`] runs them all and writes `REPORT.md` with, per paper, the table
 //! "claim · paper value · ours · holds" computed from the runs.
 
+pub mod angle_position;
 pub mod common;
+pub mod examples;
+pub mod exploration;
+pub mod manipulation;
 mod error;
+pub mod output;
+pub mod plot;
+pub mod report;
+mod reproduce;
 
 pub use error::ExperimentError;
+pub use reproduce::reproduce;

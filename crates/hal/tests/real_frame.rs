@@ -2,8 +2,8 @@
 //! The file is not part of the project; the test says so and passes when it is absent.
 
 use activetouch_hal::tactip::{
-    nearest_neighbour_distances, DetectorConfig, GrayFrame, PinDetector, PinReference,
-    PinTracker, TrackerConfig,
+    nearest_neighbour_distances, DetectorConfig, GrayFrame, PinDetector, PinReference, PinTracker,
+    TrackerConfig,
 };
 use std::path::PathBuf;
 

@@ -3,8 +3,8 @@
 
 use activetouch_devices::{Pose, TactileSensor, TapContext};
 use activetouch_hal::tactip::{
-    hex_lattice, render_frame, DetectorConfig, GrayFrame, MemorySource, PinDetector,
-    PinReference, PinTracker, RenderConfig, TacTipSensor, TrackerConfig,
+    hex_lattice, render_frame, DetectorConfig, GrayFrame, MemorySource, PinDetector, PinReference,
+    PinTracker, RenderConfig, TacTipSensor, TrackerConfig,
 };
 use activetouch_hal::HalError;
 
@@ -24,13 +24,18 @@ fn pressed(pins: &[[f32; 2]], t: usize) -> Vec<[f32; 2]> {
             let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
             let r = (dx * dx + dy * dy).sqrt().max(1e-3);
             let push = 4.5 * s * (-(r * r) / (2.0 * 60.0 * 60.0)).exp();
-            [p[0] + push * dx / r + 1.3 * s, p[1] + push * dy / r - 0.7 * s]
+            [
+                p[0] + push * dx / r + 1.3 * s,
+                p[1] + push * dy / r - 0.7 * s,
+            ]
         })
         .collect()
 }
 
 fn frames(config: &RenderConfig) -> (Vec<Vec<[f32; 2]>>, Vec<GrayFrame>) {
-    let truth: Vec<Vec<[f32; 2]>> = (0..N_FRAMES).map(|t| pressed(&reference_pins(), t)).collect();
+    let truth: Vec<Vec<[f32; 2]>> = (0..N_FRAMES)
+        .map(|t| pressed(&reference_pins(), t))
+        .collect();
     let frames = truth
         .iter()
         .enumerate()
@@ -83,7 +88,10 @@ fn tracking_rendered_press_meets_subpixel_budget() {
         let (rms, max) = errors(tracker.positions(), &truth_in_ref_order);
         worst = (worst.0.max(rms), worst.1.max(max));
     }
-    eprintln!("tracking error on rendered frames: rms {:.3} px, max {:.3} px", worst.0, worst.1);
+    eprintln!(
+        "tracking error on rendered frames: rms {:.3} px, max {:.3} px",
+        worst.0, worst.1
+    );
     // Budget for blur 1.2 px, noise σ 3, vignetting 0.25 (measured: rms 0.016, max 0.042 px).
     assert!(worst.0 < 0.05, "rms error {} px", worst.0);
     assert!(worst.1 < 0.15, "max error {} px", worst.1);
@@ -122,7 +130,10 @@ fn sensor_records_a_tap_of_displacements() {
         .zip(reference_pins())
         .map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt())
         .fold(0.0f32, f32::max);
-    assert!((peak - truth_peak).abs() < 0.3, "peak {peak} vs truth {truth_peak}");
+    assert!(
+        (peak - truth_peak).abs() < 0.3,
+        "peak {peak} vs truth {truth_peak}"
+    );
     // The first and last samples are close to no contact.
     let first_max = tap.sample(0).iter().fold(0.0f32, |m, v| m.max(v.abs()));
     assert!(first_max < 0.3, "{first_max}");
@@ -168,7 +179,10 @@ fn wrong_size_and_blank_frames_are_refused() {
     .unwrap();
     let blank = GrayFrame::filled(640, 480, 128).unwrap();
     let det = PinDetector::new(DetectorConfig::default()).unwrap();
-    assert!(matches!(det.find_dome(&blank), Err(HalError::BlankFrame(_))));
+    assert!(matches!(
+        det.find_dome(&blank),
+        Err(HalError::BlankFrame(_))
+    ));
 
     let mut sensor = TacTipSensor::calibrate(
         MemorySource::new(vec![reference_frame]),
@@ -224,7 +238,9 @@ fn pins_hidden_briefly_keep_position_and_lost_for_long_is_an_error() {
         assert_eq!(step.lost, n_hidden);
     }
     // Back in view: all matched again, lost counters reset.
-    let step = tracker.update(&det.detect(&reference_frame).unwrap()).unwrap();
+    let step = tracker
+        .update(&det.detect(&reference_frame).unwrap())
+        .unwrap();
     assert_eq!(step.matched, 331);
     for _ in 0..5 {
         tracker.update(&det.detect(&hidden_frame).unwrap()).unwrap();

@@ -87,8 +87,8 @@ pub struct HistogramModel {
     maxs: Vec<f32>,
     taps_per_class: Vec<u32>,
     counts: Vec<u32>,
-    /// `log P_k(b|c)` at `[(k * n_bins + b) * n_classes + c]`.
-    table: Vec<f64>,
+    /// `log P_k(b|c)` at `[(k * n_bins + b) * n_classes + c]`, stored as f32 (see module docs).
+    table: Vec<f32>,
 }
 
 impl HistogramModel {
@@ -159,13 +159,14 @@ impl HistogramModel {
         counts: Vec<u32>,
     ) -> Self {
         let (n_classes, n_bins) = (grid.n_classes(), config.n_bins);
-        let mut table = vec![0.0f64; n_dims * n_bins * n_classes];
+        let mut table = vec![0.0f32; n_dims * n_bins * n_classes];
         for c in 0..n_classes {
             let log_total = (f64::from(taps_per_class[c]) * n_samples as f64).ln();
             for k in 0..n_dims {
                 for b in 0..n_bins {
                     let n = f64::from(counts[(c * n_dims + k) * n_bins + b]);
-                    table[(k * n_bins + b) * n_classes + c] = (n + config.epsilon).ln() - log_total;
+                    table[(k * n_bins + b) * n_classes + c] =
+                        ((n + config.epsilon).ln() - log_total) as f32;
                 }
             }
         }
@@ -223,8 +224,8 @@ impl HistogramModel {
         &self.counts[start..start + nb]
     }
 
-    /// `log P_k(b|c)` for every class, in class order (a row of the table).
-    pub fn log_probability_row(&self, dim: usize, bin: usize) -> &[f64] {
+    /// `log P_k(b|c)` for every class, in class order (a row of the table, f32).
+    pub fn log_probability_row(&self, dim: usize, bin: usize) -> &[f32] {
         let n = self.grid.n_classes();
         let start = (dim * self.config.n_bins + bin) * n;
         &self.table[start..start + n]
@@ -268,16 +269,7 @@ impl HistogramModel {
         let binner = Binner::new(&self.mins, &self.maxs, nb);
         let mut runs = Vec::new();
         binner.bin_runs(tap, &mut runs);
-        for &(col, count) in &runs {
-            let start = col as usize * n_classes;
-            let row = &self.table[start..start + n_classes];
-            if count == 1 {
-                out.iter_mut().zip(row).for_each(|(o, r)| *o += r);
-            } else {
-                let w = f64::from(count);
-                out.iter_mut().zip(row).for_each(|(o, r)| *o += w * r);
-            }
-        }
+        accumulate_rows(out, &self.table, &runs);
         let scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
         out.iter_mut().for_each(|o| *o *= scale);
         Ok(())
@@ -329,7 +321,7 @@ impl HistogramModel {
         let mut rhs = Vec::with_capacity(n_used * n_classes);
         for &col in &used {
             let start = col as usize * n_classes;
-            rhs.extend_from_slice(&self.table[start..start + n_classes]);
+            rhs.extend(self.table[start..start + n_classes].iter().map(|&v| f64::from(v)));
         }
         let rhs = faer::MatRef::from_row_major_slice(&rhs, n_used, n_classes);
         let dst = faer::MatMut::from_row_major_slice_mut(out, taps.len(), n_classes);
@@ -397,6 +389,7 @@ impl HistogramModel {
             (file.n_dims as usize, file.n_bins as usize, grid.n_classes());
         let consistent = n_dims > 0
             && n_bins > 0
+            && n_bins <= u16::MAX as usize
             && file.n_samples > 0
             && file.epsilon.is_finite()
             && file.epsilon > 0.0
@@ -442,6 +435,40 @@ impl HistogramModel {
             path: path.display().to_string(),
             reason: e.to_string(),
         })
+    }
+}
+
+/// `out += count · table[col]` for every run; rows are `out.len()` long. Dispatches once to an
+/// AVX2 build of the same loop when the CPU has it (no FMA, so results are identical).
+fn accumulate_rows(out: &mut [f64], table: &[f32], runs: &[(u32, u32)]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { accumulate_rows_avx2(out, table, runs) };
+            return;
+        }
+    }
+    accumulate_rows_generic(out, table, runs);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn accumulate_rows_avx2(out: &mut [f64], table: &[f32], runs: &[(u32, u32)]) {
+    accumulate_rows_generic(out, table, runs);
+}
+
+#[inline(always)]
+fn accumulate_rows_generic(out: &mut [f64], table: &[f32], runs: &[(u32, u32)]) {
+    let n = out.len();
+    for &(col, count) in runs {
+        let start = col as usize * n;
+        let row = &table[start..start + n];
+        // count · f32 value is exact in f64 (≤ 32-bit integer × 24-bit mantissa).
+        let w = f64::from(count);
+        out.iter_mut()
+            .zip(row)
+            .for_each(|(o, &r)| *o += w * f64::from(r));
     }
 }
 

@@ -79,16 +79,24 @@ impl GenerateOptions {
 
     fn validate(&self) -> Result<(), SimError> {
         if self.repeats == Some(0) {
-            return Err(SimError::InvalidArgument("repeats must be at least 1".into()));
+            return Err(SimError::InvalidArgument(
+                "repeats must be at least 1".into(),
+            ));
         }
         if self.n_angles == Some(0) {
-            return Err(SimError::InvalidArgument("the grid needs at least one angle class".into()));
+            return Err(SimError::InvalidArgument(
+                "the grid needs at least one angle class".into(),
+            ));
         }
         if self.location_stride == 0 {
-            return Err(SimError::InvalidArgument("location_stride must be at least 1".into()));
+            return Err(SimError::InvalidArgument(
+                "location_stride must be at least 1".into(),
+            ));
         }
         if self.n_samples == Some(0) {
-            return Err(SimError::InvalidArgument("n_samples must be at least 1".into()));
+            return Err(SimError::InvalidArgument(
+                "n_samples must be at least 1".into(),
+            ));
         }
         Ok(())
     }
@@ -98,7 +106,11 @@ fn strided(values: &[f64], stride: usize) -> Vec<f64> {
     values.iter().step_by(stride).copied().collect()
 }
 
-fn metadata(kind: SensorKind, options: &GenerateOptions, extra: serde_json::Value) -> DatasetMetadata {
+fn metadata(
+    kind: SensorKind,
+    options: &GenerateOptions,
+    extra: serde_json::Value,
+) -> DatasetMetadata {
     DatasetMetadata {
         sensor: kind.as_str().to_string(),
         seed: Some(options.seed),
@@ -172,7 +184,10 @@ pub fn generate_edge(setup: &EdgeSetup, options: &GenerateOptions) -> Result<Dat
 
 /// Roller data: `repeats` sweeps over the 800 increments (0.1 mm each); each increment's
 /// samples span the cylinder offsets of its 0.1 mm of sensor travel.
-pub fn generate_roller(setup: &RollerSetup, options: &GenerateOptions) -> Result<Dataset, SimError> {
+pub fn generate_roller(
+    setup: &RollerSetup,
+    options: &GenerateOptions,
+) -> Result<Dataset, SimError> {
     options.validate()?;
     if options.n_angles.is_some_and(|n| n != 1) {
         return Err(SimError::InvalidArgument(
@@ -206,5 +221,11 @@ pub fn generate_roller(setup: &RollerSetup, options: &GenerateOptions) -> Result
         "location": "sensor position along the 80 mm sweep; contact 5..65 mm",
         "depth_mm": setup.depth_mm(),
         "dims": "pin x displacements (0..18) then y (18..36), mm"});
-    Ok(Dataset::new(grid, taps, li, ii, metadata(SensorKind::TactipRoller, options, extra))?)
+    Ok(Dataset::new(
+        grid,
+        taps,
+        li,
+        ii,
+        metadata(SensorKind::TactipRoller, options, extra),
+    )?)
 }

@@ -45,13 +45,22 @@ pub fn fig5_taps(sensor: SensorKind, seed: u64) -> Result<Vec<(String, Tap)>, Si
                 };
                 let (object, pose) = setup.training_scene(location, angle)?;
                 let mut rng = stream(seed, 0, PURPOSE_EXAMPLES, k as u64);
-                let tap = setup.tap(&object, &pose, setup.press_depth_mm(), setup.n_samples(), &mut rng)?;
+                let tap = setup.tap(
+                    &object,
+                    &pose,
+                    setup.press_depth_mm(),
+                    setup.n_samples(),
+                    &mut rng,
+                )?;
                 out.push((label, tap));
             }
         }
         SensorKind::TactipRoller => {
             let setup = RollerSetup::tactip_roller();
-            for (k, x) in [2.0, 10.0, 20.0, 35.0, 50.0, 60.0, 70.0].into_iter().enumerate() {
+            for (k, x) in [2.0, 10.0, 20.0, 35.0, 50.0, 60.0, 70.0]
+                .into_iter()
+                .enumerate()
+            {
                 let mut rng = stream(seed, 0, PURPOSE_EXAMPLES, k as u64);
                 let tap = setup.sensor().increment(
                     offset_of_location_mm(x),

@@ -115,7 +115,10 @@ pub fn wrap_deg_180(angle_deg: f64) -> f64 {
 
 fn check_finite_positive(what: &str, value: f64) -> Result<(), GeometryError> {
     if !(value.is_finite() && value > 0.0) {
-        return Err(invalid(what, format!("must be a positive number of mm, got {value}")));
+        return Err(invalid(
+            what,
+            format!("must be a positive number of mm, got {value}"),
+        ));
     }
     Ok(())
 }
@@ -139,7 +142,10 @@ impl Object {
 
     /// A straight edge: the half-plane to the left of the line through `point_mm` with direction
     /// `tangent_angle_deg` (the training stimulus of the edge datasets).
-    pub fn straight_edge(point_mm: [f64; 2], tangent_angle_deg: f64) -> Result<Self, GeometryError> {
+    pub fn straight_edge(
+        point_mm: [f64; 2],
+        tangent_angle_deg: f64,
+    ) -> Result<Self, GeometryError> {
         let point = check_point("straight edge point", point_mm)?;
         if !tangent_angle_deg.is_finite() {
             return Err(invalid("straight edge angle", "must be finite"));
@@ -221,7 +227,10 @@ impl Object {
             .map(|q| c + rotate(Vector2::new(q[0], q[1]), rotation_deg))
             .collect();
         let vertices = fillet_polygon(&corners, &[corner_radius_mm; 4])?;
-        Self::polygon_named(format!("rounded rectangle {}x{}mm", size_mm[0], size_mm[1]), vertices)
+        Self::polygon_named(
+            format!("rounded rectangle {}x{}mm", size_mm[0], size_mm[1]),
+            vertices,
+        )
     }
 
     /// The asymmetric object of the angle/position paper (a "sellotape holder" seen from the
@@ -264,7 +273,10 @@ impl Object {
     fn polygon_named(name: String, mut vertices: Vec<Point2<f64>>) -> Result<Self, GeometryError> {
         let what = name.as_str();
         if vertices.len() < 3 {
-            return Err(invalid(what, format!("needs at least 3 vertices, got {}", vertices.len())));
+            return Err(invalid(
+                what,
+                format!("needs at least 3 vertices, got {}", vertices.len()),
+            ));
         }
         if vertices.len() > MAX_VERTICES {
             return Err(invalid(what, format!("more than {MAX_VERTICES} vertices")));
@@ -275,7 +287,10 @@ impl Object {
             if len < 1e-6 {
                 return Err(invalid(
                     what,
-                    format!("vertices {i} and {} coincide (zero-length edge)", (i + 1) % n),
+                    format!(
+                        "vertices {i} and {} coincide (zero-length edge)",
+                        (i + 1) % n
+                    ),
                 ));
             }
         }
@@ -322,10 +337,11 @@ impl Object {
             path: path.display().to_string(),
             source,
         })?;
-        let spec: ShapeSpec = serde_json::from_str(&text).map_err(|source| GeometryError::Json {
-            path: path.display().to_string(),
-            source,
-        })?;
+        let spec: ShapeSpec =
+            serde_json::from_str(&text).map_err(|source| GeometryError::Json {
+                path: path.display().to_string(),
+                source,
+            })?;
         spec.build().map_err(|e| match e {
             GeometryError::Invalid { what, reason } => GeometryError::Invalid {
                 what: format!("{} ({what})", path.display()),
@@ -508,7 +524,10 @@ pub fn fillet_polygon(
 ) -> Result<Vec<Point2<f64>>, GeometryError> {
     let n = corners.len();
     if n < 3 || radii_mm.len() != n {
-        return Err(invalid("fillet", "needs ≥ 3 corners and one radius per corner"));
+        return Err(invalid(
+            "fillet",
+            "needs ≥ 3 corners and one radius per corner",
+        ));
     }
     let ccw = signed_area(corners) > 0.0;
     let mut tangent_lengths = vec![0.0; n];
@@ -516,7 +535,10 @@ pub fn fillet_polygon(
     for i in 0..n {
         let r = radii_mm[i];
         if !(r.is_finite() && r >= 0.0) {
-            return Err(invalid("fillet", format!("radius {i} must be ≥ 0, got {r}")));
+            return Err(invalid(
+                "fillet",
+                format!("radius {i} must be ≥ 0, got {r}"),
+            ));
         }
         let prev = corners[(i + n - 1) % n];
         let next = corners[(i + 1) % n];
@@ -572,7 +594,10 @@ pub fn fillet_polygon(
     // Drop near-duplicates (where two fillets meet exactly).
     let mut cleaned: Vec<Point2<f64>> = Vec::with_capacity(out.len());
     for p in out {
-        if cleaned.last().is_none_or(|q: &Point2<f64>| (p - q).norm() > 1e-6) {
+        if cleaned
+            .last()
+            .is_none_or(|q: &Point2<f64>| (p - q).norm() > 1e-6)
+        {
             cleaned.push(p);
         }
     }
@@ -599,7 +624,9 @@ impl PolygonBoundary {
     /// (segment index, signed distance, nearest point, parameter along segment in [0,1]).
     fn project(&self, p: Point2<f64>) -> (u32, f64, Point2<f64>, f64) {
         let pt = parry2d::math::Point::new(p.x as f32, p.y as f32);
-        let (proj, (seg, _loc)) = self.polyline.project_local_point_assuming_solid_interior_ccw(pt);
+        let (proj, (seg, _loc)) = self
+            .polyline
+            .project_local_point_assuming_solid_interior_ccw(pt);
         let n = self.vertices.len();
         let a = self.vertices[seg as usize];
         let b = self.vertices[(seg as usize + 1) % n];
@@ -731,7 +758,9 @@ impl ShapeSpec {
                 if units != "mm" {
                     return Err(invalid(
                         "polygon units",
-                        format!("must be \"mm\", got {units:?} — convert the vertices to millimetres"),
+                        format!(
+                            "must be \"mm\", got {units:?} — convert the vertices to millimetres"
+                        ),
                     ));
                 }
                 let n = vertices_mm.len();
@@ -870,14 +899,29 @@ mod tests {
         assert!(open.build().unwrap_err().to_string().contains("not closed"));
         let bowtie = ShapeSpec::Polygon {
             units: "mm".into(),
-            vertices_mm: vec![[0.0, 0.0], [40.0, 0.0], [40.0, 40.0], [20.0, -10.0], [0.0, 40.0], [0.0, 0.0]],
+            vertices_mm: vec![
+                [0.0, 0.0],
+                [40.0, 0.0],
+                [40.0, 40.0],
+                [20.0, -10.0],
+                [0.0, 40.0],
+                [0.0, 0.0],
+            ],
         };
-        assert!(bowtie.build().unwrap_err().to_string().contains("self-intersecting"));
+        assert!(bowtie
+            .build()
+            .unwrap_err()
+            .to_string()
+            .contains("self-intersecting"));
         let metres = ShapeSpec::Polygon {
             units: "mm".into(),
             vertices_mm: vec![[0.0, 0.0], [0.04, 0.0], [0.04, 0.04], [0.0, 0.0]],
         };
-        assert!(metres.build().unwrap_err().to_string().contains("millimetres"));
+        assert!(metres
+            .build()
+            .unwrap_err()
+            .to_string()
+            .contains("millimetres"));
         let units = ShapeSpec::Polygon {
             units: "m".into(),
             vertices_mm: vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 0.0]],
@@ -886,12 +930,17 @@ mod tests {
         assert!(Object::disk([0.0, 0.0], -1.0).is_err());
         assert!(Object::disk([0.0, 0.0], f64::NAN).is_err());
         assert!(Object::rounded_rectangle([0.0, 0.0], [10.0, 10.0], 6.0, 0.0).is_err());
-        assert!(serde_json::from_str::<ShapeSpec>(r#"{"type":"disk","radius_mm":5,"colour":1}"#).is_err());
+        assert!(
+            serde_json::from_str::<ShapeSpec>(r#"{"type":"disk","radius_mm":5,"colour":1}"#)
+                .is_err()
+        );
     }
 
     #[test]
     fn short_forms_parse() {
-        let s = ShapeSpec::parse_short("disk:radius=50,x=1").unwrap().unwrap();
+        let s = ShapeSpec::parse_short("disk:radius=50,x=1")
+            .unwrap()
+            .unwrap();
         assert_eq!(
             s,
             ShapeSpec::Disk {

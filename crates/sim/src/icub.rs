@@ -147,8 +147,12 @@ impl IcubFingertip {
                     .enumerate()
                     .filter_map(|(k, t)| {
                         let d2 = (c[0] - t[0]).powi(2) + (c[1] - t[1]).powi(2);
-                        (d2 < 9.0 * TAXEL_SIGMA_MM * TAXEL_SIGMA_MM)
-                            .then(|| (k, area * (-d2 / (2.0 * TAXEL_SIGMA_MM * TAXEL_SIGMA_MM)).exp()))
+                        (d2 < 9.0 * TAXEL_SIGMA_MM * TAXEL_SIGMA_MM).then(|| {
+                            (
+                                k,
+                                area * (-d2 / (2.0 * TAXEL_SIGMA_MM * TAXEL_SIGMA_MM)).exp(),
+                            )
+                        })
                     })
                     .collect()
             })
@@ -201,7 +205,9 @@ impl IcubFingertip {
         rng: &mut R,
     ) -> Result<Tap, SimError> {
         if n_samples == 0 {
-            return Err(SimError::InvalidArgument("a tap needs at least one sample".into()));
+            return Err(SimError::InvalidArgument(
+                "a tap needs at least one sample".into(),
+            ));
         }
         if !(pose.is_finite() && max_depth_mm.is_finite()) {
             return Err(SimError::InvalidArgument(format!(
@@ -238,12 +244,12 @@ impl IcubFingertip {
         let mut stop_at: Option<usize> = None;
         let mut cap = f64::INFINITY;
         let mut d_peak = 0.0f64;
-        for j in 0..n_samples {
+        for (j, depth_j) in depth.iter_mut().enumerate() {
             let t = j as f64 - onset;
             match stop_at {
                 None => {
                     let d = (t * speed).clamp(0.0, max_depth_mm.max(0.0));
-                    depth[j] = d;
+                    *depth_j = d;
                     d_peak = d;
                     if d > 0.0 {
                         self.readings(&weights, d, &gains, &mut r);
@@ -258,11 +264,11 @@ impl IcubFingertip {
                 }
                 Some(s) if j <= s => {
                     let d = (t * speed).min(cap);
-                    depth[j] = d;
+                    *depth_j = d;
                     d_peak = d;
                 }
                 Some(s) => {
-                    depth[j] = (d_peak - RELEASE_MM * (j - s) as f64).max(0.0);
+                    *depth_j = (d_peak - RELEASE_MM * (j - s) as f64).max(0.0);
                 }
             }
         }
@@ -271,7 +277,11 @@ impl IcubFingertip {
         for j in 0..n_samples {
             self.readings(&weights, depth[j], &gains, &mut r);
             for k in 0..12 {
-                let lag = if r[k] >= state[k] { LAG_LOAD } else { LAG_UNLOAD };
+                let lag = if r[k] >= state[k] {
+                    LAG_LOAD
+                } else {
+                    LAG_UNLOAD
+                };
                 state[k] += lag * (r[k] - state[k]);
                 values[j * 12 + k] = (state[k] + baseline[k] + nz.reading_sd * normal(rng)) as f32;
             }

@@ -64,8 +64,13 @@ impl ExtrudedObject {
                 outline_mm.len()
             )));
         }
-        if outline_mm.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
-            return Err(KinectError::Object("outline vertices must be finite".into()));
+        if outline_mm
+            .iter()
+            .any(|p| !(p[0].is_finite() && p[1].is_finite()))
+        {
+            return Err(KinectError::Object(
+                "outline vertices must be finite".into(),
+            ));
         }
         let n = outline_mm.len();
         let area: f64 = (0..n)
@@ -90,7 +95,12 @@ impl ExtrudedObject {
     }
 
     /// A disk of `radius_mm` centred at `centre_mm`, as a polygon of `segments` vertices.
-    pub fn disk(centre_mm: [f64; 2], radius_mm: f64, thickness_mm: f64, segments: usize) -> Result<Self, KinectError> {
+    pub fn disk(
+        centre_mm: [f64; 2],
+        radius_mm: f64,
+        thickness_mm: f64,
+        segments: usize,
+    ) -> Result<Self, KinectError> {
         if !(radius_mm.is_finite() && radius_mm > 0.0) || segments < 8 {
             return Err(KinectError::Object(format!(
                 "disk needs a positive radius (got {radius_mm}) and ≥ 8 segments (got {segments})"
@@ -99,7 +109,10 @@ impl ExtrudedObject {
         let outline = (0..segments)
             .map(|i| {
                 let a = i as f64 / segments as f64 * std::f64::consts::TAU;
-                [centre_mm[0] + radius_mm * a.cos(), centre_mm[1] + radius_mm * a.sin()]
+                [
+                    centre_mm[0] + radius_mm * a.cos(),
+                    centre_mm[1] + radius_mm * a.sin(),
+                ]
             })
             .collect();
         Self::new(outline, thickness_mm)
@@ -155,17 +168,25 @@ pub struct CameraPose {
 
 impl CameraPose {
     /// Looking from `eye_mm` at `target_mm` with world `up` appearing upward in the image.
-    pub fn look_at(eye_mm: [f64; 3], target_mm: [f64; 3], up: [f64; 3]) -> Result<Self, KinectError> {
+    pub fn look_at(
+        eye_mm: [f64; 3],
+        target_mm: [f64; 3],
+        up: [f64; 3],
+    ) -> Result<Self, KinectError> {
         let eye = Vector3::from(eye_mm);
         let fwd = Vector3::from(target_mm) - eye;
         let up = Vector3::from(up);
         if !fwd.iter().chain(up.iter()).all(|v| v.is_finite()) || fwd.norm() < 1e-9 {
-            return Err(KinectError::Camera("look_at needs finite eye ≠ target and up".into()));
+            return Err(KinectError::Camera(
+                "look_at needs finite eye ≠ target and up".into(),
+            ));
         }
         let z = fwd.normalize();
         let x = z.cross(&up);
         if up.norm() == 0.0 || x.norm() < 1e-9 * up.norm() {
-            return Err(KinectError::Camera("`up` is parallel to the viewing direction".into()));
+            return Err(KinectError::Camera(
+                "`up` is parallel to the viewing direction".into(),
+            ));
         }
         let x = x.normalize();
         let y = z.cross(&x);
@@ -177,8 +198,15 @@ impl CameraPose {
 
     /// A camera `distance_mm` from `target_mm`, raised by `elevation_deg` above the table plane and
     /// placed at world azimuth `azimuth_deg` around the target (0° = on the +x side, 90° = +y).
-    pub fn orbit(target_mm: [f64; 3], distance_mm: f64, elevation_deg: f64, azimuth_deg: f64) -> Result<Self, KinectError> {
-        if !(distance_mm.is_finite() && distance_mm > 0.0) || !(elevation_deg > 0.0 && elevation_deg < 90.0) {
+    pub fn orbit(
+        target_mm: [f64; 3],
+        distance_mm: f64,
+        elevation_deg: f64,
+        azimuth_deg: f64,
+    ) -> Result<Self, KinectError> {
+        if !(distance_mm.is_finite() && distance_mm > 0.0)
+            || !(elevation_deg > 0.0 && elevation_deg < 90.0)
+        {
             return Err(KinectError::Camera(format!(
                 "orbit needs distance > 0 (got {distance_mm}) and elevation in (0°, 90°) (got {elevation_deg})"
             )));
@@ -271,13 +299,25 @@ impl KinectNoise {
             }
         }
         if self.supersample == 0 || self.supersample > 16 {
-            return Err(KinectError::Noise("supersample", format!("{} must be in 1..=16", self.supersample)));
+            return Err(KinectError::Noise(
+                "supersample",
+                format!("{} must be in 1..=16", self.supersample),
+            ));
         }
         if !(self.max_incidence_deg > 0.0 && self.max_incidence_deg <= 90.0) {
-            return Err(KinectError::Noise("max_incidence_deg", format!("{} must be in (0, 90]", self.max_incidence_deg)));
+            return Err(KinectError::Noise(
+                "max_incidence_deg",
+                format!("{} must be in (0, 90]", self.max_incidence_deg),
+            ));
         }
         if !(self.max_depth_mm > self.min_depth_mm) || self.max_depth_mm > 65535.0 {
-            return Err(KinectError::Noise("max_depth_mm", format!("{} must exceed min_depth_mm and fit in u16", self.max_depth_mm)));
+            return Err(KinectError::Noise(
+                "max_depth_mm",
+                format!(
+                    "{} must exceed min_depth_mm and fit in u16",
+                    self.max_depth_mm
+                ),
+            ));
         }
         Ok(())
     }
@@ -319,10 +359,14 @@ impl SimKinect {
         if !r.iter().chain(pose.eye_mm.iter()).all(|v| v.is_finite())
             || (r.transpose() * r - Matrix3::identity()).abs().max() > 1e-6
         {
-            return Err(KinectError::Camera("rotation must be orthonormal and finite".into()));
+            return Err(KinectError::Camera(
+                "rotation must be orthonormal and finite".into(),
+            ));
         }
         if pose.eye_mm.z <= table_z_mm + object.thickness_mm {
-            return Err(KinectError::Camera("the camera must be above the object's top".into()));
+            return Err(KinectError::Camera(
+                "the camera must be above the object's top".into(),
+            ));
         }
         Ok(Self {
             name: "sim-kinect2".into(),
@@ -338,10 +382,23 @@ impl SimKinect {
     /// The default oblique setup: the camera 1.2 m from the object's centre (at its top), 40°
     /// above the table, on the −y side (azimuth −90°), as a Kinect mounted on a safety barrier
     /// away from the arm would see it. Table at z = 0.
-    pub fn oblique(object: ExtrudedObject, noise: KinectNoise, seed: u64) -> Result<Self, KinectError> {
+    pub fn oblique(
+        object: ExtrudedObject,
+        noise: KinectNoise,
+        seed: u64,
+    ) -> Result<Self, KinectError> {
         let (lo, hi) = object.bounds_mm();
-        let target = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), object.thickness_mm];
-        let pose = CameraPose::orbit(target, DEFAULT_DISTANCE_MM, DEFAULT_ELEVATION_DEG, DEFAULT_AZIMUTH_DEG)?;
+        let target = [
+            0.5 * (lo[0] + hi[0]),
+            0.5 * (lo[1] + hi[1]),
+            object.thickness_mm,
+        ];
+        let pose = CameraPose::orbit(
+            target,
+            DEFAULT_DISTANCE_MM,
+            DEFAULT_ELEVATION_DEG,
+            DEFAULT_AZIMUTH_DEG,
+        )?;
         Self::new(pose, object, 0.0, noise, seed)
     }
 
@@ -436,7 +493,10 @@ impl SimKinect {
 
     /// Renders one frame, advancing the camera's random stream.
     pub fn render(&mut self) -> DepthFrame {
-        let (w, h) = (self.intrinsics.width as usize, self.intrinsics.height as usize);
+        let (w, h) = (
+            self.intrinsics.width as usize,
+            self.intrinsics.height as usize,
+        );
         let nz = self.noise;
         let s = nz.supersample;
         let max_cos = nz.max_incidence_deg.to_radians().cos();
@@ -447,13 +507,20 @@ impl SimKinect {
                 sub.clear();
                 for j in 0..s {
                     for i in 0..s {
-                        let (du, dv) = ((i as f64 + 0.5) / s as f64 - 0.5, (j as f64 + 0.5) / s as f64 - 0.5);
+                        let (du, dv) = (
+                            (i as f64 + 0.5) / s as f64 - 0.5,
+                            (j as f64 + 0.5) / s as f64 - 0.5,
+                        );
                         let (dir, cos_axis) = self.ray(u as f64 + du, v as f64 + dv);
                         if let Some(hit) = self.cast(&dir) {
                             let cos_inc = -hit.normal.dot(&dir);
                             if cos_inc > max_cos {
                                 let range_m = hit.t * 1e-3;
-                                sub.push((hit.t * cos_axis, cos_inc / (range_m * range_m), cos_inc));
+                                sub.push((
+                                    hit.t * cos_axis,
+                                    cos_inc / (range_m * range_m),
+                                    cos_inc,
+                                ));
                             }
                         }
                     }
@@ -470,17 +537,18 @@ impl SimKinect {
                 let wsum: f64 = sub.iter().map(|x| x.1).sum();
                 let z = sub.iter().map(|x| x.0 * x.1).sum::<f64>() / wsum;
                 let cos_inc = sub.iter().map(|x| x.2 * x.1).sum::<f64>() / wsum;
-                let (zmin, zmax) = sub
-                    .iter()
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |a, x| (a.0.min(x.0), a.1.max(x.0)));
+                let (zmin, zmax) = sub.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, x| {
+                    (a.0.min(x.0), a.1.max(x.0))
+                });
                 if zmax - zmin > nz.mixed_spread_mm && u_fly < nz.flying_invalid_prob {
                     continue;
                 }
                 let theta = cos_inc.clamp(0.0, 1.0).acos();
                 let zm = z * 1e-3 - 0.5;
                 let sigma = (nz.axial_base_mm + nz.axial_quadratic_mm_per_m2 * zm * zm)
-                    * (1.0 + nz.incidence_gain * theta * theta
-                        / (std::f64::consts::FRAC_PI_2 - theta).max(1e-3).powi(2));
+                    * (1.0
+                        + nz.incidence_gain * theta * theta
+                            / (std::f64::consts::FRAC_PI_2 - theta).max(1e-3).powi(2));
                 let measured = z + sigma * gauss;
                 if measured < nz.min_depth_mm || measured > nz.max_depth_mm {
                     continue;
@@ -555,7 +623,14 @@ mod tests {
     #[test]
     fn noise_grows_with_distance_and_edges_make_flying_pixels() {
         let mut ideal = disk_cam(KinectNoise::ideal(), 3);
-        let mut noisy = disk_cam(KinectNoise { dropout_prob: 0.0, flying_invalid_prob: 0.0, ..KinectNoise::default() }, 3);
+        let mut noisy = disk_cam(
+            KinectNoise {
+                dropout_prob: 0.0,
+                flying_invalid_prob: 0.0,
+                ..KinectNoise::default()
+            },
+            3,
+        );
         let (fi, fn_) = (ideal.render(), noisy.render());
         let w = 512;
         let rms_row = |v: usize| {
@@ -568,11 +643,20 @@ mod tests {
         };
         // Top rows look farther away (and at more grazing incidence) than bottom rows.
         let (far, near) = (rms_row(120), rms_row(418));
-        assert!(far > 1.5 * near && near > 0.5 && far < 20.0, "far {far} near {near}");
+        assert!(
+            far > 1.5 * near && near > 0.5 && far < 20.0,
+            "far {far} near {near}"
+        );
         // Mixed pixels: with noise off but footprint integration on, pixels straddling the rim
         // measure depths between the disk top and the table, away from the centre ray's depth.
         let mut mixing = disk_cam(
-            KinectNoise { axial_base_mm: 0.0, axial_quadratic_mm_per_m2: 0.0, dropout_prob: 0.0, flying_invalid_prob: 0.0, ..KinectNoise::default() },
+            KinectNoise {
+                axial_base_mm: 0.0,
+                axial_quadratic_mm_per_m2: 0.0,
+                dropout_prob: 0.0,
+                flying_invalid_prob: 0.0,
+                ..KinectNoise::default()
+            },
             3,
         );
         let fm = mixing.render();
@@ -608,9 +692,13 @@ mod tests {
         assert!(ExtrudedObject::disk([0.0, 0.0], 10.0, 0.0, 32).is_err());
         assert!(CameraPose::look_at([0.0, 0.0, 100.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]).is_err());
         let obj = ExtrudedObject::disk([0.0, 0.0], 10.0, 5.0, 32).unwrap();
-        let noise = KinectNoise { supersample: 0, ..KinectNoise::default() };
+        let noise = KinectNoise {
+            supersample: 0,
+            ..KinectNoise::default()
+        };
         assert!(SimKinect::oblique(obj.clone(), noise, 0).is_err());
-        let below = CameraPose::look_at([0.0, -100.0, 2.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]).unwrap();
+        let below =
+            CameraPose::look_at([0.0, -100.0, 2.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]).unwrap();
         assert!(SimKinect::new(below, obj.clone(), 0.0, KinectNoise::default(), 0).is_err());
         assert!(obj.contains([0.0, 0.0]) && !obj.contains([11.0, 0.0]));
     }

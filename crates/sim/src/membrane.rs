@@ -155,7 +155,12 @@ impl Membrane {
 /// (1 + 3·rings·(rings+1) pins: 127 for 6 rings), laid on the hemisphere of radius
 /// `pad_radius_mm` so that lattice distance is arc length from the apex, then projected onto
 /// the camera plane. `skip_centre` drops the centre pin.
-pub fn hex_pins_on_dome(pitch_mm: f64, rings: i32, pad_radius_mm: f64, skip_centre: bool) -> Vec<[f64; 2]> {
+pub fn hex_pins_on_dome(
+    pitch_mm: f64,
+    rings: i32,
+    pad_radius_mm: f64,
+    skip_centre: bool,
+) -> Vec<[f64; 2]> {
     let mut pins = Vec::new();
     // Axial coordinates (q, r) with |q|, |r|, |q+r| <= rings, ordered ring by ring.
     for ring in 0..=rings {

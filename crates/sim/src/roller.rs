@@ -80,8 +80,8 @@ impl RollerNoise {
     pub fn calibrated() -> Self {
         Self {
             tracking_sd_mm: 0.03,
-            depth_sd_mm: 0.05,
-            offset_sd_mm: 0.05,
+            depth_sd_mm: 0.02,
+            offset_sd_mm: 0.03,
             drift_sd_mm: 0.01,
         }
     }
@@ -173,7 +173,9 @@ impl RollerSensor {
         rng: &mut R,
     ) -> Result<Tap, SimError> {
         if n_samples == 0 {
-            return Err(SimError::InvalidArgument("a tap needs at least one sample".into()));
+            return Err(SimError::InvalidArgument(
+                "a tap needs at least one sample".into(),
+            ));
         }
         if !(offset_start_mm.is_finite() && offset_end_mm.is_finite() && depth_mm.is_finite()) {
             return Err(SimError::InvalidArgument("non-finite roller state".into()));

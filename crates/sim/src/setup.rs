@@ -110,7 +110,10 @@ impl PlanarPose {
     pub fn to_pose(&self, z_mm: f64) -> Pose {
         Pose {
             position_mm: Vector3::new(self.x_mm, self.y_mm, z_mm),
-            orientation: UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.yaw_deg.to_radians()),
+            orientation: UnitQuaternion::from_axis_angle(
+                &Vector3::z_axis(),
+                self.yaw_deg.to_radians(),
+            ),
         }
     }
 
@@ -274,7 +277,8 @@ impl EdgeSetup {
     /// The grid class (location index, identity index) nearest a relative pose.
     pub fn nearest_class(&self, relative: &EdgeRelative) -> (usize, usize) {
         (
-            self.grid.nearest_location(self.location_mm(relative.distance_mm)),
+            self.grid
+                .nearest_location(self.location_mm(relative.distance_mm)),
             self.grid.nearest_identity(relative.edge_angle_deg),
         )
     }

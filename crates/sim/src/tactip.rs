@@ -139,7 +139,9 @@ impl TactipEdgeSensor {
         rng: &mut R,
     ) -> Result<Tap, SimError> {
         if n_samples == 0 {
-            return Err(SimError::InvalidArgument("a tap needs at least one sample".into()));
+            return Err(SimError::InvalidArgument(
+                "a tap needs at least one sample".into(),
+            ));
         }
         if !(pose.is_finite() && depth_mm.is_finite()) {
             return Err(SimError::InvalidArgument(format!(

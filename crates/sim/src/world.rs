@@ -40,14 +40,14 @@ pub const CYLINDER_HOME_X_MM: f64 = 20.0;
 
 #[derive(Debug, Clone)]
 enum Setup {
-    Edge(EdgeSetup, Object),
+    Edge(Box<EdgeSetup>, Object),
     Roller(RollerSetup),
 }
 
 #[derive(Debug, Clone)]
 enum Backend {
     Physics,
-    Replay(Dataset),
+    Replay(Box<Dataset>),
 }
 
 #[derive(Debug)]
@@ -134,12 +134,22 @@ impl SimWorld {
 
     /// A physics world: taps generated from contact between `setup`'s sensor and `object`.
     pub fn physics_edge(setup: EdgeSetup, object: Object, seed: u64) -> Self {
-        Self::build(Setup::Edge(setup, object), Backend::Physics, seed).expect("physics needs no checks")
+        Self::build(Setup::Edge(Box::new(setup), object), Backend::Physics, seed)
+            .expect("physics needs no checks")
     }
 
     /// A replay world: taps drawn from `test` at the class nearest the true (r, θ).
-    pub fn replay_edge(setup: EdgeSetup, object: Object, test: Dataset, seed: u64) -> Result<Self, SimError> {
-        Self::build(Setup::Edge(setup, object), Backend::Replay(test), seed)
+    pub fn replay_edge(
+        setup: EdgeSetup,
+        object: Object,
+        test: Dataset,
+        seed: u64,
+    ) -> Result<Self, SimError> {
+        Self::build(
+            Setup::Edge(Box::new(setup), object),
+            Backend::Replay(Box::new(test)),
+            seed,
+        )
     }
 
     /// The rolling cylinder with physics taps (cylinder at its home position).
@@ -149,12 +159,16 @@ impl SimWorld {
 
     /// The rolling cylinder, taps drawn from `test` at the nearest sweep location.
     pub fn replay_roller(setup: RollerSetup, test: Dataset, seed: u64) -> Result<Self, SimError> {
-        Self::build(Setup::Roller(setup), Backend::Replay(test), seed)
+        Self::build(Setup::Roller(setup), Backend::Replay(Box::new(test)), seed)
     }
 
     /// Adds Gaussian x/y placement error (sd per axis, mm) to every move.
     pub fn with_robot_noise(self, sd_mm: f64) -> Self {
-        lock(&self.state).robot_noise_sd_mm = if sd_mm.is_finite() { sd_mm.max(0.0) } else { 0.0 };
+        lock(&self.state).robot_noise_sd_mm = if sd_mm.is_finite() {
+            sd_mm.max(0.0)
+        } else {
+            0.0
+        };
         self
     }
 
@@ -202,7 +216,9 @@ impl SimWorld {
     pub fn edge_relative(&self) -> Option<EdgeRelative> {
         let s = lock(&self.state);
         match &s.setup {
-            Setup::Edge(setup, object) => Some(setup.relative(object, &PlanarPose::from_pose(&s.actual))),
+            Setup::Edge(setup, object) => {
+                Some(setup.relative(object, &PlanarPose::from_pose(&s.actual)))
+            }
             Setup::Roller(_) => None,
         }
     }
@@ -256,7 +272,10 @@ impl Robot for SimRobot {
 
     fn move_linear(&mut self, target: &Pose) -> Result<(), DeviceError> {
         if !target.is_finite() {
-            return Err(invalid("move_linear", format!("non-finite target {:?}", target.to_wire())));
+            return Err(invalid(
+                "move_linear",
+                format!("non-finite target {:?}", target.to_wire()),
+            ));
         }
         let mut s = lock(&self.state);
         let mut actual = *target;
@@ -305,7 +324,10 @@ impl Robot for SimRobot {
             && speed.angular_deg_s.is_finite()
             && speed.angular_deg_s > 0.0)
         {
-            return Err(invalid("set_speed", format!("speeds must be positive, got {speed:?}")));
+            return Err(invalid(
+                "set_speed",
+                format!("speeds must be positive, got {speed:?}"),
+            ));
         }
         lock(&self.state).speed = speed;
         Ok(())
@@ -343,7 +365,11 @@ fn sim_err(name: &str, e: SimError) -> DeviceError {
 impl State {
     fn sensing_pose(&self, context: &TapContext) -> Pose {
         let same = (context.pose.position_mm - self.commanded.position_mm).norm() < 1e-9
-            && context.pose.orientation.angle_to(&self.commanded.orientation) < 1e-9;
+            && context
+                .pose
+                .orientation
+                .angle_to(&self.commanded.orientation)
+                < 1e-9;
         if same {
             self.actual
         } else {
@@ -396,7 +422,9 @@ impl TactileSensor for SimSensor {
             }
             (Setup::Roller(setup), Backend::Physics) => {
                 let u = s.cylinder_x_mm - pose.position_mm.x;
-                setup.sensor().increment(u, u, depth, context.n_samples, &mut rng)
+                setup
+                    .sensor()
+                    .increment(u, u, depth, context.n_samples, &mut rng)
             }
             (Setup::Edge(setup, object), Backend::Replay(data)) => {
                 let rel = setup.relative(object, &planar);
@@ -412,5 +440,19 @@ impl TactileSensor for SimSensor {
             }
         };
         result.map_err(|e| sim_err(&name, e))
+    }
+}
+
+impl SimWorld {
+    /// Number of taps recorded so far. Tap `k`'s noise is drawn from a stream derived from
+    /// (seed, k), so a collection resumed after a crash continues the exact noise sequence of an
+    /// uninterrupted run once the count is restored with [`SimWorld::set_tap_count`].
+    pub fn tap_count(&self) -> u64 {
+        lock(&self.state).n_taps
+    }
+
+    /// Restores the tap counter (see [`SimWorld::tap_count`]).
+    pub fn set_tap_count(&self, n_taps: u64) {
+        lock(&self.state).n_taps = n_taps;
     }
 }

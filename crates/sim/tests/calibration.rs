@@ -1,14 +1,19 @@
 //! Calibration checks (DESIGN §6): passive single-tap maximum-likelihood perception on the
 //! simulated data is neither perfect nor chance, and best where the papers found it (TacTip and
 //! iCub: near the edge / centre of the range; roller: U-shaped, sub-mm in the centre, several
-//! mm at the ends — manipulation paper Fig. 6). Uses the local histogram classifier of
-//! `common` (eqs. 3, 7) on moderate grids so that debug test runs stay quick.
+//! mm at the ends — manipulation paper Fig. 6). Uses the perception crate's `HistogramModel`
+//! (eqs. 3, 7) via `common`, on moderate grids so that debug test runs stay quick.
 
 mod common;
 
 use activetouch_sim::{generate, GenerateOptions, SensorKind, Split};
 
-fn options(seed: u64, split: Split, n_angles: Option<usize>, repeats: Option<usize>) -> GenerateOptions {
+fn options(
+    seed: u64,
+    split: Split,
+    n_angles: Option<usize>,
+    repeats: Option<usize>,
+) -> GenerateOptions {
     GenerateOptions {
         n_angles,
         repeats,
@@ -17,7 +22,12 @@ fn options(seed: u64, split: Split, n_angles: Option<usize>, repeats: Option<usi
 }
 
 fn mean_over(locs: &[f64], e: &[(f64, f64)], keep: impl Fn(f64) -> bool) -> (f64, f64) {
-    let sel: Vec<&(f64, f64)> = locs.iter().zip(e).filter(|(x, _)| keep(**x)).map(|(_, e)| e).collect();
+    let sel: Vec<&(f64, f64)> = locs
+        .iter()
+        .zip(e)
+        .filter(|(x, _)| keep(**x))
+        .map(|(_, e)| e)
+        .collect();
     let n = sel.len() as f64;
     (
         sel.iter().map(|e| e.0).sum::<f64>() / n,
@@ -36,9 +46,18 @@ fn tactip_edge_single_tap_is_best_near_the_edge() {
     let (_, ends_ang) = mean_over(locs, &e, |r| r <= -8.0 || r >= 8.0);
     eprintln!("tactip-edge centre: {centre_loc:.2} mm {centre_ang:.1}°, ends {ends_ang:.1}°");
     // Chance for the angle is 90°, for location ~6.7 mm.
-    assert!(centre_ang > 1.0 && centre_ang < 25.0, "centre angle error {centre_ang}");
-    assert!(centre_loc > 0.1 && centre_loc < 2.0, "centre location error {centre_loc}");
-    assert!(ends_ang > 2.5 * centre_ang, "ends {ends_ang} vs centre {centre_ang}");
+    assert!(
+        centre_ang > 1.0 && centre_ang < 25.0,
+        "centre angle error {centre_ang}"
+    );
+    assert!(
+        centre_loc > 0.1 && centre_loc < 2.0,
+        "centre location error {centre_loc}"
+    );
+    assert!(
+        ends_ang > 2.5 * centre_ang,
+        "ends {ends_ang} vs centre {centre_ang}"
+    );
 }
 
 #[test]
@@ -51,9 +70,18 @@ fn icub_edge_single_tap_is_best_near_the_centre() {
     let (centre_loc, centre_ang) = mean_over(locs, &e, |x| (7.0..=10.0).contains(&x));
     let (_, ends_ang) = mean_over(locs, &e, |x| x <= 2.0 || x >= 15.0);
     eprintln!("icub-edge centre: {centre_loc:.2} mm {centre_ang:.1}°, ends {ends_ang:.1}°");
-    assert!(centre_ang > 0.5 && centre_ang < 20.0, "centre angle error {centre_ang}");
-    assert!(centre_loc > 0.05 && centre_loc < 1.5, "centre location error {centre_loc}");
-    assert!(ends_ang > 3.0 * centre_ang, "ends {ends_ang} vs centre {centre_ang}");
+    assert!(
+        centre_ang > 0.5 && centre_ang < 20.0,
+        "centre angle error {centre_ang}"
+    );
+    assert!(
+        centre_loc > 0.05 && centre_loc < 1.5,
+        "centre location error {centre_loc}"
+    );
+    assert!(
+        ends_ang > 3.0 * centre_ang,
+        "ends {ends_ang} vs centre {centre_ang}"
+    );
 }
 
 #[test]

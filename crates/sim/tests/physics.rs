@@ -17,11 +17,21 @@ fn noiseless_tactip(object: &Object, pose: &PlanarPose) -> Tap {
 
 fn rms_diff(a: &Tap, b: &Tap) -> f64 {
     let n = a.values().len() as f64;
-    (a.values().iter().zip(b.values()).map(|(x, y)| ((x - y) as f64).powi(2)).sum::<f64>() / n).sqrt()
+    (a.values()
+        .iter()
+        .zip(b.values())
+        .map(|(x, y)| ((x - y) as f64).powi(2))
+        .sum::<f64>()
+        / n)
+        .sqrt()
 }
 
 fn max_diff(a: &Tap, b: &Tap) -> f64 {
-    a.values().iter().zip(b.values()).map(|(x, y)| (x - y).abs() as f64).fold(0.0, f64::max)
+    a.values()
+        .iter()
+        .zip(b.values())
+        .map(|(x, y)| (x - y).abs() as f64)
+        .fold(0.0, f64::max)
 }
 
 fn rms(a: &Tap) -> f64 {
@@ -36,16 +46,31 @@ fn curved_edges_and_corners_differ_from_straight_edges() {
     let base = noiseless_tactip(&straight, &at);
     let disk = Object::disk([-10.0, 0.0], 10.0).unwrap(); // 2 cm disk of the angle/position paper
     let curved = noiseless_tactip(&disk, &at);
-    let square = Object::polygon(&[[-40.0, -40.0], [0.0, -40.0], [0.0, 0.0], [-40.0, 0.0]]).unwrap();
+    let square =
+        Object::polygon(&[[-40.0, -40.0], [0.0, -40.0], [0.0, 0.0], [-40.0, 0.0]]).unwrap();
     let corner = noiseless_tactip(&square, &PlanarPose::new(-2.0, -2.0, 0.0));
     let big = Object::disk([-200.0, 0.0], 200.0).unwrap();
     let nearly_straight = noiseless_tactip(&big, &at);
     let tracking_noise = TactipNoise::calibrated().tracking_sd_mm;
     // Same (r, θ) class, but the contact differs: well above the pin-tracking noise.
     // (max over pins and frames; summed over the 6350 values of a tap the evidence is far larger)
-    eprintln!("peak |d|: straight {:.3} mm", max_diff(&base, &noiseless_tactip(&straight, &PlanarPose::new(-30.0, 0.0, 0.0))));
-    assert!(max_diff(&base, &curved) > 2.0 * tracking_noise, "{}", max_diff(&base, &curved));
-    assert!(max_diff(&base, &corner) > 2.0 * tracking_noise, "{}", max_diff(&base, &corner));
+    eprintln!(
+        "peak |d|: straight {:.3} mm",
+        max_diff(
+            &base,
+            &noiseless_tactip(&straight, &PlanarPose::new(-30.0, 0.0, 0.0))
+        )
+    );
+    assert!(
+        max_diff(&base, &curved) > 2.0 * tracking_noise,
+        "{}",
+        max_diff(&base, &curved)
+    );
+    assert!(
+        max_diff(&base, &corner) > 2.0 * tracking_noise,
+        "{}",
+        max_diff(&base, &corner)
+    );
     // A large radius converges to the straight edge.
     let (d_big, d_small) = (rms_diff(&base, &nearly_straight), rms_diff(&base, &curved));
     assert!(d_big < 0.2 * d_small, "{d_big} vs {d_small}");
@@ -93,11 +118,26 @@ fn datasets_are_deterministic_and_thread_count_independent() {
             opts.location_stride = 20;
         }
         let a = bytes(&generate(kind, &opts).unwrap());
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
         let b = bytes(&pool.install(|| generate(kind, &opts).unwrap()));
         assert_eq!(a, b, "{kind}: same seed must give the same bytes");
-        let test = bytes(&generate(kind, &GenerateOptions { split: Split::Test, ..opts }).unwrap());
-        assert_ne!(a, test, "{kind}: train and test must have independent noise");
+        let test = bytes(
+            &generate(
+                kind,
+                &GenerateOptions {
+                    split: Split::Test,
+                    ..opts
+                },
+            )
+            .unwrap(),
+        );
+        assert_ne!(
+            a, test,
+            "{kind}: train and test must have independent noise"
+        );
         let other = bytes(&generate(kind, &GenerateOptions { seed: 8, ..opts }).unwrap());
         assert_ne!(a, other, "{kind}: another seed gives other data");
     }
@@ -105,21 +145,60 @@ fn datasets_are_deterministic_and_thread_count_independent() {
 
 #[test]
 fn dataset_shapes_and_labels_follow_the_papers() {
-    let t = generate(SensorKind::TactipEdge, &GenerateOptions { repeats: Some(1), ..GenerateOptions::new(1, Split::Train) }).unwrap();
+    let t = generate(
+        SensorKind::TactipEdge,
+        &GenerateOptions {
+            repeats: Some(1),
+            ..GenerateOptions::new(1, Split::Train)
+        },
+    )
+    .unwrap();
     assert_eq!((t.grid().n_locations(), t.grid().n_identities()), (20, 18));
     assert_eq!((t.n_samples(), t.n_dims(), t.len()), (25, 254, 360));
     assert_eq!(t.grid().locations_mm()[10], 0.0);
-    let i = generate(SensorKind::IcubEdge, &GenerateOptions { n_angles: Some(2), ..GenerateOptions::new(1, Split::Train) }).unwrap();
-    assert_eq!((i.grid().n_locations(), i.n_samples(), i.n_dims(), i.len()), (18, 100, 12, 18 * 2 * 5));
-    let r = generate(SensorKind::TactipRoller, &GenerateOptions { location_stride: 10, ..GenerateOptions::new(1, Split::Train) }).unwrap();
-    assert_eq!((r.grid().n_identities(), r.n_samples(), r.n_dims(), r.len()), (1, 15, 36, 80));
+    let i = generate(
+        SensorKind::IcubEdge,
+        &GenerateOptions {
+            n_angles: Some(2),
+            ..GenerateOptions::new(1, Split::Train)
+        },
+    )
+    .unwrap();
+    assert_eq!(
+        (i.grid().n_locations(), i.n_samples(), i.n_dims(), i.len()),
+        (18, 100, 12, 18 * 2 * 5)
+    );
+    let r = generate(
+        SensorKind::TactipRoller,
+        &GenerateOptions {
+            location_stride: 10,
+            ..GenerateOptions::new(1, Split::Train)
+        },
+    )
+    .unwrap();
+    assert_eq!(
+        (r.grid().n_identities(), r.n_samples(), r.n_dims(), r.len()),
+        (1, 15, 36, 80)
+    );
     assert_eq!(r.metadata().sensor, "tactip-roller");
     // Bad options are refused with a message.
-    let bad = GenerateOptions { repeats: Some(0), ..GenerateOptions::new(1, Split::Train) };
-    assert!(generate(SensorKind::TactipEdge, &bad).unwrap_err().to_string().contains("repeats"));
-    let bad = GenerateOptions { n_angles: Some(0), ..GenerateOptions::new(1, Split::Train) };
+    let bad = GenerateOptions {
+        repeats: Some(0),
+        ..GenerateOptions::new(1, Split::Train)
+    };
+    assert!(generate(SensorKind::TactipEdge, &bad)
+        .unwrap_err()
+        .to_string()
+        .contains("repeats"));
+    let bad = GenerateOptions {
+        n_angles: Some(0),
+        ..GenerateOptions::new(1, Split::Train)
+    };
     assert!(generate(SensorKind::IcubEdge, &bad).is_err());
-    let bad = GenerateOptions { n_angles: Some(4), ..GenerateOptions::new(1, Split::Train) };
+    let bad = GenerateOptions {
+        n_angles: Some(4),
+        ..GenerateOptions::new(1, Split::Train)
+    };
     assert!(generate(SensorKind::TactipRoller, &bad).is_err());
 }
 
@@ -130,7 +209,12 @@ fn training_scene_and_relative_pose_agree() {
             for (i, &ang) in setup.grid().identities_deg().iter().enumerate().step_by(5) {
                 let (object, pose) = setup.training_scene(loc, ang).unwrap();
                 let rel = setup.relative(&object, &pose);
-                assert_eq!(setup.nearest_class(&rel), (l, i), "{:?} loc {loc} ang {ang}", setup.kind());
+                assert_eq!(
+                    setup.nearest_class(&rel),
+                    (l, i),
+                    "{:?} loc {loc} ang {ang}",
+                    setup.kind()
+                );
             }
         }
     }
@@ -157,33 +241,64 @@ fn physics_world_drives_the_tapper_like_hardware() {
     let rel = world.edge_relative().unwrap();
     assert!((rel.edge_angle_deg - 150.0).abs() < 1e-6, "{rel:?}");
     // Robot noise: reported pose = command, true pose differs.
-    let noisy = SimWorld::physics_edge(EdgeSetup::tactip_edge(), Object::disk([0.0, 0.0], 40.0).unwrap(), 1)
-        .with_robot_noise(0.5);
+    let noisy = SimWorld::physics_edge(
+        EdgeSetup::tactip_edge(),
+        Object::disk([0.0, 0.0], 40.0).unwrap(),
+        1,
+    )
+    .with_robot_noise(0.5);
     let mut robot = noisy.robot();
-    robot.move_linear(&Pose::from_xyz_mm(10.0, 0.0, 5.0)).unwrap();
+    robot
+        .move_linear(&Pose::from_xyz_mm(10.0, 0.0, 5.0))
+        .unwrap();
     assert_eq!(robot.pose().unwrap().position_mm.x, 10.0);
     assert!((noisy.true_pose().position_mm.x - 10.0).abs() > 1e-6);
-    assert!(robot.move_linear(&Pose::from_xyz_mm(f64::NAN, 0.0, 0.0)).is_err());
+    assert!(robot
+        .move_linear(&Pose::from_xyz_mm(f64::NAN, 0.0, 0.0))
+        .is_err());
     assert!(robot.move_joints(&[0.0; 6]).is_err());
 }
 
 #[test]
 fn replay_world_draws_from_the_nearest_class() {
     let setup = EdgeSetup::tactip_edge();
-    let test = generate(SensorKind::TactipEdge, &GenerateOptions { repeats: Some(1), ..GenerateOptions::new(3, Split::Test) }).unwrap();
+    let test = generate(
+        SensorKind::TactipEdge,
+        &GenerateOptions {
+            repeats: Some(1),
+            ..GenerateOptions::new(3, Split::Test)
+        },
+    )
+    .unwrap();
     let object = Object::disk([0.0, 0.0], 40.0).unwrap();
     let world = SimWorld::replay_edge(setup.clone(), object, test.clone(), 9).unwrap();
     let mut robot = world.robot();
     let mut sensor = world.sensor();
     // 3.2 mm inside the disk at its top: r = +3.2 → class 13 (3 mm); tangent 180° → class 9.
-    robot.move_linear(&Pose::from_xyz_mm(0.0, 36.8, -3.0)).unwrap();
+    robot
+        .move_linear(&Pose::from_xyz_mm(0.0, 36.8, -3.0))
+        .unwrap();
     let pose = robot.pose().unwrap();
-    let tap = sensor.record_tap(&TapContext { pose, n_samples: 25 }).unwrap();
+    let tap = sensor
+        .record_tap(&TapContext {
+            pose,
+            n_samples: 25,
+        })
+        .unwrap();
     let members = test.indices_of_class(13, 9);
     assert!(members.iter().any(|&k| test.taps()[k] == tap));
     // A dataset for another sensor is refused.
-    let icub = generate(SensorKind::IcubEdge, &GenerateOptions { n_angles: Some(1), ..GenerateOptions::new(1, Split::Test) }).unwrap();
-    assert!(SimWorld::replay_edge(setup, Object::disk([0.0, 0.0], 40.0).unwrap(), icub, 1).is_err());
+    let icub = generate(
+        SensorKind::IcubEdge,
+        &GenerateOptions {
+            n_angles: Some(1),
+            ..GenerateOptions::new(1, Split::Test)
+        },
+    )
+    .unwrap();
+    assert!(
+        SimWorld::replay_edge(setup, Object::disk([0.0, 0.0], 40.0).unwrap(), icub, 1).is_err()
+    );
 }
 
 #[test]
@@ -192,19 +307,34 @@ fn roller_world_rolls_the_cylinder_half_as_far() {
     let mut robot = world.robot();
     let depth = activetouch_sim::roller::NOMINAL_DEPTH_MM;
     // Start at sweep location 0 (no contact), press, move to 35 mm: contact from 5 mm on.
-    robot.move_linear(&Pose::from_xyz_mm(0.0, 0.0, -depth)).unwrap();
+    robot
+        .move_linear(&Pose::from_xyz_mm(0.0, 0.0, -depth))
+        .unwrap();
     assert!((world.roller_location_mm().unwrap() - 0.0).abs() < 1e-9);
-    robot.move_linear(&Pose::from_xyz_mm(35.0, 0.0, -depth)).unwrap();
+    robot
+        .move_linear(&Pose::from_xyz_mm(35.0, 0.0, -depth))
+        .unwrap();
     assert!((world.roller_location_mm().unwrap() - 35.0).abs() < 0.1);
     assert!(world.roller_offset_mm().unwrap().abs() < 0.05);
     // Lifted moves do not roll: lifting, moving 5 mm and pressing changes the location by 10 mm.
-    robot.move_linear(&Pose::from_xyz_mm(35.0, 0.0, 5.0)).unwrap();
-    robot.move_linear(&Pose::from_xyz_mm(40.0, 0.0, 5.0)).unwrap();
-    robot.move_linear(&Pose::from_xyz_mm(40.0, 0.0, -depth)).unwrap();
+    robot
+        .move_linear(&Pose::from_xyz_mm(35.0, 0.0, 5.0))
+        .unwrap();
+    robot
+        .move_linear(&Pose::from_xyz_mm(40.0, 0.0, 5.0))
+        .unwrap();
+    robot
+        .move_linear(&Pose::from_xyz_mm(40.0, 0.0, -depth))
+        .unwrap();
     assert!((world.roller_location_mm().unwrap() - 45.0).abs() < 0.1);
     let mut sensor = world.sensor();
     let pose = robot.pose().unwrap();
-    let tap = sensor.record_tap(&TapContext { pose, n_samples: 15 }).unwrap();
+    let tap = sensor
+        .record_tap(&TapContext {
+            pose,
+            n_samples: 15,
+        })
+        .unwrap();
     assert_eq!((tap.n_samples(), tap.n_dims()), (15, 36));
     world.disturb_roller_location_mm(-20.0);
     assert!((world.roller_location_mm().unwrap() - 25.0).abs() < 0.15);
@@ -218,4 +348,38 @@ fn fig5_examples_exist_for_every_sensor() {
     }
     let sweep = examples::roller_sweep(1, 100).unwrap();
     assert_eq!(sweep.len(), 8);
+}
+
+#[test]
+fn shape_fixtures_load_or_fail_with_a_clear_message() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/shapes");
+    for good in [
+        "square-40mm",
+        "l-bracket",
+        "disk-20mm",
+        "disk-40mm",
+        "ellipse",
+        "rounded-rectangle",
+        "tape-dispenser",
+    ] {
+        let o = Object::from_json_file(&dir.join(format!("{good}.json"))).unwrap();
+        assert!(
+            o.contains(nalgebra::Point2::new(1.0, 1.0)) || good == "l-bracket",
+            "{good}"
+        );
+    }
+    for (bad, needle) in [
+        ("bad-open-polygon", "not closed"),
+        ("bad-self-intersecting", "self-intersecting"),
+        ("bad-metres", "millimetres"),
+    ] {
+        let e = Object::from_json_file(&dir.join(format!("{bad}.json")))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(needle) && e.contains(bad), "{e}");
+    }
+    let e = Object::from_json_file(&dir.join("missing.json"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("missing.json"));
 }

@@ -28,6 +28,10 @@ use std::num::NonZero;
 pub enum NeighbourSearch {
     /// Valid pixels in the image window of half-width `half_width` (window side 2h+1).
     Window { half_width: usize },
+    /// Organized k-nearest neighbours: the `k` valid pixels of the (2h+1)² image window nearest
+    /// to the point in 3D (the point included) — the paper's k nearest neighbours, found through
+    /// the image, so the neighbourhood does not reach across depth discontinuities.
+    WindowKnn { half_width: usize, k: usize },
     /// The `k` nearest neighbours in 3D (including the point itself).
     KdTree { k: usize },
 }
@@ -102,6 +106,18 @@ pub fn estimate_normals(cloud: &OrganizedCloud, params: &NormalParams) -> Result
                 });
             }
             Ok(window_normals(cloud, half_width, params))
+        }
+        NeighbourSearch::WindowKnn { half_width, k } => {
+            let side = 2 * half_width + 1;
+            if half_width == 0 || half_width > 8 || k < params.min_neighbours || k > side * side {
+                return Err(VisionError::Parameter {
+                    name: "window_knn",
+                    reason: format!(
+                        "half_width {half_width} must be in 1..=8 and k {k} in min_neighbours..=(2h+1)²"
+                    ),
+                });
+            }
+            Ok(window_knn_normals(cloud, half_width, k, params))
         }
         NeighbourSearch::KdTree { k } => {
             if k < params.min_neighbours || k > 1024 {
@@ -208,6 +224,76 @@ fn window_normals(cloud: &OrganizedCloud, h: usize, params: &NormalParams) -> Su
             if let Some((nrm, curv)) =
                 plane_from_cov(cov, [vp[0] - p[0], vp[1] - p[1], vp[2] - p[2]])
             {
+                normals[i] = nrm;
+                curvature[i] = curv;
+            }
+        }
+    }
+    SurfaceNormals {
+        width: w,
+        height: ht,
+        normals,
+        curvature,
+    }
+}
+
+fn window_knn_normals(cloud: &OrganizedCloud, h: usize, k: usize, params: &NormalParams) -> SurfaceNormals {
+    let (w, ht) = (cloud.width(), cloud.height());
+    let pts = cloud.points();
+    let mut normals = vec![[f64::NAN; 3]; w * ht];
+    let mut curvature = vec![f64::NAN; w * ht];
+    let side = 2 * h + 1;
+    let mut cand: Vec<(f64, [f64; 3])> = Vec::with_capacity(side * side);
+    let vp = params.viewpoint_mm;
+    for v in 0..ht {
+        let (v0, v1) = (v.saturating_sub(h), (v + h + 1).min(ht));
+        for u in 0..w {
+            let i = v * w + u;
+            let p = pts[i];
+            if !p[2].is_finite() {
+                continue;
+            }
+            let (u0, u1) = (u.saturating_sub(h), (u + h + 1).min(w));
+            cand.clear();
+            for vv in v0..v1 {
+                for q in &pts[vv * w + u0..vv * w + u1] {
+                    if q[2].is_finite() {
+                        // Relative to the query point: small numbers, no cancellation.
+                        let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
+                        cand.push((d[0] * d[0] + d[1] * d[1] + d[2] * d[2], d));
+                    }
+                }
+            }
+            if cand.len() < params.min_neighbours {
+                continue;
+            }
+            let m = k.min(cand.len());
+            if m < cand.len() {
+                cand.select_nth_unstable_by(m - 1, |a, b| a.0.total_cmp(&b.0));
+            }
+            let mut s = [0.0f64; 9];
+            for (_, d) in &cand[..m] {
+                s[0] += d[0];
+                s[1] += d[1];
+                s[2] += d[2];
+                s[3] += d[0] * d[0];
+                s[4] += d[0] * d[1];
+                s[5] += d[0] * d[2];
+                s[6] += d[1] * d[1];
+                s[7] += d[1] * d[2];
+                s[8] += d[2] * d[2];
+            }
+            let n = m as f64;
+            let (mx, my, mz) = (s[0] / n, s[1] / n, s[2] / n);
+            let cov = [
+                s[3] - s[0] * mx,
+                s[4] - s[0] * my,
+                s[5] - s[0] * mz,
+                s[6] - s[1] * my,
+                s[7] - s[1] * mz,
+                s[8] - s[2] * mz,
+            ];
+            if let Some((nrm, curv)) = plane_from_cov(cov, [vp[0] - p[0], vp[1] - p[1], vp[2] - p[2]]) {
                 normals[i] = nrm;
                 curvature[i] = curv;
             }

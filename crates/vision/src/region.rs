@@ -320,6 +320,23 @@ pub fn grow_region(
     }
 }
 
+/// Algorithm 1 from the given seed pixels without the closure check (for inspecting a region
+/// that leaks, e.g. onto the table). Seeds outside the image or without a normal are skipped.
+pub fn grow_region_unchecked(
+    cloud: &OrganizedCloud,
+    normals: &SurfaceNormals,
+    params: &RegionParams,
+    seeds: &[(usize, usize)],
+) -> Result<Region> {
+    params.validate()?;
+    let seeds: Vec<(usize, usize)> = seeds
+        .iter()
+        .copied()
+        .filter(|&(u, v)| u < cloud.width() && v < cloud.height() && normals.is_valid(v * cloud.width() + u))
+        .collect();
+    Ok(grow(cloud, normals, params, &seeds, None))
+}
+
 fn check_closed(region: &Region, params: &RegionParams) -> Result<()> {
     if region.touches_border() {
         return Err(VisionError::RegionNotClosed(format!(

@@ -61,18 +61,24 @@ pub fn plan(setup: &Setup) -> Vec<PlannedTap> {
 }
 
 /// Pose of the sensor (work-object frame) for a planned tap on the rig's straight edge: displaced
-/// by `radial_mm` along the edge's outward normal and turned by −angle about the vertical, so the
-/// edge appears at `angle_deg` in the sensor frame. z is left at 0; the tapper sets the height.
+/// from the edge origin by `radial_mm − location_origin_mm` along `edge_normal_deg` (the direction
+/// in which the location value grows), and — for grids with an identity axis — turned about the
+/// vertical to yaw = (edge tangent − angle), so the edge is seen at `angle_deg` in the sensor
+/// frame. The edge tangent is the normal turned by −90° (the object on the tangent's left, as in
+/// the simulator). z is left at 0; the tapper sets the heights.
 pub fn rig_pose(setup: &Setup, tap: &PlannedTap) -> Pose {
-    let normal = setup.rig.edge_normal_deg.to_radians();
+    let normal_deg = setup.rig.edge_normal_deg;
+    let normal = normal_deg.to_radians();
     let [ox, oy] = setup.rig.edge_origin_mm;
+    let r = tap.radial_mm - setup.rig.location_origin_mm;
+    let yaw_deg = if setup.grid.identities.count > 1 {
+        (normal_deg - 90.0) - tap.angle_deg
+    } else {
+        0.0
+    };
     Pose {
-        position_mm: Vector3::new(
-            ox + tap.radial_mm * normal.cos(),
-            oy + tap.radial_mm * normal.sin(),
-            0.0,
-        ),
-        orientation: UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -tap.angle_deg.to_radians()),
+        position_mm: Vector3::new(ox + r * normal.cos(), oy + r * normal.sin(), 0.0),
+        orientation: UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_deg.to_radians()),
     }
 }
 

@@ -13,13 +13,14 @@
 //! work_object = [400, 0, 60, 0, 0, 1, 0]
 //! speed = { linear_mm_s = 20, angular_deg_s = 20 }
 //!
-//! [robot.safety]
-//! box_min_mm = [-60, -60, -10]
-//! box_max_mm = [60, 60, 30]
-//! max_step_mm = 10
-//! max_speed_mm_s = 50
+//! [robot.safety]              # activetouch_devices::SafetyEnvelope
+//! min_mm = [-60, -60, -10]
+//! max_mm = [60, 60, 30]
 //! z_floor_mm = -6
-//! on_violation = "refuse"     # refuse | clamp
+//! max_step_mm = 10
+//! max_rotation_deg = 360
+//! max_linear_speed_mm_s = 50
+//! policy = "refuse"            # refuse | clamp
 //!
 //! [sensor]
 //! kind = "tactip-edge"         # tactip-edge | icub-edge | tactip-roller (simulated), tactip-camera, icub-can
@@ -37,10 +38,11 @@
 //!
 //! [rig]                        # where the training edge is, in the work object
 //! edge_origin_mm = [0, 0]
-//! edge_normal_deg = 90
+//! edge_normal_deg = 90         # direction in which the location value grows (onto the object)
+//! location_origin_mm = 0       # location value with the sensor centre on the edge
 //! ```
 
-use activetouch_devices::{Pose, Speed, TapMotion};
+use activetouch_devices::{Pose, SafetyEnvelope, Speed, TapMotion};
 use activetouch_perception::ClassGrid;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -111,8 +113,9 @@ pub struct RobotSetup {
     pub work_object: [f64; 7],
     #[serde(default = "default_speed")]
     pub speed: Speed,
+    /// The envelope every command is checked against (`activetouch_devices::SafetyEnvelope`).
     #[serde(default)]
-    pub safety: SafetySetup,
+    pub safety: SafetyEnvelope,
 }
 
 fn identity_wire() -> [f64; 7] {
@@ -123,40 +126,6 @@ fn default_speed() -> Speed {
     Speed {
         linear_mm_s: 20.0,
         angular_deg_s: 20.0,
-    }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum OnViolation {
-    #[default]
-    Refuse,
-    Clamp,
-}
-
-/// The safety envelope every robot is wrapped in (work-object frame, mm).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SafetySetup {
-    pub box_min_mm: [f64; 3],
-    pub box_max_mm: [f64; 3],
-    pub max_step_mm: f64,
-    pub max_speed_mm_s: f64,
-    pub z_floor_mm: f64,
-    #[serde(default)]
-    pub on_violation: OnViolation,
-}
-
-impl Default for SafetySetup {
-    fn default() -> Self {
-        Self {
-            box_min_mm: [-150.0, -150.0, -10.0],
-            box_max_mm: [150.0, 150.0, 50.0],
-            max_step_mm: 10.0,
-            max_speed_mm_s: 50.0,
-            z_floor_mm: -10.0,
-            on_violation: OnViolation::Refuse,
-        }
     }
 }
 
@@ -231,22 +200,32 @@ fn one() -> usize {
     1
 }
 
-/// Where the training stimulus is: a straight edge through `edge_origin_mm` whose outward normal
-/// points at `edge_normal_deg` in the work object. Location class r puts the sensor at
-/// `origin + r·normal`; identity class θ rotates the sensor about its axis by −θ, so the edge is
-/// seen at angle θ in the sensor frame.
+/// Where the training stimulus is: a straight edge through `edge_origin_mm`. A tap of location
+/// value v puts the sensor at `edge_origin + (v − location_origin_mm)·n`, with n the unit vector
+/// at `edge_normal_deg` (pointing onto the object for edge grids); an identity class θ turns the
+/// sensor so the edge is seen at angle θ in the sensor frame (see `collect::rig_pose`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RigSetup {
+    #[serde(default)]
     pub edge_origin_mm: [f64; 2],
+    #[serde(default = "ninety")]
     pub edge_normal_deg: f64,
+    /// The location value at which the sensor centre is on the edge (mm).
+    #[serde(default)]
+    pub location_origin_mm: f64,
+}
+
+fn ninety() -> f64 {
+    90.0
 }
 
 impl Default for RigSetup {
     fn default() -> Self {
         Self {
             edge_origin_mm: [0.0, 0.0],
-            edge_normal_deg: 0.0,
+            edge_normal_deg: 90.0,
+            location_origin_mm: 0.0,
         }
     }
 }
@@ -328,30 +307,15 @@ impl Setup {
             return Err(invalid("robot.speed.angular_deg_s", "must be positive".into()));
         }
         let s = &r.safety;
-        for axis in 0..3 {
-            if !(s.box_min_mm[axis].is_finite()
-                && s.box_max_mm[axis].is_finite()
-                && s.box_min_mm[axis] < s.box_max_mm[axis])
-            {
-                return Err(invalid(
-                    "robot.safety.box_min_mm",
-                    format!("must be finite and below box_max_mm on axis {axis}"),
-                ));
-            }
-        }
-        if !(s.max_step_mm > 0.0 && s.max_step_mm.is_finite()) {
-            return Err(invalid("robot.safety.max_step_mm", "must be positive".into()));
-        }
-        if !(s.max_speed_mm_s > 0.0 && s.max_speed_mm_s.is_finite()) {
-            return Err(invalid("robot.safety.max_speed_mm_s", "must be positive".into()));
-        }
-        if !s.z_floor_mm.is_finite() {
-            return Err(invalid("robot.safety.z_floor_mm", "must be finite".into()));
-        }
-        if r.speed.linear_mm_s > s.max_speed_mm_s {
+        s.validate()
+            .map_err(|e| invalid("robot.safety", e.to_string()))?;
+        if r.speed.linear_mm_s > s.max_linear_speed_mm_s {
             return Err(invalid(
                 "robot.speed.linear_mm_s",
-                format!("{} exceeds robot.safety.max_speed_mm_s = {}", r.speed.linear_mm_s, s.max_speed_mm_s),
+                format!(
+                    "{} exceeds robot.safety.max_linear_speed_mm_s = {}",
+                    r.speed.linear_mm_s, s.max_linear_speed_mm_s
+                ),
             ));
         }
         if matches!(self.sensor.kind, SensorKind::TactipCamera | SensorKind::IcubCan)
@@ -382,8 +346,14 @@ impl Setup {
         self.tap
             .validate()
             .map_err(|e| invalid("tap", e.to_string()))?;
-        if !(self.rig.edge_origin_mm.iter().all(|v| v.is_finite()) && self.rig.edge_normal_deg.is_finite()) {
-            return Err(invalid("rig", "edge_origin_mm and edge_normal_deg must be finite".into()));
+        if !(self.rig.edge_origin_mm.iter().all(|v| v.is_finite())
+            && self.rig.edge_normal_deg.is_finite()
+            && self.rig.location_origin_mm.is_finite())
+        {
+            return Err(invalid(
+                "rig",
+                "edge_origin_mm, edge_normal_deg and location_origin_mm must be finite".into(),
+            ));
         }
         if let Some(camera) = &self.camera {
             if let IntrinsicsSetup::Named(name) = &camera.intrinsics {

@@ -19,7 +19,8 @@ pub struct EgmConfig {
     /// The controller's cycle (ms); an answer sent later than this after its `EgmRobot` arrived
     /// counts as late.
     pub cycle_ms: f64,
-    /// With no accepted `EgmRobot` for this long the link is declared lost.
+    /// With no accepted `EgmRobot` for this long the link is declared lost (detection happens
+    /// within this time plus one receive poll of at most 10 ms).
     pub link_timeout_ms: u64,
     /// Repeated controller seqnos tolerated in a row.
     pub max_repeated_seqno: u32,
@@ -45,7 +46,7 @@ impl Default for EgmConfig {
     fn default() -> Self {
         Self {
             cycle_ms: 4.0,
-            link_timeout_ms: 100,
+            link_timeout_ms: 200,
             max_repeated_seqno: 3,
             max_skipped_seqno: 10,
             max_tm_gap_ms: 200,
@@ -416,7 +417,7 @@ fn answer_loop(socket: UdpSocket, shared: Arc<Shared>, config: EgmConfig) {
                 continue;
             }
         };
-        let header = msg.header.clone().unwrap_or_default();
+        let header = msg.header.unwrap_or_default();
         let previous_tm = inner.latest.as_ref().and_then(|l| l.tm_ms);
         match session.observe(&header) {
             SessionVerdict::Reject { reason } => {
@@ -622,10 +623,7 @@ impl EgmRobot {
     fn live_state(&self, command: &str) -> Result<EgmRobotState, DeviceError> {
         let wait = Duration::from_millis(self.client.config.link_wait_ms);
         let result = self.client.wait_for(wait, |inner| match &inner.link {
-            _ if inner.hold => Some(Err(format!(
-                "{} (not yet acknowledged)",
-                inner.loss_reason
-            ))),
+            _ if inner.hold => Some(Err(format!("{} (not yet acknowledged)", inner.loss_reason))),
             LinkState::Alive => inner.latest.clone().map(Ok),
             LinkState::Waiting | LinkState::Lost { .. } => None,
         });

@@ -98,7 +98,10 @@ impl SessionTracker {
             let delta = tm.wrapping_sub(last_tm);
             if delta > u32::MAX / 2 {
                 return SessionVerdict::Reject {
-                    reason: RejectReason::DecreasingTm { last: last_tm, got: tm },
+                    reason: RejectReason::DecreasingTm {
+                        last: last_tm,
+                        got: tm,
+                    },
                 };
             }
             if delta > self.max_tm_gap_ms {
@@ -214,11 +217,17 @@ mod tests {
                 accept(SessionEvent::Continue)
             );
         }
-        assert_eq!(s.observe(&header(0, 5000)), accept(SessionEvent::NewSession));
+        assert_eq!(
+            s.observe(&header(0, 5000)),
+            accept(SessionEvent::NewSession)
+        );
         assert_eq!(s.last_seqno(), Some(0));
         // A duplicate of the first message is a repeat, a fresh seqno 0 a new session.
         assert_eq!(s.observe(&header(0, 5000)), accept(SessionEvent::Continue));
-        assert_eq!(s.observe(&header(0, 5004)), accept(SessionEvent::NewSession));
+        assert_eq!(
+            s.observe(&header(0, 5004)),
+            accept(SessionEvent::NewSession)
+        );
     }
 
     #[test]
@@ -247,9 +256,15 @@ mod tests {
         s.observe(&header(1, 0));
         assert_eq!(s.observe(&header(1, 4)), accept(SessionEvent::Continue));
         assert_eq!(s.observe(&header(1, 8)), accept(SessionEvent::Continue));
-        assert_eq!(s.observe(&header(1, 12)), accept(SessionEvent::Discontinuity));
+        assert_eq!(
+            s.observe(&header(1, 12)),
+            accept(SessionEvent::Discontinuity)
+        );
         assert_eq!(s.observe(&header(5, 16)), accept(SessionEvent::Continue));
-        assert_eq!(s.observe(&header(20, 20)), accept(SessionEvent::Discontinuity));
+        assert_eq!(
+            s.observe(&header(20, 20)),
+            accept(SessionEvent::Discontinuity)
+        );
         assert_eq!(s.skipped, 3 + 14);
         assert_eq!(s.repeated, 3);
     }
@@ -259,6 +274,9 @@ mod tests {
         let mut s = SessionTracker::new(3, 5, 200);
         s.observe(&header(1, u32::MAX - 2));
         assert_eq!(s.observe(&header(2, 1)), accept(SessionEvent::Continue));
-        assert_eq!(s.observe(&header(3, 500)), accept(SessionEvent::Discontinuity));
+        assert_eq!(
+            s.observe(&header(3, 500)),
+            accept(SessionEvent::Discontinuity)
+        );
     }
 }

@@ -442,7 +442,12 @@ mod tests {
         let p = [1.0, 2.0, 3.0, 1.0, 0.0, 0.0, 0.0];
         let cases = [
             (RapidRequest::GetInfo, 2),
-            (RapidRequest::MoveJoints { joints_deg: [0.0; 6] }, 26),
+            (
+                RapidRequest::MoveJoints {
+                    joints_deg: [0.0; 6],
+                },
+                26,
+            ),
             (RapidRequest::MoveLinear { pose: p }, 30),
             (RapidRequest::MoveCircular { via: p, end: p }, 58),
             (RapidRequest::SetTool { tool: p }, 30),

@@ -234,7 +234,8 @@ impl Arm {
         let ack_after = if self.zone.fine || stopped_by.is_some() || length_mm <= 0.0 {
             duration
         } else {
-            let keep = ((length_mm - f64::from(self.zone.pzone_tcp_mm)) / length_mm).clamp(0.0, 1.0);
+            let keep =
+                ((length_mm - f64::from(self.zone.pzone_tcp_mm)) / length_mm).clamp(0.0, 1.0);
             duration.mul_f64(keep)
         };
         self.segment = Some(Segment {
@@ -454,7 +455,8 @@ fn circle(
     if n2 < 1e-6 {
         return None;
     }
-    let center = a + (n.cross(&ab) * ac.norm_squared() + ac.cross(&n) * ab.norm_squared()) / (2.0 * n2);
+    let center =
+        a + (n.cross(&ab) * ac.norm_squared() + ac.cross(&n) * ab.norm_squared()) / (2.0 * n2);
     let radius = (a - center).norm();
     let u = (a - center) / radius;
     let v = n.normalize().cross(&u);
@@ -533,7 +535,14 @@ mod tests {
         let t0 = Instant::now();
         let mut max_speed: f64 = 0.0;
         for i in 0..500 {
-            arm.egm_step(t0 + Duration::from_millis(4 * i), &target, 0.004, 100.0, 1000.0, 90.0);
+            arm.egm_step(
+                t0 + Duration::from_millis(4 * i),
+                &target,
+                0.004,
+                100.0,
+                1000.0,
+                90.0,
+            );
             max_speed = max_speed.max(arm.egm_speed_mm_s());
         }
         assert!((arm.tcp().position_mm - target.position_mm).norm() < 0.05);

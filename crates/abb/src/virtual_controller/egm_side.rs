@@ -6,9 +6,9 @@ use crate::egm::{decode_sensor, pose_from_egm, pose_to_egm, proto};
 use prost::Message;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use std::collections::VecDeque;
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::Ordering;
-use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
@@ -56,7 +56,7 @@ pub(super) fn run(socket: UdpSocket, to: SocketAddr, shared: Arc<Shared>) {
                             tracing::debug!("virtual controller: undecodable EgmSensor: {e}");
                         }
                         Ok(msg) => {
-                            let header = msg.header.clone().unwrap_or_default();
+                            let header = msg.header.unwrap_or_default();
                             if header.mtype
                                 != Some(proto::egm_header::MessageType::MsgtypeCorrection as i32)
                             {

@@ -259,13 +259,14 @@ impl VirtualController {
                     source,
                 }
             })?;
-            let local = listener
-                .local_addr()
-                .map_err(|source| VirtualControllerError::Address {
-                    what: "RAPID server",
-                    addr: addr.clone(),
-                    source,
-                })?;
+            let local =
+                listener
+                    .local_addr()
+                    .map_err(|source| VirtualControllerError::Address {
+                        what: "RAPID server",
+                        addr: addr.clone(),
+                        source,
+                    })?;
             handle.rapid_addr = Some(local);
             let s = Arc::clone(&shared);
             let t = std::thread::Builder::new()
@@ -289,7 +290,9 @@ impl VirtualController {
                 })?
                 .next()
                 .ok_or_else(|| {
-                    VirtualControllerError::InvalidConfig(format!("egm_to `{to}` resolves to nothing"))
+                    VirtualControllerError::InvalidConfig(format!(
+                        "egm_to `{to}` resolves to nothing"
+                    ))
                 })?;
             let socket = UdpSocket::bind(config.egm_bind.as_str()).map_err(|source| {
                 VirtualControllerError::Address {
@@ -319,7 +322,10 @@ fn validate(c: &VirtualControllerConfig) -> Result<(), VirtualControllerError> {
     let bad = |m: String| Err(VirtualControllerError::InvalidConfig(m));
     let positive = |v: f64| v.is_finite() && v > 0.0;
     if !positive(c.egm_period_ms) {
-        return bad(format!("egm_period_ms must be positive, got {}", c.egm_period_ms));
+        return bad(format!(
+            "egm_period_ms must be positive, got {}",
+            c.egm_period_ms
+        ));
     }
     for (name, v) in [
         ("egm_max_speed_mm_s", c.egm_max_speed_mm_s),

@@ -61,14 +61,23 @@ fn serve_client(mut stream: TcpStream, shared: &Shared) {
     let mut buf = [0u8; 4096];
     let mut served: u64 = 0;
     loop {
-        if shared.shutdown.load(Ordering::SeqCst) || shared.disconnect_rapid.swap(false, Ordering::SeqCst) {
+        if shared.shutdown.load(Ordering::SeqCst)
+            || shared.disconnect_rapid.swap(false, Ordering::SeqCst)
+        {
             lock(&shared.rapid_stats).dropped_connections += 1;
             return;
         }
         let n = match stream.read(&mut buf) {
             Ok(0) => return,
             Ok(n) => n,
-            Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted) => continue,
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted
+                ) =>
+            {
+                continue
+            }
             Err(_) => return,
         };
         let mut request = buf[..n].to_vec();
@@ -82,7 +91,13 @@ fn serve_client(mut stream: TcpStream, shared: &Shared) {
                     match stream.read(&mut buf) {
                         Ok(0) => return,
                         Ok(m) => request.extend_from_slice(&buf[..m]),
-                        Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted) => {}
+                        Err(e)
+                            if matches!(
+                                e.kind(),
+                                ErrorKind::WouldBlock
+                                    | ErrorKind::TimedOut
+                                    | ErrorKind::Interrupted
+                            ) => {}
                         Err(_) => return,
                     }
                 }
@@ -163,7 +178,10 @@ fn handle(request: RapidRequest, served: u64, shared: &Shared, stream: &TcpStrea
                 .local_addr()
                 .map(|a| a.ip().to_string())
                 .unwrap_or_else(|_| "127.0.0.1".into());
-            let text = format!("{}, {}, {}, {}", c.serial, c.software_version, c.robot_type, ip);
+            let text = format!(
+                "{}, {}, {}, {}",
+                c.serial, c.software_version, c.robot_type, ip
+            );
             Outcome::Reply(encode_reply(&RapidReply::Info(text)))
         }
         RapidRequest::MoveJoints { joints_deg } => {
@@ -224,7 +242,8 @@ fn handle(request: RapidRequest, served: u64, shared: &Shared, stream: &TcpStrea
             zone_ori_deg,
         } => {
             let ok = |v: f32| v.is_finite() && v >= 0.0;
-            if !fine && !(ok(pzone_tcp_mm) && ok(pzone_ori_mm) && ok(zone_ori_deg)) {
+            let zone_ok = ok(pzone_tcp_mm) && ok(pzone_ori_mm) && ok(zone_ori_deg);
+            if !(fine || zone_ok) {
                 return ack0;
             }
             shared.arm().zone = Zone {

@@ -114,7 +114,10 @@ fn parse_commands(names: &[String], flag: &str) -> Result<Vec<RapidCommand>> {
         .map(|n| {
             RapidCommand::from_name(n).with_context(|| {
                 let known: Vec<&str> = RapidCommand::ALL.iter().map(|c| c.name()).collect();
-                format!("{flag}: unknown RAPID command `{n}` (known: {})", known.join(", "))
+                format!(
+                    "{flag}: unknown RAPID command `{n}` (known: {})",
+                    known.join(", ")
+                )
             })
         })
         .collect()
@@ -185,7 +188,11 @@ pub fn build_config(a: &ServeArgs) -> Result<VirtualControllerConfig> {
     }
     let f = &mut c.egm_faults;
     probability("--egm-drop", a.egm_drop, &mut f.drop_probability)?;
-    probability("--egm-duplicate", a.egm_duplicate, &mut f.duplicate_probability)?;
+    probability(
+        "--egm-duplicate",
+        a.egm_duplicate,
+        &mut f.duplicate_probability,
+    )?;
     probability("--egm-corrupt", a.egm_corrupt, &mut f.corrupt_probability)?;
     probability("--egm-delay", a.egm_delay, &mut f.delay_probability)?;
     if let Some(ms) = a.egm_delay_ms {
@@ -237,4 +244,70 @@ fn serve(a: ServeArgs) -> Result<()> {
         None => handle.run_until(&AtomicBool::new(false)),
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Wrapper {
+        #[command(flatten)]
+        serve: ServeArgs,
+    }
+
+    fn parse(args: &[&str]) -> Result<VirtualControllerConfig> {
+        let w = Wrapper::try_parse_from(std::iter::once("serve").chain(args.iter().copied()))?;
+        build_config(&w.serve)
+    }
+
+    #[test]
+    fn defaults_to_the_rapid_port_5000() {
+        let c = parse(&[]).unwrap();
+        assert_eq!(c.rapid.as_deref(), Some("127.0.0.1:5000"));
+        assert!(c.egm_to.is_none());
+    }
+
+    #[test]
+    fn fault_flags_reach_the_config() {
+        let c = parse(&[
+            "--egm-to",
+            "127.0.0.1:6510",
+            "--ack0-on",
+            "move_linear",
+            "--ack0-on",
+            "9",
+            "--drop-on",
+            "set-tool",
+            "--egm-corrupt",
+            "0.25",
+            "--seed",
+            "3",
+            "--zone-violation",
+            "ack0",
+            "--motors-off",
+        ])
+        .unwrap();
+        assert!(c.rapid.is_none());
+        assert_eq!(c.egm_to.as_deref(), Some("127.0.0.1:6510"));
+        assert!(c
+            .rapid_faults
+            .ack_zero_on
+            .contains(&RapidCommand::MoveLinear));
+        assert!(c.rapid_faults.ack_zero_on.contains(&RapidCommand::GetPose));
+        assert!(c.rapid_faults.drop_on.contains(&RapidCommand::SetTool));
+        assert_eq!(c.egm_faults.corrupt_probability, 0.25);
+        assert_eq!(c.egm_faults.seed, 3);
+        assert_eq!(c.zone_violation, ZoneViolation::AckZero);
+        assert!(!c.egm_states.motors_on);
+    }
+
+    #[test]
+    fn bad_values_are_refused_with_the_flag_name() {
+        let e = parse(&["--egm-drop", "1.5"]).unwrap_err().to_string();
+        assert!(e.contains("--egm-drop"), "{e}");
+        let e = parse(&["--ack0-on", "fly"]).unwrap_err().to_string();
+        assert!(e.contains("fly") && e.contains("move_linear"), "{e}");
+    }
 }

@@ -2,3 +2,8 @@
 pub mod perception;
 pub mod abb;
 pub mod vision;
+pub mod simulate;
+pub mod hardware;
+pub mod workflow;
+pub mod sensors;
+pub mod control;

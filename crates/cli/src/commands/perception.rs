@@ -23,7 +23,7 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = DEFAULT_N_BINS)]
     pub bins: usize,
     /// Regularising count ε added to every bin (eq. 3).
-    #[arg(long, default_value_t = DEFAULT_EPSILON)]
+    #[arg(long, default_value_t = DEFAULT_EPSILON, allow_negative_numbers = true)]
     pub epsilon: f64,
     /// Where to write the model (bincode with a magic + format-version header).
     #[arg(long)]

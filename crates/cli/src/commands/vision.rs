@@ -67,6 +67,9 @@ pub struct ContourArgs {
     /// Use exact k nearest neighbours from a kd-tree instead of the image window.
     #[arg(long)]
     pub knn: Option<usize>,
+    /// Organized k nearest neighbours: the k window pixels nearest in 3D.
+    #[arg(long)]
+    pub window_knn: Option<usize>,
     /// d0 of Algorithm 1, mm (the paper's 0.5, read as metres).
     #[arg(long, default_value_t = 500.0)]
     pub d0_mm: f64,
@@ -271,9 +274,14 @@ fn contour(a: &ContourArgs) -> Result<()> {
         Seeds::Auto { roi: Some(roi) }
     };
     let normals = NormalParams {
-        search: match a.knn {
-            Some(k) => NeighbourSearch::KdTree { k },
-            None => NeighbourSearch::Window {
+        search: match (a.knn, a.window_knn) {
+            (Some(_), Some(_)) => bail!("give at most one of --knn and --window-knn"),
+            (Some(k), None) => NeighbourSearch::KdTree { k },
+            (None, Some(k)) => NeighbourSearch::WindowKnn {
+                half_width: a.window,
+                k,
+            },
+            (None, None) => NeighbourSearch::Window {
                 half_width: a.window,
             },
         },
@@ -477,6 +485,7 @@ mod tests {
             roi: None,
             window: 2,
             knn: None,
+            window_knn: None,
             d0_mm: 500.0,
             curvature_max: 0.1,
             angle_max_deg: 8.0,

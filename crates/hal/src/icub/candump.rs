@@ -45,11 +45,16 @@ pub fn parse_line(line: &str) -> Result<CandumpLine, String> {
     if id_text.is_empty() || !id_text.chars().all(|c| c.is_ascii_hexdigit()) {
         return Err(format!("CAN id `{id_text}` is not hexadecimal"));
     }
-    let id = u32::from_str_radix(id_text, 16).map_err(|_| format!("CAN id `{id_text}` is too large"))?;
+    let id =
+        u32::from_str_radix(id_text, 16).map_err(|_| format!("CAN id `{id_text}` is too large"))?;
     let extended = match id_text.len() {
         1..=3 => false,
         8 => true,
-        n => return Err(format!("CAN id `{id_text}` has {n} digits (3 standard, 8 extended)")),
+        n => {
+            return Err(format!(
+                "CAN id `{id_text}` has {n} digits (3 standard, 8 extended)"
+            ))
+        }
     };
     if !extended && id > 0x7FF {
         return Err(format!("standard CAN id 0x{id:X} exceeds 0x7FF"));
@@ -70,7 +75,10 @@ pub fn parse_line(line: &str) -> Result<CandumpLine, String> {
             return Err(format!("data `{data_text}` is not whole hex bytes"));
         }
         if hex.len() > 16 {
-            return Err(format!("{} data bytes exceed the 8 of classic CAN", hex.len() / 2));
+            return Err(format!(
+                "{} data bytes exceed the 8 of classic CAN",
+                hex.len() / 2
+            ));
         }
         let bytes: Vec<u8> = (0..hex.len())
             .step_by(2)
@@ -232,8 +240,14 @@ mod tests {
         assert_eq!(l.interface, "can0");
         assert!((l.timestamp_s - 1436509052.249713).abs() < 1e-6);
         assert_eq!(l.frame.id(), 0x4E0);
-        assert_eq!(l.frame.data(), &[0x40, 0xF5, 0xF5, 0xF5, 0xF5, 0xF5, 0xF5, 0xF5]);
-        assert_eq!(format_line(l.timestamp_s, "can0", &l.frame), "(1436509052.249713) can0 4E0#40F5F5F5F5F5F5F5");
+        assert_eq!(
+            l.frame.data(),
+            &[0x40, 0xF5, 0xF5, 0xF5, 0xF5, 0xF5, 0xF5, 0xF5]
+        );
+        assert_eq!(
+            format_line(l.timestamp_s, "can0", &l.frame),
+            "(1436509052.249713) can0 4E0#40F5F5F5F5F5F5F5"
+        );
         let e = parse_line("(1.0) vcan0 12345678#0102 R").unwrap();
         assert!(e.frame.is_extended());
         assert_eq!(e.frame.data(), &[1, 2]);

@@ -116,7 +116,9 @@ impl SkinId {
 
     /// The 11-bit id; fields are masked to their widths.
     pub fn can_id(&self) -> u32 {
-        ((self.class as u32 & 0x7) << 8) | ((self.board as u32 & 0xF) << 4) | (self.triangle as u32 & 0xF)
+        ((self.class as u32 & 0x7) << 8)
+            | ((self.board as u32 & 0xF) << 4)
+            | (self.triangle as u32 & 0xF)
     }
 
     /// Board and triangle, the identity of one fingertip regardless of class.
@@ -280,8 +282,11 @@ pub fn encode(id: SkinId, raw: &[u8; N_TAXELS], diagnostics: Option<Diagnostics>
 /// period in ms and the no-load value.
 pub fn board_config_frame(board: u8, skin_type: u8, period_ms: u8, no_load: u8) -> CanFrame {
     let id = ((CLASS_POLLING_ANALOG_SENSOR as u32) << 8) | (board as u32 & 0xF);
-    CanFrame::new(id, &[CMD_SET_BOARD_CONFIG, skin_type & 0x0F, period_ms, no_load])
-        .expect("11-bit id, 4 bytes")
+    CanFrame::new(
+        id,
+        &[CMD_SET_BOARD_CONFIG, skin_type & 0x0F, period_ms, no_load],
+    )
+    .expect("11-bit id, 4 bytes")
 }
 
 /// One complete fingertip reading: the 12 raw values (high = no load, decreasing with
@@ -420,7 +425,10 @@ mod tests {
         let mut asm = FingertipAssembler::new(Some((14, 2)));
         assert!(asm.push(&head, None).is_none());
         let r = asm.push(&tail, Some(1.5)).unwrap();
-        assert_eq!(r.raw, [245, 244, 243, 242, 241, 240, 239, 238, 237, 236, 235, 234]);
+        assert_eq!(
+            r.raw,
+            [245, 244, 243, 242, 241, 240, 239, 238, 237, 236, 235, 234]
+        );
         assert_eq!(r.timestamp_s, Some(1.5));
     }
 
@@ -441,10 +449,17 @@ mod tests {
         let short_head = CanFrame::new(0x4E0, &[0x40, 1, 2]).unwrap();
         assert!(matches!(
             decode(&short_head),
-            Err(SkinFrameError::WrongDlc { kind: "head", dlc: 3, .. })
+            Err(SkinFrameError::WrongDlc {
+                kind: "head",
+                dlc: 3,
+                ..
+            })
         ));
         let tail7 = CanFrame::new(0x4E0, &[0xC0, 1, 2, 3, 4, 5, 6]).unwrap();
-        assert!(matches!(decode(&tail7), Err(SkinFrameError::WrongDlc { kind: "tail", .. })));
+        assert!(matches!(
+            decode(&tail7),
+            Err(SkinFrameError::WrongDlc { kind: "tail", .. })
+        ));
         let unknown = CanFrame::new(0x1E0, &[0x40, 1, 2, 3, 4, 5, 6, 7]).unwrap();
         let err = decode(&unknown).unwrap_err();
         assert!(err.to_string().contains("class 1"), "{err}");
@@ -454,8 +469,24 @@ mod tests {
         assert!(decode(&empty).is_err());
 
         let mut asm = FingertipAssembler::new(Some((14, 0)));
-        let [h, t] = encode(SkinId { class: 4, board: 14, triangle: 0 }, &[200; 12], None);
-        let [h_other, _] = encode(SkinId { class: 4, board: 14, triangle: 1 }, &[200; 12], None);
+        let [h, t] = encode(
+            SkinId {
+                class: 4,
+                board: 14,
+                triangle: 0,
+            },
+            &[200; 12],
+            None,
+        );
+        let [h_other, _] = encode(
+            SkinId {
+                class: 4,
+                board: 14,
+                triangle: 1,
+            },
+            &[200; 12],
+            None,
+        );
         asm.push(&t, None); // orphan tail
         asm.push(&short_head, None);
         asm.push(&unknown, None);
@@ -465,7 +496,14 @@ mod tests {
         assert!(asm.push(&t, None).is_some());
         let s = asm.stats();
         assert_eq!(
-            (s.frames, s.readings, s.invalid_frames, s.other_sources, s.orphan_tails, s.replaced_heads),
+            (
+                s.frames,
+                s.readings,
+                s.invalid_frames,
+                s.other_sources,
+                s.orphan_tails,
+                s.replaced_heads
+            ),
             (7, 1, 2, 1, 1, 1)
         );
     }

@@ -5,6 +5,7 @@
 
 mod candump;
 mod codec;
+mod dump;
 mod pressure;
 mod sensor;
 #[cfg(feature = "socketcan")]
@@ -13,11 +14,11 @@ mod transport;
 
 pub use candump::{format_line, parse_line, CandumpLine, CandumpReplay};
 pub use codec::{
-    board_config_frame, decode, encode, AssemblerStats, CanFrame, Diagnostics,
-    FingertipAssembler, FingertipReading, SkinFrame, SkinFrameError, SkinId,
-    CLASS_PERIODIC_ANALOG_SENSOR, CLASS_PERIODIC_SKIN, CLASS_POLLING_ANALOG_SENSOR,
-    CMD_SET_BOARD_CONFIG, N_TAXELS,
+    board_config_frame, decode, encode, AssemblerStats, CanFrame, Diagnostics, FingertipAssembler,
+    FingertipReading, SkinFrame, SkinFrameError, SkinId, CLASS_PERIODIC_ANALOG_SENSOR,
+    CLASS_PERIODIC_SKIN, CLASS_POLLING_ANALOG_SENSOR, CMD_SET_BOARD_CONFIG, N_TAXELS,
 };
+pub use dump::{dump, Dump};
 pub use pressure::Baseline;
 pub use sensor::{FingertipConfig, IcubFingertip};
 #[cfg(feature = "socketcan")]

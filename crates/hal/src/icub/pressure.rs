@@ -74,7 +74,11 @@ mod tests {
 
     fn reading(raw: [u8; 12]) -> FingertipReading {
         FingertipReading {
-            id: SkinId { class: 4, board: 14, triangle: 0 },
+            id: SkinId {
+                class: 4,
+                board: 14,
+                triangle: 0,
+            },
             raw,
             diagnostics: None,
             timestamp_s: None,

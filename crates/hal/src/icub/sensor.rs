@@ -1,8 +1,7 @@
 //! [`IcubFingertip`]: the 12-taxel iCub fingertip as a `TactileSensor` over any [`CanTransport`].
 
 use super::{
-    AssemblerStats, Baseline, CanTransport, FingertipAssembler, FingertipReading, Recv,
-    N_TAXELS,
+    AssemblerStats, Baseline, CanTransport, FingertipAssembler, FingertipReading, Recv, N_TAXELS,
 };
 use crate::HalError;
 use activetouch_devices::{DeviceError, TactileSensor, TapContext};
@@ -128,8 +127,11 @@ impl<T: CanTransport> IcubFingertip<T> {
     pub fn read_idle(&mut self) -> Result<FingertipReading, HalError> {
         let r = self.read()?;
         if self.config.drift_rate > 0.0 {
-            self.baseline
-                .track_drift(&r.raw, self.config.contact_threshold, self.config.drift_rate);
+            self.baseline.track_drift(
+                &r.raw,
+                self.config.contact_threshold,
+                self.config.drift_rate,
+            );
         }
         Ok(r)
     }
@@ -167,8 +169,16 @@ mod tests {
 
     #[test]
     fn records_pressure_taps_from_frames_of_the_selected_fingertip() {
-        let me = SkinId { class: 4, board: 14, triangle: 0 };
-        let other = SkinId { class: 4, board: 14, triangle: 1 };
+        let me = SkinId {
+            class: 4,
+            board: 14,
+            triangle: 0,
+        };
+        let other = SkinId {
+            class: 4,
+            board: 14,
+            triangle: 1,
+        };
         let mut frames = Vec::new();
         for k in 0..5u8 {
             let mut raw = [245u8; 12];
@@ -176,10 +186,14 @@ mod tests {
             frames.extend(encode(other, &[0; 12], None));
             frames.extend(encode(me, &raw, None));
         }
-        let mut tip = IcubFingertip::new(MemoryTransport::new(frames), FingertipConfig::default()).unwrap();
+        let mut tip =
+            IcubFingertip::new(MemoryTransport::new(frames), FingertipConfig::default()).unwrap();
         tip.calibrate_baseline(1).unwrap();
         let tap = tip
-            .record_tap(&TapContext { pose: Pose::identity(), n_samples: 4 })
+            .record_tap(&TapContext {
+                pose: Pose::identity(),
+                n_samples: 4,
+            })
             .unwrap();
         assert_eq!((tap.n_samples(), tap.n_dims()), (4, 12));
         let p2: Vec<f32> = (0..4).map(|j| tap.sample(j)[2]).collect();
@@ -187,7 +201,10 @@ mod tests {
         assert_eq!(tip.stats().other_sources, 10);
         // Out of frames: a clear error, no panic.
         let err = tip
-            .record_tap(&TapContext { pose: Pose::identity(), n_samples: 1 })
+            .record_tap(&TapContext {
+                pose: Pose::identity(),
+                n_samples: 1,
+            })
             .unwrap_err();
         assert!(err.to_string().contains("no more frames"), "{err}");
     }
@@ -196,7 +213,10 @@ mod tests {
     fn silent_bus_times_out() {
         let mut t = MemoryTransport::new([]);
         t.close_when_empty = false;
-        let cfg = FingertipConfig { reading_timeout: Duration::from_millis(20), ..Default::default() };
+        let cfg = FingertipConfig {
+            reading_timeout: Duration::from_millis(20),
+            ..Default::default()
+        };
         let mut tip = IcubFingertip::new(t, cfg).unwrap();
         assert!(matches!(
             tip.read(),

@@ -80,10 +80,16 @@ impl DetectorConfig {
             return bad(format!("min_fill must be in [0, 1], got {}", self.min_fill));
         }
         if !(self.min_contrast.is_finite() && self.min_contrast >= 0.0) {
-            return bad(format!("min_contrast must be ≥ 0, got {}", self.min_contrast));
+            return bad(format!(
+                "min_contrast must be ≥ 0, got {}",
+                self.min_contrast
+            ));
         }
         if !(0.0..0.9).contains(&self.rim_margin) {
-            return bad(format!("rim_margin must be in [0, 0.9), got {}", self.rim_margin));
+            return bad(format!(
+                "rim_margin must be in [0, 0.9), got {}",
+                self.rim_margin
+            ));
         }
         Ok(())
     }
@@ -123,13 +129,20 @@ impl Dome {
         let det = sxx * syy - sxy * sxy;
         let s = 1.0 - margin;
         // syy dx² − 2 sxy dy dx + sxx dy² ≤ 4 det s²
-        let (a, b, c) = (syy, -2.0 * sxy * (y - self.center_y), sxx * (y - self.center_y).powi(2) - 4.0 * det * s * s);
+        let (a, b, c) = (
+            syy,
+            -2.0 * sxy * (y - self.center_y),
+            sxx * (y - self.center_y).powi(2) - 4.0 * det * s * s,
+        );
         let disc = b * b - 4.0 * a * c;
         if disc < 0.0 || a <= 0.0 {
             return None;
         }
         let r = disc.sqrt();
-        Some((self.center_x + (-b - r) / (2.0 * a), self.center_x + (-b + r) / (2.0 * a)))
+        Some((
+            self.center_x + (-b - r) / (2.0 * a),
+            self.center_x + (-b + r) / (2.0 * a),
+        ))
     }
 
     /// Vertical extent of the shrunk ellipse.
@@ -436,17 +449,23 @@ impl PinDetector {
             let row_px = &px[y * w..(y + 1) * w];
             let this_start = self.runs.len();
             let mut run: Option<Run> = None;
-            for x in x_start..=x_end {
-                let wx0 = x.saturating_sub(half).max(ix0) - ix0;
+            let top_row = &integral[top..top + iw];
+            let bot_row = &integral[bot..bot + iw];
+            for (x, &g) in row_px.iter().enumerate().take(x_end + 1).skip(x_start) {
+                let wx0 = if x >= ix0 + half { x - half - ix0 } else { 0 };
                 let wx1 = (x + half).min(ix1) - ix0 + 1;
-                let sum = integral[bot + wx1] + integral[top + wx0]
-                    - integral[bot + wx0]
-                    - integral[top + wx1];
+                let sum = bot_row[wx1] + top_row[wx0] - bot_row[wx0] - top_row[wx1];
                 let count = rows_n * (wx1 - wx0) as u32;
-                let g = row_px[x] as f32;
-                let mean = sum as f32 / count as f32;
-                let excess = g - mean;
-                if excess > cfg.threshold {
+                // g − sum/count > threshold, without a division per pixel.
+                let diff = (g as u32 * count) as i32 - sum as i32;
+                if (diff as f32) <= cfg.threshold * count as f32 {
+                    if let Some(r) = run.take() {
+                        self.runs.push(r);
+                    }
+                    continue;
+                }
+                let excess = diff as f32 / count as f32;
+                {
                     let wgt = excess as f64;
                     let r = run.get_or_insert(Run {
                         y: y as u32,
@@ -464,8 +483,6 @@ impl PinDetector {
                     r.swx += wgt * x as f64;
                     r.swy += wgt * y as f64;
                     r.max_w = r.max_w.max(excess);
-                } else if let Some(r) = run.take() {
-                    self.runs.push(r);
                 }
             }
             if let Some(r) = run.take() {
@@ -626,7 +643,11 @@ fn union(parent: &mut [u32], a: u32, b: u32) {
 /// Otsu's threshold of a 256-bin histogram (maximises between-class variance).
 fn otsu(hist: &[u32; 256]) -> usize {
     let total: f64 = hist.iter().map(|&c| c as f64).sum();
-    let sum_all: f64 = hist.iter().enumerate().map(|(i, &c)| i as f64 * c as f64).sum();
+    let sum_all: f64 = hist
+        .iter()
+        .enumerate()
+        .map(|(i, &c)| i as f64 * c as f64)
+        .sum();
     let (mut w0, mut sum0, mut best, mut best_t) = (0f64, 0f64, -1f64, 0usize);
     for (t, &c) in hist.iter().enumerate() {
         w0 += c as f64;

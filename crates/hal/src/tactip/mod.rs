@@ -9,6 +9,7 @@ mod detect;
 mod frame;
 mod render;
 mod sensor;
+mod sequence;
 mod source;
 mod track;
 
@@ -16,5 +17,6 @@ pub use detect::{DetectorConfig, Dome, Pin, PinDetector};
 pub use frame::GrayFrame;
 pub use render::{hex_lattice, render_frame, RenderConfig};
 pub use sensor::{process_frame, TacTipSensor};
+pub use sequence::{track_frames, TrackResult};
 pub use source::{FrameSource, MemorySource, PngSequence};
 pub use track::{nearest_neighbour_distances, PinReference, PinTracker, TrackStep, TrackerConfig};

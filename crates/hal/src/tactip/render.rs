@@ -84,10 +84,14 @@ pub fn render_frame(
             c.width, c.height
         )));
     }
-    if !(c.blur_px > 0.0 && c.pin_radius_px > 0.0 && c.dome_radius_px > 0.0)
-        || !(0.0..1.0).contains(&c.vignetting)
-        || !(c.noise_sigma >= 0.0)
-    {
+    let positive = |v: f32| v.is_finite() && v > 0.0;
+    let valid = positive(c.blur_px)
+        && positive(c.pin_radius_px)
+        && positive(c.dome_radius_px)
+        && (0.0..1.0).contains(&c.vignetting)
+        && c.noise_sigma.is_finite()
+        && c.noise_sigma >= 0.0;
+    if !valid {
         return Err(HalError::Config(
             "render: blur, pin radius and dome radius must be positive, vignetting in [0, 1), noise ≥ 0"
                 .into(),
@@ -173,7 +177,10 @@ mod tests {
     #[test]
     fn hex_lattice_has_centred_hexagonal_count_and_pitch() {
         for rings in 0..5 {
-            assert_eq!(hex_lattice(rings, 10.0, [0.0, 0.0]).len(), 1 + 3 * rings * (rings + 1));
+            assert_eq!(
+                hex_lattice(rings, 10.0, [0.0, 0.0]).len(),
+                1 + 3 * rings * (rings + 1)
+            );
         }
         let pins = hex_lattice(10, 17.0, [320.0, 240.0]);
         assert_eq!(pins.len(), 331);

@@ -1,8 +1,8 @@
 //! [`TacTipSensor`]: camera frames → tracked pins → a `Tap` of pin displacements.
 
 use super::{
-    DetectorConfig, FrameSource, GrayFrame, Pin, PinDetector, PinReference, PinTracker,
-    TrackStep, TrackerConfig,
+    DetectorConfig, FrameSource, GrayFrame, Pin, PinDetector, PinReference, PinTracker, TrackStep,
+    TrackerConfig,
 };
 use crate::HalError;
 use activetouch_devices::{DeviceError, TactileSensor, TapContext};
@@ -92,7 +92,7 @@ impl<F: FrameSource> TacTipSensor<F> {
     }
 
     /// Reads the next frame from the source and processes it; `None` when the source ended.
-    pub fn next(&mut self) -> Result<Option<TrackStep>, HalError> {
+    pub fn step(&mut self) -> Result<Option<TrackStep>, HalError> {
         match self.source.next_frame()? {
             Some(frame) => self.process_frame(&frame).map(Some),
             None => Ok(None),
@@ -107,7 +107,7 @@ impl<F: FrameSource> TacTipSensor<F> {
         let n_dims = 2 * self.n_pins();
         let mut values = vec![0f32; n_samples * n_dims];
         for (j, row) in values.chunks_exact_mut(n_dims).enumerate() {
-            if self.next()?.is_none() {
+            if self.step()?.is_none() {
                 return Err(HalError::Device(DeviceError::Disconnected {
                     device: self.name.clone(),
                     reason: format!("frame source ended after {j} of {n_samples} samples"),

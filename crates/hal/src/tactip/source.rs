@@ -152,7 +152,11 @@ fn natural_cmp(a: &str, b: &str) -> std::cmp::Ordering {
                     bi.next();
                 }
                 let (ta, tb) = (na.trim_start_matches('0'), nb.trim_start_matches('0'));
-                let ord = ta.len().cmp(&tb.len()).then(ta.cmp(tb)).then(na.len().cmp(&nb.len()));
+                let ord = ta
+                    .len()
+                    .cmp(&tb.len())
+                    .then(ta.cmp(tb))
+                    .then(na.len().cmp(&nb.len()));
                 if ord != std::cmp::Ordering::Equal {
                     return ord;
                 }

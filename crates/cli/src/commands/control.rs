@@ -1,0 +1,336 @@
+//! `follow`, `manipulate` and `reproduce`: the perceive–act loops and the papers' reproduction.
+
+use activetouch_control::{
+    follow_edge, BayesPerceiver, EdgePolicy, EdgeServo, Fixation, FollowHooks,
+    RunStatus,
+};
+use activetouch_devices::{Robot, SafeRobot, SafetyEnvelope, Tapper, ViolationPolicy};
+use activetouch_experiments::common::{self, BASE_SEED};
+use activetouch_experiments::{angle_position, exploration, manipulation};
+use activetouch_perception::HistogramModel;
+use activetouch_sim::{EdgeSetup, Object, RollerSetup, SensorKind, ShapeSpec, SimWorld};
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+
+/// Edge following around an object outline.
+#[derive(Args, Debug)]
+pub struct FollowArgs {
+    /// `disk:radius=20`, `ellipse:a=40,b=25[,rot=30]`, `rect:w=80,h=40[,r=5]`, `tape`, or a JSON
+    /// shape file (disk, ellipse, rounded_rectangle, tape_dispenser, or a closed mm polygon).
+    #[arg(long)]
+    pub object: String,
+    /// `sim`, or a real controller `rapid://host:port` / `egm://addr:port` (the simulated sensor
+    /// then taps at the pose the controller reports; the object sits at the work-object origin).
+    #[arg(long, default_value = "sim")]
+    pub robot: String,
+    /// Simulated sensor: `tactip-edge` (exploration paper) or `icub-edge` (angle/position paper).
+    #[arg(long, default_value = "tactip-edge")]
+    pub sensor: String,
+    /// Policy: `edge-servo` (gain g, step 3g mm) or `fixation` (2g mm steps, Δ = target − x_MAP);
+    /// default: edge-servo for the TacTip, fixation for the iCub.
+    #[arg(long)]
+    pub policy: Option<String>,
+    /// Gain g of the policy.
+    #[arg(long, default_value_t = 1.0)]
+    pub gain: f64,
+    /// Decision threshold; default 2/N_θ for the TacTip, 0.8 for the iCub.
+    #[arg(long)]
+    pub threshold: Option<f64>,
+    /// Start position `x,y` in mm (default: the outline's rightmost point).
+    #[arg(long, value_parser = parse_xy)]
+    pub start_mm: Option<[f64; 2]>,
+    /// A trained model (`activetouch train`); default: train on simulated data of the sensor.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Tap budget.
+    #[arg(long, default_value_t = 4000)]
+    pub max_taps: usize,
+    /// Robot placement noise of the simulated robot (sd, mm).
+    #[arg(long, default_value_t = 0.0)]
+    pub robot_noise_mm: f64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Trajectory-following manipulation of the rolling cylinder.
+#[derive(Args, Debug)]
+pub struct ManipulateArgs {
+    /// Power-law prior exponent α (1 = recursive Bayes, 0 = maximum likelihood).
+    #[arg(long, default_value_t = 1.0)]
+    pub alpha: f64,
+    /// Unknown disturbance `MM@SECONDS` (e.g. `20@50`: the sweep location jumps by 20 mm at 50 s).
+    #[arg(long, value_parser = parse_disturbance)]
+    pub disturbance: Option<(f64, f64)>,
+    /// Only `sim` (the physics world); add `--replay` for the papers' offline replay.
+    #[arg(long, default_value = "sim")]
+    pub robot: String,
+    /// Draw taps from the simulated test set instead of the physics (offline validation).
+    #[arg(long)]
+    pub replay: bool,
+    #[arg(long, default_value_t = 100.0)]
+    pub duration_s: f64,
+    /// Robot placement noise (sd, mm); default: the online runs' value.
+    #[arg(long)]
+    pub robot_noise_mm: Option<f64>,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Reproduce every paper's figures and write REPORT.md.
+#[derive(Args, Debug)]
+pub struct ReproduceArgs {
+    /// Fewer Monte Carlo iterations and repeats (CI).
+    #[arg(long)]
+    pub quick: bool,
+    #[arg(long, default_value = "target/reproduce")]
+    pub out: PathBuf,
+}
+
+fn parse_xy(s: &str) -> Result<[f64; 2], String> {
+    let (a, b) = s
+        .split_once(',')
+        .ok_or_else(|| format!("expected `x,y` in mm, got {s:?}"))?;
+    let x: f64 = a.trim().parse().map_err(|_| format!("x = {a:?} is not a number"))?;
+    let y: f64 = b.trim().parse().map_err(|_| format!("y = {b:?} is not a number"))?;
+    if !(x.is_finite() && y.is_finite()) {
+        return Err(format!("start position {s:?} must be finite"));
+    }
+    Ok([x, y])
+}
+
+fn parse_disturbance(s: &str) -> Result<(f64, f64), String> {
+    let (a, b) = s
+        .split_once('@')
+        .ok_or_else(|| format!("expected `MM@SECONDS`, e.g. 20@50, got {s:?}"))?;
+    let mm: f64 = a.trim().parse().map_err(|_| format!("{a:?} is not a number of mm"))?;
+    let t: f64 = b.trim().parse().map_err(|_| format!("{b:?} is not a number of seconds"))?;
+    if !(mm.is_finite() && t.is_finite() && t >= 0.0) {
+        return Err(format!("disturbance {s:?} must be finite with a non-negative time"));
+    }
+    Ok((mm, t))
+}
+
+fn load_object(text: &str) -> Result<Object> {
+    match ShapeSpec::parse_short(text).with_context(|| format!("--object {text}"))? {
+        Some(spec) => Ok(spec.build().with_context(|| format!("--object {text}"))?),
+        None => Ok(Object::from_json_file(std::path::Path::new(text))
+            .with_context(|| format!("--object {text}: not a short form and not a readable shape file"))?),
+    }
+}
+
+fn write_json(path: &PathBuf, value: &serde_json::Value) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    std::fs::write(path, serde_json::to_string_pretty(value)?)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+pub fn follow(args: &FollowArgs) -> Result<()> {
+    let kind: SensorKind = args.sensor.parse().context("--sensor")?;
+    let setup = match kind {
+        SensorKind::TactipEdge => EdgeSetup::tactip_edge(),
+        SensorKind::IcubEdge => EdgeSetup::icub_edge(),
+        SensorKind::TactipRoller => bail!("--sensor tactip-roller is for `manipulate`, not `follow`"),
+    };
+    if !(args.gain.is_finite() && args.gain > 0.0) {
+        bail!("--gain must be a positive number, got {}", args.gain);
+    }
+    let object = load_object(&args.object)?;
+    let model = match &args.model {
+        Some(p) => HistogramModel::load(p).with_context(|| format!("--model {}", p.display()))?,
+        None => common::train_edge(&setup, BASE_SEED)?.model,
+    };
+    if model.grid() != setup.grid() {
+        bail!("the model's class grid does not match the {kind} setup's grid");
+    }
+    let policy_name = args.policy.clone().unwrap_or_else(|| {
+        if kind == SensorKind::IcubEdge { "fixation" } else { "edge-servo" }.to_string()
+    });
+    let policy: Box<dyn EdgePolicy> = match policy_name.as_str() {
+        "edge-servo" => Box::new(EdgeServo::paper(args.gain)),
+        "fixation" => Box::new(Fixation {
+            target_mm: 0.0,
+            exploratory_step_mm: angle_position::FOLLOW_STEP_MM * args.gain,
+        }),
+        other => bail!("--policy {other:?}: expected edge-servo or fixation"),
+    };
+    let mut config = if kind == SensorKind::IcubEdge {
+        angle_position::follow_config(&setup)
+    } else {
+        exploration::follow_config(&setup)
+    };
+    if let Some(t) = args.threshold {
+        if !(t > 0.0 && t <= 1.0) {
+            bail!("--threshold must be in (0, 1], got {t}");
+        }
+        config.threshold = t;
+    }
+    config.max_taps = args.max_taps.max(1);
+    let run = if args.robot == "sim" {
+        common::follow_on_physics(
+            &setup,
+            &model,
+            &object,
+            policy.as_ref(),
+            &config,
+            args.start_mm,
+            args.robot_noise_mm,
+            args.seed,
+            None,
+        )?
+    } else {
+        let robot = activetouch_abb::connect_robot_url(&args.robot)
+            .with_context(|| format!("--robot {}", args.robot))?;
+        let outline = object.outline_mm();
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in &outline {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let motion = common::edge_motion(&setup);
+        let mut envelope = SafetyEnvelope::with_box(
+            [lo[0] - 60.0, lo[1] - 60.0, -motion.press_depth_mm - 1.0],
+            [hi[0] + 60.0, hi[1] + 60.0, motion.approach_height_mm + 50.0],
+        );
+        envelope.max_step_mm = 40.0;
+        envelope.policy = ViolationPolicy::Refuse;
+        let robot: SafeRobot<Box<dyn Robot + Send>> = SafeRobot::try_new(robot, envelope)?;
+        let world = SimWorld::physics_edge(setup.clone(), object.clone(), args.seed);
+        let mut tapper = Tapper::new(robot, world.sensor(), motion)?;
+        let mut perceiver = BayesPerceiver::new(model.clone());
+        let start = match args.start_mm {
+            Some(p) => p,
+            None => {
+                config.start_angle_deg.get_or_insert(90.0);
+                common::rightmost_point(&object).0
+            }
+        };
+        let truth = |p: [f64; 2]| Some(common::true_edge(&object, p));
+        follow_edge(
+            &mut tapper,
+            &mut perceiver,
+            policy.as_ref(),
+            &config,
+            start,
+            FollowHooks {
+                truth: Some(&truth),
+                prior: None,
+            },
+        )?
+    };
+    let s = &run.summary;
+    println!(
+        "{}: {} ({}); {} taps, {} decisions, {:.1} taps/decision, angle error {:.1}°, position error {:.2} mm",
+        object.name(),
+        format!("{:?}", run.status).to_lowercase(),
+        run.reason,
+        s.n_taps,
+        s.n_decisions,
+        s.mean_taps_per_decision.unwrap_or(f64::NAN),
+        s.mean_angle_error_deg.unwrap_or(f64::NAN),
+        s.mean_position_error_mm.unwrap_or(f64::NAN),
+    );
+    let value = serde_json::json!({
+        "object": object.name(),
+        "sensor": kind.as_str(),
+        "robot": args.robot,
+        "policy": policy_name,
+        "gain": args.gain,
+        "config": config,
+        "seed": args.seed,
+        "status": run.status,
+        "reason": run.reason,
+        "summary": run.summary,
+        "outline_mm": object.outline_mm(),
+        "decisions": run.decisions,
+        "steps": run.steps,
+    });
+    write_json(&args.out, &value)?;
+    if run.status == RunStatus::Budget {
+        eprintln!("warning: the tap budget ran out before the contour closed (raise --max-taps)");
+    }
+    Ok(())
+}
+
+pub fn manipulate(args: &ManipulateArgs) -> Result<()> {
+    if args.robot != "sim" {
+        bail!(
+            "--robot {}: manipulation runs on the simulated roller (`sim`); hardware needs the roller rig",
+            args.robot
+        );
+    }
+    if !(0.0..=1.0).contains(&args.alpha) {
+        bail!("--alpha must be in [0, 1], got {}", args.alpha);
+    }
+    if !(args.duration_s.is_finite() && args.duration_s > 0.0) {
+        bail!("--duration-s must be positive");
+    }
+    let setup = RollerSetup::tactip_roller();
+    let trained = common::train_roller(&setup, BASE_SEED)?;
+    let mut config = manipulation::config(&setup, args.alpha);
+    config.duration_s = args.duration_s;
+    let noise = args.robot_noise_mm.unwrap_or(if args.replay {
+        0.0
+    } else {
+        manipulation::ONLINE_ROBOT_NOISE_SD_MM
+    });
+    let disturbance = args.disturbance.map(|(mm, t)| (t, mm));
+    let run = manipulation::run_once(
+        &setup,
+        &trained.model,
+        args.replay.then_some(&trained.test),
+        &config,
+        disturbance,
+        noise,
+        args.seed,
+    )?;
+    let recovery = disturbance
+        .map(|(t, _)| run.recovery_time_s(t, manipulation::RECOVERY_TOLERANCE_MM, 5));
+    println!(
+        "alpha {}: {} steps, mean tracking error {:.2} mm, mean perception error {:.2} mm{}",
+        args.alpha,
+        run.summary.n_steps,
+        run.summary.mean_tracking_error_mm.unwrap_or(f64::NAN),
+        run.summary.mean_perception_error_mm.unwrap_or(f64::NAN),
+        match recovery {
+            Some(Some(r)) => format!(", recovered {r:.0} s after the disturbance"),
+            Some(None) => ", never recovered from the disturbance".to_string(),
+            None => String::new(),
+        }
+    );
+    let value = serde_json::json!({
+        "alpha": args.alpha,
+        "replay": args.replay,
+        "disturbance": args.disturbance.map(|(mm, t)| serde_json::json!({"mm": mm, "at_s": t})),
+        "robot_noise_sd_mm": noise,
+        "seed": args.seed,
+        "config": config,
+        "status": run.status,
+        "summary": run.summary,
+        "recovery_time_s": recovery.flatten(),
+        "steps": run.steps,
+    });
+    write_json(&args.out, &value)
+}
+
+pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
+    let sections = activetouch_experiments::reproduce(&args.out, args.quick)?;
+    let total: usize = sections.iter().map(|s| s.claims.len()).sum();
+    let holds: usize = sections
+        .iter()
+        .map(|s| s.claims.iter().filter(|c| c.holds).count())
+        .sum();
+    println!(
+        "wrote {} ({holds} of {total} claims hold)",
+        args.out.join("REPORT.md").display()
+    );
+    Ok(())
+}

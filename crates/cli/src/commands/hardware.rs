@@ -1,0 +1,74 @@
+//! Opening real tactile sensors named in a setup file (`sensor.kind` + `sensor.device`).
+
+use activetouch_devices::TactileSensor;
+use activetouch_hal::icub::{CandumpReplay, FingertipConfig, IcubFingertip};
+use activetouch_hal::tactip::{DetectorConfig, PngSequence, TacTipSensor, TrackerConfig};
+use activetouch_workflow::setup::SensorKind;
+use anyhow::{bail, Context, Result};
+use std::path::Path;
+
+/// Opens the sensor: a TacTip from a directory of PNG frames (or a camera with the `opencv`
+/// feature), an iCub fingertip from a candump log (or a SocketCAN interface with `socketcan`).
+pub fn open_sensor(
+    kind: SensorKind,
+    device: &str,
+    elements: Option<usize>,
+) -> Result<Box<dyn TactileSensor>> {
+    match kind {
+        SensorKind::TactipCamera => {
+            if Path::new(device).is_dir() {
+                let source = PngSequence::open(device)
+                    .with_context(|| format!("opening the PNG frame directory {device}"))?;
+                let sensor = TacTipSensor::calibrate(
+                    source,
+                    DetectorConfig::default(),
+                    TrackerConfig::default(),
+                    elements,
+                )
+                .with_context(|| format!("calibrating the TacTip on the first frame of {device}"))?;
+                return Ok(Box::new(sensor));
+            }
+            bail!(
+                "sensor.device = \"{device}\": live TacTip cameras need the `opencv` feature \
+                 (cargo build --release -p activetouch --features opencv); without it, give a \
+                 directory of PNG frames"
+            )
+        }
+        SensorKind::IcubCan => {
+            if let Some(n) = elements {
+                if n != 12 {
+                    bail!("sensor.elements = {n}: the iCub fingertip has 12 taxels");
+                }
+            }
+            if Path::new(device).is_file() {
+                let replay = CandumpReplay::open(device)
+                    .with_context(|| format!("opening the candump log {device}"))?;
+                let mut sensor = IcubFingertip::new(replay, FingertipConfig::default())?;
+                sensor
+                    .calibrate_baseline(10)
+                    .context("measuring the no-contact baseline")?;
+                return Ok(Box::new(sensor));
+            }
+            open_can_interface(device)
+        }
+        other => bail!("{other:?} is a simulated sensor, not a device"),
+    }
+}
+
+#[cfg(feature = "socketcan")]
+fn open_can_interface(interface: &str) -> Result<Box<dyn TactileSensor>> {
+    let transport = activetouch_hal::icub::SocketCanTransport::open(interface)?;
+    let mut sensor = IcubFingertip::new(transport, FingertipConfig::default())?;
+    sensor
+        .calibrate_baseline(10)
+        .context("measuring the no-contact baseline")?;
+    Ok(Box::new(sensor))
+}
+
+#[cfg(not(feature = "socketcan"))]
+fn open_can_interface(interface: &str) -> Result<Box<dyn TactileSensor>> {
+    bail!(
+        "sensor.device = \"{interface}\" is not a candump file; live CAN interfaces need the \
+         `socketcan` feature (cargo build --release -p activetouch --features socketcan)"
+    )
+}

@@ -1,0 +1,211 @@
+//! `activetouch collect`: resumable data collection over a setup's class grid, on the simulator
+//! or on a real rig, through the same tapper.
+
+use activetouch_devices::{DeviceError, Pose, Robot, SafeRobot, TactileSensor, Tapper};
+use activetouch_perception::DatasetMetadata;
+use activetouch_sim::{geometry::Object, EdgeSetup, SimWorld};
+use activetouch_workflow::setup::{RobotKind, SensorKind};
+use activetouch_workflow::{collect, CollectError, Setup};
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+#[derive(Args, Debug)]
+pub struct CollectArgs {
+    /// Setup file (TOML) describing robot, sensor, grid and tap motion.
+    #[arg(long)]
+    pub setup: PathBuf,
+    /// Output directory: the journal, the resolved setup and, when complete, dataset.npz.
+    /// Running the same command again resumes an interrupted collection.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Override the setup's robot: `sim` simulates robot and sensor (hardware sensors are replaced
+    /// by their simulated counterparts), or a robot URL (`rapid://host:port`, `egm://addr:port`).
+    #[arg(long)]
+    pub robot: Option<String>,
+    /// Override the setup's seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+}
+
+pub fn collect_command(args: &CollectArgs) -> Result<()> {
+    let mut setup = Setup::load(&args.setup)?;
+    if let Some(seed) = args.seed {
+        setup.seed = seed;
+    }
+    let simulate = match args.robot.as_deref() {
+        Some("sim") => true,
+        Some(url) => {
+            setup.robot.address = Some(url.to_string());
+            setup.robot.kind = if url.starts_with("egm://") {
+                RobotKind::Egm
+            } else {
+                RobotKind::Rapid
+            };
+            false
+        }
+        None => setup.robot.kind == RobotKind::Sim,
+    };
+    if simulate {
+        setup.robot.kind = RobotKind::Sim;
+        setup.robot.address = None;
+        setup.sensor.kind = match setup.sensor.kind {
+            SensorKind::TactipCamera => SensorKind::TactipEdge,
+            SensorKind::IcubCan => SensorKind::IcubEdge,
+            other => other,
+        };
+        setup.sensor.device = None;
+    }
+    setup
+        .validate(&args.setup.display().to_string())
+        .context("setup after command-line overrides")?;
+
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(signal, stop.clone())
+            .context("could not install the Ctrl-C handler")?;
+    }
+    let bar = indicatif::ProgressBar::new(0);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} taps  {elapsed_precise} elapsed, ETA {eta_precise}",
+        )
+        .expect("static template"),
+    );
+    let mut progress = |done: u64, total: u64| {
+        bar.set_length(total);
+        bar.set_position(done);
+    };
+    let should_stop = || stop.load(Ordering::Relaxed);
+    let metadata = DatasetMetadata {
+        sensor: sensor_name(setup.sensor.kind).into(),
+        seed: Some(setup.seed),
+        units: "pin displacements in mm (TacTip) or taxel pressures (iCub)".into(),
+        generator: format!("activetouch collect {}", env!("CARGO_PKG_VERSION")),
+        extra: serde_json::json!({ "setup": setup.name, "robot": format!("{:?}", setup.robot.kind) }),
+    };
+
+    let result = if simulate {
+        let (world, n_dims) = simulated_world(&setup)?;
+        let mut tapper = make_tapper(&setup, world.robot(), world.sensor())?;
+        let n_samples = setup.tap.n_samples;
+        let mut tap = |planned: &activetouch_workflow::PlannedTap, pose: &Pose| {
+            // The simulator draws tap k's noise from (seed, k): restoring k makes a resumed
+            // collection byte-identical to an uninterrupted one.
+            world.set_tap_count(planned.index);
+            tapper.tap_at_pose(pose)
+        };
+        collect(
+            &setup,
+            &args.out,
+            n_samples,
+            n_dims,
+            metadata,
+            &mut tap,
+            &mut progress,
+            &should_stop,
+        )
+    } else {
+        let address = setup.robot.address.clone().expect("validated");
+        let url = match setup.robot.kind {
+            RobotKind::Egm => address,
+            _ if address.contains("://") => address,
+            _ => format!("rapid://{address}"),
+        };
+        let robot = activetouch_abb::connect_robot_url(&url)
+            .with_context(|| format!("connecting to the robot at {url}"))?;
+        let sensor = hardware_sensor(&setup)?;
+        let n_dims = sensor.n_dims();
+        let mut tapper = make_tapper(&setup, robot, sensor)?;
+        let mut tap =
+            |_: &activetouch_workflow::PlannedTap, pose: &Pose| tapper.tap_at_pose(pose);
+        collect(
+            &setup,
+            &args.out,
+            setup.tap.n_samples,
+            n_dims,
+            metadata,
+            &mut tap,
+            &mut progress,
+            &should_stop,
+        )
+    };
+    bar.finish_and_clear();
+    match result {
+        Ok(summary) => {
+            println!(
+                "{}",
+                serde_json::json!({
+                    "dataset": summary.dataset,
+                    "taps": summary.total,
+                    "resumed_from": summary.resumed_from,
+                    "recorded": summary.recorded,
+                })
+            );
+            Ok(())
+        }
+        Err(e @ CollectError::Interrupted { .. }) => bail!("{e}"),
+        Err(e) => Err(e.into()),
+    }
+}
+
+fn sensor_name(kind: SensorKind) -> &'static str {
+    match kind {
+        SensorKind::TactipEdge => "tactip-edge",
+        SensorKind::IcubEdge => "icub-edge",
+        SensorKind::TactipRoller => "tactip-roller",
+        SensorKind::TactipCamera => "tactip-camera",
+        SensorKind::IcubCan => "icub-can",
+    }
+}
+
+/// The setup's rig in the simulator: the straight training edge through the rig origin, with its
+/// tangent at `edge_normal − 90°` so the object lies on the side the location axis grows into.
+fn simulated_world(setup: &Setup) -> Result<(SimWorld, usize)> {
+    let edge_setup = match setup.sensor.kind {
+        SensorKind::TactipEdge => EdgeSetup::tactip_edge(),
+        SensorKind::IcubEdge => EdgeSetup::icub_edge(),
+        SensorKind::TactipRoller => bail!(
+            "sensor.kind = \"tactip-roller\": the rolling-cylinder data are swept in contact, not \
+             tapped on a rig; generate them with `activetouch simulate dataset --sensor tactip-roller`"
+        ),
+        SensorKind::TactipCamera | SensorKind::IcubCan => unreachable!("replaced when simulating"),
+    };
+    let n_dims = edge_setup.n_dims();
+    let object = Object::straight_edge(setup.rig.edge_origin_mm, setup.rig.edge_normal_deg - 90.0)
+        .context("building the rig's straight edge")?;
+    Ok((SimWorld::physics_edge(edge_setup, object, setup.seed), n_dims))
+}
+
+fn make_tapper<R: Robot, S: TactileSensor>(
+    setup: &Setup,
+    mut robot: R,
+    sensor: S,
+) -> Result<Tapper<SafeRobot<R>, S>> {
+    let tool = Pose::from_wire(setup.robot.tool).expect("validated");
+    let work_object = Pose::from_wire(setup.robot.work_object).expect("validated");
+    robot.set_tcp(&tool)?;
+    robot.set_work_object(&work_object)?;
+    robot.set_speed(setup.robot.speed)?;
+    let safe = SafeRobot::try_new(robot, setup.robot.safety)?;
+    Ok(Tapper::new(safe, sensor, setup.tap)?)
+}
+
+fn hardware_sensor(setup: &Setup) -> Result<Box<dyn TactileSensor>> {
+    let device = setup.sensor.device.clone().unwrap_or_default();
+    match setup.sensor.kind {
+        SensorKind::TactipCamera | SensorKind::IcubCan => {
+            crate::commands::hardware::open_sensor(setup.sensor.kind, &device, setup.sensor.elements)
+        }
+        other => Err(DeviceError::InvalidArgument {
+            command: "collect".into(),
+            reason: format!(
+                "sensor.kind = \"{}\" is simulated; use --robot sim, or a hardware sensor kind",
+                sensor_name(other)
+            ),
+        }
+        .into()),
+    }
+}

@@ -1,0 +1,405 @@
+//! Angle/position paper (iCub fingertip): Fig. 5 example taps, Fig. 6 passive error over the
+//! 72 × 18 class ring, Fig. 7 passive vs active perception against threshold and reaction time
+//! (Monte Carlo on the simulated test set), Fig. 8 online contour following of a 2 cm circle,
+//! a 4 cm circle and the asymmetric object (tape dispenser) on the physics world.
+
+use crate::common::{self, Effort, BASE_SEED};
+use crate::output::{csv, json, Cell};
+use crate::plot::{self, Chart, Ring, Series, PALETTE};
+use crate::report::{Claim, PaperSection};
+use crate::ExperimentError;
+use activetouch_control::{FollowConfig, FollowRun, Fixation, RunStatus};
+use activetouch_perception::validation::{
+    passive_class_errors, run_validation, LikelihoodTable, ValidationConfig, ValidationMode,
+    ValidationResult,
+};
+use activetouch_sim::{EdgeSetup, Object, SensorKind};
+use std::path::Path;
+
+/// The paper's thresholds 0.05, 0.10, …, 0.95, 0.999.
+pub fn thresholds() -> Vec<f64> {
+    let mut t: Vec<f64> = (1..=19).map(|k| k as f64 * 0.05).collect();
+    t.push(0.999);
+    t
+}
+
+/// Decision threshold of the paper's contour following.
+pub const FOLLOW_THRESHOLD: f64 = 0.8;
+/// Exploratory step of the paper's contour following (mm).
+pub const FOLLOW_STEP_MM: f64 = 2.0;
+
+/// The contour-following setup of the paper: active fixation on the edge (the sensor's centre
+/// class, r = 0) during perception, 2 mm along the decided edge after each decision.
+pub fn follow_policy() -> Fixation {
+    Fixation {
+        target_mm: 0.0,
+        exploratory_step_mm: FOLLOW_STEP_MM,
+    }
+}
+
+pub fn follow_config(setup: &EdgeSetup) -> FollowConfig {
+    FollowConfig {
+        threshold: FOLLOW_THRESHOLD,
+        radial: common::radial_axis(setup),
+        ..FollowConfig::default()
+    }
+}
+
+/// Runs every figure of the paper into `dir`.
+pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> {
+    let mut section = PaperSection {
+        title: "Active Bayesian perception for angle and position (iCub fingertip)".into(),
+        paper_file: "active-angle-position-perception.txt".into(),
+        ..Default::default()
+    };
+    let setup = EdgeSetup::icub_edge();
+    crate::examples::fig5(dir, SensorKind::IcubEdge, "angle_position_fig5", &mut section)?;
+    let trained = common::train_edge(&setup, BASE_SEED)?;
+    let table = LikelihoodTable::from_model(&trained.model, &trained.test)?;
+    fig6(dir, &table, effort, &mut section)?;
+    fig7(dir, &table, effort, &mut section)?;
+    fig8(dir, &setup, &trained.model, effort, &mut section)?;
+    Ok(section)
+}
+
+fn fig6(
+    dir: &Path,
+    table: &LikelihoodTable,
+    effort: Effort,
+    section: &mut PaperSection,
+) -> Result<(), ExperimentError> {
+    let grid = table.grid().clone();
+    let per_class = (effort.iterations() / grid.n_classes()).max(2);
+    let errors = passive_class_errors(table, Some(0.45), per_class, BASE_SEED + 6, 200)?;
+    let (n_loc, n_id) = (grid.n_locations(), grid.n_identities());
+    let ring: Vec<Vec<f64>> = (0..n_loc)
+        .map(|l| (0..n_id).map(|i| errors.mean_angle_error_deg[l * n_id + i]).collect())
+        .collect();
+    let by_location: Vec<(f64, f64, f64)> = (0..n_loc)
+        .map(|l| {
+            let a = ring[l].iter().sum::<f64>() / n_id as f64;
+            let p = (0..n_id)
+                .map(|i| errors.mean_position_error_mm[l * n_id + i])
+                .sum::<f64>()
+                / n_id as f64;
+            (grid.locations_mm()[l], a, p)
+        })
+        .collect();
+    json(dir, "angle_position_fig6", &errors)?;
+    csv(
+        dir,
+        "angle_position_fig6",
+        &["location_mm", "mean_angle_error_deg", "mean_position_error_mm"],
+        by_location
+            .iter()
+            .map(|&(l, a, p)| vec![Cell::from(l), a.into(), p.into()]),
+    )?;
+    let max = ring.iter().flatten().cloned().fold(0.0, f64::max).min(90.0);
+    plot::render(
+        &dir.join("angle_position_fig6_ring"),
+        (600, 640),
+        &Ring {
+            title: "Fig. 6 (top): passive angle error per class (threshold 0.45)",
+            angles_deg: grid.identities_deg(),
+            values: &ring,
+            max_value: max,
+        },
+    )?;
+    plot::chart(
+        &dir.join("angle_position_fig6"),
+        (800, 450),
+        &Chart {
+            title: "Fig. 6 (bottom): passive angle error averaged over angles".into(),
+            x_label: "position class (mm)".into(),
+            y_label: "mean angle error (deg)".into(),
+            series: vec![Series::line(
+                "passive, threshold 0.45",
+                by_location.iter().map(|&(l, a, _)| (l, a)).collect(),
+                PALETTE[0],
+            )],
+            ..Default::default()
+        },
+    )?;
+    section.figures.push("angle_position_fig6".into());
+    section.figures.push("angle_position_fig6_ring".into());
+    let best = by_location
+        .iter()
+        .cloned()
+        .fold((f64::NAN, f64::INFINITY, 0.0), |b, x| if x.1 < b.1 { x } else { b });
+    let centre = 9.0;
+    section.claims.push(Claim::new(
+        "Fig. 6",
+        "passive perception is best at the sensor's centre",
+        "best at the 9 mm class",
+        format!("best at {:.0} mm ({:.1}°)", best.0, best.1),
+        (best.0 - centre).abs() <= 1.0,
+    ));
+    section.claims.push(Claim::new(
+        "Fig. 6",
+        "smallest passive angle error (per position, threshold 0.45)",
+        "3.7°",
+        format!("{:.1}°", best.1),
+        best.1 <= 3.7 * 2.0,
+    ));
+    Ok(())
+}
+
+fn best(result: &ValidationResult, angle: bool) -> (f64, f64, f64) {
+    result
+        .results
+        .iter()
+        .map(|r| {
+            let e = if angle {
+                r.mean_angle_error_deg
+            } else {
+                r.mean_position_error_mm
+            };
+            (e, r.threshold, r.mean_reaction_time_taps)
+        })
+        .fold((f64::INFINITY, 0.0, 0.0), |b, x| if x.0 < b.0 { x } else { b })
+}
+
+fn fig7(
+    dir: &Path,
+    table: &LikelihoodTable,
+    effort: Effort,
+    section: &mut PaperSection,
+) -> Result<(), ExperimentError> {
+    let mut results = Vec::new();
+    for mode in [ValidationMode::Passive, ValidationMode::Active] {
+        let mut config =
+            ValidationConfig::new(mode, thresholds(), effort.iterations(), BASE_SEED + 7);
+        config.target_location_mm = Some(9.0);
+        results.push(run_validation(table, &config)?);
+    }
+    let (passive, active) = (&results[0], &results[1]);
+    json(dir, "angle_position_fig7", &results)?;
+    csv(
+        dir,
+        "angle_position_fig7",
+        &[
+            "mode",
+            "threshold",
+            "mean_angle_error_deg",
+            "mean_position_error_mm",
+            "mean_reaction_time_taps",
+            "capped_trials",
+        ],
+        results.iter().flat_map(|r| {
+            r.results.iter().map(move |t| {
+                vec![
+                    Cell::from(format!("{:?}", r.mode).to_lowercase()),
+                    t.threshold.into(),
+                    t.mean_angle_error_deg.into(),
+                    t.mean_position_error_mm.into(),
+                    t.mean_reaction_time_taps.into(),
+                    t.capped_trials.into(),
+                ]
+            })
+        }),
+    )?;
+    let series = |f: &dyn Fn(&activetouch_perception::validation::ThresholdResult) -> (f64, f64)| {
+        vec![
+            Series::line("passive", passive.results.iter().map(f).collect(), PALETTE[0]),
+            Series::line("active", active.results.iter().map(f).collect(), PALETTE[1]),
+        ]
+    };
+    let charts = vec![
+        Chart {
+            title: "A: angle error vs threshold".into(),
+            x_label: "belief threshold".into(),
+            y_label: "mean angle error (deg)".into(),
+            series: series(&|t| (t.threshold, t.mean_angle_error_deg)),
+            ..Default::default()
+        },
+        Chart {
+            title: "B: position error vs threshold".into(),
+            x_label: "belief threshold".into(),
+            y_label: "mean position error (mm)".into(),
+            series: series(&|t| (t.threshold, t.mean_position_error_mm)),
+            ..Default::default()
+        },
+        Chart {
+            title: "C: angle error vs reaction time".into(),
+            x_label: "mean reaction time (taps)".into(),
+            y_label: "mean angle error (deg)".into(),
+            series: series(&|t| (t.mean_reaction_time_taps, t.mean_angle_error_deg)),
+            ..Default::default()
+        },
+        Chart {
+            title: "D: position error vs reaction time".into(),
+            x_label: "mean reaction time (taps)".into(),
+            y_label: "mean position error (mm)".into(),
+            series: series(&|t| (t.mean_reaction_time_taps, t.mean_position_error_mm)),
+            ..Default::default()
+        },
+    ];
+    plot::panels(&dir.join("angle_position_fig7"), (1100, 800), 2, &charts)?;
+    section.figures.push("angle_position_fig7".into());
+
+    let (pa, _, _) = best(passive, true);
+    let (aa, at, art) = best(active, true);
+    let (pp, _, _) = best(passive, false);
+    let (ap, _, aprt) = best(active, false);
+    section.claims.push(Claim::new(
+        "Fig. 7A",
+        "active beats passive angle perception by a large factor (best over thresholds)",
+        "12.2° → 3.3° (×3.7)",
+        format!("{pa:.1}° → {aa:.1}° (×{:.1})", pa / aa),
+        pa / aa >= 2.0,
+    ));
+    section.claims.push(Claim::new(
+        "Fig. 7B",
+        "active beats passive position perception by a large factor",
+        "0.8 mm → 0.2 mm (×4)",
+        format!("{pp:.2} mm → {ap:.2} mm (×{:.1})", pp / ap),
+        pp / ap >= 2.0,
+    ));
+    section.claims.push(Claim::new(
+        "Fig. 7C/D",
+        "decisions take about 4–6 taps near the best threshold (active)",
+        "4–6 taps",
+        format!(
+            "{art:.1} taps (angle optimum, threshold {at:.2}); {aprt:.1} taps (position optimum)"
+        ),
+        (3.0..=8.0).contains(&art),
+    ));
+    Ok(())
+}
+
+fn fig8(
+    dir: &Path,
+    setup: &EdgeSetup,
+    model: &activetouch_perception::HistogramModel,
+    effort: Effort,
+    section: &mut PaperSection,
+) -> Result<(), ExperimentError> {
+    let objects = vec![
+        ("2 cm circle", Object::disk([0.0, 0.0], 10.0)?),
+        ("4 cm circle", Object::disk([0.0, 0.0], 20.0)?),
+        ("asymmetric object (tape dispenser)", Object::tape_dispenser([0.0, 0.0], 0.0)?),
+    ];
+    let policy = follow_policy();
+    let config = follow_config(setup);
+    let mut runs: Vec<(String, FollowRun)> = Vec::new();
+    for (k, (name, object)) in objects.iter().enumerate() {
+        let run = common::follow_on_physics(
+            setup,
+            model,
+            object,
+            &policy,
+            &config,
+            None,
+            0.0,
+            BASE_SEED + 80 + k as u64,
+            None,
+        )?;
+        runs.push((name.to_string(), run));
+    }
+    let _ = effort;
+    let summaries: Vec<_> = runs
+        .iter()
+        .map(|(n, r)| serde_json::json!({"object": n, "status": r.status, "reason": r.reason, "summary": r.summary}))
+        .collect();
+    json(dir, "angle_position_fig8", &summaries)?;
+    for (k, (_, r)) in runs.iter().enumerate() {
+        json(dir, &format!("angle_position_fig8_run{k}"), r)?;
+    }
+    csv(
+        dir,
+        "angle_position_fig8",
+        &["object", "decision", "x_mm", "y_mm", "angle_deg", "taps", "angle_error_deg", "distance_to_outline_mm"],
+        runs.iter().flat_map(|(n, r)| {
+            r.decisions.iter().enumerate().map(move |(i, d)| {
+                vec![
+                    Cell::from(n.as_str()),
+                    i.into(),
+                    d.sensor_mm[0].into(),
+                    d.sensor_mm[1].into(),
+                    d.angle_deg.into(),
+                    d.taps.into(),
+                    d.angle_error_deg.into(),
+                    d.truth.map(|t| t.signed_distance_mm.abs()).into(),
+                ]
+            })
+        }),
+    )?;
+    let charts: Vec<Chart> = runs
+        .iter()
+        .zip(&objects)
+        .map(|((n, r), (_, o))| trace_chart(n, o, r))
+        .collect();
+    plot::panels(&dir.join("angle_position_fig8"), (1500, 520), 3, &charts)?;
+    section.figures.push("angle_position_fig8".into());
+
+    let closed = runs.iter().filter(|(_, r)| r.status == RunStatus::Closed).count();
+    let statuses: Vec<String> = runs
+        .iter()
+        .map(|(n, r)| format!("{n}: {:?}", r.status).to_lowercase())
+        .collect();
+    section.claims.push(Claim::new(
+        "Fig. 8",
+        "all three contours are traced closed (threshold 0.8, 2 mm steps)",
+        "3 of 3 closed",
+        format!("{closed} of 3 closed ({})", statuses.join("; ")),
+        closed == 3,
+    ));
+    let tpd: Vec<f64> = runs
+        .iter()
+        .filter_map(|(_, r)| r.summary.mean_taps_per_decision)
+        .collect();
+    let mean_tpd = if tpd.is_empty() {
+        f64::NAN
+    } else {
+        tpd.iter().sum::<f64>() / tpd.len() as f64
+    };
+    section.claims.push(Claim::new(
+        "Fig. 8",
+        "about 6 taps per decision",
+        "≈ 6 taps",
+        format!("{mean_tpd:.1} taps"),
+        (3.0..=10.0).contains(&mean_tpd),
+    ));
+    let errs: Vec<String> = runs
+        .iter()
+        .map(|(n, r)| {
+            format!(
+                "{n}: {:.1}°, {:.2} mm",
+                r.summary.mean_angle_error_deg.unwrap_or(f64::NAN),
+                r.summary.mean_position_error_mm.unwrap_or(f64::NAN)
+            )
+        })
+        .collect();
+    section.notes.push(format!(
+        "Fig. 8 mean angle error and distance of the traced contour to the outline: {}.",
+        errs.join("; ")
+    ));
+    Ok(())
+}
+
+/// A traced contour over the true outline.
+pub fn trace_chart(name: &str, object: &Object, run: &FollowRun) -> Chart {
+    let mut outline: Vec<(f64, f64)> = object.outline_mm().iter().map(|p| (p[0], p[1])).collect();
+    if let Some(&f) = outline.first() {
+        outline.push(f);
+    }
+    let trace: Vec<(f64, f64)> = run.steps.iter().map(|s| (s.sensor_mm[0], s.sensor_mm[1])).collect();
+    let decisions: Vec<(f64, f64)> = run.decisions.iter().map(|d| (d.sensor_mm[0], d.sensor_mm[1])).collect();
+    Chart {
+        title: format!(
+            "{name}: {:?}, {:.1} taps/decision",
+            run.status,
+            run.summary.mean_taps_per_decision.unwrap_or(f64::NAN)
+        )
+        .to_lowercase(),
+        x_label: "x (mm)".into(),
+        y_label: "y (mm)".into(),
+        series: vec![
+            Series::line("true outline", outline, PALETTE[2]),
+            Series::line("sensor path", trace, PALETTE[7]).dashed(),
+            Series::line("traced contour (decisions)", decisions, PALETTE[1]),
+        ],
+        equal_aspect: true,
+        ..Default::default()
+    }
+}

@@ -1,0 +1,325 @@
+//! Figures with plotters, each written as SVG and PNG. The bundled DejaVu Sans
+//! (`assets/DejaVuSans.ttf`, license beside it) is registered with plotters' ab_glyph backend, so
+//! no system font is needed.
+
+use crate::ExperimentError;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::Once;
+
+static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+static REGISTER: Once = Once::new();
+const FAMILY: &str = "sans-serif";
+
+fn ensure_font() {
+    REGISTER.call_once(|| {
+        // The font is bundled and valid; if registration failed, text would be missing from the
+        // PNGs but the SVGs (which name the family) are unaffected.
+        let _ = plotters::style::register_font(FAMILY, FontStyle::Normal, FONT);
+    });
+}
+
+/// Colours used for series, in order.
+pub const PALETTE: [RGBColor; 8] = [
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(31, 119, 180),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(23, 190, 207),
+    RGBColor(140, 86, 75),
+    RGBColor(127, 127, 127),
+];
+
+/// One data series of a chart.
+#[derive(Debug, Clone)]
+pub struct Series {
+    pub name: String,
+    pub points: Vec<(f64, f64)>,
+    pub color: RGBColor,
+    /// Draw markers instead of a line.
+    pub markers: bool,
+    pub dashed: bool,
+}
+
+impl Series {
+    pub fn line(name: impl Into<String>, points: Vec<(f64, f64)>, color: RGBColor) -> Self {
+        Self {
+            name: name.into(),
+            points,
+            color,
+            markers: false,
+            dashed: false,
+        }
+    }
+    pub fn markers(mut self) -> Self {
+        self.markers = true;
+        self
+    }
+    pub fn dashed(mut self) -> Self {
+        self.dashed = true;
+        self
+    }
+}
+
+/// A chart: axes, series, optional log-x, optional equal aspect (for trajectories).
+#[derive(Debug, Clone, Default)]
+pub struct Chart {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<Series>,
+    pub log_x: bool,
+    pub equal_aspect: bool,
+    pub x_range: Option<(f64, f64)>,
+    pub y_range: Option<(f64, f64)>,
+}
+
+fn plot_err(path: &Path, e: impl std::fmt::Display) -> ExperimentError {
+    ExperimentError::Plot {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    }
+}
+
+/// Something that can draw itself on any plotters backend.
+pub trait Drawing {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String>;
+}
+
+/// Renders `drawing` to `<stem>.svg` and `<stem>.png` (`size` pixels).
+pub fn render<D: Drawing>(stem: &Path, size: (u32, u32), drawing: &D) -> Result<(), ExperimentError> {
+    let draw = |a: &DrawingArea<SVGBackend, Shift>| drawing.draw(a);
+    let draw_png = |a: &DrawingArea<BitMapBackend, Shift>| drawing.draw(a);
+    ensure_font();
+    let svg = stem.with_extension("svg");
+    let png = stem.with_extension("png");
+    {
+        let root = SVGBackend::new(&svg, size).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| plot_err(&svg, e))?;
+        draw(&root).map_err(|e| plot_err(&svg, e))?;
+        root.present().map_err(|e| plot_err(&svg, e))?;
+    }
+    {
+        let root = BitMapBackend::new(&png, size).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| plot_err(&png, e))?;
+        draw_png(&root).map_err(|e| plot_err(&png, e))?;
+        root.present().map_err(|e| plot_err(&png, e))?;
+    }
+    Ok(())
+}
+
+fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
+    let mut x = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut y = (f64::INFINITY, f64::NEG_INFINITY);
+    for s in series {
+        for &(a, b) in &s.points {
+            if a.is_finite() && b.is_finite() {
+                x = (x.0.min(a), x.1.max(a));
+                y = (y.0.min(b), y.1.max(b));
+            }
+        }
+    }
+    if !x.0.is_finite() {
+        x = (0.0, 1.0);
+        y = (0.0, 1.0);
+    }
+    let pad = |r: (f64, f64)| {
+        let w = (r.1 - r.0).abs().max(1e-9);
+        (r.0 - 0.05 * w, r.1 + 0.05 * w)
+    };
+    (pad(x), pad(y))
+}
+
+/// Draws a chart into an area.
+pub fn draw_chart<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    chart: &Chart,
+) -> Result<(), String> {
+    let ((mut x0, mut x1), (mut y0, mut y1)) = bounds(&chart.series);
+    if let Some(r) = chart.x_range {
+        (x0, x1) = r;
+    }
+    if let Some(r) = chart.y_range {
+        (y0, y1) = r;
+    }
+    if chart.equal_aspect {
+        let (w, h) = area.dim_in_pixel();
+        let (w, h) = (w.saturating_sub(80).max(1) as f64, h.saturating_sub(80).max(1) as f64);
+        let (sx, sy) = ((x1 - x0) / w, (y1 - y0) / h);
+        let s = sx.max(sy);
+        let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+        (x0, x1) = (cx - s * w / 2.0, cx + s * w / 2.0);
+        (y0, y1) = (cy - s * h / 2.0, cy + s * h / 2.0);
+    }
+    let e = |e: &dyn std::fmt::Display| e.to_string();
+    let mut builder = ChartBuilder::on(area);
+    builder
+        .caption(&chart.title, (FAMILY, 18))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(55);
+    macro_rules! finish {
+        ($ctx:expr) => {{
+            let mut ctx = $ctx;
+            ctx.configure_mesh()
+                .x_desc(chart.x_label.as_str())
+                .y_desc(chart.y_label.as_str())
+                .label_style((FAMILY, 12))
+                .light_line_style(RGBColor(235, 235, 235))
+                .draw()
+                .map_err(|x| e(&x))?;
+            for s in &chart.series {
+                let pts: Vec<(f64, f64)> = s
+                    .points
+                    .iter()
+                    .copied()
+                    .filter(|(a, b)| a.is_finite() && b.is_finite() && (!chart.log_x || *a > 0.0))
+                    .collect();
+                let color = s.color;
+                if s.markers {
+                    ctx.draw_series(pts.iter().map(|&p| Circle::new(p, 2, color.filled())))
+                        .map_err(|x| e(&x))?
+                        .label(s.name.as_str())
+                        .legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled()));
+                } else if s.dashed {
+                    ctx.draw_series(DashedLineSeries::new(pts, 6, 4, color.stroke_width(2)))
+                        .map_err(|x| e(&x))?
+                        .label(s.name.as_str())
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+                } else {
+                    ctx.draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                        .map_err(|x| e(&x))?
+                        .label(s.name.as_str())
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                        });
+                }
+            }
+            if chart.series.iter().any(|s| !s.name.is_empty()) {
+                ctx.configure_series_labels()
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(BLACK)
+                    .label_font((FAMILY, 12))
+                    .draw()
+                    .map_err(|x| e(&x))?;
+            }
+        }};
+    }
+    if chart.log_x {
+        let ctx = builder
+            .build_cartesian_2d((x0.max(1e-9)..x1).log_scale(), y0..y1)
+            .map_err(|x| e(&x))?;
+        finish!(ctx);
+    } else {
+        let ctx = builder
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|x| e(&x))?;
+        finish!(ctx);
+    }
+    Ok(())
+}
+
+impl Drawing for Chart {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        draw_chart(area, self)
+    }
+}
+
+/// Writes one chart as SVG + PNG.
+pub fn chart(stem: &Path, size: (u32, u32), chart: &Chart) -> Result<(), ExperimentError> {
+    render(stem, size, chart)
+}
+
+struct Panels<'a> {
+    columns: usize,
+    charts: &'a [Chart],
+}
+
+impl Drawing for Panels<'_> {
+    fn draw<DB: DrawingBackend>(&self, a: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        let rows = self.charts.len().div_ceil(self.columns).max(1);
+        let areas = a.split_evenly((rows, self.columns));
+        for (area, c) in areas.iter().zip(self.charts) {
+            draw_chart(area, c)?;
+        }
+        Ok(())
+    }
+}
+
+/// Writes several charts side by side (`columns` per row) as SVG + PNG.
+pub fn panels(
+    stem: &Path,
+    size: (u32, u32),
+    columns: usize,
+    charts: &[Chart],
+) -> Result<(), ExperimentError> {
+    render(
+        stem,
+        size,
+        &Panels {
+            columns: columns.max(1),
+            charts,
+        },
+    )
+}
+
+/// A white → red colour for a value in [0, 1].
+pub fn heat(v: f64) -> RGBColor {
+    let v = v.clamp(0.0, 1.0);
+    RGBColor(255, (255.0 * (1.0 - v)) as u8, (255.0 * (1.0 - v)) as u8)
+}
+
+/// A polar "ring" plot (angle/position Fig. 6): `values[l][i]` drawn as the wedge at angle
+/// `angles_deg[i]` and radius band `l`, coloured by `values / max_value`.
+pub struct Ring<'a> {
+    pub title: &'a str,
+    pub angles_deg: &'a [f64],
+    pub values: &'a [Vec<f64>],
+    pub max_value: f64,
+}
+
+impl Drawing for Ring<'_> {
+    fn draw<DB: DrawingBackend>(&self, a: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        let e = |x: &dyn std::fmt::Display| x.to_string();
+        let mut ctx = ChartBuilder::on(a)
+            .caption(self.title, (FAMILY, 18))
+            .margin(20)
+            .build_cartesian_2d(-1.1f64..1.1, -1.1f64..1.1)
+            .map_err(|x| e(&x))?;
+        let n_bands = self.values.len().max(1);
+        let n_id = self.angles_deg.len().max(1);
+        let half = 180.0 / n_id as f64;
+        let inner = 0.3;
+        for (l, row) in self.values.iter().enumerate() {
+            let r0 = inner + (1.0 - inner) * l as f64 / n_bands as f64;
+            let r1 = inner + (1.0 - inner) * (l + 1) as f64 / n_bands as f64;
+            for (i, &v) in row.iter().enumerate() {
+                let c = self.angles_deg[i];
+                let mut poly = Vec::new();
+                for k in 0..=4 {
+                    let t = (c - half + 2.0 * half * k as f64 / 4.0).to_radians();
+                    poly.push((r0 * t.cos(), r0 * t.sin()));
+                }
+                for k in (0..=4).rev() {
+                    let t = (c - half + 2.0 * half * k as f64 / 4.0).to_radians();
+                    poly.push((r1 * t.cos(), r1 * t.sin()));
+                }
+                let color = heat(if self.max_value > 0.0 { v / self.max_value } else { 0.0 });
+                ctx.draw_series(std::iter::once(Polygon::new(poly, color.filled())))
+                    .map_err(|x| e(&x))?;
+            }
+        }
+        ctx.draw_series(std::iter::once(Text::new(
+            format!(
+                "inner ring: first location class, outer: last; red = {:.0}",
+                self.max_value
+            ),
+            (-1.05, -1.08),
+            (FAMILY, 12),
+        )))
+        .map_err(|x| e(&x))?;
+        Ok(())
+    }
+}

@@ -1,0 +1,39 @@
+//! Times single-tap likelihood evaluation on a synthetic TacTip-sized model (360 classes, 254 dims,
+//! 25 samples) and prints the mean number of distinct (dim, bin) rows per tap.
+//! `cargo run --release -p activetouch-perception --example likelihood_timing [noise]`
+
+use std::time::Instant;
+
+use activetouch_perception::synthetic::{synthetic_dataset, SyntheticSpec};
+use activetouch_perception::{ClassGrid, HistogramConfig, HistogramModel};
+
+fn main() {
+    let noise: f64 = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(0.15);
+    let grid = ClassGrid::regular(-10.0, 1.0, 20, 0.0, 20.0, 18).unwrap();
+    let spec = |seed, taps_per_class| SyntheticSpec { n_samples: 25, n_dims: 254, taps_per_class, noise, seed };
+    let model = HistogramModel::train(&synthetic_dataset(&grid, &spec(1, 2)).unwrap(), &HistogramConfig::default()).unwrap();
+    let test = synthetic_dataset(&grid, &spec(2, 1)).unwrap();
+    let mut distinct = 0usize;
+    for tap in test.taps() {
+        for k in 0..254 {
+            let mut b: Vec<usize> = (0..25).map(|j| model.bin(k, tap.sample(j)[k])).collect();
+            b.sort_unstable();
+            b.dedup();
+            distinct += b.len();
+        }
+    }
+    let mut out = vec![0.0; 360];
+    let start = Instant::now();
+    let reps = 3;
+    for _ in 0..reps {
+        for tap in test.taps() {
+            model.log_likelihood_into(tap, &mut out).unwrap();
+        }
+    }
+    let per = start.elapsed().as_secs_f64() / (reps * test.len()) as f64;
+    println!(
+        "noise {noise}: {:.0} distinct (dim, bin) rows per tap; {:.1} us per tap",
+        distinct as f64 / test.len() as f64,
+        per * 1e6
+    );
+}

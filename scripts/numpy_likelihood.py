@@ -1,0 +1,91 @@
+#!/usr/bin/env python3
+"""Independent, vectorised numpy implementation of the activetouch histogram likelihood.
+
+Trains the histogram model on a training dataset .npz (as written by `activetouch simulate` or
+`Dataset::save_npz`) and evaluates a test dataset, writing `loglik` float64
+[n_taps, n_locations, n_identities] like `activetouch likelihood`, so both can be compared.
+
+Definition (crates/perception/src/model.rs, issue 2):
+  per dim k: min_k, max_k over all training values; bin = floor((v - min_k) / (max_k - min_k) * n_bins)
+  clamped to [0, n_bins - 1] (constant dim -> bin 0), in float64 from the float32 values;
+  P_k(b|c) = (n_kc(b) + eps) / sum_b n_kc(b)   (manipulation paper eq. 3);
+  loglik(tap, c) = mean over samples j and dims k of log P_k(b_k(j)|c)   (exploration paper eq. 7).
+
+Usage:
+  OPENBLAS_NUM_THREADS=1 python3 scripts/numpy_likelihood.py --train train.npz --test test.npz \
+      [--bins 100] [--epsilon 0.01] --out loglik.npz
+Prints the evaluation time per test tap (training excluded).
+"""
+import argparse
+import time
+
+import numpy as np
+
+
+def bin_index(x, mins, maxs, n_bins):
+    x = x.astype(np.float64)
+    lo = mins.astype(np.float64)
+    span = maxs.astype(np.float64) - lo
+    safe = np.where(span > 0, span, 1.0)
+    b = np.floor((x - lo) / safe * n_bins)
+    b = np.where(span > 0, b, 0)
+    return np.clip(b, 0, n_bins - 1).astype(np.int64)
+
+
+def train(f, n_bins, eps):
+    taps = f["taps"]
+    n_loc, n_id = len(f["locations_mm"]), len(f["identities_deg"])
+    n_classes = n_loc * n_id
+    n_taps, n_samples, n_dims = taps.shape
+    mins, maxs = taps.min(axis=(0, 1)), taps.max(axis=(0, 1))
+    b = bin_index(taps, mins, maxs, n_bins)
+    cls = f["location_index"].astype(np.int64) * n_id + f["identity_index"].astype(np.int64)
+    counts = np.zeros((n_classes, n_dims, n_bins))
+    np.add.at(
+        counts,
+        (np.broadcast_to(cls[:, None, None], b.shape), np.broadcast_to(np.arange(n_dims), b.shape), b),
+        1.0,
+    )
+    total = counts.sum(axis=2, keepdims=True)
+    if (total == 0).any():
+        raise SystemExit("a class has no training taps")
+    logp = np.log(counts + eps) - np.log(total)  # [class, dim, bin]
+    table = logp.transpose(1, 2, 0).reshape(n_dims * n_bins, n_classes)  # [(dim, bin), class]
+    return mins, maxs, table, (n_loc, n_id)
+
+
+def loglik(taps, mins, maxs, table, n_bins, block=256):
+    n_taps, n_samples, n_dims = taps.shape
+    out = np.empty((n_taps, table.shape[1]))
+    cols_of_dim = np.arange(n_dims) * n_bins
+    for start in range(0, n_taps, block):
+        t = taps[start:start + block]
+        b = bin_index(t, mins, maxs, n_bins)  # [T, S, D]
+        cols = (b + cols_of_dim).reshape(len(t), -1)
+        h = np.zeros((len(t), n_dims * n_bins))
+        np.add.at(h, (np.repeat(np.arange(len(t)), n_samples * n_dims), cols.ravel()), 1.0)
+        out[start:start + len(t)] = h @ table / (n_samples * n_dims)
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--train", required=True)
+    ap.add_argument("--test", required=True)
+    ap.add_argument("--bins", type=int, default=100)
+    ap.add_argument("--epsilon", type=float, default=0.01)
+    ap.add_argument("--out", required=True)
+    a = ap.parse_args()
+    tr, te = np.load(a.train), np.load(a.test)
+    mins, maxs, table, (n_loc, n_id) = train(tr, a.bins, a.epsilon)
+    taps = te["taps"]
+    t0 = time.perf_counter()
+    ll = loglik(taps, mins, maxs, table, a.bins)
+    dt = time.perf_counter() - t0
+    np.savez(a.out, loglik=ll.reshape(len(taps), n_loc, n_id),
+             location_index=te["location_index"], identity_index=te["identity_index"])
+    print(f"numpy: {len(taps)} taps x {n_loc * n_id} classes in {dt:.3f} s = {dt / len(taps) * 1e6:.1f} us per tap")
+
+
+if __name__ == "__main__":
+    main()
