@@ -8,7 +8,7 @@ use std::hint::black_box;
 use std::io::Write;
 use std::time::{Duration, Instant};
 
-use activetouch_perception::synthetic::{synthetic_dataset, SyntheticSpec};
+use activetouch_perception::synthetic::{synthetic_contact_dataset, synthetic_dataset, SyntheticSpec};
 use activetouch_perception::validation::{
     run_validation, LikelihoodTable, ValidationConfig, ValidationMode,
 };
@@ -48,29 +48,40 @@ fn setups() -> Vec<Setup> {
     ]
 }
 
-fn data(s: &Setup, taps_per_class: usize, seed: u64) -> Dataset {
-    let spec = SyntheticSpec {
+fn spec(s: &Setup, taps_per_class: usize, seed: u64, noise: f64) -> SyntheticSpec {
+    SyntheticSpec {
         n_samples: s.n_samples,
         n_dims: s.n_dims,
         taps_per_class,
-        noise: 0.15,
+        noise,
         seed,
-    };
-    synthetic_dataset(&s.grid, &spec).unwrap()
+    }
+}
+
+/// Contact-like taps (localised contact, rest phases): the realistic case.
+fn data(s: &Setup, taps_per_class: usize, seed: u64) -> Dataset {
+    synthetic_contact_dataset(&s.grid, &spec(s, taps_per_class, seed, 0.02)).unwrap()
+}
+
+/// Every dim moves through many bins in every tap: the worst case for the kernel.
+fn dense_data(s: &Setup, taps_per_class: usize, seed: u64) -> Dataset {
+    synthetic_dataset(&s.grid, &spec(s, taps_per_class, seed, 0.15)).unwrap()
 }
 
 fn likelihood(c: &mut Criterion) {
     let mut group = c.benchmark_group("perception_likelihood_single");
     group.throughput(Throughput::Elements(1));
-    for s in setups() {
-        let train = data(&s, 2, 1);
+    for (s, dense) in setups().into_iter().map(|s| (s, false)).chain([(setups().remove(0), true)]) {
+        let make = if dense { dense_data } else { data };
+        let train = make(&s, 2, 1);
         let model = HistogramModel::train(&train, &HistogramConfig::default()).unwrap();
         // cycle over many different test taps so the bench is not a cache-hot single tap
-        let test = data(&s, 1, 2);
+        let test = make(&s, 1, 2);
+        let name = if dense { format!("{}_dense_worst_case", s.name) } else { s.name.to_string() };
         let taps: Vec<_> = test.taps().iter().step_by(test.len() / 97 + 1).cloned().collect();
         let mut out = vec![0.0; model.n_classes()];
         let mut k = 0;
-        group.bench_function(BenchmarkId::from_parameter(s.name), |b| {
+        group.bench_function(BenchmarkId::from_parameter(name), |b| {
             b.iter(|| {
                 k = (k + 1) % taps.len();
                 model.log_likelihood_into(black_box(&taps[k]), &mut out).unwrap();

@@ -32,6 +32,42 @@ fn bench_pins(c: &mut Criterion) {
     let mut tracker = PinTracker::new(reference, TrackerConfig::default()).unwrap();
     let mut detections = Vec::new();
 
+    // The machine is shared, so wall-clock numbers swing with the load; also report frames per
+    // second of this thread's CPU time (from /proc, 10 ms ticks, over ~1000 frames).
+    if let Some(t0) = thread_cpu_seconds() {
+        let n = 1000;
+        let wall = std::time::Instant::now();
+        for k in 0..n {
+            detector
+                .detect_into(&frames[k % frames.len()], &mut detections)
+                .unwrap();
+            black_box(tracker.update(&detections).unwrap());
+        }
+        let wall = wall.elapsed().as_secs_f64();
+        if let Some(t1) = thread_cpu_seconds() {
+            let cpu = (t1 - t0).max(0.01);
+            let line = format!(
+                "pins: detect+track 640x480, 331 pins: {:.0} frames/s of CPU time ({:.0} frames/s wall; budget >= 500)",
+                n as f64 / cpu,
+                n as f64 / wall
+            );
+            eprintln!("{line}");
+            let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+                .join("../target/criterion/summary-extra.txt");
+            if let Some(dir) = path.parent() {
+                let _ = std::fs::create_dir_all(dir);
+            }
+            if let Ok(mut f) = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(&path)
+            {
+                use std::io::Write;
+                let _ = writeln!(f, "{line}");
+            }
+        }
+    }
+
     let mut group = c.benchmark_group("pins");
     group.throughput(Throughput::Elements(1));
     let mut k = 0usize;
@@ -99,6 +135,17 @@ fn bench_pins(c: &mut Criterion) {
         })
     });
     g.finish();
+}
+
+/// User + system CPU time of the calling thread (s), from `/proc/thread-self/stat`.
+fn thread_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/thread-self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = fields.get(11)?.parse().ok()?;
+    let stime: f64 = fields.get(12)?.parse().ok()?;
+    Some((utime + stime) / 100.0)
 }
 
 criterion_group!(benches, bench_pins);

@@ -46,11 +46,25 @@ pub struct FollowConfig {
     pub correct_along_current_estimate: bool,
     pub max_taps: usize,
     pub max_decisions: usize,
+    /// After this many taps without crossing the threshold, decide by MAP anyway (a *forced*
+    /// decision), so that an ambiguous spot such as a sharp corner is passed; `None` never forces.
+    pub force_decision_after: Option<usize>,
+    /// Lost after this many forced decisions in a row (the edge is nowhere to be found).
+    pub max_forced_in_a_row: usize,
     /// Lost when this many taps pass without a decision.
     pub max_taps_per_decision: usize,
     /// Lost when this many consecutive taps put `r_est` at an end of the radial range (free
     /// space, or wholly on the object) even though the corrections should have moved it back.
     pub max_saturated_taps: usize,
+    /// Recovery from overshooting a sharp convex corner (not in the papers): after
+    /// `backtrack_after` consecutive taps that put the sensor in free space (r_est at the outer
+    /// end of the range), go back to the last decision's position and continue with half the
+    /// exploratory step (restored after the next threshold decision). `None` disables it (the
+    /// papers' algorithms).
+    pub backtrack_after: Option<usize>,
+    /// Largest radial excursion (mm) of the corrections within one decision episode; `None` is
+    /// half the location range. Keeps a confused belief from walking the sensor away.
+    pub max_episode_excursion_mm: Option<f64>,
     /// Turning (deg) the decided angles must accumulate before the contour can close.
     pub closure_min_turning_deg: f64,
     /// Distance (mm) from the first decision that counts as "back at the start"; `None` is the
@@ -70,8 +84,12 @@ impl Default for FollowConfig {
             correct_along_current_estimate: false,
             max_taps: 4000,
             max_decisions: 1000,
+            force_decision_after: Some(30),
+            max_forced_in_a_row: 3,
             max_taps_per_decision: 50,
             max_saturated_taps: 6,
+            backtrack_after: None,
+            max_episode_excursion_mm: None,
             closure_min_turning_deg: 300.0,
             closure_radius_mm: None,
         }
@@ -137,6 +155,8 @@ pub struct DecisionRecord {
     pub radial_estimate_mm: f64,
     /// Taps this decision took.
     pub taps: usize,
+    /// Decided by MAP after `force_decision_after` taps rather than by the threshold.
+    pub forced: bool,
     pub truth: Option<TrueEdge>,
     /// |θ_dec − true tangent| (deg), when the truth is known.
     pub angle_error_deg: Option<f64>,
@@ -243,6 +263,15 @@ where
     let mut decisions: Vec<DecisionRecord> = Vec::new();
     let mut taps_since = 0usize;
     let mut saturated = 0usize;
+    let mut forced_in_a_row = 0usize;
+    let mut free_in_a_row = 0usize;
+    let mut step_scale = 1.0f64;
+    let mut backtracks_in_a_row = 0usize;
+    let mut episode_excursion = 0.0f64;
+    let radial_values: Vec<f64> = locations.iter().map(|&l| config.radial.radial_mm(l)).collect();
+    let r_outer = radial_values.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let range_mm = (r_outer - radial_values.iter().cloned().fold(f64::INFINITY, f64::min)).abs();
+    let max_excursion = config.max_episode_excursion_mm.unwrap_or(range_mm / 2.0);
     let (status, reason) = loop {
         if steps.len() >= config.max_taps {
             break (
@@ -265,8 +294,22 @@ where
         } else {
             saturated = 0;
         }
+        if (r_est - r_outer).abs() < 1e-9 {
+            free_in_a_row += 1;
+        } else {
+            free_in_a_row = 0;
+        }
 
-        let decision = decide(perceiver, config.threshold);
+        let mut decision = decide(perceiver, config.threshold);
+        let mut forced = false;
+        if decision.is_none() && config.force_decision_after.is_some_and(|n| taps_since >= n) {
+            forced = true;
+            decision = Some(crate::perceiver::Decision {
+                location: est.location,
+                identity: est.identity,
+                probability: est.confidence,
+            });
+        }
         let direction = match (decision, last_decision) {
             (Some(d), _) => identities[d.identity],
             (None, Some(last)) if !config.correct_along_current_estimate => last,
@@ -275,14 +318,22 @@ where
         };
         let normal = outward_normal(direction);
         let believed_edge = [sensor[0] - r_est * normal[0], sensor[1] - r_est * normal[1]];
-        let radial_move = policy.corrective_mm(r_est, step_mm);
+        let mut radial_move = policy.corrective_mm(r_est, step_mm);
+        // Clamp the episode's accumulated radial excursion, in whole classes.
+        let allowed = (max_excursion - episode_excursion.abs()).max(0.0);
+        if radial_move.abs() > allowed && radial_move * episode_excursion >= 0.0 {
+            radial_move = radial_move.signum() * (allowed / step_mm).floor() * step_mm;
+        }
         let mut mv = [radial_move * normal[0], radial_move * normal[1]];
         let mut closed = false;
         if let Some(d) = decision {
             let angle = identities[d.identity];
             let t = tangent(angle);
-            mv[0] += exploratory * t[0];
-            mv[1] += exploratory * t[1];
+            mv[0] += step_scale * exploratory * t[0];
+            mv[1] += step_scale * exploratory * t[1];
+            if !forced {
+                step_scale = 1.0;
+            }
             decisions.push(DecisionRecord {
                 tap: n,
                 sensor_mm: sensor,
@@ -290,6 +341,7 @@ where
                 probability: d.probability,
                 radial_estimate_mm: r_est,
                 taps: taps_since,
+                forced,
                 truth,
                 angle_error_deg: truth.map(|t| wrap_deg(angle - t.tangent_deg).abs()),
                 radial_error_mm: truth.map(|t| (r_est - t.signed_distance_mm).abs()),
@@ -297,7 +349,7 @@ where
             closed = closure.update(sensor, angle);
             last_decision = Some(angle);
             taps_since = 0;
-            saturated = 0;
+            forced_in_a_row = if forced { forced_in_a_row + 1 } else { 0 };
         }
         steps.push(FollowStep {
             tap: n,
@@ -327,6 +379,12 @@ where
                 format!("{saturated} consecutive taps at the end of the radial range"),
             );
         }
+        if forced_in_a_row >= config.max_forced_in_a_row.max(1) {
+            break (
+                RunStatus::Lost,
+                format!("{forced_in_a_row} forced decisions in a row: no edge evidence"),
+            );
+        }
         if taps_since >= config.max_taps_per_decision {
             break (
                 RunStatus::Lost,
@@ -339,10 +397,40 @@ where
                 format!("decision budget of {} used", config.max_decisions),
             );
         }
+        let backtrack = decision.is_none()
+            && config.backtrack_after.is_some_and(|n| free_in_a_row >= n.max(1))
+            && !decisions.is_empty();
+        if backtrack {
+            backtracks_in_a_row += 1;
+            if backtracks_in_a_row > 4 {
+                break (
+                    RunStatus::Lost,
+                    "free space after 4 backtracks to the last contact".to_string(),
+                );
+            }
+            let last = &decisions[decisions.len() - 1];
+            let back = last.sensor_mm;
+            if let Some(step) = steps.last_mut() {
+                step.move_mm = [back[0] - p[0], back[1] - p[1]];
+            }
+            p = back;
+            step_scale = (step_scale * 0.5).max(step_mm / exploratory.abs().max(1e-9));
+            free_in_a_row = 0;
+            saturated = 0;
+            taps_since = 0;
+            episode_excursion = 0.0;
+            reset(perceiver, p, last_decision)?;
+            continue;
+        }
         p = [p[0] + mv[0], p[1] + mv[1]];
         if decision.is_some() {
+            if !forced {
+                backtracks_in_a_row = 0;
+            }
+            episode_excursion = 0.0;
             reset(perceiver, p, last_decision)?;
         } else {
+            episode_excursion += radial_move;
             let k = config.radial.shift_classes(radial_move, step_mm);
             if k != 0 {
                 perceiver.shift_locations(k, Fill::Uniform);

@@ -250,3 +250,20 @@ fn pins_hidden_briefly_keep_position_and_lost_for_long_is_an_error() {
         .unwrap_err();
     assert!(matches!(err, HalError::PinLost { frames: 6, .. }), "{err}");
 }
+
+#[test]
+fn a_fixed_dome_on_a_smaller_frame_does_not_panic() {
+    let config = RenderConfig::default();
+    let frame = render_frame(&reference_pins(), &config, 1).unwrap();
+    let mut det = PinDetector::new(DetectorConfig::default()).unwrap();
+    det.set_dome(Some(det.find_dome(&frame).unwrap()));
+    for (w, h) in [(100, 80), (1, 1), (640, 10), (10, 480)] {
+        let small = GrayFrame::filled(w, h, 200).unwrap();
+        assert!(det.detect(&small).unwrap().is_empty());
+    }
+    let cfg = DetectorConfig {
+        background_window_px: 4,
+        ..DetectorConfig::default()
+    };
+    assert!(PinDetector::new(cfg).is_err());
+}

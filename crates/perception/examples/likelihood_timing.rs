@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use activetouch_perception::synthetic::{synthetic_dataset, SyntheticSpec};
+use activetouch_perception::synthetic::{synthetic_contact_dataset as synthetic_dataset, SyntheticSpec};
 use activetouch_perception::{ClassGrid, HistogramConfig, HistogramModel};
 
 fn main() {
@@ -23,6 +23,7 @@ fn main() {
         }
     }
     let mut out = vec![0.0; 360];
+    let cpu0 = cpu_ns();
     let start = Instant::now();
     let reps = 3;
     for _ in 0..reps {
@@ -31,9 +32,19 @@ fn main() {
         }
     }
     let per = start.elapsed().as_secs_f64() / (reps * test.len()) as f64;
+    let per_cpu = (cpu_ns() - cpu0) as f64 * 1e-9 / (reps * test.len()) as f64;
     println!(
-        "noise {noise}: {:.0} distinct (dim, bin) rows per tap; {:.1} us per tap",
+        "noise {noise}: {:.0} distinct (dim, bin) rows per tap; {:.1} us per tap wall, {:.1} us per tap on-CPU",
         distinct as f64 / test.len() as f64,
-        per * 1e6
+        per * 1e6,
+        per_cpu * 1e6
     );
+}
+
+/// Nanoseconds this thread has been on a CPU (Linux `/proc/thread-self/schedstat`; 0 elsewhere).
+fn cpu_ns() -> u64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next().and_then(|v| v.parse().ok()))
+        .unwrap_or(0)
 }

@@ -15,9 +15,13 @@
 //! less likely than a bin seen once in training, while a single out-of-distribution pin still
 //! costs a bounded `log(ε / n)` instead of vetoing the class.
 //!
-//! Evaluation uses a log-probability table laid out `[dim][bin][class]`, so one (dim, bin) is a
-//! contiguous row over classes. A tap's samples are binned, and per dim the repeated bins are
-//! counted, so each distinct (dim, bin) row is added once, weighted by its count.
+//! Evaluation writes `log P_k(b|c) = base_c + δ_kc(b)` with `base_c = ln ε − ln Σ_b n_kc(b)` (an
+//! empty bin) and `δ_kc(b) = ln(n_kc(b) + ε) − ln ε`, zero for empty bins. The δ table is laid out
+//! `[dim][bin][class]`: a (dim, bin) row over classes is stored densely (contiguous, SIMD) when
+//! more than a quarter of the classes occupy that bin, else sparsely (only the occupied classes)
+//! — tactile data are sparse: a bin far from a pin's rest value is seen by few classes. A tap's
+//! samples are binned and, per dim, repeated bins are counted, so each distinct (dim, bin) row is
+//! added once, weighted by its count: `loglik_c = base_c + Σ count · δ / (n_samples · n_dims)`.
 //! [`HistogramModel::log_likelihood_batch`] forms the same sum as a matrix product (faer):
 //! `counts [taps × used (dim, bin) columns] · table [used columns × classes]`. Single and batch
 //! results agree to within [`BATCH_TOLERANCE`] (only the f64 summation order differs).
@@ -87,8 +91,24 @@ pub struct HistogramModel {
     maxs: Vec<f32>,
     taps_per_class: Vec<u32>,
     counts: Vec<u32>,
-    /// `log P_k(b|c)` at `[(k * n_bins + b) * n_classes + c]`, stored as f32 (see module docs).
-    table: Vec<f32>,
+    /// `ln ε − ln Σ_b n_kc(b)` per class: `log P_k(b|c)` of an empty bin.
+    base: Vec<f64>,
+    /// Per (dim, bin) column `k * n_bins + b`: where its deltas live.
+    rows: Vec<Row>,
+    /// Deltas `ln(n_kc(b) + ε) − ln ε` of dense rows (every class, in class order).
+    dense: Vec<f64>,
+    /// Classes and deltas of sparse rows (only classes with `n_kc(b) > 0`).
+    sparse_class: Vec<u32>,
+    sparse_delta: Vec<f64>,
+}
+
+/// One table row: dense (`n_classes` deltas at `offset` in `dense`) or sparse (`len` entries at
+/// `offset` in `sparse_*`).
+#[derive(Debug, Clone, Copy)]
+struct Row {
+    offset: usize,
+    len: u32,
+    is_dense: bool,
 }
 
 impl HistogramModel {
@@ -159,14 +179,39 @@ impl HistogramModel {
         counts: Vec<u32>,
     ) -> Self {
         let (n_classes, n_bins) = (grid.n_classes(), config.n_bins);
-        let mut table = vec![0.0f32; n_dims * n_bins * n_classes];
-        for c in 0..n_classes {
-            let log_total = (f64::from(taps_per_class[c]) * n_samples as f64).ln();
-            for k in 0..n_dims {
-                for b in 0..n_bins {
-                    let n = f64::from(counts[(c * n_dims + k) * n_bins + b]);
-                    table[(k * n_bins + b) * n_classes + c] =
-                        ((n + config.epsilon).ln() - log_total) as f32;
+        let ln_eps = config.epsilon.ln();
+        let base = taps_per_class
+            .iter()
+            .map(|&t| ln_eps - (f64::from(t) * n_samples as f64).ln())
+            .collect();
+        let (mut rows, mut dense, mut sparse_class, mut sparse_delta) =
+            (Vec::with_capacity(n_dims * n_bins), Vec::new(), Vec::new(), Vec::new());
+        let mut column = vec![0u32; n_classes];
+        for k in 0..n_dims {
+            for b in 0..n_bins {
+                for (c, n) in column.iter_mut().enumerate() {
+                    *n = counts[(c * n_dims + k) * n_bins + b];
+                }
+                let nnz = column.iter().filter(|&&n| n > 0).count();
+                let delta = |n: u32| (f64::from(n) + config.epsilon).ln() - ln_eps;
+                // Dense rows add with contiguous SIMD; sparse rows touch only occupied classes.
+                if nnz * 4 > n_classes {
+                    rows.push(Row {
+                        offset: dense.len(),
+                        len: n_classes as u32,
+                        is_dense: true,
+                    });
+                    dense.extend(column.iter().map(|&n| if n > 0 { delta(n) } else { 0.0 }));
+                } else {
+                    rows.push(Row {
+                        offset: sparse_class.len(),
+                        len: nnz as u32,
+                        is_dense: false,
+                    });
+                    for (c, &n) in column.iter().enumerate().filter(|(_, &n)| n > 0) {
+                        sparse_class.push(c as u32);
+                        sparse_delta.push(delta(n));
+                    }
                 }
             }
         }
@@ -179,7 +224,30 @@ impl HistogramModel {
             maxs,
             taps_per_class,
             counts,
-            table,
+            base,
+            rows,
+            dense,
+            sparse_class,
+            sparse_delta,
+        }
+    }
+
+    /// Adds `w ·` the deltas of column `col` into `out` (length `n_classes`).
+    #[inline(always)]
+    fn add_row(&self, out: &mut [f64], col: usize, w: f64) {
+        let row = self.rows[col];
+        if row.is_dense {
+            let vals = &self.dense[row.offset..row.offset + out.len()];
+            if w == 1.0 {
+                out.iter_mut().zip(vals).for_each(|(o, &v)| *o += v);
+            } else {
+                out.iter_mut().zip(vals).for_each(|(o, &v)| *o += w * v);
+            }
+        } else {
+            let range = row.offset..row.offset + row.len as usize;
+            for (&c, &v) in self.sparse_class[range.clone()].iter().zip(&self.sparse_delta[range]) {
+                out[c as usize] += w * v;
+            }
         }
     }
 
@@ -224,11 +292,12 @@ impl HistogramModel {
         &self.counts[start..start + nb]
     }
 
-    /// `log P_k(b|c)` for every class, in class order (a row of the table, f32).
-    pub fn log_probability_row(&self, dim: usize, bin: usize) -> &[f32] {
-        let n = self.grid.n_classes();
-        let start = (dim * self.config.n_bins + bin) * n;
-        &self.table[start..start + n]
+    /// `log P_k(b|c)` for every class, in class order.
+    pub fn log_probability_row(&self, dim: usize, bin: usize) -> Vec<f64> {
+        let mut row = vec![0.0; self.grid.n_classes()];
+        self.add_row(&mut row, dim * self.config.n_bins + bin, 1.0);
+        row.iter_mut().zip(&self.base).for_each(|(r, b)| *r += b);
+        row
     }
 
     /// The bin of value `v` in dimension `dim`, as defined in the module docs.
@@ -269,9 +338,11 @@ impl HistogramModel {
         let binner = Binner::new(&self.mins, &self.maxs, nb);
         let mut runs = Vec::new();
         binner.bin_runs(tap, &mut runs);
-        accumulate_rows(out, &self.table, &runs);
+        self.accumulate_runs(out, &runs);
         let scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
-        out.iter_mut().for_each(|o| *o *= scale);
+        out.iter_mut()
+            .zip(&self.base)
+            .for_each(|(o, b)| *o = b + *o * scale);
         Ok(())
     }
 
@@ -318,14 +389,17 @@ impl HistogramModel {
                 lhs[(t, column_of[col as usize] as usize)] = f64::from(count) * scale;
             }
         }
-        let mut rhs = Vec::with_capacity(n_used * n_classes);
-        for &col in &used {
-            let start = col as usize * n_classes;
-            rhs.extend(self.table[start..start + n_classes].iter().map(|&v| f64::from(v)));
+        let mut rhs = vec![0.0; n_used * n_classes];
+        for (u, &col) in used.iter().enumerate() {
+            self.add_row(&mut rhs[u * n_classes..(u + 1) * n_classes], col as usize, 1.0);
         }
         let rhs = faer::MatRef::from_row_major_slice(&rhs, n_used, n_classes);
+        for row in out.chunks_exact_mut(n_classes) {
+            row.copy_from_slice(&self.base);
+        }
         let dst = faer::MatMut::from_row_major_slice_mut(out, taps.len(), n_classes);
-        faer::linalg::matmul::matmul(dst, faer::Accum::Replace, lhs.as_ref(), rhs, 1.0, faer::Par::Seq);
+        // out = base + counts/(S·D) · deltas
+        faer::linalg::matmul::matmul(dst, faer::Accum::Add, lhs.as_ref(), rhs, 1.0, faer::Par::Seq);
     }
 
     /// Serialises as magic + format version (u32 LE) + bincode 2 (standard config) payload.
@@ -438,37 +512,32 @@ impl HistogramModel {
     }
 }
 
-/// `out += count · table[col]` for every run; rows are `out.len()` long. Dispatches once to an
-/// AVX2 build of the same loop when the CPU has it (no FMA, so results are identical).
-fn accumulate_rows(out: &mut [f64], table: &[f32], runs: &[(u32, u32)]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { accumulate_rows_avx2(out, table, runs) };
-            return;
+impl HistogramModel {
+    /// `out += count · deltas[col]` for every run. Dispatches once to an AVX2 build of the same
+    /// code when the CPU has it (no FMA, so the results are identical).
+    fn accumulate_runs(&self, out: &mut [f64], runs: &[(u32, u32)]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                unsafe { self.accumulate_runs_avx2(out, runs) };
+                return;
+            }
         }
+        self.accumulate_runs_generic(out, runs);
     }
-    accumulate_rows_generic(out, table, runs);
-}
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn accumulate_rows_avx2(out: &mut [f64], table: &[f32], runs: &[(u32, u32)]) {
-    accumulate_rows_generic(out, table, runs);
-}
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn accumulate_runs_avx2(&self, out: &mut [f64], runs: &[(u32, u32)]) {
+        self.accumulate_runs_generic(out, runs);
+    }
 
-#[inline(always)]
-fn accumulate_rows_generic(out: &mut [f64], table: &[f32], runs: &[(u32, u32)]) {
-    let n = out.len();
-    for &(col, count) in runs {
-        let start = col as usize * n;
-        let row = &table[start..start + n];
-        // count · f32 value is exact in f64 (≤ 32-bit integer × 24-bit mantissa).
-        let w = f64::from(count);
-        out.iter_mut()
-            .zip(row)
-            .for_each(|(o, &r)| *o += w * f64::from(r));
+    #[inline(always)]
+    fn accumulate_runs_generic(&self, out: &mut [f64], runs: &[(u32, u32)]) {
+        for &(col, count) in runs {
+            self.add_row(out, col as usize, f64::from(count));
+        }
     }
 }
 
@@ -570,7 +639,9 @@ mod tests {
         let m = HistogramModel::train(&tiny(), &HistogramConfig::default()).unwrap();
         let bytes = m.to_bytes().unwrap();
         let back = HistogramModel::from_bytes(&bytes).unwrap();
-        assert_eq!(back.table, m.table);
+        assert_eq!(back.base, m.base);
+        assert_eq!(back.dense, m.dense);
+        assert_eq!(back.sparse_delta, m.sparse_delta);
         let e = HistogramModel::from_bytes(&bytes[..bytes.len() - 5]).unwrap_err().to_string();
         assert!(e.contains("truncated"), "{e}");
         let e = HistogramModel::from_bytes(b"PK\x03\x04 not a model").unwrap_err().to_string();

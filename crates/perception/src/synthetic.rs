@@ -63,3 +63,58 @@ pub fn synthetic_dataset(grid: &ClassGrid, spec: &SyntheticSpec) -> Result<Datas
     };
     Dataset::new(grid.clone(), taps, loc, id, metadata)
 }
+
+/// Like [`synthetic_dataset`], but closer to real tactile taps: each class touches a localised
+/// patch of the dimensions (pins/taxels near the contact move, the others stay at rest) and each
+/// tap has rest phases before and after the press (the first and last 20% of samples), so most
+/// dimensions of a tap fall into a few repeated bins. Used by the benchmarks.
+pub fn synthetic_contact_dataset(
+    grid: &ClassGrid,
+    spec: &SyntheticSpec,
+) -> Result<Dataset, PerceptionError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
+    let (mut taps, mut loc, mut id) = (vec![], vec![], vec![]);
+    let loc_span = grid.location_range_mm().max(1e-9);
+    let n_s = spec.n_samples;
+    for l in 0..grid.n_locations() {
+        let x = (grid.locations_mm()[l] - grid.locations_mm()[0]) / loc_span;
+        for i in 0..grid.n_identities() {
+            let theta = grid.identities_deg()[i].to_radians();
+            let centre = (0.5 * x + theta / std::f64::consts::TAU).fract();
+            let template: Vec<f64> = (0..spec.n_dims)
+                .map(|k| {
+                    let pos = k as f64 / spec.n_dims as f64;
+                    let d = (pos - centre).abs().min(1.0 - (pos - centre).abs());
+                    let reach = (-(d * d) / (2.0 * 0.08 * 0.08)).exp();
+                    reach * ((3.0 * x + k as f64 * 0.37).sin() + 0.8 * (theta + k as f64 * 0.63).cos())
+                })
+                .collect();
+            for _ in 0..spec.taps_per_class {
+                let mut v = Vec::with_capacity(n_s * spec.n_dims);
+                for j in 0..n_s {
+                    let u = (j as f64 + 0.5) / n_s as f64;
+                    let s = if (0.2..0.8).contains(&u) {
+                        (std::f64::consts::PI * (u - 0.2) / 0.6).sin()
+                    } else {
+                        0.0
+                    };
+                    for t in &template {
+                        let noise = spec.noise * rng.random_range(-1.0..=1.0);
+                        v.push((s * t + noise) as f32);
+                    }
+                }
+                taps.push(Tap::new(n_s, spec.n_dims, v)?);
+                loc.push(l);
+                id.push(i);
+            }
+        }
+    }
+    let metadata = DatasetMetadata {
+        sensor: "synthetic-contact".into(),
+        seed: Some(spec.seed),
+        units: "arbitrary".into(),
+        generator: format!("activetouch-perception {} synthetic contact", env!("CARGO_PKG_VERSION")),
+        extra: serde_json::json!({ "noise": spec.noise }),
+    };
+    Dataset::new(grid.clone(), taps, loc, id, metadata)
+}

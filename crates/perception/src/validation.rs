@@ -26,7 +26,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::belief::argmax;
 use crate::{
-    check_threshold, Belief, ClassGrid, Dataset, HistogramModel, PerceptionError, Prior, ShiftFill,
+    check_threshold, Belief, ClassGrid, Dataset, HistogramModel, PerceptionError, Prior,
 };
 
 /// Default cap on taps per trial.
@@ -235,31 +235,51 @@ struct TrialSpec<'a> {
     max_taps: usize,
 }
 
+/// One trial. The belief is kept unnormalised between taps (its total mass `z` is tracked) so
+/// that one fused pass per tap does the Bayes product, the marginals and the normaliser; it is
+/// rescaled only when `z` drifts towards underflow. Decisions divide by `z`, so this equals
+/// [`Belief::update`] followed by [`Belief::decide`] up to rounding.
 fn run_trial(spec: &TrialSpec, start_class: usize, rng: &mut ChaCha8Rng) -> Outcome {
     let grid = &spec.table.grid;
     let (n_loc, n_id) = (grid.n_locations(), grid.n_identities());
     let (mut true_loc, true_id) = grid.class_labels(start_class);
-    let mut belief = spec.prior.clone();
+    let mut p = spec.prior.probabilities().to_vec();
+    let mut scratch = vec![0.0; p.len()];
     let mut loc_marg = vec![0.0; n_loc];
     let mut id_marg = vec![0.0; n_id];
     let mut taps = 0;
+    let mut z: f64;
     loop {
         let class = grid.class_index(true_loc, true_id);
         let candidates = &spec.table.taps_by_class[class];
         let tap = candidates[rng.random_range(0..candidates.len())];
-        belief.update_with_likelihood_unchecked(spec.table.lik_row(tap));
+        let lik = spec.table.lik_row(tap);
+        let z_new = update_fused(&p, lik, &mut scratch, n_id, &mut loc_marg, &mut id_marg);
+        if z_new > 0.0 && z_new.is_finite() {
+            std::mem::swap(&mut p, &mut scratch);
+            z = z_new;
+        } else {
+            // Every class with mass is (numerically) impossible: keep the previous belief.
+            z = marginals(&p, n_id, &mut loc_marg, &mut id_marg);
+        }
+        if z < 1e-200 {
+            let inv = 1.0 / z;
+            p.iter_mut().for_each(|x| *x *= inv);
+            loc_marg.iter_mut().for_each(|x| *x *= inv);
+            id_marg.iter_mut().for_each(|x| *x *= inv);
+            z = 1.0;
+        }
         taps += 1;
-        marginals(belief.probabilities(), n_id, &mut loc_marg, &mut id_marg);
         let loc_est = argmax(&loc_marg);
         let (decided, capped) = match spec.threshold {
             None => (true, false),
             Some(th) => {
-                let p = if n_id == 1 {
+                let best = if n_id == 1 {
                     loc_marg[loc_est]
                 } else {
                     id_marg[argmax(&id_marg)]
                 };
-                if p > th {
+                if best / z > th {
                     (true, false)
                 } else {
                     (taps >= spec.max_taps, taps >= spec.max_taps)
@@ -279,14 +299,57 @@ fn run_trial(spec: &TrialSpec, start_class: usize, rng: &mut ChaCha8Rng) -> Outc
             let delta = target as i64 - loc_est as i64;
             if delta != 0 {
                 true_loc = (true_loc as i64 + delta).clamp(0, n_loc as i64 - 1) as usize;
-                belief.shift_locations(delta, ShiftFill::Uniform);
+                shift_unnormalised(&mut p, &mut scratch, n_loc, n_id, delta, z);
             }
         }
     }
 }
 
-fn marginals(p: &[f64], n_id: usize, loc: &mut [f64], id: &mut [f64]) {
+/// `out = p · lik` with the location and identity marginals and the total, in one pass.
+fn update_fused(
+    p: &[f64],
+    lik: &[f64],
+    out: &mut [f64],
+    n_id: usize,
+    loc: &mut [f64],
+    id: &mut [f64],
+) -> f64 {
     id.fill(0.0);
+    let mut total = 0.0;
+    let rows = p.chunks_exact(n_id).zip(lik.chunks_exact(n_id)).zip(out.chunks_exact_mut(n_id));
+    for (l, ((row, lrow), orow)) in rows.enumerate() {
+        let mut s = 0.0;
+        for (((o, &x), &w), a) in orow.iter_mut().zip(row).zip(lrow).zip(id.iter_mut()) {
+            let v = x * w;
+            *o = v;
+            *a += v;
+            s += v;
+        }
+        loc[l] = s;
+        total += s;
+    }
+    total
+}
+
+/// Uniform-fill shift (exploration eq. 6) of an unnormalised belief of total mass `z`: entering
+/// classes get `z / N`, the same as [`Belief::shift_locations`] after normalisation.
+fn shift_unnormalised(p: &mut Vec<f64>, scratch: &mut Vec<f64>, n_loc: usize, n_id: usize, delta: i64, z: f64) {
+    let fill = z / p.len() as f64;
+    for l in 0..n_loc as i64 {
+        let src = l - delta;
+        let dst = &mut scratch[l as usize * n_id..(l as usize + 1) * n_id];
+        if (0..n_loc as i64).contains(&src) {
+            dst.copy_from_slice(&p[src as usize * n_id..(src as usize + 1) * n_id]);
+        } else {
+            dst.fill(fill);
+        }
+    }
+    std::mem::swap(p, scratch);
+}
+
+fn marginals(p: &[f64], n_id: usize, loc: &mut [f64], id: &mut [f64]) -> f64 {
+    id.fill(0.0);
+    let mut total = 0.0;
     for (l, row) in p.chunks_exact(n_id).enumerate() {
         let mut s = 0.0;
         for (a, &b) in id.iter_mut().zip(row) {
@@ -294,7 +357,9 @@ fn marginals(p: &[f64], n_id: usize, loc: &mut [f64], id: &mut [f64]) {
             s += b;
         }
         loc[l] = s;
+        total += s;
     }
+    total
 }
 
 fn check_common(max_taps: usize, prior: &Prior, grid: &ClassGrid) -> Result<Belief, PerceptionError> {

@@ -38,10 +38,10 @@ impl TactipNoise {
     pub fn calibrated() -> Self {
         Self {
             depth_sd_mm: 0.4,
-            lateral_sd_mm: 0.5,
-            yaw_sd_deg: 3.0,
-            tracking_sd_mm: 0.1,
-            drift_sd_mm: 0.08,
+            lateral_sd_mm: 0.6,
+            yaw_sd_deg: 5.0,
+            tracking_sd_mm: 0.04,
+            drift_sd_mm: 0.03,
             timing_jitter_frames: 1.0,
         }
     }
@@ -97,8 +97,8 @@ impl TactipEdgeSensor {
             pad_radius_mm: Self::PAD_RADIUS_MM,
             cell_mm: 1.0,
             shear_sigma_mm: 2.0,
-            shear_gain: 1.2,
-            bulge_gain_mm: 0.3,
+            shear_gain: 2.4,
+            bulge_gain_mm: 0.6,
             bulge_length_mm: 10.0,
             reference_volume_mm3: 520.0,
         };

@@ -98,3 +98,73 @@ fn roller_location_error_is_u_shaped() {
     assert!(centre > 0.02 && centre < 1.0, "central error {centre}");
     assert!(low > 5.0 && high > 5.0, "end errors {low}, {high}");
 }
+
+/// Reaction time (exploration paper, Sec. III-B): with p_dec = 2/N_θ the paper decides after
+/// ~3 taps at the edge. Passive recursive Bayes (eqs. 1–3) over the full 20 × 18 grid with
+/// test taps drawn at one class: a few taps on the edge, many more in free space.
+#[test]
+fn tactip_edge_decisions_at_two_over_n_take_a_few_taps_on_the_edge() {
+    use activetouch_perception::{HistogramConfig, HistogramModel};
+    use rand::Rng;
+    let kind = SensorKind::TactipEdge;
+    let train = generate(kind, &options(4, Split::Train, None, None)).unwrap();
+    let test = generate(kind, &options(4, Split::Test, None, Some(3))).unwrap();
+    let model = HistogramModel::train(&train, &HistogramConfig::default()).unwrap();
+    let grid = test.grid();
+    let loglik: Vec<Vec<f64>> = test
+        .taps()
+        .iter()
+        .map(|t| model.log_likelihood(t).unwrap())
+        .collect();
+    let mut rng = activetouch_sim::rng::stream(4, 0, 0, 0);
+    let mut run = |l: usize| {
+        let (mut taps, mut err, mut n) = (0.0, 0.0, 0.0);
+        for i in 0..grid.n_identities() {
+            for _ in 0..6 {
+                let mut logp = vec![0.0f64; grid.n_classes()];
+                for t in 1..=40 {
+                    let members = test.indices_of_class(l, i);
+                    let k = members[rng.random_range(0..members.len())];
+                    logp.iter_mut().zip(&loglik[k]).for_each(|(p, v)| *p += v);
+                    let max = logp.iter().cloned().fold(f64::MIN, f64::max);
+                    let mut marginal = vec![0.0; grid.n_identities()];
+                    let z: f64 = logp.iter().map(|v| (v - max).exp()).sum();
+                    for (c, v) in logp.iter().enumerate() {
+                        marginal[grid.class_labels(c).1] += (v - max).exp() / z;
+                    }
+                    let (best, p) = marginal.iter().enumerate().fold((0, 0.0), |b, (j, &v)| {
+                        if v > b.1 {
+                            (j, v)
+                        } else {
+                            b
+                        }
+                    });
+                    if p > 2.0 / grid.n_identities() as f64 || t == 40 {
+                        taps += t as f64;
+                        err += activetouch_perception::wrap_angle_deg(
+                            grid.identities_deg()[best] - grid.identities_deg()[i],
+                        )
+                        .abs();
+                        n += 1.0;
+                        break;
+                    }
+                }
+            }
+        }
+        (taps / n, err / n)
+    };
+    let (edge_taps, edge_err) = run(10); // r = 0
+    let (air_taps, _) = run(0); // r = -10 mm, free space
+    eprintln!(
+        "p_dec = 2/18: edge {edge_taps:.1} taps ({edge_err:.1}°), free space {air_taps:.1} taps"
+    );
+    assert!(
+        (2.0..=6.0).contains(&edge_taps),
+        "{edge_taps} taps at the edge"
+    );
+    assert!(edge_err < 10.0, "{edge_err}° at the edge");
+    assert!(
+        air_taps > 3.0 * edge_taps,
+        "free space {air_taps} vs edge {edge_taps}"
+    );
+}

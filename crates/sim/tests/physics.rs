@@ -383,3 +383,47 @@ fn shape_fixtures_load_or_fail_with_a_clear_message() {
         .to_string();
     assert!(e.contains("missing.json"));
 }
+
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+
+        /// Any pose near any disk gives a finite tap of the right shape, and the replayed class
+        /// follows the (r, θ) convention: a step along θ + yaw + 90° increases r by the step.
+        #[test]
+        fn taps_are_finite_and_the_convention_holds(
+            radius in 8.0f64..80.0,
+            angle in 0.0f64..360.0,
+            r in -12.0f64..-0.5,
+            yaw in -180.0f64..180.0,
+            step in 0.05f64..0.45,
+            seed in 0u64..1000,
+        ) {
+            let disk = Object::disk([0.0, 0.0], radius).unwrap();
+            let a = angle.to_radians();
+            let d = radius - r; // distance from the centre (outside: r < 0)
+            let pose = PlanarPose::new(d * a.cos(), d * a.sin(), yaw);
+            let setup = EdgeSetup::tactip_edge();
+            let rel = setup.relative(&disk, &pose);
+            prop_assert!((rel.distance_mm - r).abs() < 1e-9);
+            let dir = (rel.edge_angle_deg + yaw + 90.0).to_radians();
+            let moved = PlanarPose::new(pose.x_mm + step * dir.cos(), pose.y_mm + step * dir.sin(), yaw);
+            prop_assert!((setup.relative(&disk, &moved).distance_mm - (r + step)).abs() < 1e-9);
+            let mut rng = activetouch_sim::rng::stream(seed, 0, 0, 0);
+            let tap = setup.tap(&disk, &pose, 3.0, 20, &mut rng).unwrap();
+            prop_assert_eq!((tap.n_samples(), tap.n_dims()), (20, 254));
+            let icub = EdgeSetup::icub_edge();
+            let tap = icub.tap(&disk, &pose, 3.0, 100, &mut rng).unwrap();
+            prop_assert_eq!((tap.n_samples(), tap.n_dims()), (100, 12));
+        }
+
+        #[test]
+        fn roller_location_and_offset_are_inverse(x in -10.0f64..90.0) {
+            let u = activetouch_sim::roller::offset_of_location_mm(x);
+            prop_assert!((activetouch_sim::roller::location_of_offset_mm(u) - x).abs() < 1e-9);
+        }
+    }
+}

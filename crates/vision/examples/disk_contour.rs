@@ -37,7 +37,7 @@ fn main() -> Result<()> {
         normals: NormalParams { search, ..Default::default() },
         region: RegionParams { normal_angle_max_deg: angle, d0_mm, ..Default::default() },
         seeds: if std::env::var("AUTO").is_ok() {
-            Seeds::Auto { roi: Some(PixelRect::central(512, 424, 0.5)) }
+            Seeds::Auto { roi: Some(PixelRect::central(512, 424, 0.25)) }
         } else {
             Seeds::Pixels(vec![(255, 205)])
         },

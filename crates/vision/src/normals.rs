@@ -5,8 +5,10 @@
 //! (least significant eigenvector) and the surface curvature (variation) is `λ₀ / (λ₀ + λ₁ + λ₂)`
 //! ∈ [0, 1/3]. Normals are flipped to point towards the viewpoint, `n · (p_view − p) > 0`.
 //!
-//! Two neighbourhood searches:
-//! - [`NeighbourSearch::Window`]: the organized search — the valid pixels of the
+//! Three neighbourhood searches:
+//! - [`NeighbourSearch::WindowKnn`] (default): the organized k-nearest-neighbour search — the `k`
+//!   valid pixels of the `(2h+1) × (2h+1)` image window nearest to the point in 3D;
+//! - [`NeighbourSearch::Window`]: all the valid pixels of the
 //!   `(2h+1) × (2h+1)` image window around the pixel (`k` ≤ (2h+1)², the image-neighbourhood
 //!   approximation of the k nearest neighbours that organized clouds allow). Computed in constant
 //!   time per pixel from integral images of the first and second moments, so it meets the 30 ms
@@ -48,12 +50,18 @@ pub struct NormalParams {
 }
 
 impl Default for NormalParams {
-    /// A 5 × 5 window (k ≤ 25): at 1.2 m a Kinect V2 pixel spans ≈ 3.3 mm, so the patch is
-    /// ≈ 16 mm wide — wide enough to average the ≈ 1–2 mm axial noise to a few degrees of normal
-    /// error, small enough to resolve a 100 mm object.
+    /// Organized k nearest neighbours, k = 16 among the 5 × 5 window. At 1.2 m a Kinect V2 pixel
+    /// spans ≈ 3.3 mm, so the neighbourhood is ≈ 13–16 mm across: wide enough to average the
+    /// ≈ 1–2 mm axial noise to a few degrees of normal error, and — because the 16 are the nearest
+    /// in 3D — it does not reach across the depth jump at an object's rim the way a plain window
+    /// does (a plain window fits a ramp through top and table, whose normals then change slowly
+    /// enough for region growing to leak onto the table).
     fn default() -> Self {
         Self {
-            search: NeighbourSearch::Window { half_width: 2 },
+            search: NeighbourSearch::WindowKnn {
+                half_width: 2,
+                k: 16,
+            },
             min_neighbours: 6,
             viewpoint_mm: [0.0; 3],
         }

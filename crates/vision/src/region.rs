@@ -10,13 +10,20 @@
 //!    plain angle is used).
 //!
 //! **Units of d0.** The paper gives `d0 = 0.5` without a unit and says the distance criterion is
-//! only "for outliers", the curvature and normal criteria doing the work. Its MATLAB Kinect point
-//! clouds are in metres, so we read d0 = 0.5 m = **500 mm** (default [`RegionParams::d0_mm`]).
-//! Reading it as 0.5 cm = 5 mm would not be an outlier filter: at 1.2 m a Kinect V2 pixel spans
-//! ≈ 3.3 mm across and, on a table seen at ≈ 40° elevation, ≈ 5 mm along the viewing direction, so
-//! diagonal neighbours on the very surface we want are > 5 mm apart and growth would stall. With
-//! 500 mm the criterion removes what it is meant to remove: invalid returns projected to the
-//! origin, and spikes far off the surface.
+//! "for outliers". We read it as **0.5 cm = 5 mm** ([`RegionParams::d0_mm`]) and justify it by
+//! what the criterion must do on a Kinect V2 frame at the paper's range:
+//! - it must admit neighbouring pixels on the surface: at 1.2 m a pixel spans ≈ 3.3 mm across the
+//!   image and ≈ 5 mm along the viewing direction on a table seen at 40° elevation (diagonals
+//!   more; 8-connectivity keeps the region connected through the shorter links);
+//! - it must refuse the occlusion jump at the far rim, where the table seen just past the top's
+//!   edge lies `thickness / sin(elevation)` ≈ 15 mm behind it for a 10 mm object, and the flying
+//!   pixels strewn across that gap — the "outliers". Without it the top and the table, both flat
+//!   with parallel normals, join across the jump.
+//!
+//! The alternative readings fail one of the two: 0.5 m passes everything (the region leaks onto
+//! the table), 0.5 mm refuses every neighbour. Regions grow robustly for d0 between ≈ 5 and 10 mm
+//! in the default simulated setup; a camera much farther away than 1.2 m needs a larger d0
+//! (≈ 4 mm per metre of range).
 
 use crate::cloud::OrganizedCloud;
 use crate::error::{Result, VisionError};
@@ -27,7 +34,8 @@ use std::collections::VecDeque;
 /// The three membership criteria of Algorithm 1 and the acceptance rules of a region.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RegionParams {
-    /// d0: maximum distance between a region pixel and a joining neighbour, mm (paper 0.5 m).
+    /// d0: maximum distance between a region pixel and a joining neighbour, mm (paper 0.5, read
+    /// as cm).
     pub d0_mm: f64,
     /// λ0: maximum curvature `λ₀/(λ₀+λ₁+λ₂)` of a joining pixel (paper 0.1).
     pub curvature_max: f64,
@@ -35,18 +43,18 @@ pub struct RegionParams {
     pub normal_angle_max_deg: f64,
     /// Regions with fewer pixels are rejected as noise.
     pub min_region_pixels: usize,
-    /// With automatic seeding: how many seeds to try before giving up.
+    /// With automatic seeding: how many seeds to try (the largest closed region wins).
     pub max_seed_attempts: usize,
 }
 
 impl Default for RegionParams {
     fn default() -> Self {
         Self {
-            d0_mm: 500.0,
+            d0_mm: 5.0,
             curvature_max: 0.1,
             normal_angle_max_deg: 8.0,
             min_region_pixels: 30,
-            max_seed_attempts: 12,
+            max_seed_attempts: 64,
         }
     }
 }
@@ -105,9 +113,10 @@ impl PixelRect {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Seeds {
-    /// The lowest-curvature pixel inside `roi` (whole image if `None`); if its region does not
-    /// close (touches the image border, e.g. the table) or is too small, the lowest-curvature pixel
-    /// outside the regions tried so far, up to `max_seed_attempts` times.
+    /// Seeds from the lowest-curvature pixels inside `roi` (whole image if `None`): the
+    /// lowest-curvature pixel, then the lowest-curvature pixel outside the regions grown so far,
+    /// up to `max_seed_attempts` times; of the regions that close (do not touch the image border,
+    /// unlike the table) and are large enough, the largest is returned.
     Auto { roi: Option<PixelRect> },
     /// Grow one region from all these `(u, v)` pixels.
     Pixels(Vec<(usize, usize)>),
@@ -291,6 +300,7 @@ pub fn grow_region(
             let mut tried = vec![false; w * h];
             let mut reasons = Vec::new();
             let mut attempts = 0;
+            let mut best: Option<Region> = None;
             for &(_, i) in &candidates {
                 if tried[i] {
                     continue;
@@ -301,21 +311,29 @@ pub fn grow_region(
                 attempts += 1;
                 let seed = (i % w, i / w);
                 let region = grow(cloud, normals, params, &[seed], Some(&tried));
+                for (t, m) in tried.iter_mut().zip(&region.mask) {
+                    *t |= *m;
+                }
                 match check_closed(&region, params) {
-                    Ok(()) => return Ok(region),
+                    Ok(()) => {
+                        if best.as_ref().is_none_or(|b| region.pixel_count > b.pixel_count) {
+                            best = Some(region);
+                        }
+                    }
                     Err(e) => {
-                        reasons.push(format!("seed {seed:?}: {e}"));
-                        for (t, m) in tried.iter_mut().zip(&region.mask) {
-                            *t |= *m;
+                        if reasons.len() < 4 {
+                            reasons.push(format!("seed {seed:?}: {e}"));
                         }
                     }
                 }
             }
-            Err(VisionError::RegionNotClosed(format!(
-                "no closed region from {attempts} automatic seed(s) in {roi:?} (give a seed or a \
-                 tighter region of interest); {}",
-                reasons.join("; ")
-            )))
+            best.ok_or_else(|| {
+                VisionError::RegionNotClosed(format!(
+                    "no closed region from {attempts} automatic seed(s) in {roi:?} (give a seed or \
+                     a tighter region of interest); first failures: {}",
+                    reasons.join("; ")
+                ))
+            })
         }
     }
 }

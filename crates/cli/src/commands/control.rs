@@ -172,6 +172,8 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
         config.threshold = t;
     }
     config.max_taps = args.max_taps.max(1);
+    // The general follower recovers from overshooting sharp convex corners (docs/reproduction.md).
+    config.backtrack_after = Some(2);
     let run = if args.robot == "sim" {
         common::follow_on_physics(
             &setup,

@@ -34,6 +34,30 @@ pub enum PinsCommand {
     Detect(DetectArgs),
     /// Track the pins of a reference frame through a directory of PNG frames → .npz.
     Track(TrackArgs),
+    /// Render synthetic TacTip frames of a press with known pin positions (PNG + truth .npz).
+    Render(RenderArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// Output directory: reference.png, frames/frame_NNN.png, truth.npz.
+    #[arg(long)]
+    pub out_dir: PathBuf,
+    /// Frames of the press (after the reference).
+    #[arg(long, default_value_t = 16)]
+    pub frames: usize,
+    /// Rings of the hexagonal pin lattice (10 = 331 pins).
+    #[arg(long, default_value_t = 10)]
+    pub rings: usize,
+    /// Pin pitch (px).
+    #[arg(long, default_value_t = 17.0)]
+    pub pitch_px: f32,
+    /// Peak radial push of the press (px).
+    #[arg(long, default_value_t = 4.0)]
+    pub push_px: f32,
+    /// Noise seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
 }
 
 /// Detector options shared by `detect` and `track`.
@@ -128,7 +152,65 @@ pub fn pins(args: &PinsArgs) -> Result<()> {
     match &args.command {
         PinsCommand::Detect(a) => detect(a),
         PinsCommand::Track(a) => track(a),
+        PinsCommand::Render(a) => render(a),
     }
+}
+
+fn render(args: &RenderArgs) -> Result<()> {
+    use activetouch_hal::tactip::{hex_lattice, render_frame, RenderConfig};
+    if args.frames == 0 || args.rings > 30 || !(args.pitch_px > 2.0 && args.pitch_px < 100.0) {
+        bail!("need --frames ≥ 1, --rings ≤ 30 and 2 < --pitch-px < 100");
+    }
+    let config = RenderConfig::default();
+    let base = hex_lattice(
+        args.rings,
+        args.pitch_px,
+        [config.dome_center_x, config.dome_center_y],
+    );
+    let frames_dir = args.out_dir.join("frames");
+    std::fs::create_dir_all(&frames_dir)
+        .with_context(|| format!("creating {}", frames_dir.display()))?;
+    render_frame(&base, &config, args.seed)?.save_png(args.out_dir.join("reference.png"))?;
+    let contact = [config.dome_center_x + 20.0, config.dome_center_y - 10.0];
+    let mut truth = Vec::new();
+    for t in 0..args.frames {
+        let s = (std::f32::consts::PI * (t + 1) as f32 / (args.frames + 1) as f32).sin();
+        let pins: Vec<[f32; 2]> = base
+            .iter()
+            .map(|p| {
+                let (dx, dy) = (p[0] - contact[0], p[1] - contact[1]);
+                let r = (dx * dx + dy * dy).sqrt().max(1e-3);
+                let push = args.push_px * s * (-(r * r) / (2.0 * 60.0 * 60.0)).exp();
+                [p[0] + push * dx / r, p[1] + push * dy / r]
+            })
+            .collect();
+        render_frame(&pins, &config, args.seed + 1 + t as u64)?
+            .save_png(frames_dir.join(format!("frame_{t:03}.png")))?;
+        truth.extend(pins.iter().flatten().copied());
+    }
+    let n = base.len();
+    write_npz(
+        &args.out_dir.join("truth.npz"),
+        &[
+            (
+                "reference",
+                NpyArray::new(
+                    vec![n, 2],
+                    NpyData::F32(base.iter().flatten().copied().collect()),
+                ),
+            ),
+            (
+                "positions",
+                NpyArray::new(vec![args.frames, n, 2], NpyData::F32(truth)),
+            ),
+        ],
+    )?;
+    eprintln!(
+        "{} frames of {n} pins → {}",
+        args.frames,
+        args.out_dir.display()
+    );
+    Ok(())
 }
 
 fn detect(args: &DetectArgs) -> Result<()> {

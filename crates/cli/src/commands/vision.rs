@@ -21,7 +21,9 @@ use activetouch_sim::{Object, ShapeSpec};
 use activetouch_vision::nalgebra;
 use activetouch_vision::io::{read_depth_png, read_ply_points, write_depth_png_u16, write_ply};
 use activetouch_vision::normals::normals_of_points;
-use activetouch_vision::pipeline::{extract_contour, PipelineParams, PipelineStats};
+use activetouch_vision::pipeline::{
+    extract_contour, pixel_of_robot_point, PipelineParams, PipelineStats,
+};
 use activetouch_vision::{
     Extrinsics, ExtrinsicsConfig, Intrinsics, NeighbourSearch, NormalParams, PixelRect,
     RegionParams, Seeds,
@@ -58,20 +60,25 @@ pub struct ContourArgs {
     /// Seed pixel(s) `u,v` for region growing (repeatable); otherwise automatic.
     #[arg(long = "seed-px", value_name = "U,V")]
     pub seed_px: Vec<String>,
-    /// Region of interest `u0,v0,u1,v1` for the automatic seed (default: central half).
+    /// Region of interest `u0,v0,u1,v1` for the automatic seed (default: central quarter).
     #[arg(long, value_name = "U0,V0,U1,V1")]
     pub roi: Option<String>,
-    /// Organized normals: half-width h of the (2h+1)² image window.
+    /// Robot-frame point `x,y,z` (mm) on the object's top to seed region growing at (projected
+    /// into the image).
+    #[arg(long = "seed-mm", value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub seed_mm: Option<String>,
+    /// Neighbourhood of the PlanePCA normals: `wknn` (k nearest in 3D among the image window),
+    /// `window` (the whole window, integral images), `kdtree` (exact k nearest in 3D).
+    #[arg(long, default_value = "wknn")]
+    pub search: String,
+    /// Half-width h of the (2h+1)² image window.
     #[arg(long, default_value_t = 2)]
     pub window: usize,
-    /// Use exact k nearest neighbours from a kd-tree instead of the image window.
-    #[arg(long)]
-    pub knn: Option<usize>,
-    /// Organized k nearest neighbours: the k window pixels nearest in 3D.
-    #[arg(long)]
-    pub window_knn: Option<usize>,
-    /// d0 of Algorithm 1, mm (the paper's 0.5, read as metres).
-    #[arg(long, default_value_t = 500.0)]
+    /// k of the k-nearest-neighbour searches.
+    #[arg(long, default_value_t = 16)]
+    pub k: usize,
+    /// d0 of Algorithm 1, mm (the paper's 0.5, read as cm).
+    #[arg(long, default_value_t = 5.0)]
     pub d0_mm: f64,
     /// λ0 of Algorithm 1: maximum curvature λ₀/(λ₀+λ₁+λ₂).
     #[arg(long, default_value_t = 0.1)]
@@ -248,7 +255,16 @@ fn contour(a: &ContourArgs) -> Result<()> {
         Some(p) => load_extrinsics(p)?,
         None => Extrinsics::identity(),
     };
-    let seeds = if !a.seed_px.is_empty() {
+    let seeds = if let Some(text) = &a.seed_mm {
+        if !a.seed_px.is_empty() {
+            bail!("give --seed-mm or --seed-px, not both");
+        }
+        let p = parse_list::<3>(text, "--seed-mm")?;
+        let px = pixel_of_robot_point(&intrinsics, &extrinsics, p).with_context(|| {
+            format!("--seed-mm {text}: the point does not project into the image")
+        })?;
+        Seeds::Pixels(vec![px])
+    } else if !a.seed_px.is_empty() {
         Seeds::Pixels(
             a.seed_px
                 .iter()
@@ -269,21 +285,21 @@ fn contour(a: &ContourArgs) -> Result<()> {
                     v1: v1 as usize,
                 }
             }
-            None => PixelRect::central(intrinsics.width, intrinsics.height, 0.5),
+            None => PixelRect::central(intrinsics.width, intrinsics.height, 0.25),
         };
         Seeds::Auto { roi: Some(roi) }
     };
     let normals = NormalParams {
-        search: match (a.knn, a.window_knn) {
-            (Some(_), Some(_)) => bail!("give at most one of --knn and --window-knn"),
-            (Some(k), None) => NeighbourSearch::KdTree { k },
-            (None, Some(k)) => NeighbourSearch::WindowKnn {
+        search: match a.search.as_str() {
+            "wknn" => NeighbourSearch::WindowKnn {
                 half_width: a.window,
-                k,
+                k: a.k,
             },
-            (None, None) => NeighbourSearch::Window {
+            "window" => NeighbourSearch::Window {
                 half_width: a.window,
             },
+            "kdtree" => NeighbourSearch::KdTree { k: a.k },
+            other => bail!("--search {other:?}: expected wknn, window or kdtree"),
         },
         ..NormalParams::default()
     };
@@ -417,7 +433,11 @@ fn render(a: &RenderArgs) -> Result<()> {
         &frame.depth_mm,
     )?;
     if let Some(p) = &a.write_extrinsics {
-        let cfg = ExtrinsicsConfig::from_extrinsics(&extrinsics);
+        let mut cfg = ExtrinsicsConfig::from_extrinsics(&extrinsics);
+        // Print 0 rather than rounding noise such as 6e-17.
+        let tidy = |x: f64| if x.abs() < 1e-12 { 0.0 } else { x };
+        cfg.translation_mm = cfg.translation_mm.map(tidy);
+        cfg.rotation = cfg.rotation.map(|r| r.map(|row| row.map(tidy)));
         let text = format!(
             "# Camera-to-robot extrinsics written by `activetouch vision render`.\n\
              # p_robot = R * p_cam + t; camera frame x right, y down, z forward; mm.\n{}",
@@ -482,11 +502,12 @@ mod tests {
             intrinsics: "kinect2".into(),
             extrinsics: Some(cam_toml),
             seed_px: vec![],
+            seed_mm: None,
             roi: None,
+            search: "wknn".into(),
             window: 2,
-            knn: None,
-            window_knn: None,
-            d0_mm: 500.0,
+            k: 16,
+            d0_mm: 5.0,
             curvature_max: 0.1,
             angle_max_deg: 8.0,
             truth: Some("disk:radius=50".into()),

@@ -162,6 +162,12 @@ impl Dome {
     }
 }
 
+/// Largest frame the detector accepts: its integral image is 32-bit.
+pub const MAX_PIXELS: usize = 16_000_000;
+
+/// Re-centring passes per pin (see `detect_in_dome`); one already reaches the sub-pixel budget.
+const REFINE_ITERATIONS: usize = 1;
+
 /// One detected pin: sub-pixel centre (px, pixel centres at integers) and blob statistics.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Pin {
@@ -378,6 +384,13 @@ impl PinDetector {
         frame: &super::GrayFrame,
         out: &mut Vec<Pin>,
     ) -> Result<(), HalError> {
+        if frame.width() * frame.height() > MAX_PIXELS {
+            return Err(HalError::FrameSize(format!(
+                "{} × {} px is larger than the detector supports ({MAX_PIXELS} px)",
+                frame.width(),
+                frame.height()
+            )));
+        }
         let dome = match self.dome {
             Some(d) => d,
             None => self.find_dome(frame)?,
@@ -392,6 +405,9 @@ impl PinDetector {
         out.clear();
         let cfg = self.config;
         let (w, h) = (frame.width(), frame.height());
+        if w * h > MAX_PIXELS {
+            return;
+        }
         let px = frame.pixels();
         let half = cfg.background_window_px / 2;
         let (ey0, ey1) = dome.y_extent(cfg.rim_margin);
@@ -577,7 +593,7 @@ impl PinDetector {
                     - integral[top + wx1];
                 sum as f32 / ((wy1 - wy0 + 1) * (wx1 - wx0)) as f32
             };
-            for _ in 0..2 {
+            for _ in 0..REFINE_ITERATIONS {
                 let (mut sw, mut swx, mut swy) = (0f32, 0f32, 0f32);
                 let x0 = (cx - radius).ceil().max(0.0) as usize;
                 let x1 = ((cx + radius).floor().max(0.0) as usize).min(w - 1);

@@ -133,7 +133,10 @@ impl GrayFrame {
         let row_bytes = w * channels;
         // Rows may be padded to `line_size`; keep only the pixels.
         let mut data = Vec::with_capacity(row_bytes * h);
-        for row in buf[..info.buffer_size()].chunks(info.line_size).take(h) {
+        for row in buf[..info.buffer_size().min(buf.len())]
+            .chunks(info.line_size.max(1))
+            .take(h)
+        {
             data.extend_from_slice(&row[..row_bytes.min(row.len())]);
         }
         Self::from_interleaved(w, h, &data, channels).map_err(|e| e.to_string())

@@ -331,3 +331,98 @@ impl PinTracker {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tactip::hex_lattice;
+    use proptest::prelude::*;
+
+    fn pin(x: f32, y: f32) -> Pin {
+        Pin {
+            x,
+            y,
+            area_px: 50,
+            contrast: 100.0,
+        }
+    }
+
+    fn reference(points: Vec<[f32; 2]>) -> PinReference {
+        PinReference::from_pins(
+            640,
+            480,
+            &points.iter().map(|p| pin(p[0], p[1])).collect::<Vec<_>>(),
+            None,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn two_pins_never_claim_one_detection() {
+        let r = reference(vec![[100.0, 100.0], [110.0, 100.0]]);
+        let mut t = PinTracker::new(
+            r,
+            TrackerConfig {
+                radius_px: Some(8.0),
+                max_lost_frames: 3,
+            },
+        )
+        .unwrap();
+        // One detection between both pins, nearer the second.
+        let step = t.update(&[pin(106.0, 100.0)]).unwrap();
+        assert_eq!((step.matched, step.lost), (1, 1));
+        assert_eq!(t.positions()[0], [100.0, 100.0]);
+        assert_eq!(t.positions()[1], [106.0, 100.0]);
+        assert_eq!(t.matched(), &[false, true]);
+    }
+
+    #[test]
+    fn bad_radius_and_empty_reference_are_refused() {
+        let r = reference(vec![[1.0, 1.0], [5.0, 5.0]]);
+        assert!(PinTracker::new(
+            r,
+            TrackerConfig {
+                radius_px: Some(-1.0),
+                max_lost_frames: 1
+            }
+        )
+        .is_err());
+        assert!(PinReference::from_pins(10, 10, &[], None).is_err());
+    }
+
+    proptest! {
+        /// Pins moved by less than a third of the pitch, with detections shuffled, some missing
+        /// and some spurious, are matched to their own detection and nothing else.
+        #[test]
+        fn matching_is_one_to_one_and_correct(
+            seed_moves in proptest::collection::vec((-0.3f32..0.3, -0.3f32..0.3), 37),
+            drop in proptest::collection::vec(any::<bool>(), 37),
+            order in Just(()).prop_perturb(|_, mut rng| {
+                let mut v: Vec<usize> = (0..37).collect();
+                for i in (1..v.len()).rev() { v.swap(i, rng.random_range(0..=i)); }
+                v
+            }),
+        ) {
+            let pitch = 17.0;
+            let base = hex_lattice(3, pitch, [320.0, 240.0]);
+            let r = reference(base.clone());
+            let mut t = PinTracker::new(r.clone(), TrackerConfig { radius_px: None, max_lost_frames: 5 }).unwrap();
+            prop_assert!((t.radius_px() - pitch / 2.0).abs() < 1e-3);
+            let moved: Vec<[f32; 2]> = r.positions.iter().zip(&seed_moves)
+                .map(|(p, d)| [p[0] + d.0 * pitch, p[1] + d.1 * pitch]).collect();
+            let mut dets: Vec<Pin> = order.iter().filter(|&&i| !drop[i]).map(|&i| pin(moved[i][0], moved[i][1])).collect();
+            dets.push(pin(5.0, 5.0)); // a speck far away
+            let step = t.update(&dets).unwrap();
+            let kept = drop.iter().filter(|d| !**d).count();
+            prop_assert_eq!(step.matched, kept);
+            prop_assert_eq!(step.unmatched_detections, 1);
+            for i in 0..37 {
+                if drop[i] {
+                    prop_assert_eq!(t.positions()[i], r.positions[i]);
+                } else {
+                    prop_assert_eq!(t.positions()[i], moved[i]);
+                }
+            }
+        }
+    }
+}
