@@ -149,8 +149,9 @@ fn soak() {
     let ms = |us: Option<u64>| us.map_or(f64::NAN, |u| u as f64 / 1000.0);
     let lines = vec![
         format!(
-            "egm soak: {} cycles in {elapsed:.1} s at 250 Hz, {i} moves; answered within 4 ms: {within:.2} % of cycles",
-            stats.sent
+            "egm soak: {} cycles in {elapsed:.1} s ({:.0} Hz, nominal 250 Hz), {i} moves; answered within 4 ms: {within:.2} % of cycles",
+            stats.sent,
+            stats.sent as f64 / elapsed
         ),
         format!(
             "egm soak: round trip (controller send -> answer) p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms",

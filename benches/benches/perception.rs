@@ -8,7 +8,9 @@ use std::hint::black_box;
 use std::io::Write;
 use std::time::{Duration, Instant};
 
-use activetouch_perception::synthetic::{synthetic_contact_dataset, synthetic_dataset, SyntheticSpec};
+use activetouch_perception::synthetic::{
+    synthetic_contact_dataset, synthetic_dataset, SyntheticSpec,
+};
 use activetouch_perception::validation::{
     run_validation, LikelihoodTable, ValidationConfig, ValidationMode,
 };
@@ -71,20 +73,35 @@ fn dense_data(s: &Setup, taps_per_class: usize, seed: u64) -> Dataset {
 fn likelihood(c: &mut Criterion) {
     let mut group = c.benchmark_group("perception_likelihood_single");
     group.throughput(Throughput::Elements(1));
-    for (s, dense) in setups().into_iter().map(|s| (s, false)).chain([(setups().remove(0), true)]) {
+    for (s, dense) in setups()
+        .into_iter()
+        .map(|s| (s, false))
+        .chain([(setups().remove(0), true)])
+    {
         let make = if dense { dense_data } else { data };
         let train = make(&s, 2, 1);
         let model = HistogramModel::train(&train, &HistogramConfig::default()).unwrap();
         // cycle over many different test taps so the bench is not a cache-hot single tap
         let test = make(&s, 1, 2);
-        let name = if dense { format!("{}_dense_worst_case", s.name) } else { s.name.to_string() };
-        let taps: Vec<_> = test.taps().iter().step_by(test.len() / 97 + 1).cloned().collect();
+        let name = if dense {
+            format!("{}_dense_worst_case", s.name)
+        } else {
+            s.name.to_string()
+        };
+        let taps: Vec<_> = test
+            .taps()
+            .iter()
+            .step_by(test.len() / 97 + 1)
+            .cloned()
+            .collect();
         let mut out = vec![0.0; model.n_classes()];
         let mut k = 0;
         group.bench_function(BenchmarkId::from_parameter(name), |b| {
             b.iter(|| {
                 k = (k + 1) % taps.len();
-                model.log_likelihood_into(black_box(&taps[k]), &mut out).unwrap();
+                model
+                    .log_likelihood_into(black_box(&taps[k]), &mut out)
+                    .unwrap();
                 black_box(out[0])
             })
         });
@@ -106,7 +123,9 @@ fn likelihood(c: &mut Criterion) {
 
 fn belief_update(c: &mut Criterion) {
     let grid = ClassGrid::regular(0.5, 1.0, 18, 0.0, 5.0, 72).unwrap();
-    let loglik: Vec<f64> = (0..grid.n_classes()).map(|i| -((i % 37) as f64) * 0.1).collect();
+    let loglik: Vec<f64> = (0..grid.n_classes())
+        .map(|i| -((i % 37) as f64) * 0.1)
+        .collect();
     let lik: Vec<f64> = loglik.iter().map(|l| l.exp()).collect();
     let mut group = c.benchmark_group("perception_belief_update_1296");
     let mut b0 = Belief::uniform(&grid);
@@ -148,8 +167,16 @@ fn monte_carlo(c: &mut Criterion) {
     let prep = prep.elapsed();
     let mut taps = 0.0;
     for mode in [ValidationMode::Passive, ValidationMode::Active] {
-        let r = run_validation(&table, &ValidationConfig::new(mode, thresholds.clone(), 10_000, 7)).unwrap();
-        taps += r.results.iter().map(|t| t.mean_reaction_time_taps * t.iterations as f64).sum::<f64>();
+        let r = run_validation(
+            &table,
+            &ValidationConfig::new(mode, thresholds.clone(), 10_000, 7),
+        )
+        .unwrap();
+        taps += r
+            .results
+            .iter()
+            .map(|t| t.mean_reaction_time_taps * t.iterations as f64)
+            .sum::<f64>();
     }
     let total = start.elapsed();
     let line = format!(
@@ -163,7 +190,11 @@ fn monte_carlo(c: &mut Criterion) {
     println!("{line}");
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/criterion");
     let _ = std::fs::create_dir_all(&dir);
-    if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(dir.join("summary-extra.txt")) {
+    if let Ok(mut f) = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(dir.join("summary-extra.txt"))
+    {
         let _ = writeln!(f, "{line}");
     }
 }

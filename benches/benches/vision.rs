@@ -15,7 +15,8 @@ fn frame() -> (OrganizedCloud, Intrinsics) {
     let obj = ExtrudedObject::disk([0.0, 0.0], 50.0, 10.0, 360).expect("disk");
     let mut cam = SimKinect::oblique(obj, KinectNoise::default(), 1).expect("camera");
     let f = cam.capture().expect("frame");
-    let depth = DepthImage::from_u16_mm(f.width as usize, f.height as usize, &f.depth_mm).expect("depth");
+    let depth =
+        DepthImage::from_u16_mm(f.width as usize, f.height as usize, &f.depth_mm).expect("depth");
     let k = Intrinsics::kinect2();
     (OrganizedCloud::from_depth(&depth, &k).expect("cloud"), k)
 }
@@ -23,7 +24,10 @@ fn frame() -> (OrganizedCloud, Intrinsics) {
 fn bench(c: &mut Criterion) {
     let (cloud, k) = frame();
     // One thread: the budget is per core.
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool");
     let params = NormalParams::default();
     let seeds = Seeds::Auto {
         roi: Some(PixelRect::central(k.width, k.height, 0.25)),
@@ -43,7 +47,9 @@ fn bench(c: &mut Criterion) {
     });
     let normals = estimate_normals(&cloud, &params).expect("normals");
     g.bench_function("region_growing_auto_seed", |b| {
-        b.iter(|| black_box(grow_region(&cloud, black_box(&normals), &region, &seeds).expect("region")))
+        b.iter(|| {
+            black_box(grow_region(&cloud, black_box(&normals), &region, &seeds).expect("region"))
+        })
     });
     g.bench_function("normals_plus_region_512x424", |b| {
         b.iter(|| {
@@ -57,7 +63,9 @@ fn bench(c: &mut Criterion) {
     };
     g.sample_size(10);
     g.bench_function("normals_kdtree_k16_512x424_1thread", |b| {
-        b.iter(|| pool.install(|| black_box(estimate_normals(black_box(&cloud), &kd).expect("normals"))))
+        b.iter(|| {
+            pool.install(|| black_box(estimate_normals(black_box(&cloud), &kd).expect("normals")))
+        })
     });
     g.finish();
 }

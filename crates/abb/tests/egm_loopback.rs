@@ -24,6 +24,18 @@ fn pair(config: EgmConfig) -> (EgmRobot, VirtualControllerHandle) {
     (robot, vc)
 }
 
+/// Polls `cond` for up to 3 s (the machine may be loaded); returns whether it became true.
+fn eventually(mut cond: impl FnMut() -> bool) -> bool {
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(3) {
+        if cond() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    cond()
+}
+
 /// Tolerant of a loaded CI machine: the link is declared lost only after 300 ms of silence.
 fn tolerant() -> EgmConfig {
     EgmConfig {
@@ -180,7 +192,12 @@ fn motors_off_refuses_commands_and_holds() {
         motors_on: false,
         ..Default::default()
     });
-    std::thread::sleep(Duration::from_millis(50));
+    assert!(eventually(|| !robot
+        .client()
+        .state()
+        .unwrap()
+        .readiness
+        .motors_on));
     let err = robot
         .move_linear(&start.translated(Vector3::new(5.0, 0.0, 0.0)))
         .unwrap_err();
@@ -189,7 +206,10 @@ fn motors_off_refuses_commands_and_holds() {
         mci_running: false,
         ..Default::default()
     });
-    std::thread::sleep(Duration::from_millis(50));
+    assert!(eventually(|| {
+        let r = robot.client().state().unwrap().readiness;
+        r.motors_on && !r.mci_running
+    }));
     let err = robot
         .move_linear(&start.translated(Vector3::new(5.0, 0.0, 0.0)))
         .unwrap_err();
@@ -198,7 +218,12 @@ fn motors_off_refuses_commands_and_holds() {
         "{err}"
     );
     vc.set_egm_states(EgmStates::default());
-    std::thread::sleep(Duration::from_millis(50));
+    assert!(eventually(|| robot
+        .client()
+        .state()
+        .unwrap()
+        .readiness
+        .ready()));
     robot
         .move_linear(&start.translated(Vector3::new(5.0, 0.0, 0.0)))
         .unwrap();
@@ -209,7 +234,7 @@ fn new_session_and_unavailable_commands() {
     let (mut robot, vc) = pair(tolerant());
     robot.pose().unwrap();
     vc.restart_egm_session();
-    std::thread::sleep(Duration::from_millis(100));
+    eventually(|| robot.client().counters().sessions == 2);
     assert_eq!(
         robot.client().counters().sessions,
         2,
@@ -311,7 +336,7 @@ fn hand_built_controller_session_rules() {
     c.send(&RawController::robot_msg(0, 5000, true));
     assert_eq!(c.answer().unwrap().header.unwrap().seqno, Some(0));
     // The counters are updated just after the answer is sent.
-    std::thread::sleep(Duration::from_millis(50));
+    eventually(|| robot.client().counters().answered == 6);
     let counters = robot.client().counters();
     assert_eq!(counters.rejected, 1);
     assert_eq!(counters.malformed, 1);

@@ -282,8 +282,12 @@ fn injected_disconnect_and_handle_disconnect_then_reconnect() {
     assert!(c.pose().is_ok());
 
     vc.disconnect_rapid_client();
-    std::thread::sleep(Duration::from_millis(100));
-    assert!(c.pose().is_err());
+    // The server notices within one of its 20 ms receive polls; allow a loaded machine more.
+    let t0 = Instant::now();
+    while c.pose().is_ok() && t0.elapsed() < Duration::from_secs(3) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert!(!c.is_connected(), "the server closed the connection");
     c.reconnect().unwrap();
     assert!(c.info().is_ok());
 }

@@ -268,8 +268,14 @@ where
     let mut step_scale = 1.0f64;
     let mut backtracks_in_a_row = 0usize;
     let mut episode_excursion = 0.0f64;
-    let radial_values: Vec<f64> = locations.iter().map(|&l| config.radial.radial_mm(l)).collect();
-    let r_outer = radial_values.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let radial_values: Vec<f64> = locations
+        .iter()
+        .map(|&l| config.radial.radial_mm(l))
+        .collect();
+    let r_outer = radial_values
+        .iter()
+        .cloned()
+        .fold(f64::NEG_INFINITY, f64::max);
     let range_mm = (r_outer - radial_values.iter().cloned().fold(f64::INFINITY, f64::min)).abs();
     let max_excursion = config.max_episode_excursion_mm.unwrap_or(range_mm / 2.0);
     let (status, reason) = loop {
@@ -398,7 +404,9 @@ where
             );
         }
         let backtrack = decision.is_none()
-            && config.backtrack_after.is_some_and(|n| free_in_a_row >= n.max(1))
+            && config
+                .backtrack_after
+                .is_some_and(|n| free_in_a_row >= n.max(1))
             && !decisions.is_empty();
         if backtrack {
             backtracks_in_a_row += 1;

@@ -219,7 +219,15 @@ where
         perceiver.observe(&tap)?;
         let x_est = locations[estimate(perceiver).location];
         let true_mm = hooks.truth.as_mut().and_then(|f| f(tapper));
-        let dl = config.policy.move_classes(t + config.dt_s, x_est, step);
+        // Keep the believed location after the move inside the range the model covers: beyond
+        // it the sensor would only walk off the object.
+        let (lo, hi) = (locations[0], locations[locations.len() - 1]);
+        let mut dl = config.policy.move_classes(t + config.dt_s, x_est, step);
+        let k_lo = ((lo - x_est) / step - 1e-9).ceil() as i64;
+        let k_hi = ((hi - x_est) / step + 1e-9).floor() as i64;
+        if k_lo <= k_hi {
+            dl = dl.clamp(k_lo, k_hi);
+        }
         steps.push(ManipulateStep {
             t_s: t,
             target_mm: config.policy.target.at(t),

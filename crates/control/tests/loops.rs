@@ -422,3 +422,39 @@ fn diminished_prior_recovers_from_a_disturbance_recursive_bayes_does_not() {
     assert!(r0 <= 3.0, "{r0}");
     assert!(a1.tracking_error_between(60.0, 100.0).unwrap() > 10.0);
 }
+
+#[test]
+fn sharp_corners_are_passed_with_backtracking() {
+    // An equilateral triangle (60° corners, 120° turns) of side 60 mm, counter-clockwise.
+    let tri = vec![[30.0, 0.0], [-15.0, 26.0], [-15.0, -26.0]];
+    let truth_poly = tri.clone();
+    let truth = move |p: [f64; 2]| Some(truth_of(&truth_poly, p));
+    let mut t = tapper(EdgeSensor {
+        poly: tri,
+        noise: Noise(11),
+    });
+    let mut perceiver = FakePerceiver::edge();
+    let config = FollowConfig {
+        start_angle_deg: Some(120.0),
+        backtrack_after: Some(2),
+        ..FollowConfig::default()
+    };
+    let r = follow_edge(
+        &mut t,
+        &mut perceiver,
+        &EdgeServo::paper(1.0),
+        &config,
+        [7.5, 13.0],
+        FollowHooks {
+            truth: Some(&truth),
+            prior: None,
+        },
+    )
+    .unwrap();
+    assert_eq!(r.status, RunStatus::Closed, "{}", r.reason);
+    assert!(
+        r.summary.mean_position_error_mm.unwrap() < 3.0,
+        "{:?}",
+        r.summary
+    );
+}

@@ -8,7 +8,7 @@ use crate::output::{csv, json, Cell};
 use crate::plot::{self, Chart, Ring, Series, PALETTE};
 use crate::report::{Claim, PaperSection};
 use crate::ExperimentError;
-use activetouch_control::{FollowConfig, FollowRun, Fixation, RunStatus};
+use activetouch_control::{Fixation, FollowConfig, FollowRun, RunStatus};
 use activetouch_perception::validation::{
     passive_class_errors, run_validation, LikelihoodTable, ValidationConfig, ValidationMode,
     ValidationResult,
@@ -53,7 +53,12 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
         ..Default::default()
     };
     let setup = EdgeSetup::icub_edge();
-    crate::examples::fig5(dir, SensorKind::IcubEdge, "angle_position_fig5", &mut section)?;
+    crate::examples::fig5(
+        dir,
+        SensorKind::IcubEdge,
+        "angle_position_fig5",
+        &mut section,
+    )?;
     let trained = common::train_edge(&setup, BASE_SEED)?;
     let table = LikelihoodTable::from_model(&trained.model, &trained.test)?;
     fig6(dir, &table, effort, &mut section)?;
@@ -73,7 +78,11 @@ fn fig6(
     let errors = passive_class_errors(table, Some(0.45), per_class, BASE_SEED + 6, 200)?;
     let (n_loc, n_id) = (grid.n_locations(), grid.n_identities());
     let ring: Vec<Vec<f64>> = (0..n_loc)
-        .map(|l| (0..n_id).map(|i| errors.mean_angle_error_deg[l * n_id + i]).collect())
+        .map(|l| {
+            (0..n_id)
+                .map(|i| errors.mean_angle_error_deg[l * n_id + i])
+                .collect()
+        })
         .collect();
     let by_location: Vec<(f64, f64, f64)> = (0..n_loc)
         .map(|l| {
@@ -89,7 +98,11 @@ fn fig6(
     csv(
         dir,
         "angle_position_fig6",
-        &["location_mm", "mean_angle_error_deg", "mean_position_error_mm"],
+        &[
+            "location_mm",
+            "mean_angle_error_deg",
+            "mean_position_error_mm",
+        ],
         by_location
             .iter()
             .map(|&(l, a, p)| vec![Cell::from(l), a.into(), p.into()]),
@@ -125,7 +138,13 @@ fn fig6(
     let best = by_location
         .iter()
         .cloned()
-        .fold((f64::NAN, f64::INFINITY, 0.0), |b, x| if x.1 < b.1 { x } else { b });
+        .fold((f64::NAN, f64::INFINITY, 0.0), |b, x| {
+            if x.1 < b.1 {
+                x
+            } else {
+                b
+            }
+        });
     let centre = 9.0;
     section.claims.push(Claim::new(
         "Fig. 6",
@@ -156,7 +175,10 @@ fn best(result: &ValidationResult, angle: bool) -> (f64, f64, f64) {
             };
             (e, r.threshold, r.mean_reaction_time_taps)
         })
-        .fold((f64::INFINITY, 0.0, 0.0), |b, x| if x.0 < b.0 { x } else { b })
+        .fold(
+            (f64::INFINITY, 0.0, 0.0),
+            |b, x| if x.0 < b.0 { x } else { b },
+        )
 }
 
 fn fig7(
@@ -198,12 +220,17 @@ fn fig7(
             })
         }),
     )?;
-    let series = |f: &dyn Fn(&activetouch_perception::validation::ThresholdResult) -> (f64, f64)| {
-        vec![
-            Series::line("passive", passive.results.iter().map(f).collect(), PALETTE[0]),
-            Series::line("active", active.results.iter().map(f).collect(), PALETTE[1]),
-        ]
-    };
+    let series =
+        |f: &dyn Fn(&activetouch_perception::validation::ThresholdResult) -> (f64, f64)| {
+            vec![
+                Series::line(
+                    "passive",
+                    passive.results.iter().map(f).collect(),
+                    PALETTE[0],
+                ),
+                Series::line("active", active.results.iter().map(f).collect(), PALETTE[1]),
+            ]
+        };
     let charts = vec![
         Chart {
             title: "A: angle error vs threshold".into(),
@@ -277,7 +304,10 @@ fn fig8(
     let objects = vec![
         ("2 cm circle", Object::disk([0.0, 0.0], 10.0)?),
         ("4 cm circle", Object::disk([0.0, 0.0], 20.0)?),
-        ("asymmetric object (tape dispenser)", Object::tape_dispenser([0.0, 0.0], 0.0)?),
+        (
+            "asymmetric object (tape dispenser)",
+            Object::tape_dispenser([0.0, 0.0], 0.0)?,
+        ),
     ];
     let policy = follow_policy();
     let config = follow_config(setup);
@@ -308,7 +338,16 @@ fn fig8(
     csv(
         dir,
         "angle_position_fig8",
-        &["object", "decision", "x_mm", "y_mm", "angle_deg", "taps", "angle_error_deg", "distance_to_outline_mm"],
+        &[
+            "object",
+            "decision",
+            "x_mm",
+            "y_mm",
+            "angle_deg",
+            "taps",
+            "angle_error_deg",
+            "distance_to_outline_mm",
+        ],
         runs.iter().flat_map(|(n, r)| {
             r.decisions.iter().enumerate().map(move |(i, d)| {
                 vec![
@@ -332,7 +371,10 @@ fn fig8(
     plot::panels(&dir.join("angle_position_fig8"), (1500, 520), 3, &charts)?;
     section.figures.push("angle_position_fig8".into());
 
-    let closed = runs.iter().filter(|(_, r)| r.status == RunStatus::Closed).count();
+    let closed = runs
+        .iter()
+        .filter(|(_, r)| r.status == RunStatus::Closed)
+        .count();
     let statuses: Vec<String> = runs
         .iter()
         .map(|(n, r)| format!("{n}: {:?}", r.status).to_lowercase())
@@ -383,8 +425,16 @@ pub fn trace_chart(name: &str, object: &Object, run: &FollowRun) -> Chart {
     if let Some(&f) = outline.first() {
         outline.push(f);
     }
-    let trace: Vec<(f64, f64)> = run.steps.iter().map(|s| (s.sensor_mm[0], s.sensor_mm[1])).collect();
-    let decisions: Vec<(f64, f64)> = run.decisions.iter().map(|d| (d.sensor_mm[0], d.sensor_mm[1])).collect();
+    let trace: Vec<(f64, f64)> = run
+        .steps
+        .iter()
+        .map(|s| (s.sensor_mm[0], s.sensor_mm[1]))
+        .collect();
+    let decisions: Vec<(f64, f64)> = run
+        .decisions
+        .iter()
+        .map(|d| (d.sensor_mm[0], d.sensor_mm[1]))
+        .collect();
     Chart {
         title: format!(
             "{name}: {:?}, {:.1} taps/decision",

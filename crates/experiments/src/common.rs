@@ -102,7 +102,13 @@ pub fn rightmost_point(object: &Object) -> ([f64; 2], f64) {
     let p = outline
         .iter()
         .copied()
-        .fold([f64::NEG_INFINITY, 0.0], |best, q| if q[0] > best[0] { q } else { best });
+        .fold([f64::NEG_INFINITY, 0.0], |best, q| {
+            if q[0] > best[0] {
+                q
+            } else {
+                best
+            }
+        });
     let t = true_edge(object, p);
     (t.nearest_mm, t.tangent_deg)
 }

@@ -20,15 +20,22 @@ pub fn fig5(
     for (label, tap) in &taps {
         for j in 0..tap.n_samples() {
             for (k, v) in tap.sample(j).iter().enumerate() {
-                rows.push(vec![Cell::from(label.as_str()), j.into(), k.into(), (*v as f64).into()]);
+                rows.push(vec![
+                    Cell::from(label.as_str()),
+                    j.into(),
+                    k.into(),
+                    (*v as f64).into(),
+                ]);
             }
         }
     }
     csv(dir, name, &["label", "sample", "dim", "value"], rows)?;
-    let (y0, y1) = taps.iter().flat_map(|(_, t)| t.values().iter()).fold(
-        (f64::INFINITY, f64::NEG_INFINITY),
-        |(a, b), &v| (a.min(v as f64), b.max(v as f64)),
-    );
+    let (y0, y1) = taps
+        .iter()
+        .flat_map(|(_, t)| t.values().iter())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v as f64), b.max(v as f64))
+        });
     let charts: Vec<Chart> = taps
         .iter()
         .map(|(label, tap)| Chart {
@@ -50,9 +57,14 @@ pub fn fig5(
             ..Default::default()
         })
         .collect();
-    let columns = charts.len().min(4).max(1);
+    let columns = charts.len().clamp(1, 4);
     let rows_n = charts.len().div_ceil(columns).max(1);
-    plot::panels(&dir.join(name), (360 * columns as u32, 300 * rows_n as u32), columns, &charts)?;
+    plot::panels(
+        &dir.join(name),
+        (360 * columns as u32, 300 * rows_n as u32),
+        columns,
+        &charts,
+    )?;
     section.figures.push(name.to_string());
     Ok(())
 }

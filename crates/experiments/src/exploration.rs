@@ -1,11 +1,23 @@
 //! Exploration paper (TacTip edge + Kinect V2 depth vision): exploratory edge servoing around a
-//! disk (18 angles × 20 radial classes, p_dec = 2/N_θ, r_fix = 0, exploratory step 3g mm).
+//! disk (18 angles × 20 radial classes, p_dec = 2/N_θ, r_fix = 0, exploratory step 3g mm), with
+//! every decision episode starting from the visual prior of eq. 9 (precision σ) computed from the
+//! contour that `activetouch-vision` extracts from a simulated oblique Kinect V2 frame.
+//! Fig. 9 (trajectories), Fig. 10 (errors vs σ), Fig. 11 + Table II (gain sweep, touch alone vs
+//! touch + vision at σ = 0.3), Table I (vision only, best fused, touch only).
 
 use crate::common::{self, Effort, BASE_SEED};
+use crate::output::{csv, json, Cell};
+use crate::plot::{self, Chart, Series, PALETTE};
 use crate::report::{Claim, PaperSection};
 use crate::ExperimentError;
 use activetouch_control::{EdgeServo, FollowConfig, FollowRun, RunStatus};
+use activetouch_perception::HistogramModel;
+use activetouch_sim::kinect::{ExtrudedObject, KinectNoise, SimKinect};
 use activetouch_sim::{EdgeSetup, Object, SensorKind};
+use activetouch_vision::{
+    extract_contour, visual_prior_weights, DepthImage, Extrinsics, Intrinsics, PipelineParams,
+    PriorParams, VisualContour,
+};
 use std::path::Path;
 
 /// The paper's decision threshold, 2 / N_θ.
@@ -21,8 +33,105 @@ pub fn follow_config(setup: &EdgeSetup) -> FollowConfig {
     }
 }
 
-/// The disk of the experiments (radius, mm).
+/// The disk of the experiments (radius, mm) and its thickness for the camera (mm).
 pub const DISK_RADIUS_MM: f64 = 50.0;
+pub const DISK_THICKNESS_MM: f64 = 20.0;
+/// Nearest contour points of the visual estimate (paper: k = 5).
+pub const K_NEAREST: usize = 5;
+/// σ of the gain sweep (paper: 0.3, the optimum of Fig. 10A).
+pub const SWEEP_SIGMA: f64 = 0.3;
+
+/// The σ sweep of Fig. 10: 10^-2 … 10^2.
+pub fn sigmas() -> Vec<f64> {
+    vec![0.01, 0.03, 0.1, 0.18, 0.3, 0.5, 1.0, 2.0, 5.0, 10.0, 100.0]
+}
+
+/// The visual contour of an object seen by the simulated oblique Kinect V2.
+pub fn visual_contour(object: &Object, seed: u64) -> Result<VisualContour, ExperimentError> {
+    let vision =
+        |e: activetouch_vision::VisionError| ExperimentError::Other(format!("vision: {e}"));
+    let kin =
+        |e: activetouch_sim::kinect::KinectError| ExperimentError::Other(format!("kinect: {e}"));
+    let extruded = ExtrudedObject::new(object.outline_mm(), DISK_THICKNESS_MM).map_err(kin)?;
+    let mut cam = SimKinect::oblique(extruded, KinectNoise::default(), seed).map_err(kin)?;
+    let frame = cam.render();
+    let pose = *cam.pose();
+    let extrinsics = Extrinsics {
+        rotation: nalgebra::Rotation3::from_matrix_unchecked(pose.rotation),
+        translation_mm: pose.eye_mm,
+    };
+    let depth =
+        DepthImage::from_u16_mm(frame.width as usize, frame.height as usize, &frame.depth_mm)
+            .map_err(vision)?;
+    let out = extract_contour(
+        &depth,
+        &Intrinsics::kinect2(),
+        &extrinsics,
+        &PipelineParams::default(),
+    )
+    .map_err(vision)?;
+    out.visual_contour().map_err(vision)
+}
+
+/// Eq. 9 prior weights at a sensor position, on the tactile grid of `setup` (None when vision
+/// has no estimate there — the loop then starts from the uniform prior).
+pub fn prior_at(
+    setup: &EdgeSetup,
+    contour: &VisualContour,
+    sigma: f64,
+    p: [f64; 2],
+) -> Option<Vec<f64>> {
+    let est = contour.estimate_at(p, K_NEAREST).ok()?;
+    // The vision estimate's radial axis is positive on the object, like the sim's r.
+    let locs: Vec<f64> = setup
+        .grid()
+        .locations_mm()
+        .iter()
+        .map(|&l| setup.distance_mm(l))
+        .collect();
+    visual_prior_weights(
+        &est,
+        &locs,
+        setup.grid().identities_deg(),
+        &PriorParams::paper(sigma),
+    )
+    .ok()
+}
+
+/// One edge-following run around `object`: touch alone (`sigma = None`) or touch + vision.
+pub fn run_one(
+    setup: &EdgeSetup,
+    model: &HistogramModel,
+    object: &Object,
+    contour: Option<&VisualContour>,
+    sigma: Option<f64>,
+    gain: f64,
+    seed: u64,
+) -> Result<FollowRun, ExperimentError> {
+    let prior: Option<Box<activetouch_control::follow::PriorFn<'_>>> = match (contour, sigma) {
+        (Some(c), Some(s)) => Some(Box::new(move |p: [f64; 2], _| prior_at(setup, c, s, p))),
+        _ => None,
+    };
+    common::follow_on_physics(
+        setup,
+        model,
+        object,
+        &EdgeServo::paper(gain),
+        &follow_config(setup),
+        None,
+        0.0,
+        seed,
+        prior,
+    )
+}
+
+fn label(sigma: Option<f64>) -> String {
+    match sigma {
+        None => "touch only".into(),
+        Some(0.0) => "vision only".into(),
+        Some(s) => format!("σ = {s}"),
+    }
+}
 
 pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> {
     let mut section = PaperSection {
@@ -31,47 +140,375 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
         ..Default::default()
     };
     let setup = EdgeSetup::tactip_edge();
-    crate::examples::fig5(dir, SensorKind::TactipEdge, "exploration_fig5", &mut section)?;
+    crate::examples::fig5(
+        dir,
+        SensorKind::TactipEdge,
+        "exploration_fig5",
+        &mut section,
+    )?;
     let trained = common::train_edge(&setup, BASE_SEED)?;
     let disk = Object::disk([0.0, 0.0], DISK_RADIUS_MM)?;
     let _ = effort;
-    // Touch-only gain sweep (Fig. 11 top row, Table II "Touch").
-    let mut runs: Vec<(f64, FollowRun)> = Vec::new();
-    for (k, g) in [0.5, 1.0, 1.5, 2.0].into_iter().enumerate() {
-        let run = common::follow_on_physics(
+    let contour = match visual_contour(&disk, BASE_SEED + 200) {
+        Ok(c) => Some(c),
+        Err(e) => {
+            tracing::warn!("vision gave no contour ({e}); exploration runs use touch alone");
+            section.notes.push(format!(
+                "Vision failed ({e}); only touch-alone runs were made."
+            ));
+            None
+        }
+    };
+    if let Some(c) = &contour {
+        let radii: Vec<f64> = c.points_mm().iter().map(|p| p[0].hypot(p[1])).collect();
+        let mean_r = radii.iter().sum::<f64>() / radii.len().max(1) as f64;
+        json(dir, "exploration_visual_contour", &c.points_mm())?;
+        section.notes.push(format!(
+            "Visual contour: {} points, mean radius {:.1} mm for the {DISK_RADIUS_MM} mm disk.",
+            radii.len(),
+            mean_r
+        ));
+        section.claims.push(Claim::new(
+            "Fig. 9A",
+            "the visual contour lies inside the object",
+            "inside",
+            format!("mean radius {mean_r:.1} mm vs {DISK_RADIUS_MM} mm"),
+            mean_r < DISK_RADIUS_MM,
+        ));
+    }
+
+    // σ sweep at g = 1 (Figs. 9, 10; Table I).
+    let mut conditions: Vec<Option<f64>> = vec![None];
+    if contour.is_some() {
+        conditions.push(Some(0.0));
+        conditions.extend(sigmas().into_iter().map(Some));
+    }
+    let mut sweep: Vec<(Option<f64>, FollowRun)> = Vec::new();
+    for (k, s) in conditions.iter().enumerate() {
+        let run = run_one(
             &setup,
             &trained.model,
             &disk,
-            &EdgeServo::paper(g),
-            &follow_config(&setup),
-            None,
-            0.0,
-            BASE_SEED + 300 + k as u64,
-            None,
+            contour.as_ref(),
+            *s,
+            1.0,
+            BASE_SEED + 400 + k as u64,
         )?;
-        runs.push((g, run));
+        sweep.push((*s, run));
     }
-    crate::output::json(dir, "exploration_fig11_touch", &runs.iter().map(|(g, r)| serde_json::json!({"gain": g, "status": r.status, "summary": r.summary})).collect::<Vec<_>>())?;
-    let charts: Vec<_> = runs
+    let rows = sweep.iter().map(|(s, r)| {
+        vec![
+            Cell::from(label(*s)),
+            Cell::from(s.unwrap_or(f64::INFINITY)),
+            Cell::from(format!("{:?}", r.status).to_lowercase()),
+            r.summary.mean_angle_error_deg.into(),
+            r.summary.mean_radial_error_mm.into(),
+            r.summary.mean_position_error_mm.into(),
+            r.summary.mean_taps_per_decision.into(),
+        ]
+    });
+    csv(
+        dir,
+        "exploration_fig10",
+        &[
+            "condition",
+            "sigma",
+            "status",
+            "mean_angle_error_deg",
+            "mean_radial_error_mm",
+            "mean_position_error_mm",
+            "taps_per_decision",
+        ],
+        rows,
+    )?;
+    json(
+        dir,
+        "exploration_fig10",
+        &sweep.iter().map(|(s, r)| serde_json::json!({"condition": label(*s), "sigma": s, "status": r.status, "summary": r.summary})).collect::<Vec<_>>(),
+    )?;
+    let fused: Vec<(f64, &FollowRun)> = sweep
         .iter()
-        .map(|(g, r)| crate::angle_position::trace_chart(&format!("touch, g = {g}"), &disk, r))
+        .filter_map(|(s, r)| s.filter(|&x| x > 0.0).map(|x| (x, r)))
         .collect();
-    crate::plot::panels(&dir.join("exploration_fig11_touch"), (1600, 450), 4, &charts)?;
-    section.figures.push("exploration_fig11_touch".into());
-    let status = |g: f64| runs.iter().find(|(x, _)| *x == g).map(|(_, r)| r.status);
+    if !fused.is_empty() {
+        let pts = |f: &dyn Fn(&FollowRun) -> Option<f64>| -> Vec<(f64, f64)> {
+            fused
+                .iter()
+                .filter_map(|(s, r)| f(r).map(|v| (*s, v)))
+                .collect()
+        };
+        let flat = |v: Option<f64>| -> Vec<(f64, f64)> {
+            v.map(|y| vec![(0.01, y), (100.0, y)]).unwrap_or_default()
+        };
+        let touch = sweep.iter().find(|(s, _)| s.is_none()).map(|(_, r)| r);
+        let vis = sweep.iter().find(|(s, _)| *s == Some(0.0)).map(|(_, r)| r);
+        let charts = vec![
+            Chart {
+                title: "Fig. 10A: angular error vs σ".into(),
+                x_label: "σ".into(),
+                y_label: "mean angle error (deg)".into(),
+                series: vec![
+                    Series::line(
+                        "touch + vision",
+                        pts(&|r| r.summary.mean_angle_error_deg),
+                        PALETTE[0],
+                    ),
+                    Series::line(
+                        "touch only",
+                        flat(touch.and_then(|r| r.summary.mean_angle_error_deg)),
+                        PALETTE[2],
+                    )
+                    .dashed(),
+                    Series::line(
+                        "vision only",
+                        flat(vis.and_then(|r| r.summary.mean_angle_error_deg)),
+                        PALETTE[1],
+                    )
+                    .dashed(),
+                ],
+                log_x: true,
+                ..Default::default()
+            },
+            Chart {
+                title: "Fig. 10B: radial error vs σ".into(),
+                x_label: "σ".into(),
+                y_label: "mean radial error (mm)".into(),
+                series: vec![
+                    Series::line(
+                        "touch + vision",
+                        pts(&|r| r.summary.mean_radial_error_mm),
+                        PALETTE[0],
+                    ),
+                    Series::line(
+                        "touch only",
+                        flat(touch.and_then(|r| r.summary.mean_radial_error_mm)),
+                        PALETTE[2],
+                    )
+                    .dashed(),
+                    Series::line(
+                        "vision only",
+                        flat(vis.and_then(|r| r.summary.mean_radial_error_mm)),
+                        PALETTE[1],
+                    )
+                    .dashed(),
+                ],
+                log_x: true,
+                ..Default::default()
+            },
+        ];
+        plot::panels(&dir.join("exploration_fig10"), (1200, 450), 2, &charts)?;
+        section.figures.push("exploration_fig10".into());
+    }
+    let shown: Vec<&(Option<f64>, FollowRun)> = sweep
+        .iter()
+        .filter(|(s, _)| {
+            matches!(s, None | Some(0.0)) || [0.1, 0.3, 2.0].contains(&s.unwrap_or(-1.0))
+        })
+        .collect();
+    let mut charts: Vec<Chart> = shown
+        .iter()
+        .map(|(s, r)| crate::angle_position::trace_chart(&label(*s), &disk, r))
+        .collect();
+    if let Some(c) = &contour {
+        for ch in &mut charts {
+            ch.series.push(
+                Series::line(
+                    "visual contour",
+                    c.points_mm().iter().map(|p| (p[0], p[1])).collect(),
+                    PALETTE[4],
+                )
+                .markers(),
+            );
+        }
+    }
+    plot::panels(&dir.join("exploration_fig9"), (1500, 900), 3, &charts)?;
+    section.figures.push("exploration_fig9".into());
+
+    // Table I and the U-shape.
+    let get = |s: Option<f64>| sweep.iter().find(|(x, _)| *x == s).map(|(_, r)| r);
+    let touch = get(None);
+    let e_a = |r: Option<&FollowRun>| {
+        r.and_then(|r| r.summary.mean_angle_error_deg)
+            .unwrap_or(f64::NAN)
+    };
+    let e_r = |r: Option<&FollowRun>| {
+        r.and_then(|r| r.summary.mean_radial_error_mm)
+            .unwrap_or(f64::NAN)
+    };
+    if !fused.is_empty() {
+        let best_a = fused
+            .iter()
+            .map(|(s, r)| (*s, r.summary.mean_angle_error_deg.unwrap_or(f64::INFINITY)))
+            .fold((0.0, f64::INFINITY), |b, x| if x.1 < b.1 { x } else { b });
+        let best_r = fused
+            .iter()
+            .map(|(s, r)| (*s, r.summary.mean_radial_error_mm.unwrap_or(f64::INFINITY)))
+            .fold((0.0, f64::INFINITY), |b, x| if x.1 < b.1 { x } else { b });
+        let vis = get(Some(0.0));
+        csv(
+            dir,
+            "exploration_table1",
+            &[
+                "error",
+                "vision_only",
+                "touch_and_vision_best",
+                "best_sigma",
+                "touch_only",
+            ],
+            vec![
+                vec![
+                    Cell::from("angular_deg"),
+                    e_a(vis).into(),
+                    best_a.1.into(),
+                    best_a.0.into(),
+                    e_a(touch).into(),
+                ],
+                vec![
+                    Cell::from("radial_mm"),
+                    e_r(vis).into(),
+                    best_r.1.into(),
+                    best_r.0.into(),
+                    e_r(touch).into(),
+                ],
+            ],
+        )?;
+        let interior = best_a.0 > sigmas()[0] && best_a.0 < sigmas()[sigmas().len() - 1];
+        section.claims.push(Claim::new(
+            "Fig. 10A / Table I",
+            "angular error is U-shaped in σ: fused beats both uni-modal conditions, optimum at intermediate σ",
+            "vision 16.1°, fused 5.8° (σ = 0.30), touch 13.4°",
+            format!("vision {:.1}°, fused {:.1}° (σ = {}), touch {:.1}°", e_a(vis), best_a.1, best_a.0, e_a(touch)),
+            interior && best_a.1 < e_a(vis) && best_a.1 < e_a(touch),
+        ));
+        section.claims.push(Claim::new(
+            "Fig. 10B / Table I",
+            "radial error is lowest at an intermediate σ",
+            "vision 6.9 mm, fused 2.1 mm (σ = 0.18), touch 3.4 mm",
+            format!(
+                "vision {:.2} mm, fused {:.2} mm (σ = {}), touch {:.2} mm",
+                e_r(vis),
+                best_r.1,
+                best_r.0,
+                e_r(touch)
+            ),
+            best_r.1 < e_r(vis) && best_r.1 < e_r(touch),
+        ));
+    }
+    if let Some(t) = touch {
+        let mean_d: Vec<f64> = t
+            .decisions
+            .iter()
+            .filter_map(|d| d.truth.map(|x| x.signed_distance_mm))
+            .collect();
+        let m = mean_d.iter().sum::<f64>() / mean_d.len().max(1) as f64;
+        section.claims.push(Claim::new(
+            "Fig. 9E",
+            "the tactile trajectory lies outside the object",
+            "outside",
+            format!("mean signed distance of the traced contour {m:+.2} mm (+ = outside)"),
+            m > 0.0,
+        ));
+    }
+
+    // Gain sweep (Fig. 11, Table II).
+    let gains = [0.5, 1.0, 1.5, 2.0];
+    let mut table2 = Vec::new();
+    let mut charts_touch = Vec::new();
+    let mut charts_fused = Vec::new();
+    let mut status_touch = Vec::new();
+    let mut status_fused = Vec::new();
+    for (k, g) in gains.into_iter().enumerate() {
+        let t = run_one(
+            &setup,
+            &trained.model,
+            &disk,
+            None,
+            None,
+            g,
+            BASE_SEED + 500 + k as u64,
+        )?;
+        charts_touch.push(crate::angle_position::trace_chart(
+            &format!("touch, g = {g}"),
+            &disk,
+            &t,
+        ));
+        status_touch.push(t.status);
+        let f = if contour.is_some() {
+            let f = run_one(
+                &setup,
+                &trained.model,
+                &disk,
+                contour.as_ref(),
+                Some(SWEEP_SIGMA),
+                g,
+                BASE_SEED + 510 + k as u64,
+            )?;
+            charts_fused.push(crate::angle_position::trace_chart(
+                &format!("touch + vision (σ = {SWEEP_SIGMA}), g = {g}"),
+                &disk,
+                &f,
+            ));
+            status_fused.push(f.status);
+            Some(f)
+        } else {
+            None
+        };
+        table2.push(vec![
+            Cell::from(g),
+            Cell::from(format!("{:?}", t.status).to_lowercase()),
+            t.summary.mean_angle_error_deg.into(),
+            Cell::from(
+                f.as_ref()
+                    .map(|f| format!("{:?}", f.status).to_lowercase())
+                    .unwrap_or_default(),
+            ),
+            f.as_ref()
+                .and_then(|f| f.summary.mean_angle_error_deg)
+                .into(),
+        ]);
+    }
+    csv(
+        dir,
+        "exploration_table2",
+        &[
+            "gain",
+            "touch_status",
+            "touch_angle_error_deg",
+            "fused_status",
+            "fused_angle_error_deg",
+        ],
+        table2,
+    )?;
+    charts_touch.extend(charts_fused);
+    plot::panels(
+        &dir.join("exploration_fig11"),
+        (1600, 850),
+        4,
+        &charts_touch,
+    )?;
+    section.figures.push("exploration_fig11".into());
+    let fmt = |v: &[RunStatus]| {
+        v.iter()
+            .map(|s| format!("{s:?}").to_lowercase())
+            .collect::<Vec<_>>()
+            .join("/")
+    };
     section.claims.push(Claim::new(
         "Fig. 11 / Table II",
-        "touch alone completes the contour at g = 1",
-        "completes",
-        format!("{:?}", status(1.0)).to_lowercase(),
-        status(1.0) == Some(RunStatus::Closed),
+        "touch alone completes the contour at g = 0.5, 1, 1.5 and is lost at g = 2",
+        "closed/closed/closed/lost",
+        fmt(&status_touch),
+        status_touch[..3].iter().all(|s| *s == RunStatus::Closed)
+            && status_touch[3] == RunStatus::Lost,
     ));
-    section.claims.push(Claim::new(
-        "Fig. 11D / Table II",
-        "touch alone gets lost at g = 2",
-        "lost after ~10 contacts",
-        format!("{:?}", status(2.0)).to_lowercase(),
-        status(2.0) == Some(RunStatus::Lost),
-    ));
+    if !status_fused.is_empty() {
+        section.claims.push(Claim::new(
+            "Fig. 11H / Table II",
+            "touch + vision (σ = 0.3) completes the contour at every gain, including g = 2",
+            "closed at all four gains",
+            fmt(&status_fused),
+            status_fused.iter().all(|s| *s == RunStatus::Closed),
+        ));
+    }
     Ok(section)
 }

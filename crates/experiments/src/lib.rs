@@ -7,10 +7,10 @@
 
 pub mod angle_position;
 pub mod common;
+mod error;
 pub mod examples;
 pub mod exploration;
 pub mod manipulation;
-mod error;
 pub mod output;
 pub mod plot;
 pub mod report;

@@ -89,7 +89,11 @@ pub trait Drawing {
 }
 
 /// Renders `drawing` to `<stem>.svg` and `<stem>.png` (`size` pixels).
-pub fn render<D: Drawing>(stem: &Path, size: (u32, u32), drawing: &D) -> Result<(), ExperimentError> {
+pub fn render<D: Drawing>(
+    stem: &Path,
+    size: (u32, u32),
+    drawing: &D,
+) -> Result<(), ExperimentError> {
     let draw = |a: &DrawingArea<SVGBackend, Shift>| drawing.draw(a);
     let draw_png = |a: &DrawingArea<BitMapBackend, Shift>| drawing.draw(a);
     ensure_font();
@@ -146,7 +150,10 @@ pub fn draw_chart<DB: DrawingBackend>(
     }
     if chart.equal_aspect {
         let (w, h) = area.dim_in_pixel();
-        let (w, h) = (w.saturating_sub(80).max(1) as f64, h.saturating_sub(80).max(1) as f64);
+        let (w, h) = (
+            w.saturating_sub(80).max(1) as f64,
+            h.saturating_sub(80).max(1) as f64,
+        );
         let (sx, sy) = ((x1 - x0) / w, (y1 - y0) / h);
         let s = sx.max(sy);
         let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
@@ -306,7 +313,11 @@ impl Drawing for Ring<'_> {
                     let t = (c - half + 2.0 * half * k as f64 / 4.0).to_radians();
                     poly.push((r1 * t.cos(), r1 * t.sin()));
                 }
-                let color = heat(if self.max_value > 0.0 { v / self.max_value } else { 0.0 });
+                let color = heat(if self.max_value > 0.0 {
+                    v / self.max_value
+                } else {
+                    0.0
+                });
                 ctx.draw_series(std::iter::once(Polygon::new(poly, color.filled())))
                     .map_err(|x| e(&x))?;
             }

@@ -51,7 +51,11 @@ pub fn markdown(sections: &[PaperSection], quick: bool, elapsed_s: f64) -> Strin
         out,
         "Mode: {} · wall time {:.1} s · every value below is computed by this run on the \
          simulator (one calibration per sensor, no per-figure tuning; see docs/reproduction.md).\n",
-        if quick { "`--quick` (reduced iterations)" } else { "full" },
+        if quick {
+            "`--quick` (reduced iterations)"
+        } else {
+            "full"
+        },
         elapsed_s
     );
     let total: usize = sections.iter().map(|s| s.claims.len()).sum();

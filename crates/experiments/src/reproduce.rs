@@ -22,9 +22,11 @@ pub fn reproduce(out: &Path, quick: bool) -> Result<Vec<PaperSection>, Experimen
     let elapsed = start.elapsed().as_secs_f64();
     json(out, "report", &sections)?;
     let path = out.join("REPORT.md");
-    std::fs::write(&path, markdown(&sections, quick, elapsed)).map_err(|e| ExperimentError::Io {
-        path: path.display().to_string(),
-        source: e,
+    std::fs::write(&path, markdown(&sections, quick, elapsed)).map_err(|e| {
+        ExperimentError::Io {
+            path: path.display().to_string(),
+            source: e,
+        }
     })?;
     Ok(sections)
 }

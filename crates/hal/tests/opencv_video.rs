@@ -33,7 +33,7 @@ fn video_file_roundtrip_is_tracked() {
     for f in &frames {
         let gray = Mat::new_rows_cols_with_data(480, 640, f.pixels()).unwrap();
         let mut bgr = Mat::default();
-        imgproc::cvt_color_def(&*gray, &mut bgr, imgproc::COLOR_GRAY2BGR).unwrap();
+        imgproc::cvt_color_def(&gray, &mut bgr, imgproc::COLOR_GRAY2BGR).unwrap();
         writer.write(&bgr).unwrap();
     }
     writer.release().unwrap();

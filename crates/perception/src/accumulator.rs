@@ -123,7 +123,11 @@ impl EvidenceAccumulator {
     }
 
     /// Evaluates `tap` with `model` and observes it.
-    pub fn observe_tap(&mut self, model: &HistogramModel, tap: &Tap) -> Result<Step, PerceptionError> {
+    pub fn observe_tap(
+        &mut self,
+        model: &HistogramModel,
+        tap: &Tap,
+    ) -> Result<Step, PerceptionError> {
         if model.grid() != &self.grid {
             return Err(PerceptionError::InvalidArgument(
                 "the model's class grid differs from the accumulator's".into(),

@@ -171,7 +171,10 @@ impl Belief {
     /// Same semantics as [`Belief::update`].
     pub fn update_with_likelihood(&mut self, likelihood: &[f64]) -> Result<(), PerceptionError> {
         self.check_len(likelihood.len())?;
-        if let Some(i) = likelihood.iter().position(|l| !(l.is_finite() && *l >= 0.0)) {
+        if let Some(i) = likelihood
+            .iter()
+            .position(|l| !(l.is_finite() && *l >= 0.0))
+        {
             return Err(PerceptionError::InvalidArgument(format!(
                 "likelihood {i} = {} is not a finite non-negative number",
                 likelihood[i]
@@ -357,7 +360,12 @@ impl Belief {
     /// if the two have disjoint support the belief is left unchanged.
     pub fn fuse(&mut self, other: &Belief) -> Result<(), PerceptionError> {
         self.check_len(other.p.len())?;
-        let logs: Vec<f64> = self.p.iter().zip(&other.p).map(|(a, b)| a.ln() + b.ln()).collect();
+        let logs: Vec<f64> = self
+            .p
+            .iter()
+            .zip(&other.p)
+            .map(|(a, b)| a.ln() + b.ln())
+            .collect();
         self.set_from_log(logs.into_iter());
         Ok(())
     }

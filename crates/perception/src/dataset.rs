@@ -89,7 +89,10 @@ impl Dataset {
                 grid.n_locations()
             ));
         }
-        if let Some(i) = identity_index.iter().position(|&d| d >= grid.n_identities()) {
+        if let Some(i) = identity_index
+            .iter()
+            .position(|&d| d >= grid.n_identities())
+        {
             return bad(format!(
                 "tap {i} has identity_index {} outside the grid's {} identities",
                 identity_index[i],
@@ -200,10 +203,7 @@ impl Dataset {
             &[
                 (
                     "taps",
-                    NpyArray::new(
-                        vec![n, self.n_samples(), self.n_dims()],
-                        NpyData::F32(taps),
-                    ),
+                    NpyArray::new(vec![n, self.n_samples(), self.n_dims()], NpyData::F32(taps)),
                 ),
                 (
                     "location_index",
@@ -290,8 +290,7 @@ impl Dataset {
             raw.iter()
                 .enumerate()
                 .map(|(i, &x)| {
-                    usize::try_from(x)
-                        .map_err(|_| err(format!("'{key}'[{i}] = {x} is negative")))
+                    usize::try_from(x).map_err(|_| err(format!("'{key}'[{i}] = {x} is negative")))
                 })
                 .collect()
         };
@@ -326,8 +325,12 @@ impl Dataset {
         let stride = n_samples * n_dims;
         let mut tap_list = Vec::with_capacity(n_taps);
         for i in 0..n_taps {
-            let tap = Tap::new(n_samples, n_dims, values[i * stride..(i + 1) * stride].to_vec())
-                .map_err(|e| err(format!("tap {i}: {e}")))?;
+            let tap = Tap::new(
+                n_samples,
+                n_dims,
+                values[i * stride..(i + 1) * stride].to_vec(),
+            )
+            .map_err(|e| err(format!("tap {i}: {e}")))?;
             tap_list.push(tap);
         }
         Dataset::new(grid, tap_list, location_index, identity_index, metadata)

@@ -46,7 +46,7 @@ pub const MODEL_MAGIC: &[u8; 8] = b"ATHISTM\0";
 pub const MODEL_FORMAT_VERSION: u32 = 1;
 
 /// Taps per batch block of [`HistogramModel::log_likelihood_batch`].
-const BATCH_BLOCK: usize = 64;
+const BATCH_BLOCK: usize = 256;
 
 /// Training settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -184,8 +184,12 @@ impl HistogramModel {
             .iter()
             .map(|&t| ln_eps - (f64::from(t) * n_samples as f64).ln())
             .collect();
-        let (mut rows, mut dense, mut sparse_class, mut sparse_delta) =
-            (Vec::with_capacity(n_dims * n_bins), Vec::new(), Vec::new(), Vec::new());
+        let (mut rows, mut dense, mut sparse_class, mut sparse_delta) = (
+            Vec::with_capacity(n_dims * n_bins),
+            Vec::new(),
+            Vec::new(),
+            Vec::new(),
+        );
         let mut column = vec![0u32; n_classes];
         for k in 0..n_dims {
             for b in 0..n_bins {
@@ -245,7 +249,10 @@ impl HistogramModel {
             }
         } else {
             let range = row.offset..row.offset + row.len as usize;
-            for (&c, &v) in self.sparse_class[range.clone()].iter().zip(&self.sparse_delta[range]) {
+            for (&c, &v) in self.sparse_class[range.clone()]
+                .iter()
+                .zip(&self.sparse_delta[range])
+            {
                 out[c as usize] += w * v;
             }
         }
@@ -346,10 +353,23 @@ impl HistogramModel {
         Ok(())
     }
 
-    /// Log-likelihoods of many taps, flat `n_taps × n_classes` (tap-major, class order), computed
-    /// as blocks of matrix products (faer), blocks in parallel (rayon). Deterministic: the block
-    /// split does not depend on the thread count.
+    /// Log-likelihoods of many taps, flat `n_taps × n_classes` (tap-major, class order), in
+    /// blocks of taps processed in parallel (rayon). Each block is evaluated as the matrix product
+    /// `counts · δ` (faer, see [`HistogramModel::log_likelihood_batch_matmul`]) when its count
+    /// matrix is dense enough (≥ 1/4 of the entries non-zero, e.g. few dims such as the iCub's
+    /// 12 taxels), else tap by tap with the sparse kernel of [`HistogramModel::log_likelihood`],
+    /// which does far fewer operations on sparse data such as TacTip taps. Deterministic: the
+    /// block split and the choice do not depend on the thread count.
     pub fn log_likelihood_batch(&self, taps: &[Tap]) -> Result<Vec<f64>, PerceptionError> {
+        self.batch(taps, false)
+    }
+
+    /// As [`HistogramModel::log_likelihood_batch`], always as a faer matrix product per block.
+    pub fn log_likelihood_batch_matmul(&self, taps: &[Tap]) -> Result<Vec<f64>, PerceptionError> {
+        self.batch(taps, true)
+    }
+
+    fn batch(&self, taps: &[Tap], force_matmul: bool) -> Result<Vec<f64>, PerceptionError> {
         for (i, tap) in taps.iter().enumerate() {
             self.check_tap(tap)
                 .map_err(|e| PerceptionError::InvalidTap(format!("tap {i}: {e}")))?;
@@ -358,11 +378,13 @@ impl HistogramModel {
         let mut out = vec![0.0; taps.len() * n_classes];
         out.par_chunks_mut(BATCH_BLOCK * n_classes)
             .zip(taps.par_chunks(BATCH_BLOCK))
-            .for_each(|(out_block, tap_block)| self.batch_block(tap_block, out_block));
+            .for_each(|(out_block, tap_block)| {
+                self.batch_block(tap_block, out_block, force_matmul)
+            });
         Ok(out)
     }
 
-    fn batch_block(&self, taps: &[Tap], out: &mut [f64]) {
+    fn batch_block(&self, taps: &[Tap], out: &mut [f64], force_matmul: bool) {
         let n_classes = self.grid.n_classes();
         let nb = self.config.n_bins;
         let binner = Binner::new(&self.mins, &self.maxs, nb);
@@ -382,6 +404,22 @@ impl HistogramModel {
             tap_runs.push(runs);
         }
         let n_used = used.len();
+        let n_runs: usize = tap_runs.iter().map(Vec::len).sum();
+        if !force_matmul && n_runs * 4 < taps.len() * n_used {
+            for ((tap, runs), row) in taps
+                .iter()
+                .zip(&tap_runs)
+                .zip(out.chunks_exact_mut(n_classes))
+            {
+                row.fill(0.0);
+                self.accumulate_runs(row, runs);
+                let scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
+                row.iter_mut()
+                    .zip(&self.base)
+                    .for_each(|(o, b)| *o = b + *o * scale);
+            }
+            return;
+        }
         let mut lhs = faer::Mat::<f64>::zeros(taps.len(), n_used);
         for (t, runs) in tap_runs.iter().enumerate() {
             let scale = 1.0 / (taps[t].n_samples() * taps[t].n_dims()) as f64;
@@ -391,7 +429,11 @@ impl HistogramModel {
         }
         let mut rhs = vec![0.0; n_used * n_classes];
         for (u, &col) in used.iter().enumerate() {
-            self.add_row(&mut rhs[u * n_classes..(u + 1) * n_classes], col as usize, 1.0);
+            self.add_row(
+                &mut rhs[u * n_classes..(u + 1) * n_classes],
+                col as usize,
+                1.0,
+            );
         }
         let rhs = faer::MatRef::from_row_major_slice(&rhs, n_used, n_classes);
         for row in out.chunks_exact_mut(n_classes) {
@@ -399,7 +441,14 @@ impl HistogramModel {
         }
         let dst = faer::MatMut::from_row_major_slice_mut(out, taps.len(), n_classes);
         // out = base + counts/(S·D) · deltas
-        faer::linalg::matmul::matmul(dst, faer::Accum::Add, lhs.as_ref(), rhs, 1.0, faer::Par::Seq);
+        faer::linalg::matmul::matmul(
+            dst,
+            faer::Accum::Add,
+            lhs.as_ref(),
+            rhs,
+            1.0,
+            faer::Par::Seq,
+        );
     }
 
     /// Serialises as magic + format version (u32 LE) + bincode 2 (standard config) payload.
@@ -469,12 +518,21 @@ impl HistogramModel {
             && file.epsilon > 0.0
             && file.mins.len() == n_dims
             && file.maxs.len() == n_dims
-            && file.mins.iter().zip(&file.maxs).all(|(a, b)| a.is_finite() && b.is_finite() && a <= b)
+            && file
+                .mins
+                .iter()
+                .zip(&file.maxs)
+                .all(|(a, b)| a.is_finite() && b.is_finite() && a <= b)
             && file.taps_per_class.len() == n_classes
             && file.taps_per_class.iter().all(|&n| n > 0)
-            && Some(file.counts.len()) == n_classes.checked_mul(n_dims).and_then(|x| x.checked_mul(n_bins));
+            && Some(file.counts.len())
+                == n_classes
+                    .checked_mul(n_dims)
+                    .and_then(|x| x.checked_mul(n_bins));
         if !consistent {
-            return Err(bad("inconsistent model payload (sizes or values do not agree)".into()));
+            return Err(bad(
+                "inconsistent model payload (sizes or values do not agree)".into(),
+            ));
         }
         Ok(Self::from_parts(
             grid,
@@ -610,7 +668,14 @@ mod tests {
             Tap::new(2, 1, vec![0.0, 0.1]).unwrap(),
             Tap::new(2, 1, vec![1.0, 0.95]).unwrap(),
         ];
-        Dataset::new(grid, taps, vec![0, 1], vec![0, 0], DatasetMetadata::default()).unwrap()
+        Dataset::new(
+            grid,
+            taps,
+            vec![0, 1],
+            vec![0, 0],
+            DatasetMetadata::default(),
+        )
+        .unwrap()
     }
 
     #[test]
@@ -628,10 +693,15 @@ mod tests {
         assert_eq!(m.counts(0, 0)[1], 1);
         assert_eq!(m.counts(1, 0)[9], 2);
         // tap [0.0, 0.95]: class 0 → bins 0 (count 1) and 9 (count 0); class 1 → 0 and 2
-        let ll = m.log_likelihood(&Tap::new(2, 1, vec![0.0, 0.95]).unwrap()).unwrap();
+        let ll = m
+            .log_likelihood(&Tap::new(2, 1, vec![0.0, 0.95]).unwrap())
+            .unwrap();
         let want0 = (((1.0f64 + 0.5) / 2.0).ln() + (0.5f64 / 2.0).ln()) / 2.0;
         let want1 = ((0.5f64 / 2.0).ln() + (2.5f64 / 2.0).ln()) / 2.0;
-        assert!((ll[0] - want0).abs() < 1e-12 && (ll[1] - want1).abs() < 1e-12, "{ll:?}");
+        assert!(
+            (ll[0] - want0).abs() < 1e-12 && (ll[1] - want1).abs() < 1e-12,
+            "{ll:?}"
+        );
     }
 
     #[test]
@@ -642,9 +712,13 @@ mod tests {
         assert_eq!(back.base, m.base);
         assert_eq!(back.dense, m.dense);
         assert_eq!(back.sparse_delta, m.sparse_delta);
-        let e = HistogramModel::from_bytes(&bytes[..bytes.len() - 5]).unwrap_err().to_string();
+        let e = HistogramModel::from_bytes(&bytes[..bytes.len() - 5])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("truncated"), "{e}");
-        let e = HistogramModel::from_bytes(b"PK\x03\x04 not a model").unwrap_err().to_string();
+        let e = HistogramModel::from_bytes(b"PK\x03\x04 not a model")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("bad magic"), "{e}");
         let mut old = bytes.clone();
         old[8] = 0;
@@ -668,7 +742,9 @@ mod tests {
             DatasetMetadata::default(),
         )
         .unwrap();
-        let e = HistogramModel::train(&d, &HistogramConfig::default()).unwrap_err().to_string();
+        let e = HistogramModel::train(&d, &HistogramConfig::default())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("class 1 (location 1 = 1 mm"), "{e}");
     }
 }

@@ -88,10 +88,18 @@ impl NpyArray {
         out.extend_from_slice(&(header.len() as u16).to_le_bytes());
         out.extend_from_slice(header.as_bytes());
         match &self.data {
-            NpyData::F32(v) => v.iter().for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
-            NpyData::F64(v) => v.iter().for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
-            NpyData::I32(v) => v.iter().for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
-            NpyData::I64(v) => v.iter().for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
+            NpyData::F32(v) => v
+                .iter()
+                .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
+            NpyData::F64(v) => v
+                .iter()
+                .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
+            NpyData::I32(v) => v
+                .iter()
+                .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
+            NpyData::I64(v) => v
+                .iter()
+                .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
             NpyData::U8(v) => out.extend_from_slice(v),
             NpyData::Str(s) => {
                 if s.is_empty() {
@@ -178,71 +186,72 @@ impl NpyArray {
                 )),
             }
         };
-        let data = match descr {
-            "<f4" => {
-                need(4)?;
-                NpyData::F32(
-                    body.chunks_exact(4)
-                        .take(count)
-                        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                        .collect(),
-                )
-            }
-            "<f8" => {
-                need(8)?;
-                NpyData::F64(
-                    body.chunks_exact(8)
-                        .take(count)
-                        .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
-                        .collect(),
-                )
-            }
-            "<i4" => {
-                need(4)?;
-                NpyData::I32(
-                    body.chunks_exact(4)
-                        .take(count)
-                        .map(|c| i32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                        .collect(),
-                )
-            }
-            "<i8" => {
-                need(8)?;
-                NpyData::I64(
-                    body.chunks_exact(8)
-                        .take(count)
-                        .map(|c| i64::from_le_bytes(c.try_into().expect("8 bytes")))
-                        .collect(),
-                )
-            }
-            "|u1" | "<u1" | "u1" => {
-                need(1)?;
-                NpyData::U8(body[..count].to_vec())
-            }
-            d if d.starts_with("<U") => {
-                let n: usize = d[2..]
-                    .parse()
-                    .map_err(|_| format!("{what}: bad unicode dtype '{d}'"))?;
-                if count != 1 {
-                    return Err(format!(
+        let data =
+            match descr {
+                "<f4" => {
+                    need(4)?;
+                    NpyData::F32(
+                        body.chunks_exact(4)
+                            .take(count)
+                            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                            .collect(),
+                    )
+                }
+                "<f8" => {
+                    need(8)?;
+                    NpyData::F64(
+                        body.chunks_exact(8)
+                            .take(count)
+                            .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+                            .collect(),
+                    )
+                }
+                "<i4" => {
+                    need(4)?;
+                    NpyData::I32(
+                        body.chunks_exact(4)
+                            .take(count)
+                            .map(|c| i32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                            .collect(),
+                    )
+                }
+                "<i8" => {
+                    need(8)?;
+                    NpyData::I64(
+                        body.chunks_exact(8)
+                            .take(count)
+                            .map(|c| i64::from_le_bytes(c.try_into().expect("8 bytes")))
+                            .collect(),
+                    )
+                }
+                "|u1" | "<u1" | "u1" => {
+                    need(1)?;
+                    NpyData::U8(body[..count].to_vec())
+                }
+                d if d.starts_with("<U") => {
+                    let n: usize = d[2..]
+                        .parse()
+                        .map_err(|_| format!("{what}: bad unicode dtype '{d}'"))?;
+                    if count != 1 {
+                        return Err(format!(
                         "{what}: only a single unicode string is supported, got shape {shape:?}"
                     ));
-                }
-                need(4 * n)?;
-                let mut s = String::new();
-                for c in body[..4 * n].chunks_exact(4) {
-                    let code = u32::from_le_bytes([c[0], c[1], c[2], c[3]]);
-                    if code == 0 {
-                        break;
                     }
-                    s.push(char::from_u32(code).ok_or_else(|| {
-                        format!("{what}: invalid unicode code point {code:#x}")
-                    })?);
+                    need(4 * n)?;
+                    let mut s = String::new();
+                    for c in body[..4 * n].chunks_exact(4) {
+                        let code = u32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+                        if code == 0 {
+                            break;
+                        }
+                        s.push(char::from_u32(code).ok_or_else(|| {
+                            format!("{what}: invalid unicode code point {code:#x}")
+                        })?);
+                    }
+                    NpyData::Str(s)
                 }
-                NpyData::Str(s)
-            }
-            d => return Err(format!("{what}: unsupported dtype '{d}'")),
-        };
+                d => return Err(format!("{what}: unsupported dtype '{d}'")),
+            };
         Ok(Self { shape, data })
     }
 }
@@ -329,7 +338,8 @@ pub fn read_npz_from<R: Read + Seek>(
         entry
             .read_to_end(&mut bytes)
             .map_err(|e| file_err(format!("reading entry '{entry_name}': {e}")))?;
-        let array = NpyArray::from_npy_bytes(&bytes, &format!("entry '{key}'")).map_err(file_err)?;
+        let array =
+            NpyArray::from_npy_bytes(&bytes, &format!("entry '{key}'")).map_err(file_err)?;
         out.insert(key.to_string(), array);
     }
     Ok(out)
@@ -342,7 +352,10 @@ mod tests {
     #[test]
     fn header_is_64_aligned_and_round_trips() {
         let arrays = [
-            NpyArray::new(vec![2, 3], NpyData::F32(vec![1.0, 2.0, 3.0, 4.0, 5.0, -6.5])),
+            NpyArray::new(
+                vec![2, 3],
+                NpyData::F32(vec![1.0, 2.0, 3.0, 4.0, 5.0, -6.5]),
+            ),
             NpyArray::new(vec![3], NpyData::I32(vec![1, -2, 3])),
             NpyArray::new(vec![0], NpyData::F64(vec![])),
             NpyArray::new(vec![], NpyData::Str("{\"a\": \"µm ☃\"}".into())),

@@ -21,7 +21,10 @@ pub struct SyntheticSpec {
 }
 
 /// A dataset on `grid` (see the module docs).
-pub fn synthetic_dataset(grid: &ClassGrid, spec: &SyntheticSpec) -> Result<Dataset, PerceptionError> {
+pub fn synthetic_dataset(
+    grid: &ClassGrid,
+    spec: &SyntheticSpec,
+) -> Result<Dataset, PerceptionError> {
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
     let (mut taps, mut loc, mut id) = (vec![], vec![], vec![]);
     let loc_span = grid.location_range_mm().max(1e-9);
@@ -58,7 +61,10 @@ pub fn synthetic_dataset(grid: &ClassGrid, spec: &SyntheticSpec) -> Result<Datas
         sensor: "synthetic".into(),
         seed: Some(spec.seed),
         units: "arbitrary".into(),
-        generator: format!("activetouch-perception {} synthetic", env!("CARGO_PKG_VERSION")),
+        generator: format!(
+            "activetouch-perception {} synthetic",
+            env!("CARGO_PKG_VERSION")
+        ),
         extra: serde_json::json!({ "noise": spec.noise }),
     };
     Dataset::new(grid.clone(), taps, loc, id, metadata)
@@ -86,7 +92,9 @@ pub fn synthetic_contact_dataset(
                     let pos = k as f64 / spec.n_dims as f64;
                     let d = (pos - centre).abs().min(1.0 - (pos - centre).abs());
                     let reach = (-(d * d) / (2.0 * 0.08 * 0.08)).exp();
-                    reach * ((3.0 * x + k as f64 * 0.37).sin() + 0.8 * (theta + k as f64 * 0.63).cos())
+                    reach
+                        * ((3.0 * x + k as f64 * 0.37).sin()
+                            + 0.8 * (theta + k as f64 * 0.63).cos())
                 })
                 .collect();
             for _ in 0..spec.taps_per_class {
@@ -113,7 +121,10 @@ pub fn synthetic_contact_dataset(
         sensor: "synthetic-contact".into(),
         seed: Some(spec.seed),
         units: "arbitrary".into(),
-        generator: format!("activetouch-perception {} synthetic contact", env!("CARGO_PKG_VERSION")),
+        generator: format!(
+            "activetouch-perception {} synthetic contact",
+            env!("CARGO_PKG_VERSION")
+        ),
         extra: serde_json::json!({ "noise": spec.noise }),
     };
     Dataset::new(grid.clone(), taps, loc, id, metadata)

@@ -25,9 +25,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::belief::argmax;
-use crate::{
-    check_threshold, Belief, ClassGrid, Dataset, HistogramModel, PerceptionError, Prior,
-};
+use crate::{check_threshold, Belief, ClassGrid, Dataset, HistogramModel, PerceptionError, Prior};
 
 /// Default cap on taps per trial.
 pub const DEFAULT_MAX_TAPS: usize = 200;
@@ -316,7 +314,10 @@ fn update_fused(
 ) -> f64 {
     id.fill(0.0);
     let mut total = 0.0;
-    let rows = p.chunks_exact(n_id).zip(lik.chunks_exact(n_id)).zip(out.chunks_exact_mut(n_id));
+    let rows = p
+        .chunks_exact(n_id)
+        .zip(lik.chunks_exact(n_id))
+        .zip(out.chunks_exact_mut(n_id));
     for (l, ((row, lrow), orow)) in rows.enumerate() {
         let mut s = 0.0;
         for (((o, &x), &w), a) in orow.iter_mut().zip(row).zip(lrow).zip(id.iter_mut()) {
@@ -333,7 +334,14 @@ fn update_fused(
 
 /// Uniform-fill shift (exploration eq. 6) of an unnormalised belief of total mass `z`: entering
 /// classes get `z / N`, the same as [`Belief::shift_locations`] after normalisation.
-fn shift_unnormalised(p: &mut Vec<f64>, scratch: &mut Vec<f64>, n_loc: usize, n_id: usize, delta: i64, z: f64) {
+fn shift_unnormalised(
+    p: &mut Vec<f64>,
+    scratch: &mut Vec<f64>,
+    n_loc: usize,
+    n_id: usize,
+    delta: i64,
+    z: f64,
+) {
     let fill = z / p.len() as f64;
     for l in 0..n_loc as i64 {
         let src = l - delta;
@@ -362,7 +370,11 @@ fn marginals(p: &[f64], n_id: usize, loc: &mut [f64], id: &mut [f64]) -> f64 {
     total
 }
 
-fn check_common(max_taps: usize, prior: &Prior, grid: &ClassGrid) -> Result<Belief, PerceptionError> {
+fn check_common(
+    max_taps: usize,
+    prior: &Prior,
+    grid: &ClassGrid,
+) -> Result<Belief, PerceptionError> {
     if max_taps == 0 {
         return Err(PerceptionError::InvalidArgument(
             "max_taps must be at least 1".into(),

@@ -62,13 +62,25 @@ fn construction_rejects_bad_labels_and_shapes() {
     let grid = ClassGrid::regular(0.0, 1.0, 2, 0.0, 1.0, 1).unwrap();
     let t = Tap::new(2, 2, vec![0.0; 4]).unwrap();
     let u = Tap::new(2, 3, vec![0.0; 6]).unwrap();
-    let e = Dataset::new(grid.clone(), vec![t.clone()], vec![2], vec![0], Default::default())
-        .unwrap_err()
-        .to_string();
+    let e = Dataset::new(
+        grid.clone(),
+        vec![t.clone()],
+        vec![2],
+        vec![0],
+        Default::default(),
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("location_index 2 outside"), "{e}");
-    let e = Dataset::new(grid.clone(), vec![t.clone(), u], vec![0, 1], vec![0, 0], Default::default())
-        .unwrap_err()
-        .to_string();
+    let e = Dataset::new(
+        grid.clone(),
+        vec![t.clone(), u],
+        vec![0, 1],
+        vec![0, 0],
+        Default::default(),
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("tap 1 has 2 samples × 3 dims"), "{e}");
     let e = Dataset::new(grid.clone(), vec![t], vec![0], vec![0], Default::default()).unwrap();
     let msg = e.require_every_class("training").unwrap_err().to_string();

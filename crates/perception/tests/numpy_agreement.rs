@@ -22,11 +22,28 @@ fn numpy_implementation_agrees() {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/numpy_likelihood.py");
     let dir = tempfile::tempdir().unwrap();
     let grid = ClassGrid::regular(0.0, 0.5, 7, 0.0, 45.0, 8).unwrap();
-    let spec = |seed| SyntheticSpec { n_samples: 9, n_dims: 11, taps_per_class: 3, noise: 0.4, seed };
+    let spec = |seed| SyntheticSpec {
+        n_samples: 9,
+        n_dims: 11,
+        taps_per_class: 3,
+        noise: 0.4,
+        seed,
+    };
     let train = synthetic_dataset(&grid, &spec(1)).unwrap();
     // the test set reaches outside the training range on purpose (clamped bins)
-    let test = synthetic_dataset(&grid, &SyntheticSpec { noise: 0.9, ..spec(2) }).unwrap();
-    let (tr, te, out) = (dir.path().join("tr.npz"), dir.path().join("te.npz"), dir.path().join("ll.npz"));
+    let test = synthetic_dataset(
+        &grid,
+        &SyntheticSpec {
+            noise: 0.9,
+            ..spec(2)
+        },
+    )
+    .unwrap();
+    let (tr, te, out) = (
+        dir.path().join("tr.npz"),
+        dir.path().join("te.npz"),
+        dir.path().join("ll.npz"),
+    );
     train.save_npz(&tr).unwrap();
     test.save_npz(&te).unwrap();
     let run = Command::new("python3")
@@ -39,18 +56,33 @@ fn numpy_implementation_agrees() {
         .arg(&out)
         .output()
         .unwrap();
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     let arrays = read_npz(&out).unwrap();
-    let NpyData::F64(np_ll) = &arrays["loglik"].data else { panic!("loglik dtype") };
+    let NpyData::F64(np_ll) = &arrays["loglik"].data else {
+        panic!("loglik dtype")
+    };
     assert_eq!(arrays["loglik"].shape, vec![test.len(), 7, 8]);
-    let m = HistogramModel::train(&train, &HistogramConfig { n_bins: 37, epsilon: 0.2 }).unwrap();
-    let batch = m.log_likelihood_batch(test.taps()).unwrap();
+    let m = HistogramModel::train(
+        &train,
+        &HistogramConfig {
+            n_bins: 37,
+            epsilon: 0.2,
+        },
+    )
+    .unwrap();
+    let batch = m.log_likelihood_batch_matmul(test.taps()).unwrap();
     let mut worst: f64 = 0.0;
     for (i, tap) in test.taps().iter().enumerate() {
         let single = m.log_likelihood(tap).unwrap();
         for c in 0..grid.n_classes() {
             let n = np_ll[i * grid.n_classes() + c];
-            worst = worst.max((single[c] - n).abs()).max((batch[i * grid.n_classes() + c] - n).abs());
+            worst = worst
+                .max((single[c] - n).abs())
+                .max((batch[i * grid.n_classes() + c] - n).abs());
         }
     }
     assert!(worst < 1e-9, "max |rust − numpy| = {worst}");

@@ -62,7 +62,10 @@ fn active_beats_passive_when_the_centre_is_best() {
         for l in 0..9 {
             let noise = 0.15 + 0.35 * (l as f64 - 4.0).abs();
             let g = ClassGrid::regular(l as f64, 1.0, 1, 0.0, 45.0, 8).unwrap();
-            d.push((l, synthetic_dataset(&g, &spec(seed + l as u64, noise)).unwrap()));
+            d.push((
+                l,
+                synthetic_dataset(&g, &spec(seed + l as u64, noise)).unwrap(),
+            ));
         }
         let (mut taps, mut loc, mut id) = (vec![], vec![], vec![]);
         for (l, ds) in d {
@@ -72,7 +75,8 @@ fn active_beats_passive_when_the_centre_is_best() {
                 id.push(ds.identity_index()[i]);
             }
         }
-        activetouch_perception::Dataset::new(grid.clone(), taps, loc, id, Default::default()).unwrap()
+        activetouch_perception::Dataset::new(grid.clone(), taps, loc, id, Default::default())
+            .unwrap()
     };
     let (train, test) = (mk(10), mk(100));
     let m = HistogramModel::train(&train, &HistogramConfig::default()).unwrap();
@@ -109,7 +113,14 @@ fn validation_is_deterministic_across_thread_counts() {
     // threshold 1.0 can never be exceeded: every trial hits the safeguard
     assert_eq!(one.results[2].capped_trials, 300);
     assert_eq!(one.results[2].mean_reaction_time_taps, cfg.max_taps as f64);
-    let other = run_validation(&table, &ValidationConfig { seed: 12, ..cfg.clone() }).unwrap();
+    let other = run_validation(
+        &table,
+        &ValidationConfig {
+            seed: 12,
+            ..cfg.clone()
+        },
+    )
+    .unwrap();
     assert_ne!(one, other);
 }
 
@@ -120,9 +131,12 @@ fn validation_rejects_bad_arguments() {
     let m = HistogramModel::train(&d, &HistogramConfig::default()).unwrap();
     let table = LikelihoodTable::from_model(&m, &d).unwrap();
     for t in [0.0, -0.1, 1.01, f64::NAN] {
-        let e = run_validation(&table, &ValidationConfig::new(ValidationMode::Passive, vec![t], 5, 1))
-            .unwrap_err()
-            .to_string();
+        let e = run_validation(
+            &table,
+            &ValidationConfig::new(ValidationMode::Passive, vec![t], 5, 1),
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("outside (0, 1]"), "{e}");
     }
 }
@@ -136,7 +150,9 @@ fn accumulator_reports_reaction_time_and_decision() {
     let taps = d.indices_of_class(2, 1).to_vec();
     let mut decided = None;
     for k in 0..50 {
-        let step = acc.observe_tap(&m, &d.taps()[taps[k % taps.len()]]).unwrap();
+        let step = acc
+            .observe_tap(&m, &d.taps()[taps[k % taps.len()]])
+            .unwrap();
         if let Some(dec) = step.decision {
             decided = Some((step.taps, dec));
             break;
@@ -162,9 +178,13 @@ fn visual_prior_peaks_at_its_centre_with_wrapped_angles() {
     let p = b.probabilities();
     // 340° is 15° from 355°, 20° is 25° away: the wrapped distance decides
     assert!(p[grid.class_index(7, 17)] > p[grid.class_index(7, 1)]);
-    assert!(Prior::VisualGaussian { location_mm: 0.0, angle_deg: 0.0, sigma: 0.0 }
-        .belief(&grid)
-        .is_err());
+    assert!(Prior::VisualGaussian {
+        location_mm: 0.0,
+        angle_deg: 0.0,
+        sigma: 0.0
+    }
+    .belief(&grid)
+    .is_err());
 }
 
 #[test]
@@ -192,7 +212,10 @@ fn temper_interpolates_between_flat_and_posterior() {
     let b0 = Belief::from_weights(&grid, vec![0.7, 0.2, 0.1]).unwrap();
     let mut flat = b0.clone();
     flat.temper(0.0).unwrap();
-    assert!(flat.probabilities().iter().all(|&p| (p - 1.0 / 3.0).abs() < 1e-12));
+    assert!(flat
+        .probabilities()
+        .iter()
+        .all(|&p| (p - 1.0 / 3.0).abs() < 1e-12));
     let mut same = b0.clone();
     same.temper(1.0).unwrap();
     assert_eq!(same, b0);

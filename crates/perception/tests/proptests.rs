@@ -1,7 +1,9 @@
 //! Property tests of the numerical invariants (issue 2, item 5).
 
 use activetouch_perception::synthetic::{synthetic_dataset, SyntheticSpec};
-use activetouch_perception::validation::{run_validation, LikelihoodTable, ValidationConfig, ValidationMode};
+use activetouch_perception::validation::{
+    run_validation, LikelihoodTable, ValidationConfig, ValidationMode,
+};
 use activetouch_perception::{
     Belief, ClassGrid, Dataset, HistogramConfig, HistogramModel, Prior, ShiftFill, Tap,
     BATCH_TOLERANCE,
@@ -143,10 +145,13 @@ proptest! {
         let m = HistogramModel::train(&train, &HistogramConfig { n_bins, epsilon: eps }).unwrap();
         let taps: Vec<Tap> = test_vals.chunks(35).map(|c| Tap::new(7, 5, c.to_vec()).unwrap()).collect();
         let batch = m.log_likelihood_batch(&taps).unwrap();
+        let matmul = m.log_likelihood_batch_matmul(&taps).unwrap();
         for (i, t) in taps.iter().enumerate() {
             let single = m.log_likelihood(t).unwrap();
-            for (a, b) in single.iter().zip(&batch[i * 12..(i + 1) * 12]) {
+            for c in 0..12 {
+                let (a, b, p) = (single[c], batch[i * 12 + c], matmul[i * 12 + c]);
                 prop_assert!(a.is_finite() && (a - b).abs() <= BATCH_TOLERANCE, "{a} vs {b}");
+                prop_assert!((a - p).abs() <= BATCH_TOLERANCE, "{a} vs matmul {p}");
             }
         }
     }

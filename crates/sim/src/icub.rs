@@ -62,7 +62,7 @@ impl IcubNoise {
             max_latency_samples: 3,
             onset_sd_samples: 3.0,
             lateral_sd_mm: 0.3,
-            angle_sd_deg: 2.0,
+            angle_sd_deg: 1.0,
             gain_rel_sd: 0.05,
         }
     }
@@ -97,8 +97,10 @@ const STOP_THRESHOLD: f64 = 1000.0;
 /// Nominal descent per sample (mm) and release per sample (mm).
 const DESCENT_MM: f64 = 0.1;
 const RELEASE_MM: f64 = 0.25;
-/// Nominal contact-onset sample.
-const ONSET_SAMPLE: f64 = 25.0;
+/// Nominal contact-onset sample (of J = 100).
+const ONSET_SAMPLE: f64 = 10.0;
+/// Sample (of J = 100) at which the z axis releases after holding at the stop depth.
+const RELEASE_SAMPLE: f64 = 85.0;
 /// Foam lag gains per sample while loading and unloading.
 const LAG_LOAD: f64 = 0.7;
 const LAG_UNLOAD: f64 = 0.3;
@@ -237,8 +239,10 @@ impl IcubFingertip {
         }
         let weights = self.inside_weights(object, &jittered);
 
-        // Depth trajectory: descend from `onset` until the (instantaneous, noiseless) summed
-        // reading crosses the threshold or the travel ends, overshoot by `latency`, then return.
+        // Depth trajectory (press–hold–release): descend from `onset` until the (instantaneous,
+        // noiseless) summed reading crosses the threshold or the travel ends, overshoot by
+        // `latency`, hold that depth while the CDC samples, then return from `release`.
+        let release = (RELEASE_SAMPLE * n_samples as f64 / Self::N_SAMPLES as f64).round() as usize;
         let mut depth = vec![0.0f64; n_samples];
         let mut r = [0.0f64; 12];
         let mut stop_at: Option<usize> = None;
@@ -246,6 +250,10 @@ impl IcubFingertip {
         let mut d_peak = 0.0f64;
         for (j, depth_j) in depth.iter_mut().enumerate() {
             let t = j as f64 - onset;
+            if j >= release.max(stop_at.unwrap_or(0) + 1) {
+                *depth_j = (d_peak - RELEASE_MM * (j + 1 - release.max(stop_at.unwrap_or(0) + 1)) as f64).max(0.0);
+                continue;
+            }
             match stop_at {
                 None => {
                     let d = (t * speed).clamp(0.0, max_depth_mm.max(0.0));
@@ -267,9 +275,7 @@ impl IcubFingertip {
                     *depth_j = d;
                     d_peak = d;
                 }
-                Some(s) => {
-                    *depth_j = (d_peak - RELEASE_MM * (j - s) as f64).max(0.0);
-                }
+                Some(_) => *depth_j = d_peak,
             }
         }
         let mut values = vec![0.0f32; n_samples * 12];
@@ -283,7 +289,9 @@ impl IcubFingertip {
                     LAG_UNLOAD
                 };
                 state[k] += lag * (r[k] - state[k]);
-                values[j * 12 + k] = (state[k] + baseline[k] + nz.reading_sd * normal(rng)) as f32;
+                let v = state[k] + baseline[k] + nz.reading_sd * normal(rng);
+                // 8-bit CDC output: integer counts, 0..=255.
+                values[j * 12 + k] = v.round().clamp(0.0, 255.0) as f32;
             }
         }
         Tap::new(n_samples, 12, values).map_err(SimError::from)

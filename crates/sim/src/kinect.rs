@@ -204,9 +204,9 @@ impl CameraPose {
         elevation_deg: f64,
         azimuth_deg: f64,
     ) -> Result<Self, KinectError> {
-        if !(distance_mm.is_finite() && distance_mm > 0.0)
-            || !(elevation_deg > 0.0 && elevation_deg < 90.0)
-        {
+        let distance_ok = distance_mm.is_finite() && distance_mm > 0.0;
+        let elevation_ok = elevation_deg > 0.0 && elevation_deg < 90.0;
+        if !distance_ok || !elevation_ok {
             return Err(KinectError::Camera(format!(
                 "orbit needs distance > 0 (got {distance_mm}) and elevation in (0°, 90°) (got {elevation_deg})"
             )));
@@ -310,7 +310,10 @@ impl KinectNoise {
                 format!("{} must be in (0, 90]", self.max_incidence_deg),
             ));
         }
-        if !(self.max_depth_mm > self.min_depth_mm) || self.max_depth_mm > 65535.0 {
+        if self.max_depth_mm.is_nan()
+            || self.max_depth_mm <= self.min_depth_mm
+            || self.max_depth_mm > 65535.0
+        {
             return Err(KinectError::Noise(
                 "max_depth_mm",
                 format!(

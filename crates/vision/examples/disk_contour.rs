@@ -12,16 +12,23 @@ fn main() -> Result<()> {
     let path = args.get(1).map(String::as_str).unwrap_or("depth.png");
     let radius: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(50.0);
     let search = match args.get(3).map(|s| s.split(':').collect::<Vec<_>>()) {
-        Some(v) if v[0] == "window" => NeighbourSearch::Window { half_width: v[1].parse().unwrap_or(2) },
+        Some(v) if v[0] == "window" => NeighbourSearch::Window {
+            half_width: v[1].parse().unwrap_or(2),
+        },
         Some(v) if v[0] == "wknn" => NeighbourSearch::WindowKnn {
             half_width: v[1].parse().unwrap_or(2),
             k: v[2].parse().unwrap_or(16),
         },
-        Some(v) if v[0] == "kd" => NeighbourSearch::KdTree { k: v[1].parse().unwrap_or(16) },
+        Some(v) if v[0] == "kd" => NeighbourSearch::KdTree {
+            k: v[1].parse().unwrap_or(16),
+        },
         _ => NormalParams::default().search,
     };
     let angle: f64 = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(8.0);
-    let d0_mm: f64 = args.get(5).and_then(|s| s.parse().ok()).unwrap_or(RegionParams::default().d0_mm);
+    let d0: f64 = args
+        .get(5)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(RegionParams::default().d0_percent_of_range);
     let depth = io::read_depth_png(std::path::Path::new(path))?;
     // Default camera of activetouch-sim's `SimKinect::oblique`: 1.2 m, 40° elevation, −y side,
     // aimed at the disk's top centre (thickness 10 mm).
@@ -34,10 +41,19 @@ fn main() -> Result<()> {
     ];
     let extrinsics = Extrinsics::look_at(eye, target, [0.0, 0.0, 1.0])?;
     let params = PipelineParams {
-        normals: NormalParams { search, ..Default::default() },
-        region: RegionParams { normal_angle_max_deg: angle, d0_mm, ..Default::default() },
+        normals: NormalParams {
+            search,
+            ..Default::default()
+        },
+        region: RegionParams {
+            normal_angle_max_deg: angle,
+            d0_percent_of_range: d0,
+            ..Default::default()
+        },
         seeds: if std::env::var("AUTO").is_ok() {
-            Seeds::Auto { roi: Some(PixelRect::central(512, 424, 0.25)) }
+            Seeds::Auto {
+                roi: Some(PixelRect::central(512, 424, 0.25)),
+            }
         } else {
             Seeds::Pixels(vec![(255, 205)])
         },
@@ -75,7 +91,12 @@ fn main() -> Result<()> {
 /// Debug view: writes `region_debug.png`, an 8-bit crop around the image centre (3× enlarged):
 /// region pixels white, others shaded by the normal's tilt from the image's dominant normal.
 #[allow(dead_code)]
-pub fn debug_region(cloud: &OrganizedCloud, normals: &SurfaceNormals, seed: (usize, usize), params: &RegionParams) {
+pub fn debug_region(
+    cloud: &OrganizedCloud,
+    normals: &SurfaceNormals,
+    seed: (usize, usize),
+    params: &RegionParams,
+) {
     let region = region::grow_region_unchecked(cloud, normals, params, &[seed]).unwrap();
     let mask = region.mask.clone();
     let (cw, ch, s) = (160usize, 120usize, 3usize);

@@ -70,7 +70,11 @@ impl Intrinsics {
     /// Back-projects pixel `(u, v)` at depth `z_mm` into the camera frame (mm).
     #[inline]
     pub fn backproject(&self, u: f64, v: f64, z_mm: f64) -> Point3<f64> {
-        Point3::new((u - self.cx) * z_mm / self.fx, (v - self.cy) * z_mm / self.fy, z_mm)
+        Point3::new(
+            (u - self.cx) * z_mm / self.fx,
+            (v - self.cy) * z_mm / self.fy,
+            z_mm,
+        )
     }
 
     /// Projects a camera-frame point to pixel coordinates `(u, v)`; `None` behind the camera.
@@ -235,7 +239,11 @@ impl ExtrinsicsConfig {
             });
         }
         let target = self.look_at_mm.unwrap_or_default();
-        Extrinsics::look_at(self.translation_mm, target, self.up.unwrap_or([0.0, 0.0, 1.0]))
+        Extrinsics::look_at(
+            self.translation_mm,
+            target,
+            self.up.unwrap_or([0.0, 0.0, 1.0]),
+        )
     }
 
     /// The serde form of `e` (rotation as rows).
@@ -261,7 +269,8 @@ mod tests {
 
     #[test]
     fn look_at_points_optical_axis_at_target_and_keeps_up() {
-        let e = Extrinsics::look_at([0.0, -900.0, 800.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]).unwrap();
+        let e =
+            Extrinsics::look_at([0.0, -900.0, 800.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]).unwrap();
         // The target projects to the optical axis.
         let c = e.to_camera(&Point3::origin());
         assert!(c.x.abs() < 1e-9 && c.y.abs() < 1e-9 && c.z > 0.0);

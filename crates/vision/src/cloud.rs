@@ -47,7 +47,7 @@ impl DepthImage {
         self.depth_mm
             .iter()
             .map(|&d| {
-                if d.is_finite() && d >= 0.5 && d < 65535.5 {
+                if (0.5..65535.5).contains(&d) {
                     d.round() as u16
                 } else {
                     0
@@ -214,7 +214,14 @@ mod tests {
             cx: 1.5,
             cy: 1.0,
         };
-        let d = DepthImage::from_u16_mm(4, 3, &[1000, 0, 1200, 900, 800, 700, 0, 1000, 1000, 1000, 1000, 1000]).unwrap();
+        let d = DepthImage::from_u16_mm(
+            4,
+            3,
+            &[
+                1000, 0, 1200, 900, 800, 700, 0, 1000, 1000, 1000, 1000, 1000,
+            ],
+        )
+        .unwrap();
         let c = OrganizedCloud::from_depth(&d, &k).unwrap();
         assert!(c.get(1, 0).is_none());
         let p = c.get(3, 2).unwrap();

@@ -92,7 +92,11 @@ pub struct Contour {
 
 impl Contour {
     /// Traces the region's perimeter and maps it through the cloud and the extrinsics.
-    pub fn from_region(region: &Region, cloud: &OrganizedCloud, extrinsics: &Extrinsics) -> Result<Self> {
+    pub fn from_region(
+        region: &Region,
+        cloud: &OrganizedCloud,
+        extrinsics: &Extrinsics,
+    ) -> Result<Self> {
         let mut pixels = trace_perimeter(region)?;
         // Perimeter pixels of thin parts are visited twice; keep each pixel's first visit.
         let mut seen = vec![false; region.width * region.height];
@@ -135,10 +139,9 @@ impl Contour {
     /// Centroid of the robot-frame points.
     pub fn centroid_robot_mm(&self) -> [f64; 3] {
         let n = self.robot_mm.len().max(1) as f64;
-        let s = self
-            .robot_mm
-            .iter()
-            .fold(Point3::origin().coords, |a, p| a + nalgebra::Vector3::from(*p));
+        let s = self.robot_mm.iter().fold(Point3::origin().coords, |a, p| {
+            a + nalgebra::Vector3::from(*p)
+        });
         (s / n).into()
     }
 }
@@ -162,7 +165,10 @@ mod tests {
     fn region_from(rows: &[&str]) -> Region {
         let h = rows.len();
         let w = rows[0].len();
-        let mask: Vec<bool> = rows.iter().flat_map(|r| r.chars().map(|c| c == '#')).collect();
+        let mask: Vec<bool> = rows
+            .iter()
+            .flat_map(|r| r.chars().map(|c| c == '#'))
+            .collect();
         let pixel_count = mask.iter().filter(|m| **m).count();
         Region {
             width: w,
@@ -181,7 +187,9 @@ mod tests {
         assert_eq!(c[0], (1, 1));
         assert_eq!(c[1], (2, 1)); // clockwise on screen: along the top row first
         for w in c.windows(2) {
-            let d = (w[0].0 as isize - w[1].0 as isize).abs().max((w[0].1 as isize - w[1].1 as isize).abs());
+            let d = (w[0].0 as isize - w[1].0 as isize)
+                .abs()
+                .max((w[0].1 as isize - w[1].1 as isize).abs());
             assert_eq!(d, 1, "consecutive perimeter pixels are 8-neighbours");
         }
     }
@@ -203,7 +211,12 @@ mod tests {
 
     #[test]
     fn signed_area_sign() {
-        let ccw = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+        let ccw = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+        ];
         assert!((signed_area_xy(&ccw) - 1.0).abs() < 1e-12);
     }
 }

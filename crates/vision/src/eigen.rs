@@ -120,19 +120,30 @@ fn null_vector(m: &Matrix3<f64>, lambda: f64) -> Vector3<f64> {
     let r1 = s.row(1).transpose();
     let r2 = s.row(2).transpose();
     let candidates = [r0.cross(&r1), r0.cross(&r2), r1.cross(&r2)];
-    let (best, norm2) = candidates
-        .iter()
-        .map(|c| (c, c.norm_squared()))
-        .fold((&candidates[0], -1.0), |acc, x| if x.1 > acc.1 { x } else { acc });
-    let row_scale = r0.norm_squared().max(r1.norm_squared()).max(r2.norm_squared());
+    let (best, norm2) =
+        candidates
+            .iter()
+            .map(|c| (c, c.norm_squared()))
+            .fold(
+                (&candidates[0], -1.0),
+                |acc, x| if x.1 > acc.1 { x } else { acc },
+            );
+    let row_scale = r0
+        .norm_squared()
+        .max(r1.norm_squared())
+        .max(r2.norm_squared());
     if norm2 > 1e-28 * row_scale * row_scale && norm2 > 0.0 {
         return best / norm2.sqrt();
     }
     // Rank ≤ 1: any vector orthogonal to the dominant row is in the null space.
     let rows = [r0, r1, r2];
-    let dominant = rows
-        .iter()
-        .fold(&rows[0], |acc, r| if r.norm_squared() > acc.norm_squared() { r } else { acc });
+    let dominant = rows.iter().fold(&rows[0], |acc, r| {
+        if r.norm_squared() > acc.norm_squared() {
+            r
+        } else {
+            acc
+        }
+    });
     if dominant.norm_squared() == 0.0 {
         return Vector3::x();
     }
@@ -164,7 +175,10 @@ mod tests {
         for i in 0..3 {
             assert!((e.vectors[i].norm() - 1.0).abs() < 1e-9);
             for j in 0..i {
-                assert!(e.vectors[i].dot(&e.vectors[j]).abs() < 1e-9, "not orthogonal");
+                assert!(
+                    e.vectors[i].dot(&e.vectors[j]).abs() < 1e-9,
+                    "not orthogonal"
+                );
             }
         }
         assert!(e.values[0] <= e.values[1] && e.values[1] <= e.values[2]);
@@ -180,8 +194,14 @@ mod tests {
         check(&(v * v.transpose() + w * w.transpose()), 1e-10); // rank 2
         check(&(Matrix3::identity() * 1e150), 1e-12);
         check(&(v * v.transpose() * 1e-150), 1e-10);
-        check(&Matrix3::from_diagonal(&Vector3::new(1e10, 1e-10, 1.0)), 1e-12);
-        check(&Matrix3::from_diagonal(&Vector3::new(2.0, 2.0, 2.0 + 1e-13)), 1e-12);
+        check(
+            &Matrix3::from_diagonal(&Vector3::new(1e10, 1e-10, 1.0)),
+            1e-12,
+        );
+        check(
+            &Matrix3::from_diagonal(&Vector3::new(2.0, 2.0, 2.0 + 1e-13)),
+            1e-12,
+        );
         assert!(sym_eigen3(&Matrix3::from_element(f64::NAN)).is_none());
         let mut inf = Matrix3::identity();
         inf[(0, 1)] = f64::INFINITY;
@@ -239,8 +259,8 @@ mod tests {
             let e = sym_eigen3(&a).unwrap();
             let mut sorted = [lam.x, lam.y, lam.z];
             sorted.sort_by(f64::total_cmp);
-            for j in 0..3 {
-                prop_assert!((e.values[j] - sorted[j]).abs() <= 1e-9 * 100.0);
+            for (got, want) in e.values.iter().zip(sorted) {
+                prop_assert!((got - want).abs() <= 1e-9 * 100.0);
             }
         }
     }

@@ -20,7 +20,9 @@ pub enum VisionError {
         height: usize,
     },
     /// Every pixel of the frame is invalid (0 or NaN depth).
-    #[error("depth frame has no valid pixel (all 0 or NaN): check the camera, its range, or the file")]
+    #[error(
+        "depth frame has no valid pixel (all 0 or NaN): check the camera, its range, or the file"
+    )]
     AllInvalid,
     /// Camera intrinsics that cannot describe a pinhole camera.
     #[error("invalid intrinsics: {0}")]

@@ -69,7 +69,12 @@ pub fn write_depth_png(path: &Path, depth: &DepthImage) -> Result<()> {
 }
 
 /// Writes raw `u16` millimetre depths (row-major) as a 16-bit grayscale PNG.
-pub fn write_depth_png_u16(path: &Path, width: usize, height: usize, depth_mm: &[u16]) -> Result<()> {
+pub fn write_depth_png_u16(
+    path: &Path,
+    width: usize,
+    height: usize,
+    depth_mm: &[u16],
+) -> Result<()> {
     if width.checked_mul(height) != Some(depth_mm.len()) || depth_mm.is_empty() {
         return Err(VisionError::BufferLength {
             what: "depth PNG",
@@ -185,7 +190,10 @@ pub fn read_ply_points(path: &Path) -> Result<Vec<[f64; 3]>> {
             ["format", "ascii", _] => ascii = Some(true),
             ["format", "binary_little_endian", _] => ascii = Some(false),
             ["format", f, ..] => {
-                return Err(fmt_err(path, format!("unsupported PLY format `{f}` (ascii or binary_little_endian)")))
+                return Err(fmt_err(
+                    path,
+                    format!("unsupported PLY format `{f}` (ascii or binary_little_endian)"),
+                ))
             }
             ["comment", ..] | ["obj_info", ..] | [] => {}
             ["element", name, count] => elements.push(Element {
@@ -215,7 +223,12 @@ pub fn read_ply_points(path: &Path) -> Result<Vec<[f64; 3]>> {
                     .push(Property::Scalar(name.to_string(), t));
             }
             ["end_header"] => break,
-            other => return Err(fmt_err(path, format!("unexpected header line `{}`", other.join(" ")))),
+            other => {
+                return Err(fmt_err(
+                    path,
+                    format!("unexpected header line `{}`", other.join(" ")),
+                ))
+            }
         }
     }
     let ascii = ascii.ok_or_else(|| fmt_err(path, "PLY header has no `format` line"))?;
@@ -277,8 +290,9 @@ pub fn read_ply_points(path: &Path) -> Result<Vec<[f64; 3]>> {
                     match p {
                         Property::Scalar(_, t) => {
                             let mut b = [0u8; 8];
-                            r.read_exact(&mut b[..t.size()])
-                                .map_err(|_| fmt_err(path, format!("file ends inside element `{}`", el.name)))?;
+                            r.read_exact(&mut b[..t.size()]).map_err(|_| {
+                                fmt_err(path, format!("file ends inside element `{}`", el.name))
+                            })?;
                             let v = t.read_le(&b);
                             if ei == vi {
                                 if pi == cx {
@@ -295,7 +309,7 @@ pub fn read_ply_points(path: &Path) -> Result<Vec<[f64; 3]>> {
                             r.read_exact(&mut b[..ct.size()])
                                 .map_err(|_| fmt_err(path, "file ends inside a list"))?;
                             let n = ct.read_le(&b);
-                            if !(n >= 0.0 && n < 1e6) {
+                            if !(0.0..1e6).contains(&n) {
                                 return Err(fmt_err(path, format!("bad list length {n}")));
                             }
                             let mut skip = vec![0u8; n as usize * it.size()];
@@ -388,8 +402,14 @@ mod tests {
         let mut enc = png::Encoder::new(f, 2, 1);
         enc.set_color(png::ColorType::Grayscale);
         enc.set_depth(png::BitDepth::Eight);
-        enc.write_header().unwrap().write_image_data(&[1, 2]).unwrap();
-        assert!(matches!(read_depth_png(&p), Err(VisionError::Format { .. })));
+        enc.write_header()
+            .unwrap()
+            .write_image_data(&[1, 2])
+            .unwrap();
+        assert!(matches!(
+            read_depth_png(&p),
+            Err(VisionError::Format { .. })
+        ));
         std::fs::write(&p, b"not a png").unwrap();
         assert!(read_depth_png(&p).is_err());
         assert!(read_depth_png(&tmp("missing.png")).is_err());
@@ -410,7 +430,10 @@ mod tests {
              end_header\n1 2 3 255\n4 5 6.5 0\n3 0 1 1\n",
         )
         .unwrap();
-        assert_eq!(read_ply_points(&p).unwrap(), vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.5]]);
+        assert_eq!(
+            read_ply_points(&p).unwrap(),
+            vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.5]]
+        );
         std::fs::write(&p, "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n4 5\n").unwrap();
         assert!(read_ply_points(&p).is_err());
         std::fs::write(&p, "ply\nformat binary_big_endian 1.0\nend_header\n").unwrap();

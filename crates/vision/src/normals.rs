@@ -16,6 +16,9 @@
 //! - [`NeighbourSearch::KdTree`]: the exact `k` nearest neighbours in 3D (query point included,
 //!   as in PCL and Open3D) from a kiddo kd-tree, parallel over points with rayon.
 
+// `!(x < limit)` on purpose: it is also true for NaN, which must fail every criterion.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use crate::cloud::OrganizedCloud;
 use crate::eigen::sym_eigen3_upper;
 use crate::error::{Result, VisionError};
@@ -180,7 +183,11 @@ fn window_normals(cloud: &OrganizedCloud, h: usize, params: &NormalParams) -> Su
         for u in 0..w {
             let p = pts[v * w + u];
             if p[2].is_finite() {
-                let (x, y, z) = (p[0] - reference[0], p[1] - reference[1], p[2] - reference[2]);
+                let (x, y, z) = (
+                    p[0] - reference[0],
+                    p[1] - reference[1],
+                    p[2] - reference[2],
+                );
                 let m = [1.0, x, y, z, x * x, x * y, x * z, y * y, y * z, z * z];
                 for c in 0..CH {
                     row[c] += m[c];
@@ -245,7 +252,12 @@ fn window_normals(cloud: &OrganizedCloud, h: usize, params: &NormalParams) -> Su
     }
 }
 
-fn window_knn_normals(cloud: &OrganizedCloud, h: usize, k: usize, params: &NormalParams) -> SurfaceNormals {
+fn window_knn_normals(
+    cloud: &OrganizedCloud,
+    h: usize,
+    k: usize,
+    params: &NormalParams,
+) -> SurfaceNormals {
     let (w, ht) = (cloud.width(), cloud.height());
     let pts = cloud.points();
     let mut normals = vec![[f64::NAN; 3]; w * ht];
@@ -301,7 +313,9 @@ fn window_knn_normals(cloud: &OrganizedCloud, h: usize, k: usize, params: &Norma
                 s[7] - s[1] * mz,
                 s[8] - s[2] * mz,
             ];
-            if let Some((nrm, curv)) = plane_from_cov(cov, [vp[0] - p[0], vp[1] - p[1], vp[2] - p[2]]) {
+            if let Some((nrm, curv)) =
+                plane_from_cov(cov, [vp[0] - p[0], vp[1] - p[1], vp[2] - p[2]])
+            {
                 normals[i] = nrm;
                 curvature[i] = curv;
             }
@@ -315,12 +329,19 @@ fn window_knn_normals(cloud: &OrganizedCloud, h: usize, k: usize, params: &Norma
     }
 }
 
-fn kdtree_normals(cloud: &OrganizedCloud, k: usize, params: &NormalParams) -> Result<SurfaceNormals> {
+fn kdtree_normals(
+    cloud: &OrganizedCloud,
+    k: usize,
+    params: &NormalParams,
+) -> Result<SurfaceNormals> {
     let (pts, idx) = cloud.valid_points();
     if pts.len() < k {
         return Err(VisionError::Parameter {
             name: "k",
-            reason: format!("{k} neighbours requested but the cloud has {} valid points", pts.len()),
+            reason: format!(
+                "{k} neighbours requested but the cloud has {} valid points",
+                pts.len()
+            ),
         });
     }
     let results = normals_of_points(&pts, k, params.viewpoint_mm)?;
@@ -341,6 +362,9 @@ fn kdtree_normals(cloud: &OrganizedCloud, k: usize, params: &NormalParams) -> Re
     })
 }
 
+/// Per point: unit normal towards the viewpoint and curvature, `None` where undefined.
+pub type PointNormals = Vec<Option<([f64; 3], f64)>>;
+
 /// PlanePCA (eq. 8) on an unorganized point list with the exact `k` nearest neighbours (query
 /// point included) from a kd-tree: per point `Some((unit normal towards viewpoint, curvature))`,
 /// `None` for degenerate neighbourhoods (all points coincide) or non-finite points.
@@ -348,11 +372,14 @@ pub fn normals_of_points(
     points: &[[f64; 3]],
     k: usize,
     viewpoint_mm: [f64; 3],
-) -> Result<Vec<Option<([f64; 3], f64)>>> {
+) -> Result<PointNormals> {
     if k < 3 || k > points.len() {
         return Err(VisionError::Parameter {
             name: "k",
-            reason: format!("{k} must be at least 3 and at most the {} points", points.len()),
+            reason: format!(
+                "{k} must be at least 3 and at most the {} points",
+                points.len()
+            ),
         });
     }
     if points.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
@@ -361,17 +388,19 @@ pub fn normals_of_points(
             reason: "all points of an unorganized cloud must be finite".into(),
         });
     }
-    let tree: ImmutableKdTree<f64, 3> = ImmutableKdTree::new_from_slice(points).map_err(|e| {
-        VisionError::Parameter {
+    let tree: ImmutableKdTree<f64, 3> =
+        ImmutableKdTree::new_from_slice(points).map_err(|e| VisionError::Parameter {
             name: "points",
             reason: format!("kd-tree construction failed: {e:?}"),
-        }
-    })?;
+        })?;
     let kk = NonZero::new(k).expect("k >= 3");
     Ok(points
         .par_iter()
         .map(|q| {
-            let nn = tree.query(q).nearest_n::<SquaredEuclidean<f64>>(kk).execute();
+            let nn = tree
+                .query(q)
+                .nearest_n::<SquaredEuclidean<f64>>(kk)
+                .execute();
             let mut mean = [0.0f64; 3];
             for r in &nn {
                 let p = points[r.item as usize];
@@ -394,7 +423,11 @@ pub fn normals_of_points(
             }
             plane_from_cov(
                 cov,
-                [viewpoint_mm[0] - q[0], viewpoint_mm[1] - q[1], viewpoint_mm[2] - q[2]],
+                [
+                    viewpoint_mm[0] - q[0],
+                    viewpoint_mm[1] - q[1],
+                    viewpoint_mm[2] - q[2],
+                ],
             )
         })
         .collect())
@@ -451,7 +484,11 @@ mod tests {
                 let n = nalgebra::Vector3::from(s.normals[i]);
                 // Depth is stored as f32, so allow its rounding.
                 assert!(n.dot(&n_true) > 0.9999, "{search:?} pixel {i}: {n}");
-                assert!(s.curvature[i] < 1e-5, "{search:?} curvature {}", s.curvature[i]);
+                assert!(
+                    s.curvature[i] < 1e-5,
+                    "{search:?} curvature {}",
+                    s.curvature[i]
+                );
             }
         }
     }
@@ -468,13 +505,31 @@ mod tests {
         d[5 * 40 + 5] = 0.0;
         let depth = DepthImage::from_f32_mm(40, 30, d).unwrap();
         let cloud = OrganizedCloud::from_depth(&depth, &k).unwrap();
-        let s = estimate_normals(&cloud, &NormalParams::default()).unwrap();
+        let window = NormalParams {
+            search: NeighbourSearch::Window { half_width: 2 },
+            ..Default::default()
+        };
+        let s = estimate_normals(&cloud, &window).unwrap();
         // Windows straddling the step either look curved or, PCA fitting a ramp through the two
         // levels, have a normal tilted far from the flat parts' — both stop region growing.
         for u in 18..=21 {
             let i = 15 * 40 + u;
             let tilt = s.normals[i][2].abs().acos().to_degrees();
-            assert!(s.curvature[i] > 0.1 || tilt > 8.0, "u = {u}: curvature {} tilt {tilt}", s.curvature[i]);
+            assert!(
+                s.curvature[i] > 0.1 || tilt > 8.0,
+                "u = {u}: curvature {} tilt {tilt}",
+                s.curvature[i]
+            );
+        }
+        // The organized 16 nearest neighbours stay on their own level wherever the window holds
+        // 16 points of it (two columns from the step): flat there.
+        let knn = estimate_normals(&cloud, &NormalParams::default()).unwrap();
+        for u in [18, 21] {
+            let i = 15 * 40 + u;
+            assert!(
+                knn.normals[i][2].abs() > 0.999 && knn.curvature[i] < 1e-3,
+                "u = {u}"
+            );
         }
         assert!(s.curvature[15 * 40 + 10] < 1e-6);
         assert!(!s.is_valid(5 * 40 + 5));
@@ -483,9 +538,12 @@ mod tests {
     #[test]
     fn bad_parameters_are_refused() {
         let k = small();
-        let cloud = OrganizedCloud::from_depth(&plane_depth(&k, [0.0, 0.0, -1.0], 900.0), &k).unwrap();
-        let mut p = NormalParams::default();
-        p.min_neighbours = 2;
+        let cloud =
+            OrganizedCloud::from_depth(&plane_depth(&k, [0.0, 0.0, -1.0], 900.0), &k).unwrap();
+        let mut p = NormalParams {
+            min_neighbours: 2,
+            ..Default::default()
+        };
         assert!(estimate_normals(&cloud, &p).is_err());
         p.min_neighbours = 6;
         p.search = NeighbourSearch::Window { half_width: 0 };

@@ -194,12 +194,18 @@ mod tests {
     fn disk_scene() -> (DepthImage, Intrinsics, Extrinsics) {
         let k = Intrinsics::kinect2();
         let (el, d) = (40f64.to_radians(), 1200.0);
-        let e = Extrinsics::look_at([0.0, -d * el.cos(), 10.0 + d * el.sin()], [0.0, 0.0, 10.0], [0.0, 0.0, 1.0]).unwrap();
+        let e = Extrinsics::look_at(
+            [0.0, -d * el.cos(), 10.0 + d * el.sin()],
+            [0.0, 0.0, 10.0],
+            [0.0, 0.0, 1.0],
+        )
+        .unwrap();
         let eye = e.translation_mm;
         let mut depth = Vec::with_capacity(k.width * k.height);
         for v in 0..k.height {
             for u in 0..k.width {
-                let c = nalgebra::Vector3::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0);
+                let c =
+                    nalgebra::Vector3::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0);
                 let dir = e.rotation * c; // camera z = 1 → t is the depth directly
                 let mut best = f64::INFINITY;
                 if dir.z < 0.0 {
@@ -225,10 +231,18 @@ mod tests {
                         }
                     }
                 }
-                depth.push(if best.is_finite() { best.round() as f32 } else { 0.0 });
+                depth.push(if best.is_finite() {
+                    best.round() as f32
+                } else {
+                    0.0
+                });
             }
         }
-        (DepthImage::from_f32_mm(k.width, k.height, depth).unwrap(), k, e)
+        (
+            DepthImage::from_f32_mm(k.width, k.height, depth).unwrap(),
+            k,
+            e,
+        )
     }
 
     #[test]
@@ -243,17 +257,32 @@ mod tests {
             let out = extract_contour(&depth, &k, &e, &params).unwrap();
             let s = &out.stats;
             assert!(s.region_tilt_deg < 1.0, "{s:?}");
-            assert!(s.contour_centroid_mm[0].abs() < 3.0 && s.contour_centroid_mm[1].abs() < 5.0, "{s:?}");
-            assert!(s.contour_mean_radius_mm > 40.0 && s.contour_mean_radius_mm < 50.0, "{s:?}");
+            assert!(
+                s.contour_centroid_mm[0].abs() < 3.0 && s.contour_centroid_mm[1].abs() < 5.0,
+                "{s:?}"
+            );
+            assert!(
+                s.contour_mean_radius_mm > 40.0 && s.contour_mean_radius_mm < 50.0,
+                "{s:?}"
+            );
             for p in &out.contour.robot_mm {
-                assert!((p[2] - 10.0).abs() < 2.0, "contour point off the top: {p:?}");
-                assert!(p[0].hypot(p[1]) < 51.0, "contour point outside the disk: {p:?}");
+                assert!(
+                    (p[2] - 10.0).abs() < 2.0,
+                    "contour point off the top: {p:?}"
+                );
+                assert!(
+                    p[0].hypot(p[1]) < 51.0,
+                    "contour point outside the disk: {p:?}"
+                );
             }
             assert!(crate::contour::signed_area_xy(&out.contour.robot_mm) > 0.0);
             let vc = out.visual_contour().unwrap();
             let est = vc.estimate_at([60.0, 0.0], 5).unwrap();
             assert!((est.angle_deg - 90.0).abs() < 20.0, "{est:?}");
-            assert!(est.radial_mm < -5.0, "sensor outside the visual contour: {est:?}");
+            assert!(
+                est.radial_mm < -5.0,
+                "sensor outside the visual contour: {est:?}"
+            );
         }
     }
 

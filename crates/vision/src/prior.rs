@@ -68,7 +68,10 @@ impl VisualContour {
     /// From robot-frame xy points ordered around the loop (either direction; reoriented to
     /// counter-clockwise). Needs at least 3 finite points.
     pub fn new(mut points_mm: Vec<[f64; 2]>) -> Result<Self> {
-        if points_mm.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
+        if points_mm
+            .iter()
+            .any(|p| !(p[0].is_finite() && p[1].is_finite()))
+        {
             return Err(VisionError::Parameter {
                 name: "contour",
                 reason: "contour points must be finite".into(),
@@ -124,7 +127,12 @@ impl VisualContour {
             .points_mm
             .iter()
             .enumerate()
-            .map(|(i, p)| ((p[0] - sensor_mm[0]).powi(2) + (p[1] - sensor_mm[1]).powi(2), i))
+            .map(|(i, p)| {
+                (
+                    (p[0] - sensor_mm[0]).powi(2) + (p[1] - sensor_mm[1]).powi(2),
+                    i,
+                )
+            })
             .collect();
         order.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let chosen: Vec<usize> = order[..k].iter().map(|x| x.1).collect();
@@ -229,7 +237,11 @@ pub fn visual_prior_weights(
     if locations_mm.is_empty() || angles_deg.is_empty() {
         return bad("grid", "location and angle axes must be non-empty".into());
     }
-    if locations_mm.iter().chain(angles_deg).any(|v| !v.is_finite()) {
+    if locations_mm
+        .iter()
+        .chain(angles_deg)
+        .any(|v| !v.is_finite())
+    {
         return bad("grid", "axis values must be finite".into());
     }
     if !(estimate.radial_mm.is_finite() && estimate.angle_deg.is_finite()) {
@@ -238,9 +250,8 @@ pub fn visual_prior_weights(
     if params.sigma.is_nan() || params.sigma < 0.0 {
         return bad("sigma", format!("{} must be ≥ 0 (or +inf)", params.sigma));
     }
-    if !(params.kappa_r_mm > 0.0 && params.kappa_r_mm.is_finite())
-        || !(params.kappa_theta_deg > 0.0 && params.kappa_theta_deg.is_finite())
-    {
+    let positive = |k: f64| k > 0.0 && k.is_finite();
+    if !positive(params.kappa_r_mm) || !positive(params.kappa_theta_deg) {
         return bad("kappa", "κ_r and κ_θ must be positive and finite".into());
     }
     let (nl, na) = (locations_mm.len(), angles_deg.len());
@@ -256,11 +267,13 @@ pub fn visual_prior_weights(
     };
     let mut w = vec![0.0f64; n];
     if params.sigma == 0.0 {
-        let best = (0..n).map(|j| q(j / na, j % na)).fold(f64::INFINITY, f64::min);
+        let best = (0..n)
+            .map(|j| q(j / na, j % na))
+            .fold(f64::INFINITY, f64::min);
         let tol = 1e-12 * best.max(1e-12);
-        for j in 0..n {
+        for (j, x) in w.iter_mut().enumerate() {
             if q(j / na, j % na) <= best + tol {
-                w[j] = 1.0;
+                *x = 1.0;
             }
         }
     } else {
@@ -350,7 +363,10 @@ mod tests {
         let locs: Vec<f64> = (0..20).map(|l| -9.5 + l as f64).collect();
         let angs: Vec<f64> = (0..18).map(|i| -180.0 + 20.0 * i as f64).collect();
         let w = visual_prior_weights(&est, &locs, &angs, &PriorParams::paper(0.1)).unwrap();
-        let (arg, _) = w.iter().enumerate().fold((0, 0.0), |a, (j, &x)| if x > a.1 { (j, x) } else { a });
+        let (arg, _) = w
+            .iter()
+            .enumerate()
+            .fold((0, 0.0), |a, (j, &x)| if x > a.1 { (j, x) } else { a });
         // r = 2 lies between classes 1.5 and 2.5 (equal distance); angle 175° is nearest to −180°
         // through the wrap.
         let (l, i) = (arg / 18, arg % 18);
@@ -358,7 +374,8 @@ mod tests {
         assert_eq!(angs[i], -180.0);
         let w0 = visual_prior_weights(&est, &locs, &angs, &PriorParams::paper(0.0)).unwrap();
         assert_eq!(w0.iter().filter(|x| **x > 0.0).count(), 2);
-        let wi = visual_prior_weights(&est, &locs, &angs, &PriorParams::paper(f64::INFINITY)).unwrap();
+        let wi =
+            visual_prior_weights(&est, &locs, &angs, &PriorParams::paper(f64::INFINITY)).unwrap();
         assert!(wi.iter().all(|x| (x - 1.0 / 360.0).abs() < 1e-15));
         assert!(visual_prior_weights(&est, &locs, &angs, &PriorParams::paper(-1.0)).is_err());
         assert!(visual_prior_weights(&est, &[], &angs, &PriorParams::paper(1.0)).is_err());

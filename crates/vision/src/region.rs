@@ -3,27 +3,33 @@
 //! Starting from seed pixels, a neighbouring pixel `p_j` of a region pixel `p_i` (8-connected in
 //! the image) joins the region — and becomes a seed itself — when all three criteria hold:
 //!
-//! a) distance: `‖p_i − p_j‖ < d0` (mm);
+//! a) distance: `‖p_i − p_j‖ < d0 · ‖p_i‖`, d0 relative to the range of `p_i` from the camera;
 //! b) curvature: `λ(p_j) < λ0` (curvature of the *candidate*, so growth terminates on the surface
 //!    edge, as the paper's text says; its pseudocode's `λ(p_i)` would let one rim pixel in);
 //! c) normals: `∠(n_i, n_j) < ϑ0` (normals are consistently oriented towards the camera, so the
 //!    plain angle is used).
 //!
 //! **Units of d0.** The paper gives `d0 = 0.5` without a unit and says the distance criterion is
-//! "for outliers". We read it as **0.5 cm = 5 mm** ([`RegionParams::d0_mm`]) and justify it by
-//! what the criterion must do on a Kinect V2 frame at the paper's range:
-//! - it must admit neighbouring pixels on the surface: at 1.2 m a pixel spans ≈ 3.3 mm across the
-//!   image and ≈ 5 mm along the viewing direction on a table seen at 40° elevation (diagonals
-//!   more; 8-connectivity keeps the region connected through the shorter links);
-//! - it must refuse the occlusion jump at the far rim, where the table seen just past the top's
-//!   edge lies `thickness / sin(elevation)` ≈ 15 mm behind it for a 10 mm object, and the flying
-//!   pixels strewn across that gap — the "outliers". Without it the top and the table, both flat
-//!   with parallel normals, join across the jump.
+//! "for outliers". We read it as **0.5 % of the range** (distance from the camera) of the region
+//! pixel — [`RegionParams::d0_percent_of_range`] — because of what the criterion must do:
+//! - admit neighbouring pixels on the surface: a Kinect V2 pixel subtends 1/365.5 rad, so at range
+//!   ρ neighbours lie ≈ ρ/365.5 apart on a fronto-parallel surface and 1/cos(incidence) times
+//!   more on an inclined one (1.2 m, table at 40° elevation: 3.3 mm across, 5.1 mm along the
+//!   viewing direction);
+//! - refuse the occlusion jump at the far rim, where the table seen just past the top's edge lies
+//!   `thickness / sin(elevation)` ≈ 15 mm behind it for a 10 mm object, and the flying pixels
+//!   strewn across that gap — the "outliers". Without it top and table, both flat with parallel
+//!   normals, join across the jump.
 //!
-//! The alternative readings fail one of the two: 0.5 m passes everything (the region leaks onto
-//! the table), 0.5 mm refuses every neighbour. Regions grow robustly for d0 between ≈ 5 and 10 mm
-//! in the default simulated setup; a camera much farther away than 1.2 m needs a larger d0
-//! (≈ 4 mm per metre of range).
+//! 0.5 % of ρ is 1.8 pixel pitches: surfaces inclined up to ≈ 55° stay connected (diagonal
+//! links on steeper ones are refused but 8-connectivity keeps the region whole), jumps of more
+//! than two pixel footprints separate regions — at 1.2 m the threshold is 6 mm. Because pixel
+//! footprints grow with range, a relative threshold serves the whole frame where a fixed one
+//! cannot. The other readings fail: 0.5 m passes everything (the region leaks onto the table);
+//! 0.5 cm refuses the 5.1 mm links of a noise-free top at 1.2 m (tested); 0.5 mm refuses all.
+
+// `!(x < limit)` on purpose: it is also true for NaN, which must fail every criterion.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use crate::cloud::OrganizedCloud;
 use crate::error::{Result, VisionError};
@@ -34,9 +40,9 @@ use std::collections::VecDeque;
 /// The three membership criteria of Algorithm 1 and the acceptance rules of a region.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RegionParams {
-    /// d0: maximum distance between a region pixel and a joining neighbour, mm (paper 0.5, read
-    /// as cm).
-    pub d0_mm: f64,
+    /// d0: maximum distance between a region pixel and a joining neighbour, in percent of the
+    /// region pixel's range from the camera (paper 0.5; see the module docs).
+    pub d0_percent_of_range: f64,
     /// λ0: maximum curvature `λ₀/(λ₀+λ₁+λ₂)` of a joining pixel (paper 0.1).
     pub curvature_max: f64,
     /// ϑ0: maximum angle between the normals of neighbouring pixels, degrees (paper 8°).
@@ -50,7 +56,7 @@ pub struct RegionParams {
 impl Default for RegionParams {
     fn default() -> Self {
         Self {
-            d0_mm: 5.0,
+            d0_percent_of_range: 0.5,
             curvature_max: 0.1,
             normal_angle_max_deg: 8.0,
             min_region_pixels: 30,
@@ -67,8 +73,8 @@ impl RegionParams {
                 reason: reason.into(),
             })
         };
-        if !(self.d0_mm.is_finite() && self.d0_mm > 0.0) {
-            return bad("d0_mm", "must be a positive distance in mm");
+        if !(self.d0_percent_of_range.is_finite() && self.d0_percent_of_range > 0.0) {
+            return bad("d0_percent_of_range", "must be a positive percentage");
         }
         if !(self.curvature_max > 0.0 && self.curvature_max <= 1.0) {
             return bad("curvature_max", "must be in (0, 1]");
@@ -172,7 +178,7 @@ fn grow(
     let (w, h) = (cloud.width(), cloud.height());
     let mut mask = vec![false; w * h];
     let mut queue = VecDeque::new();
-    let d0_sq = params.d0_mm * params.d0_mm;
+    let d0_rel_sq = (params.d0_percent_of_range * 0.01).powi(2);
     let cos_max = params.normal_angle_max_deg.to_radians().cos();
     let pts = cloud.points();
     let mut count = 0;
@@ -187,6 +193,8 @@ fn grow(
     while let Some(i) = queue.pop_front() {
         let (u, v) = ((i % w) as isize, (i / w) as isize);
         let (pi, ni) = (pts[i], normals.normals[i]);
+        // Cloud in the camera frame: ‖p_i‖ is the range.
+        let d0_sq = d0_rel_sq * (pi[0] * pi[0] + pi[1] * pi[1] + pi[2] * pi[2]);
         for (du, dv) in NEIGHBOURS {
             let (uj, vj) = (u + du, v + dv);
             if uj < 0 || vj < 0 || uj >= w as isize || vj >= h as isize {
@@ -316,7 +324,10 @@ pub fn grow_region(
                 }
                 match check_closed(&region, params) {
                     Ok(()) => {
-                        if best.as_ref().is_none_or(|b| region.pixel_count > b.pixel_count) {
+                        if best
+                            .as_ref()
+                            .is_none_or(|b| region.pixel_count > b.pixel_count)
+                        {
                             best = Some(region);
                         }
                     }
@@ -350,7 +361,9 @@ pub fn grow_region_unchecked(
     let seeds: Vec<(usize, usize)> = seeds
         .iter()
         .copied()
-        .filter(|&(u, v)| u < cloud.width() && v < cloud.height() && normals.is_valid(v * cloud.width() + u))
+        .filter(|&(u, v)| {
+            u < cloud.width() && v < cloud.height() && normals.is_valid(v * cloud.width() + u)
+        })
         .collect();
     Ok(grow(cloud, normals, params, &seeds, None))
 }

@@ -1,8 +1,7 @@
 //! `follow`, `manipulate` and `reproduce`: the perceive–act loops and the papers' reproduction.
 
 use activetouch_control::{
-    follow_edge, BayesPerceiver, EdgePolicy, EdgeServo, Fixation, FollowHooks,
-    RunStatus,
+    follow_edge, BayesPerceiver, EdgePolicy, EdgeServo, Fixation, FollowHooks, RunStatus,
 };
 use activetouch_devices::{Robot, SafeRobot, SafetyEnvelope, Tapper, ViolationPolicy};
 use activetouch_experiments::common::{self, BASE_SEED};
@@ -95,8 +94,14 @@ fn parse_xy(s: &str) -> Result<[f64; 2], String> {
     let (a, b) = s
         .split_once(',')
         .ok_or_else(|| format!("expected `x,y` in mm, got {s:?}"))?;
-    let x: f64 = a.trim().parse().map_err(|_| format!("x = {a:?} is not a number"))?;
-    let y: f64 = b.trim().parse().map_err(|_| format!("y = {b:?} is not a number"))?;
+    let x: f64 = a
+        .trim()
+        .parse()
+        .map_err(|_| format!("x = {a:?} is not a number"))?;
+    let y: f64 = b
+        .trim()
+        .parse()
+        .map_err(|_| format!("y = {b:?} is not a number"))?;
     if !(x.is_finite() && y.is_finite()) {
         return Err(format!("start position {s:?} must be finite"));
     }
@@ -107,10 +112,18 @@ fn parse_disturbance(s: &str) -> Result<(f64, f64), String> {
     let (a, b) = s
         .split_once('@')
         .ok_or_else(|| format!("expected `MM@SECONDS`, e.g. 20@50, got {s:?}"))?;
-    let mm: f64 = a.trim().parse().map_err(|_| format!("{a:?} is not a number of mm"))?;
-    let t: f64 = b.trim().parse().map_err(|_| format!("{b:?} is not a number of seconds"))?;
+    let mm: f64 = a
+        .trim()
+        .parse()
+        .map_err(|_| format!("{a:?} is not a number of mm"))?;
+    let t: f64 = b
+        .trim()
+        .parse()
+        .map_err(|_| format!("{b:?} is not a number of seconds"))?;
     if !(mm.is_finite() && t.is_finite() && t >= 0.0) {
-        return Err(format!("disturbance {s:?} must be finite with a non-negative time"));
+        return Err(format!(
+            "disturbance {s:?} must be finite with a non-negative time"
+        ));
     }
     Ok((mm, t))
 }
@@ -118,8 +131,11 @@ fn parse_disturbance(s: &str) -> Result<(f64, f64), String> {
 fn load_object(text: &str) -> Result<Object> {
     match ShapeSpec::parse_short(text).with_context(|| format!("--object {text}"))? {
         Some(spec) => Ok(spec.build().with_context(|| format!("--object {text}"))?),
-        None => Ok(Object::from_json_file(std::path::Path::new(text))
-            .with_context(|| format!("--object {text}: not a short form and not a readable shape file"))?),
+        None => Ok(
+            Object::from_json_file(std::path::Path::new(text)).with_context(|| {
+                format!("--object {text}: not a short form and not a readable shape file")
+            })?,
+        ),
     }
 }
 
@@ -136,7 +152,9 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
     let setup = match kind {
         SensorKind::TactipEdge => EdgeSetup::tactip_edge(),
         SensorKind::IcubEdge => EdgeSetup::icub_edge(),
-        SensorKind::TactipRoller => bail!("--sensor tactip-roller is for `manipulate`, not `follow`"),
+        SensorKind::TactipRoller => {
+            bail!("--sensor tactip-roller is for `manipulate`, not `follow`")
+        }
     };
     if !(args.gain.is_finite() && args.gain > 0.0) {
         bail!("--gain must be a positive number, got {}", args.gain);
@@ -150,7 +168,12 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
         bail!("the model's class grid does not match the {kind} setup's grid");
     }
     let policy_name = args.policy.clone().unwrap_or_else(|| {
-        if kind == SensorKind::IcubEdge { "fixation" } else { "edge-servo" }.to_string()
+        if kind == SensorKind::IcubEdge {
+            "fixation"
+        } else {
+            "edge-servo"
+        }
+        .to_string()
     });
     let policy: Box<dyn EdgePolicy> = match policy_name.as_str() {
         "edge-servo" => Box::new(EdgeServo::paper(args.gain)),
@@ -294,8 +317,8 @@ pub fn manipulate(args: &ManipulateArgs) -> Result<()> {
         noise,
         args.seed,
     )?;
-    let recovery = disturbance
-        .map(|(t, _)| run.recovery_time_s(t, manipulation::RECOVERY_TOLERANCE_MM, 5));
+    let recovery =
+        disturbance.map(|(t, _)| run.recovery_time_s(t, manipulation::RECOVERY_TOLERANCE_MM, 5));
     println!(
         "alpha {}: {} steps, mean tracking error {:.2} mm, mean perception error {:.2} mm{}",
         args.alpha,

@@ -148,11 +148,20 @@ pub fn likelihood(args: &LikelihoodArgs) -> Result<()> {
                     NpyData::F64(loglik),
                 ),
             ),
-            ("location_index", NpyArray::new(vec![n], labels(data.location_index()))),
-            ("identity_index", NpyArray::new(vec![n], labels(data.identity_index()))),
+            (
+                "location_index",
+                NpyArray::new(vec![n], labels(data.location_index())),
+            ),
+            (
+                "identity_index",
+                NpyArray::new(vec![n], labels(data.identity_index())),
+            ),
             (
                 "locations_mm",
-                NpyArray::new(vec![grid.n_locations()], NpyData::F64(grid.locations_mm().to_vec())),
+                NpyArray::new(
+                    vec![grid.n_locations()],
+                    NpyData::F64(grid.locations_mm().to_vec()),
+                ),
             ),
             (
                 "identities_deg",
@@ -193,7 +202,8 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
         Mode::Passive => ValidationMode::Passive,
         Mode::Active => ValidationMode::Active,
     };
-    let mut config = ValidationConfig::new(mode, args.thresholds.clone(), args.iterations, args.seed);
+    let mut config =
+        ValidationConfig::new(mode, args.thresholds.clone(), args.iterations, args.seed);
     config.target_location_mm = args.target_location_mm;
     config.max_taps = args.max_taps;
     let result = run_validation(&table, &config)?;

@@ -18,8 +18,8 @@ use activetouch_sim::kinect::{
     DEFAULT_ELEVATION_DEG,
 };
 use activetouch_sim::{Object, ShapeSpec};
-use activetouch_vision::nalgebra;
 use activetouch_vision::io::{read_depth_png, read_ply_points, write_depth_png_u16, write_ply};
+use activetouch_vision::nalgebra;
 use activetouch_vision::normals::normals_of_points;
 use activetouch_vision::pipeline::{
     extract_contour, pixel_of_robot_point, PipelineParams, PipelineStats,
@@ -77,9 +77,9 @@ pub struct ContourArgs {
     /// k of the k-nearest-neighbour searches.
     #[arg(long, default_value_t = 16)]
     pub k: usize,
-    /// d0 of Algorithm 1, mm (the paper's 0.5, read as cm).
-    #[arg(long, default_value_t = 5.0)]
-    pub d0_mm: f64,
+    /// d0 of Algorithm 1: maximum neighbour distance in percent of the range (paper 0.5).
+    #[arg(long, default_value_t = 0.5)]
+    pub d0_percent: f64,
     /// λ0 of Algorithm 1: maximum curvature λ₀/(λ₀+λ₁+λ₂).
     #[arg(long, default_value_t = 0.1)]
     pub curvature_max: f64,
@@ -275,7 +275,10 @@ fn contour(a: &ContourArgs) -> Result<()> {
         let roi = match &a.roi {
             Some(text) => {
                 let [u0, v0, u1, v1] = parse_list::<4>(text, "--roi")?;
-                if [u0, v0, u1, v1].iter().any(|x| *x < 0.0 || x.fract() != 0.0) {
+                if [u0, v0, u1, v1]
+                    .iter()
+                    .any(|x| *x < 0.0 || x.fract() != 0.0)
+                {
                     bail!("--roi: pixel bounds must be non-negative integers, got {text:?}");
                 }
                 PixelRect {
@@ -304,7 +307,7 @@ fn contour(a: &ContourArgs) -> Result<()> {
         ..NormalParams::default()
     };
     let region = RegionParams {
-        d0_mm: a.d0_mm,
+        d0_percent_of_range: a.d0_percent,
         curvature_max: a.curvature_max,
         normal_angle_max_deg: a.angle_max_deg,
         ..RegionParams::default()
@@ -465,9 +468,17 @@ fn normals(a: &NormalsArgs) -> Result<()> {
         .iter()
         .map(|r| r.map(|x| x.0).unwrap_or([f64::NAN; 3]))
         .collect();
-    let curv: Vec<f64> = res.iter().map(|r| r.map(|x| x.1).unwrap_or(f64::NAN)).collect();
+    let curv: Vec<f64> = res
+        .iter()
+        .map(|r| r.map(|x| x.1).unwrap_or(f64::NAN))
+        .collect();
     write_ply(&a.out, &points, Some((&normals, &curv)))?;
-    eprintln!("{} points, k = {}, written to {}", points.len(), a.k, a.out.display());
+    eprintln!(
+        "{} points, k = {}, written to {}",
+        points.len(),
+        a.k,
+        a.out.display()
+    );
     Ok(())
 }
 
@@ -480,7 +491,8 @@ mod tests {
     /// offset added anywhere.
     #[test]
     fn default_disk_contour_lies_inside_the_true_outline() {
-        let dir = std::env::temp_dir().join(format!("activetouch-cli-vision-{}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("activetouch-cli-vision-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let (png, cam_toml, json) = (dir.join("d.png"), dir.join("cam.toml"), dir.join("c.json"));
         let r = RenderArgs {
@@ -507,7 +519,7 @@ mod tests {
             search: "wknn".into(),
             window: 2,
             k: 16,
-            d0_mm: 5.0,
+            d0_percent: 0.5,
             curvature_max: 0.1,
             angle_max_deg: 8.0,
             truth: Some("disk:radius=50".into()),
@@ -515,7 +527,8 @@ mod tests {
             out: json.clone(),
         };
         contour(&c).unwrap();
-        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
         let inside = v["truth"]["mean_inside_mm"].as_f64().unwrap();
         let frac = v["truth"]["fraction_inside"].as_f64().unwrap();
         let centre = &v["stats"]["contour_centroid_mm"];
