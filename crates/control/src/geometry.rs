@@ -60,8 +60,10 @@ impl RadialAxis {
 ///
 /// It integrates the turning of the decided edge angles (each change wrapped to ±180°, so the
 /// sum is the tangent's winding) and declares the contour closed when the accumulated turning has
-/// reached `min_turning_deg` *and* the sensor is back within `radius_mm` of where the first
-/// decision was made. Turning is a property of any simple closed curve (±360° for convex and
+/// reached `min_turning_deg` *and* the sensor is back within `radius_mm` of the start of its
+/// path — any decision made while the turning was still below 90°, so that a transient at the
+/// start (e.g. settling from the given start point onto the perceived edge) does not prevent
+/// closure. Turning is a property of any simple closed curve (±360° for convex and
 /// non-convex outlines alike), and the radius scales with the step, so nothing here depends on
 /// an outline's shape or size.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -73,6 +75,8 @@ pub struct ClosureTracker {
     turning_deg: f64,
     path_mm: f64,
     last_mm: Option<[f64; 2]>,
+    #[serde(default)]
+    early_mm: Vec<[f64; 2]>,
 }
 
 impl ClosureTracker {
@@ -86,6 +90,7 @@ impl ClosureTracker {
             turning_deg: 0.0,
             path_mm: 0.0,
             last_mm: None,
+            early_mm: Vec::new(),
         }
     }
 
@@ -105,9 +110,15 @@ impl ClosureTracker {
         }
         self.last_angle_deg = Some(angle_deg);
         self.last_mm = Some(position_mm);
-        let start = *self.start_mm.get_or_insert(position_mm);
+        self.start_mm.get_or_insert(position_mm);
+        if self.turning_deg.abs() < 90.0 {
+            self.early_mm.push(position_mm);
+        }
         self.turning_deg.abs() >= self.min_turning_deg
-            && dist(start, position_mm) <= self.radius_mm
+            && self
+                .early_mm
+                .iter()
+                .any(|&e| dist(e, position_mm) <= self.radius_mm)
             && self.path_mm > 2.0 * self.radius_mm
     }
 

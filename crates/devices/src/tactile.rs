@@ -17,6 +17,12 @@ pub trait TactileSensor {
     fn name(&self) -> &str;
     /// Data dimensions per sample (2 × pins for a TacTip, taxels for the iCub fingertip).
     fn n_dims(&self) -> usize;
+    /// Called by the [`crate::Tapper`] just before it starts pressing, with the pose above the
+    /// tap point. Streaming sensors (cameras, CAN) start buffering here so that the tap can
+    /// contain the whole press-and-release; the default does nothing.
+    fn begin_tap(&mut self, _context: &TapContext) -> Result<(), DeviceError> {
+        Ok(())
+    }
     /// Records one tap while the sensor is in contact (the [`crate::Tapper`] has pressed it).
     fn record_tap(&mut self, context: &TapContext) -> Result<Tap, DeviceError>;
 }
@@ -27,6 +33,9 @@ impl<S: TactileSensor + ?Sized> TactileSensor for Box<S> {
     }
     fn n_dims(&self) -> usize {
         (**self).n_dims()
+    }
+    fn begin_tap(&mut self, context: &TapContext) -> Result<(), DeviceError> {
+        (**self).begin_tap(context)
     }
     fn record_tap(&mut self, context: &TapContext) -> Result<Tap, DeviceError> {
         (**self).record_tap(context)

@@ -111,16 +111,33 @@ impl<R: Robot, S: TactileSensor> Tapper<R, S> {
             }
             self.robot.move_linear(&above)?;
         }
-        self.robot.move_linear(&pressed)?;
-        let at_bottom = self.robot.pose()?;
-        let recorded = self.sensor.record_tap(&TapContext {
-            pose: at_bottom,
+        self.sensor.begin_tap(&TapContext {
+            pose: above,
             n_samples: self.motion.n_samples,
+        })?;
+        // From here on the pad may touch the object: whatever fails, lift before returning.
+        let recorded = self.robot.move_linear(&pressed).and_then(|()| {
+            let at_bottom = self.robot.pose()?;
+            self.sensor.record_tap(&TapContext {
+                pose: at_bottom,
+                n_samples: self.motion.n_samples,
+            })
         });
-        // Lift even when recording failed, so the pad is never left pressed.
         let lifted = self.robot.move_linear(&above);
         let tap = recorded?;
         lifted?;
+        if tap.n_samples() != self.motion.n_samples || tap.n_dims() != self.sensor.n_dims() {
+            return Err(DeviceError::Malformed {
+                device: self.sensor.name().to_string(),
+                reason: format!(
+                    "tap of {} × {} values, expected {} samples × {} dims",
+                    tap.n_samples(),
+                    tap.n_dims(),
+                    self.motion.n_samples,
+                    self.sensor.n_dims()
+                ),
+            });
+        }
         Ok(tap)
     }
 
@@ -228,6 +245,69 @@ mod tests {
         let mut t = tapper(true);
         assert!(t.tap_at(1.0, 1.0).is_err());
         assert_eq!(t.robot.pose.position_mm.z, 5.0);
+    }
+
+    #[test]
+    fn a_failed_press_still_lifts_and_wrong_shaped_taps_are_refused() {
+        struct FailingPress(FakeRobot);
+        impl Robot for FailingPress {
+            fn name(&self) -> &str {
+                "failing"
+            }
+            fn pose(&mut self) -> Result<Pose, DeviceError> {
+                self.0.pose()
+            }
+            fn move_linear(&mut self, target: &Pose) -> Result<(), DeviceError> {
+                if target.position_mm.z < 0.0 {
+                    return Err(DeviceError::Other("collision".into()));
+                }
+                self.0.move_linear(target)
+            }
+            fn move_joints(&mut self, j: &[f64; 6]) -> Result<(), DeviceError> {
+                self.0.move_joints(j)
+            }
+            fn set_speed(&mut self, s: Speed) -> Result<(), DeviceError> {
+                self.0.set_speed(s)
+            }
+            fn set_tcp(&mut self, p: &Pose) -> Result<(), DeviceError> {
+                self.0.set_tcp(p)
+            }
+            fn set_work_object(&mut self, p: &Pose) -> Result<(), DeviceError> {
+                self.0.set_work_object(p)
+            }
+            fn stop(&mut self) -> Result<(), DeviceError> {
+                self.0.stop()
+            }
+        }
+        let mut t = Tapper::new(
+            FailingPress(FakeRobot::default()),
+            FakeSensor {
+                fail: false,
+                contexts: Vec::new(),
+            },
+            TapMotion::default(),
+        )
+        .unwrap();
+        assert!(t.tap_at(1.0, 2.0).is_err());
+        let last = t.robot.0.moves.last().unwrap().position_mm;
+        assert_eq!(last.z, TapMotion::default().approach_height_mm);
+        assert!(t.sensor.contexts.is_empty(), "nothing recorded when the press failed");
+
+        struct WrongShape;
+        impl TactileSensor for WrongShape {
+            fn name(&self) -> &str {
+                "wrong"
+            }
+            fn n_dims(&self) -> usize {
+                3
+            }
+            fn record_tap(&mut self, _: &TapContext) -> Result<Tap, DeviceError> {
+                Ok(Tap::new(1, 3, vec![0.0; 3]).unwrap())
+            }
+        }
+        let mut t = Tapper::new(FakeRobot::default(), WrongShape, TapMotion::default()).unwrap();
+        let err = t.tap_at(0.0, 0.0).unwrap_err();
+        assert!(matches!(err, DeviceError::Malformed { .. }), "{err}");
     }
 
     #[test]

@@ -22,9 +22,11 @@
 //! — tactile data are sparse: a bin far from a pin's rest value is seen by few classes. A tap's
 //! samples are binned and, per dim, repeated bins are counted, so each distinct (dim, bin) row is
 //! added once, weighted by its count: `loglik_c = base_c + Σ count · δ / (n_samples · n_dims)`.
-//! [`HistogramModel::log_likelihood_batch`] forms the same sum as a matrix product (faer):
-//! `counts [taps × used (dim, bin) columns] · table [used columns × classes]`. Single and batch
-//! results agree to within [`BATCH_TOLERANCE`] (only the f64 summation order differs).
+//! [`HistogramModel::log_likelihood_batch_matmul`] forms the same sum as a matrix product (faer):
+//! `counts [taps × used (dim, bin) columns] · δ [used columns × classes]`;
+//! [`HistogramModel::log_likelihood_batch`] uses it for blocks whose count matrix is dense and the
+//! sparse kernel otherwise. All paths agree to within [`BATCH_TOLERANCE`] (only the f64 summation
+//! order differs), and with `scripts/numpy_likelihood.py` to 1e-9 (tested).
 
 use std::path::Path;
 

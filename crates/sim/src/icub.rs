@@ -62,7 +62,7 @@ impl IcubNoise {
             max_latency_samples: 3,
             onset_sd_samples: 3.0,
             lateral_sd_mm: 0.3,
-            angle_sd_deg: 1.0,
+            angle_sd_deg: 2.0,
             gain_rel_sd: 0.05,
         }
     }
@@ -95,12 +95,12 @@ const P_SAT: f64 = 20.0;
 /// Contact threshold on the summed readings (counts) that stops the z axis.
 const STOP_THRESHOLD: f64 = 1000.0;
 /// Nominal descent per sample (mm) and release per sample (mm).
-const DESCENT_MM: f64 = 0.1;
+const DESCENT_MM: f64 = 0.2;
 const RELEASE_MM: f64 = 0.25;
 /// Nominal contact-onset sample (of J = 100).
-const ONSET_SAMPLE: f64 = 10.0;
+const ONSET_SAMPLE: f64 = 5.0;
 /// Sample (of J = 100) at which the z axis releases after holding at the stop depth.
-const RELEASE_SAMPLE: f64 = 85.0;
+const RELEASE_SAMPLE: f64 = 92.0;
 /// Foam lag gains per sample while loading and unloading.
 const LAG_LOAD: f64 = 0.7;
 const LAG_UNLOAD: f64 = 0.3;

@@ -105,6 +105,54 @@ pub fn sym_eigen3_upper(u: [f64; 6]) -> Option<SymEigen3> {
     })
 }
 
+/// The smallest eigenvalue and its unit eigenvector only — what PlanePCA needs — from the upper
+/// triangle `[a00, a01, a02, a11, a12, a22]`: the trigonometric eigenvalue and one cross product
+/// of the rows of `A − λ₀I`, about three times cheaper than [`sym_eigen3_upper`], to which it
+/// falls back when λ₀ is (nearly) repeated and the cross product is ill-conditioned. Constant work;
+/// `None` for non-finite input.
+pub fn smallest_eigenpair_upper(u: [f64; 6]) -> Option<(f64, Vector3<f64>)> {
+    if !u.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let scale = u.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if scale == 0.0 {
+        return Some((0.0, Vector3::z()));
+    }
+    let [b00, b01, b02, b11, b12, b22] = u.map(|v| v / scale);
+    let q = (b00 + b11 + b22) / 3.0;
+    let (c00, c11, c22) = (b00 - q, b11 - q, b22 - q);
+    let p2 = (c00 * c00 + c11 * c11 + c22 * c22 + 2.0 * (b01 * b01 + b02 * b02 + b12 * b12)) / 6.0;
+    if p2 > 1e-30 {
+        let p = p2.sqrt();
+        let (d00, d11, d22, d01, d02, d12) = (c00 / p, c11 / p, c22 / p, b01 / p, b02 / p, b12 / p);
+        let det = d00 * (d11 * d22 - d12 * d12) - d01 * (d01 * d22 - d12 * d02)
+            + d02 * (d01 * d12 - d11 * d02);
+        let phi = (0.5 * det).clamp(-1.0, 1.0).acos() / 3.0;
+        let lam = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
+        let lam_mid = q + 2.0 * p * (phi - 2.0 * std::f64::consts::FRAC_PI_3).cos();
+        // Well separated from the middle eigenvalue: the rows of B − λI span a plane.
+        if lam_mid - lam > 1e-6 * p {
+            let r0 = Vector3::new(b00 - lam, b01, b02);
+            let r1 = Vector3::new(b01, b11 - lam, b12);
+            let r2 = Vector3::new(b02, b12, b22 - lam);
+            let (x01, x02, x12) = (r0.cross(&r1), r0.cross(&r2), r1.cross(&r2));
+            let (n01, n02, n12) = (x01.norm_squared(), x02.norm_squared(), x12.norm_squared());
+            let (best, nb) = if n01 >= n02 && n01 >= n12 {
+                (x01, n01)
+            } else if n02 >= n12 {
+                (x02, n02)
+            } else {
+                (x12, n12)
+            };
+            if nb > 1e-20 {
+                return Some((lam * scale, best / nb.sqrt()));
+            }
+        }
+    }
+    let e = sym_eigen3_upper(u)?;
+    Some((e.values[0], e.vectors[0]))
+}
+
 fn identity_with(value: f64) -> SymEigen3 {
     SymEigen3 {
         values: [value; 3],
@@ -232,6 +280,20 @@ mod tests {
     }
 
     proptest! {
+        #[test]
+        fn smallest_pair_agrees_with_the_full_solver(
+            d in prop::array::uniform6(-1e3f64..1e3),
+        ) {
+            let full = sym_eigen3_upper(d).unwrap();
+            let (lam, v) = smallest_eigenpair_upper(d).unwrap();
+            let scale = d.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1e-300);
+            prop_assert!((lam - full.values[0]).abs() <= 1e-9 * scale);
+            // v is an eigenvector of the smallest eigenvalue: ‖A v − λ v‖ small.
+            let a = Matrix3::new(d[0], d[1], d[2], d[1], d[3], d[4], d[2], d[4], d[5]);
+            prop_assert!((a * v - v * lam).norm() <= 1e-7 * scale);
+            prop_assert!((v.norm() - 1.0).abs() < 1e-12);
+        }
+
         #[test]
         fn random_symmetric_matrices_reconstruct(
             d in prop::array::uniform6(-1e3f64..1e3),

@@ -20,7 +20,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use crate::cloud::OrganizedCloud;
-use crate::eigen::sym_eigen3_upper;
+use crate::eigen::smallest_eigenpair_upper;
 use crate::error::{Result, VisionError};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
@@ -145,13 +145,12 @@ pub fn estimate_normals(cloud: &OrganizedCloud, params: &NormalParams) -> Result
 /// Normal, curvature from the upper triangle of a covariance; flipped towards `view - p`.
 #[inline]
 fn plane_from_cov(cov: [f64; 6], to_view: [f64; 3]) -> Option<([f64; 3], f64)> {
-    let e = sym_eigen3_upper(cov)?;
     let trace = cov[0] + cov[3] + cov[5];
     if !(trace > 0.0) {
         return None;
     }
-    let lam0 = e.values[0].max(0.0);
-    let mut n = e.vectors[0];
+    let (lam0, mut n) = smallest_eigenpair_upper(cov)?;
+    let lam0 = lam0.max(0.0);
     if n.x * to_view[0] + n.y * to_view[1] + n.z * to_view[2] < 0.0 {
         n = -n;
     }
