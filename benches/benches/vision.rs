@@ -35,15 +35,18 @@ fn bench(c: &mut Criterion) {
     let region = RegionParams::default();
     let mut g = c.benchmark_group("vision");
     g.sample_size(20);
-    g.bench_function("normals_default_wknn16_5x5_512x424", |b| {
+    g.bench_function("normals_default_window5x5_512x424", |b| {
         b.iter(|| black_box(estimate_normals(black_box(&cloud), &params).expect("normals")))
     });
-    let plain = NormalParams {
-        search: NeighbourSearch::Window { half_width: 2 },
+    let wknn = NormalParams {
+        search: NeighbourSearch::WindowKnn {
+            half_width: 2,
+            k: 16,
+        },
         ..NormalParams::default()
     };
-    g.bench_function("normals_integral_window5x5_512x424", |b| {
-        b.iter(|| black_box(estimate_normals(black_box(&cloud), &plain).expect("normals")))
+    g.bench_function("normals_wknn16_5x5_512x424", |b| {
+        b.iter(|| black_box(estimate_normals(black_box(&cloud), &wknn).expect("normals")))
     });
     let normals = estimate_normals(&cloud, &params).expect("normals");
     g.bench_function("region_growing_auto_seed", |b| {

@@ -8,7 +8,10 @@
 //! `I = max(0, δ − sag)` over the part of the fingertip above the object; each taxel integrates
 //! it through a Gaussian of its pad smoothed by the foam. The capacitive reading saturates,
 //! `v = V·(1 − exp(−P/P_sat))` counts, and the foam's viscoelasticity lags the readings (slower
-//! on release). J = 100 samples at 50 Hz.
+//! on release). J = 100 samples at 50 Hz: press–hold–release — the z axis descends from sample
+//! ≈ 5, stops at the pressure threshold and holds that depth while the CDC samples, and returns
+//! from sample 92, so most of a tap's samples are in contact (the data eq. 2 averages over).
+//! Readings are 8-bit integer counts (0–255).
 
 use crate::rng::normal;
 use crate::{Object, PlanarPose, SimError};
@@ -95,7 +98,7 @@ const P_SAT: f64 = 20.0;
 /// Contact threshold on the summed readings (counts) that stops the z axis.
 const STOP_THRESHOLD: f64 = 1000.0;
 /// Nominal descent per sample (mm) and release per sample (mm).
-const DESCENT_MM: f64 = 0.2;
+const DESCENT_MM: f64 = 0.1;
 const RELEASE_MM: f64 = 0.25;
 /// Nominal contact-onset sample (of J = 100).
 const ONSET_SAMPLE: f64 = 5.0;
@@ -250,8 +253,10 @@ impl IcubFingertip {
         let mut d_peak = 0.0f64;
         for (j, depth_j) in depth.iter_mut().enumerate() {
             let t = j as f64 - onset;
-            if j >= release.max(stop_at.unwrap_or(0) + 1) {
-                *depth_j = (d_peak - RELEASE_MM * (j + 1 - release.max(stop_at.unwrap_or(0) + 1)) as f64).max(0.0);
+            // The release starts at `release`, or right after a stop that comes later.
+            let release_from = release.max(stop_at.map_or(0, |s| s + 1));
+            if j >= release_from {
+                *depth_j = (d_peak - RELEASE_MM * (j + 1 - release_from) as f64).max(0.0);
                 continue;
             }
             match stop_at {

@@ -60,8 +60,14 @@ fn tactip_edge_single_tap_is_best_near_the_edge() {
     );
 }
 
+/// iCub (angle/position paper Fig. 6/7): single taps are best at the centre class 9 mm, imperfect
+/// there and at chance at the ends; passive decisions at belief threshold 0.45 at the centre take
+/// a few taps (the paper: ~5 taps, 3.7°). On a 24-angle (15°) grid for debug speed; the full
+/// 72-angle numbers come from `examples/icub_reaction.rs` (docs/simulation.md).
 #[test]
-fn icub_edge_single_tap_is_best_near_the_centre() {
+fn icub_edge_single_tap_is_best_near_the_centre_and_decisions_take_a_few_taps() {
+    use activetouch_perception::validation::{passive_class_errors, LikelihoodTable};
+    use activetouch_perception::{HistogramConfig, HistogramModel};
     let kind = SensorKind::IcubEdge;
     let train = generate(kind, &options(2, Split::Train, Some(24), None)).unwrap();
     let test = generate(kind, &options(2, Split::Test, Some(24), None)).unwrap();
@@ -71,7 +77,7 @@ fn icub_edge_single_tap_is_best_near_the_centre() {
     let (_, ends_ang) = mean_over(locs, &e, |x| x <= 2.0 || x >= 15.0);
     eprintln!("icub-edge centre: {centre_loc:.2} mm {centre_ang:.1}°, ends {ends_ang:.1}°");
     assert!(
-        centre_ang > 0.5 && centre_ang < 20.0,
+        centre_ang > 1.0 && centre_ang < 15.0,
         "centre angle error {centre_ang}"
     );
     assert!(
@@ -79,9 +85,30 @@ fn icub_edge_single_tap_is_best_near_the_centre() {
         "centre location error {centre_loc}"
     );
     assert!(
-        ends_ang > 3.0 * centre_ang,
+        ends_ang > 5.0 * centre_ang,
         "ends {ends_ang} vs centre {centre_ang}"
     );
+
+    let model = HistogramModel::train(&train, &HistogramConfig::default()).unwrap();
+    let table = LikelihoodTable::from_model(&model, &test).unwrap();
+    let acc = passive_class_errors(&table, Some(0.45), 4, 2, 100).unwrap();
+    let ni = test.grid().n_identities();
+    let at = |l: usize, v: &[f64]| v[l * ni..(l + 1) * ni].iter().sum::<f64>() / ni as f64;
+    let centre = test.grid().nearest_location(9.0);
+    let (taps, err) = (
+        at(centre, &acc.mean_reaction_time_taps),
+        at(centre, &acc.mean_angle_error_deg),
+    );
+    let (air_taps, air_err) = (
+        at(0, &acc.mean_reaction_time_taps),
+        at(0, &acc.mean_angle_error_deg),
+    );
+    eprintln!(
+        "icub-edge passive p=0.45: centre {taps:.1} taps ({err:.1}°), free space {air_taps:.1} taps ({air_err:.1}°)"
+    );
+    assert!((2.0..=8.0).contains(&taps), "{taps} taps at the centre");
+    assert!(err < 8.0, "{err}° at the centre");
+    assert!(air_taps > 2.0 * taps && air_err > 5.0 * err);
 }
 
 #[test]

@@ -6,9 +6,9 @@
 //! ∈ [0, 1/3]. Normals are flipped to point towards the viewpoint, `n · (p_view − p) > 0`.
 //!
 //! Three neighbourhood searches:
-//! - [`NeighbourSearch::WindowKnn`] (default): the organized k-nearest-neighbour search — the `k`
+//! - [`NeighbourSearch::WindowKnn`]: the organized k-nearest-neighbour search — the `k`
 //!   valid pixels of the `(2h+1) × (2h+1)` image window nearest to the point in 3D;
-//! - [`NeighbourSearch::Window`]: all the valid pixels of the
+//! - [`NeighbourSearch::Window`] (default): all the valid pixels of the
 //!   `(2h+1) × (2h+1)` image window around the pixel (`k` ≤ (2h+1)², the image-neighbourhood
 //!   approximation of the k nearest neighbours that organized clouds allow). Computed in constant
 //!   time per pixel from integral images of the first and second moments, so it meets the 30 ms
@@ -53,18 +53,17 @@ pub struct NormalParams {
 }
 
 impl Default for NormalParams {
-    /// Organized k nearest neighbours, k = 16 among the 5 × 5 window. At 1.2 m a Kinect V2 pixel
-    /// spans ≈ 3.3 mm, so the neighbourhood is ≈ 13–16 mm across: wide enough to average the
-    /// ≈ 1–2 mm axial noise to a few degrees of normal error, and — because the 16 are the nearest
-    /// in 3D — it does not reach across the depth jump at an object's rim the way a plain window
-    /// does (a plain window fits a ramp through top and table, whose normals then change slowly
-    /// enough for region growing to leak onto the table).
+    /// All valid pixels of the 5 × 5 window (k ≤ 25), from integral images: at 1.2 m a Kinect V2
+    /// pixel spans ≈ 3.3 mm, so the patch is ≈ 16 mm across — wide enough to average the ≈ 1–2 mm
+    /// axial noise to a few degrees of normal error. This is the default because it meets the
+    /// 30 ms frame budget on one core; [`NeighbourSearch::WindowKnn`] (the 16 of the 25 nearest in
+    /// 3D, closer to the paper's k nearest neighbours, ≈ 3× slower) keeps neighbourhoods from
+    /// reaching across depth jumps — with the window, the jump at a rim is instead refused by
+    /// region growing's distance criterion d0, and the smoothing across it is part of why the
+    /// contour lies inside the outline.
     fn default() -> Self {
         Self {
-            search: NeighbourSearch::WindowKnn {
-                half_width: 2,
-                k: 16,
-            },
+            search: NeighbourSearch::Window { half_width: 2 },
             min_neighbours: 6,
             viewpoint_mm: [0.0; 3],
         }
@@ -522,7 +521,14 @@ mod tests {
         }
         // The organized 16 nearest neighbours stay on their own level wherever the window holds
         // 16 points of it (two columns from the step): flat there.
-        let knn = estimate_normals(&cloud, &NormalParams::default()).unwrap();
+        let wknn = NormalParams {
+            search: NeighbourSearch::WindowKnn {
+                half_width: 2,
+                k: 16,
+            },
+            ..Default::default()
+        };
+        let knn = estimate_normals(&cloud, &wknn).unwrap();
         for u in [18, 21] {
             let i = 15 * 40 + u;
             assert!(

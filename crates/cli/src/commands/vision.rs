@@ -69,7 +69,7 @@ pub struct ContourArgs {
     pub seed_mm: Option<String>,
     /// Neighbourhood of the PlanePCA normals: `wknn` (k nearest in 3D among the image window),
     /// `window` (the whole window, integral images), `kdtree` (exact k nearest in 3D).
-    #[arg(long, default_value = "wknn")]
+    #[arg(long, default_value = "window")]
     pub search: String,
     /// Half-width h of the (2h+1)² image window.
     #[arg(long, default_value_t = 2)]
@@ -516,7 +516,7 @@ mod tests {
             seed_px: vec![],
             seed_mm: None,
             roi: None,
-            search: "wknn".into(),
+            search: "window".into(),
             window: 2,
             k: 16,
             d0_percent: 0.5,
