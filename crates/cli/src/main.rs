@@ -12,6 +12,14 @@ use clap::{Parser, Subcommand};
 #[derive(Parser)]
 #[command(name = "activetouch", version, about, long_about = None)]
 struct Cli {
+    /// Write a self-describing run directory (manifest with the resolved arguments, version,
+    /// seed and status, plus the outputs). Handled before parsing; listed here for `--help`.
+    #[arg(long, global = true, value_name = "DIR")]
+    run_dir: Option<std::path::PathBuf>,
+    /// Take flags from a setup file's `[<command>]` table (train, likelihood, validate, follow,
+    /// manipulate; collect reads the whole setup). Command-line flags win.
+    #[arg(long, global = true, value_name = "FILE")]
+    setup: Option<std::path::PathBuf>,
     /// Log filter (tracing `EnvFilter` syntax), e.g. `info` or `activetouch_control=debug`.
     #[arg(long, global = true, default_value = "warn", env = "ACTIVETOUCH_LOG")]
     log: String,
@@ -55,8 +63,22 @@ enum Command {
 }
 
 fn main() -> std::process::ExitCode {
-    let cli = Cli::parse();
+    let expanded = match commands::run_config::expand(std::env::args_os().collect()) {
+        Ok(expanded) => expanded,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            return std::process::ExitCode::FAILURE;
+        }
+    };
+    let cli = Cli::parse_from(&expanded.argv);
     init_logging(&cli.log);
+    let run = match commands::run_config::begin(&expanded) {
+        Ok(run) => run,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            return std::process::ExitCode::FAILURE;
+        }
+    };
     let result: anyhow::Result<()> = match cli.command {
         // -- perception
         Command::Train(args) => commands::perception::train(&args),
@@ -77,6 +99,10 @@ fn main() -> std::process::ExitCode {
         Command::Icub(args) => commands::sensors::icub(&args),
         // -- workflow
         Command::Collect(args) => commands::workflow::collect_command(&args),
+    };
+    let result = match (commands::run_config::finish(&expanded, run, &result), result) {
+        (Err(error), Ok(())) => Err(error),
+        (_, result) => result,
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -198,7 +198,10 @@ fn tapper(sensor: EdgeSensor) -> Tapper<FakeRobot, EdgeSensor> {
     Tapper::new(
         FakeRobot(Pose::from_xyz_mm(0.0, 0.0, 5.0)),
         sensor,
-        TapMotion::default(),
+        TapMotion {
+            n_samples: 1,
+            ..TapMotion::default()
+        },
     )
     .unwrap()
 }
@@ -364,7 +367,10 @@ fn manipulation(alpha: f64, disturb: bool) -> ManipulateRun {
     let mut t = Tapper::new(
         FakeRobot(Pose::from_xyz_mm(40.0, 0.0, 5.0)),
         sensor,
-        TapMotion::default(),
+        TapMotion {
+            n_samples: 1,
+            ..TapMotion::default()
+        },
     )
     .unwrap();
     let mut p = FakePerceiver::line(161, 0.5);

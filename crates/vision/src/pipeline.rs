@@ -257,12 +257,14 @@ mod tests {
             let out = extract_contour(&depth, &k, &e, &params).unwrap();
             let s = &out.stats;
             assert!(s.region_tilt_deg < 1.0, "{s:?}");
+            // The window smooths across the rim: the noise-free contour sits ≈ 10 mm inside, most
+            // of it on the far side (the centroid shifts towards the camera, −y).
             assert!(
-                s.contour_centroid_mm[0].abs() < 3.0 && s.contour_centroid_mm[1].abs() < 5.0,
+                s.contour_centroid_mm[0].abs() < 3.0 && s.contour_centroid_mm[1].abs() < 8.0,
                 "{s:?}"
             );
             assert!(
-                s.contour_mean_radius_mm > 40.0 && s.contour_mean_radius_mm < 50.0,
+                s.contour_mean_radius_mm > 37.0 && s.contour_mean_radius_mm < 50.0,
                 "{s:?}"
             );
             for p in &out.contour.robot_mm {

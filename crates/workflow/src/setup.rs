@@ -88,6 +88,35 @@ pub struct Setup {
     /// outline path, or `edge` (a straight edge, the training stimulus).
     #[serde(default)]
     pub object: Option<String>,
+    /// Flags for `activetouch train --setup` (keys are the long flag names, e.g. `bins = 100`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub train: Option<toml::Table>,
+    /// Flags for `activetouch likelihood --setup`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub likelihood: Option<toml::Table>,
+    /// Flags for `activetouch validate --setup` (e.g. `mode = "active"`, `thresholds = [0.5, 0.8]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub validate: Option<toml::Table>,
+    /// Flags for `activetouch follow --setup` (e.g. `gain = 1`, `object = "disk:radius=20"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub follow: Option<toml::Table>,
+    /// Flags for `activetouch manipulate --setup` (e.g. `alpha = 0.95`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub manipulate: Option<toml::Table>,
+}
+
+impl Setup {
+    /// The `[<command>]` table of flags, if the setup has one.
+    pub fn command_table(&self, command: &str) -> Option<&toml::Table> {
+        match command {
+            "train" => self.train.as_ref(),
+            "likelihood" => self.likelihood.as_ref(),
+            "validate" => self.validate.as_ref(),
+            "follow" => self.follow.as_ref(),
+            "manipulate" => self.manipulate.as_ref(),
+            _ => None,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

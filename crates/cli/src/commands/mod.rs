@@ -7,3 +7,4 @@ pub mod hardware;
 pub mod workflow;
 pub mod sensors;
 pub mod control;
+pub mod run_config;

@@ -1,0 +1,264 @@
+//! `--setup FILE` and `--run-dir DIR` for every run command.
+//!
+//! - `--setup FILE` (on `train`, `likelihood`, `validate`, `follow`, `manipulate`): the setup's
+//!   `[<command>]` table supplies flags — a key is the long flag name (`bins = 100`,
+//!   `thresholds = [0.5, 0.8]`, `object = "disk:radius=20"`), `true` is a bare switch — and the
+//!   setup's `seed` and robot address fill `--seed` / `--robot` where the command has them. Flags
+//!   on the command line win.
+//! - `--run-dir DIR` (any run command): a self-describing run directory — `manifest.json` with the
+//!   command, the fully resolved arguments, the version, seed, setup, status and elapsed time,
+//!   plus a copy of the command's output (or the output itself when `--out` is not given).
+
+use activetouch_workflow::setup::RobotKind;
+use activetouch_workflow::{RunDir, Setup};
+use anyhow::{bail, Context, Result};
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+
+const SETUP_COMMANDS: [&str; 5] = ["train", "likelihood", "validate", "follow", "manipulate"];
+
+/// Arguments after `--setup` / `--run-dir` expansion.
+pub struct Expanded {
+    pub argv: Vec<OsString>,
+    pub run_dir: Option<PathBuf>,
+    pub command: String,
+    pub setup: Option<(PathBuf, Setup)>,
+    /// `--out` of the command, when it has one.
+    pub out: Option<PathBuf>,
+}
+
+/// Expands the raw command line.
+pub fn expand(argv: Vec<OsString>) -> Result<Expanded> {
+    let mut args: Vec<String> = Vec::with_capacity(argv.len());
+    for a in argv {
+        match a.into_string() {
+            Ok(s) => args.push(s),
+            Err(a) => bail!("argument {a:?} is not valid UTF-8"),
+        }
+    }
+    // Locate the subcommand: the first word after the program that is not a global option.
+    let mut i = 1;
+    while i < args.len() && args[i].starts_with('-') {
+        i += if args[i] == "--log" { 2 } else { 1 };
+    }
+    let Some(command) = args.get(i).cloned() else {
+        return Ok(Expanded {
+            argv: args.into_iter().map(OsString::from).collect(),
+            run_dir: None,
+            command: String::new(),
+            setup: None,
+            out: None,
+        });
+    };
+    let sub = i;
+    let run_dir = take_option(&mut args, sub + 1, "--run-dir")?.map(PathBuf::from);
+    let mut setup = None;
+    if SETUP_COMMANDS.contains(&command.as_str()) {
+        if let Some(path) = take_option(&mut args, sub + 1, "--setup")? {
+            let path = PathBuf::from(path);
+            let loaded = Setup::load(&path)?;
+            let injected = injected_flags(&loaded, &command, &args[sub + 1..])
+                .with_context(|| format!("{}: [{command}]", path.display()))?;
+            args.splice(sub + 1..sub + 1, injected);
+            setup = Some((path, loaded));
+        }
+    }
+    if let Some(dir) = &run_dir {
+        if !args[sub + 1..].iter().any(|a| a == "--out" || a.starts_with("--out=")) {
+            if let Some(name) = default_output(&command) {
+                args.push("--out".into());
+                args.push(dir.join(name).display().to_string());
+            }
+        }
+    }
+    let out = find_option(&args[sub + 1..], "--out").map(PathBuf::from);
+    Ok(Expanded {
+        argv: args.into_iter().map(OsString::from).collect(),
+        run_dir,
+        command,
+        setup,
+        out,
+    })
+}
+
+fn default_output(command: &str) -> Option<&'static str> {
+    Some(match command {
+        "train" => "model.bin",
+        "likelihood" => "loglik.npz",
+        "validate" => "validation.json",
+        "follow" | "manipulate" => "run.json",
+        "collect" => "collection",
+        "reproduce" => "reproduce",
+        _ => return None,
+    })
+}
+
+/// Removes `name VALUE` or `name=VALUE` from `args[from..]` and returns the value.
+fn take_option(args: &mut Vec<String>, from: usize, name: &str) -> Result<Option<String>> {
+    let prefix = format!("{name}=");
+    let mut k = from;
+    while k < args.len() {
+        if args[k] == name {
+            if k + 1 >= args.len() {
+                bail!("{name} needs a value");
+            }
+            let value = args.remove(k + 1);
+            args.remove(k);
+            return Ok(Some(value));
+        }
+        if let Some(v) = args[k].strip_prefix(&prefix) {
+            let v = v.to_string();
+            args.remove(k);
+            return Ok(Some(v));
+        }
+        k += 1;
+    }
+    Ok(None)
+}
+
+fn find_option(args: &[String], name: &str) -> Option<String> {
+    let prefix = format!("{name}=");
+    args.iter().enumerate().find_map(|(k, a)| {
+        if a == name {
+            args.get(k + 1).cloned()
+        } else {
+            a.strip_prefix(&prefix).map(str::to_string)
+        }
+    })
+}
+
+/// Flags the setup contributes, skipping any the user gave explicitly.
+fn injected_flags(setup: &Setup, command: &str, user: &[String]) -> Result<Vec<String>> {
+    let given = |flag: &str| {
+        user.iter()
+            .any(|a| a == flag || a.starts_with(&format!("{flag}=")))
+    };
+    let mut out = Vec::new();
+    if let Some(table) = setup.command_table(command) {
+        for (key, value) in table {
+            let flag = format!("--{}", key.replace('_', "-"));
+            if given(&flag) {
+                continue;
+            }
+            match value {
+                toml::Value::Boolean(true) => out.push(flag),
+                toml::Value::Boolean(false) => {}
+                toml::Value::String(s) => out.extend([flag, s.clone()]),
+                toml::Value::Integer(n) => out.extend([flag, n.to_string()]),
+                toml::Value::Float(x) => out.extend([flag, x.to_string()]),
+                toml::Value::Array(items) => {
+                    let parts: Result<Vec<String>> = items
+                        .iter()
+                        .map(|v| match v {
+                            toml::Value::String(s) => Ok(s.clone()),
+                            toml::Value::Integer(n) => Ok(n.to_string()),
+                            toml::Value::Float(x) => Ok(x.to_string()),
+                            other => bail!("`{key}`: list items must be numbers or strings, not {other}"),
+                        })
+                        .collect();
+                    out.extend([flag, parts?.join(",")]);
+                }
+                other => bail!("`{key}` = {other}: expected a string, number, boolean or list"),
+            }
+        }
+    }
+    if matches!(command, "validate" | "follow" | "manipulate") && !given("--seed") {
+        out.extend(["--seed".to_string(), setup.seed.to_string()]);
+    }
+    if matches!(command, "follow" | "manipulate") && !given("--robot") {
+        let robot = match (setup.robot.kind, &setup.robot.address) {
+            (RobotKind::Sim, _) => "sim".to_string(),
+            (RobotKind::Rapid, Some(a)) => format!("rapid://{a}"),
+            (RobotKind::Egm, Some(a)) => format!("egm://{a}"),
+            (_, None) => unreachable!("validated: hardware robots have an address"),
+        };
+        out.extend(["--robot".to_string(), robot]);
+    }
+    Ok(out)
+}
+
+/// Starts the run directory (if requested) before the command runs.
+pub fn begin(expanded: &Expanded) -> Result<Option<(RunDir, std::time::Instant)>> {
+    let Some(dir) = &expanded.run_dir else {
+        return Ok(None);
+    };
+    let manifest = manifest(expanded, "running", None);
+    let run = RunDir::create(dir, &expanded.command, seed_of(expanded), &manifest)
+        .with_context(|| format!("creating the run directory {}", dir.display()))?;
+    Ok(Some((run, std::time::Instant::now())))
+}
+
+/// Finishes the run directory: final manifest and a copy of the output.
+pub fn finish(
+    expanded: &Expanded,
+    run: Option<(RunDir, std::time::Instant)>,
+    result: &Result<()>,
+) -> Result<()> {
+    let Some((run, started)) = run else {
+        return Ok(());
+    };
+    let status = if result.is_ok() { "ok" } else { "failed" };
+    let elapsed = started.elapsed().as_secs_f64();
+    if let (Ok(()), Some(out)) = (result, &expanded.out) {
+        copy_into(out, run.root())?;
+    }
+    if let Some((path, _)) = &expanded.setup {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("reading {}", path.display()))?;
+        std::fs::write(run.file("setup.toml"), text)
+            .with_context(|| format!("writing {}", run.file("setup.toml").display()))?;
+    }
+    let manifest = manifest(expanded, status, Some(elapsed));
+    RunDir::create(run.root(), &expanded.command, seed_of(expanded), &manifest)
+        .with_context(|| format!("updating {}", run.root().display()))?;
+    Ok(())
+}
+
+fn manifest(expanded: &Expanded, status: &str, elapsed_s: Option<f64>) -> serde_json::Value {
+    serde_json::json!({
+        "arguments": expanded.argv.iter().skip(1).map(|a| a.to_string_lossy()).collect::<Vec<_>>(),
+        "setup": expanded.setup.as_ref().map(|(p, s)| serde_json::json!({"path": p, "resolved": s})),
+        "output": expanded.out,
+        "status": status,
+        "elapsed_s": elapsed_s,
+    })
+}
+
+fn seed_of(expanded: &Expanded) -> Option<u64> {
+    let args: Vec<String> = expanded
+        .argv
+        .iter()
+        .map(|a| a.to_string_lossy().into_owned())
+        .collect();
+    find_option(&args, "--seed").and_then(|s| s.parse().ok())
+}
+
+/// Copies an output file or directory into the run directory, unless it is already inside it.
+fn copy_into(out: &Path, root: &Path) -> Result<()> {
+    if out.starts_with(root) || !out.exists() {
+        return Ok(());
+    }
+    let name = out.file_name().context("output path has no file name")?;
+    let target = root.join(name);
+    if out.is_dir() {
+        copy_dir(out, &target)
+    } else {
+        std::fs::copy(out, &target)
+            .map(|_| ())
+            .with_context(|| format!("copying {} into {}", out.display(), root.display()))
+    }
+}
+
+fn copy_dir(from: &Path, to: &Path) -> Result<()> {
+    std::fs::create_dir_all(to)?;
+    for entry in std::fs::read_dir(from)? {
+        let entry = entry?;
+        let target = to.join(entry.file_name());
+        if entry.file_type()?.is_dir() {
+            copy_dir(&entry.path(), &target)?;
+        } else {
+            std::fs::copy(entry.path(), target)?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,97 @@
+//! `--setup FILE` supplies a command's flags from the setup's `[<command>]` table (the command
+//! line wins), and `--run-dir DIR` writes a self-describing run directory.
+
+use std::path::Path;
+use std::process::Command;
+
+fn activetouch(dir: &Path, args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_activetouch"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn ok(dir: &Path, args: &[&str]) -> std::process::Output {
+    let out = activetouch(dir, args);
+    assert!(
+        out.status.success(),
+        "{args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+const SETUP: &str = r#"
+seed = 5
+[robot]
+kind = "sim"
+[sensor]
+kind = "icub-edge"
+[grid]
+locations = { start_mm = 0, step_mm = 1, count = 18 }
+identities = { start_deg = 0, step_deg = 30, count = 12 }
+[train]
+bins = 40
+[validate]
+mode = "active"
+thresholds = [0.5, 0.9]
+iterations = 50
+"#;
+
+#[test]
+fn setup_tables_supply_flags_and_run_dirs_describe_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("rig.toml"), SETUP).unwrap();
+    for (split, seed) in [("train", "1"), ("test", "2")] {
+        ok(
+            d,
+            &[
+                "simulate", "dataset", "--sensor", "icub-edge", "--split", split, "--seed", seed,
+                "--angles", "12", "--out", &format!("{split}.npz"),
+            ],
+        );
+    }
+    ok(d, &["train", "--setup", "rig.toml", "--data", "train.npz", "--run-dir", "runs/train"]);
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("runs/train/manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["command"], "train");
+    assert_eq!(manifest["config"]["status"], "ok");
+    let args: Vec<String> = serde_json::from_value(manifest["config"]["arguments"].clone()).unwrap();
+    assert!(args.windows(2).any(|w| w == ["--bins", "40"]), "{args:?}");
+    assert!(d.join("runs/train/model.bin").is_file());
+    assert!(d.join("runs/train/setup.toml").is_file());
+
+    // The setup says active; the command line's passive wins. The setup's seed fills --seed.
+    ok(
+        d,
+        &[
+            "validate", "--setup", "rig.toml", "--model", "runs/train/model.bin", "--data",
+            "test.npz", "--mode", "passive", "--run-dir", "runs/val",
+        ],
+    );
+    let result: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("runs/val/validation.json")).unwrap()).unwrap();
+    assert_eq!(result["mode"], "passive");
+    assert_eq!(result["seed"], 5);
+    assert_eq!(result["iterations"], 50);
+    assert_eq!(result["results"].as_array().unwrap().len(), 2);
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("runs/val/manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["seed"], 5);
+}
+
+#[test]
+fn a_bad_setup_table_is_an_error_naming_the_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("rig.toml"), SETUP.replace("bins = 40", "binz = 40")).unwrap();
+    let out = activetouch(d, &["train", "--setup", "rig.toml", "--data", "x.npz", "--out", "m.bin"]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("--binz"), "{stderr}");
+    let out = activetouch(d, &["train", "--setup", "missing.toml", "--data", "x.npz", "--out", "m.bin"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("missing.toml"));
+}
