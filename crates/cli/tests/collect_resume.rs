@@ -98,9 +98,15 @@ fn interrupt(setup: &Path, out: &Path, signal: i32) -> u64 {
         std::thread::sleep(Duration::from_millis(1));
     }
     let status = child.wait().unwrap();
-    assert!(!status.success(), "an interrupted collection must not report success");
+    assert!(
+        !status.success(),
+        "an interrupted collection must not report success"
+    );
     let n = journal_records(out);
-    assert!(n < TOTAL, "the collection finished before the signal arrived");
+    assert!(
+        n < TOTAL,
+        "the collection finished before the signal arrived"
+    );
     n
 }
 

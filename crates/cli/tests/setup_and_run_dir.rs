@@ -48,17 +48,40 @@ fn setup_tables_supply_flags_and_run_dirs_describe_the_run() {
         ok(
             d,
             &[
-                "simulate", "dataset", "--sensor", "icub-edge", "--split", split, "--seed", seed,
-                "--angles", "12", "--out", &format!("{split}.npz"),
+                "simulate",
+                "dataset",
+                "--sensor",
+                "icub-edge",
+                "--split",
+                split,
+                "--seed",
+                seed,
+                "--angles",
+                "12",
+                "--out",
+                &format!("{split}.npz"),
             ],
         );
     }
-    ok(d, &["train", "--setup", "rig.toml", "--data", "train.npz", "--run-dir", "runs/train"]);
+    ok(
+        d,
+        &[
+            "train",
+            "--setup",
+            "rig.toml",
+            "--data",
+            "train.npz",
+            "--run-dir",
+            "runs/train",
+        ],
+    );
     let manifest: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(d.join("runs/train/manifest.json")).unwrap()).unwrap();
+        serde_json::from_slice(&std::fs::read(d.join("runs/train/manifest.json")).unwrap())
+            .unwrap();
     assert_eq!(manifest["command"], "train");
     assert_eq!(manifest["config"]["status"], "ok");
-    let args: Vec<String> = serde_json::from_value(manifest["config"]["arguments"].clone()).unwrap();
+    let args: Vec<String> =
+        serde_json::from_value(manifest["config"]["arguments"].clone()).unwrap();
     assert!(args.windows(2).any(|w| w == ["--bins", "40"]), "{args:?}");
     assert!(d.join("runs/train/model.bin").is_file());
     assert!(d.join("runs/train/setup.toml").is_file());
@@ -67,12 +90,22 @@ fn setup_tables_supply_flags_and_run_dirs_describe_the_run() {
     ok(
         d,
         &[
-            "validate", "--setup", "rig.toml", "--model", "runs/train/model.bin", "--data",
-            "test.npz", "--mode", "passive", "--run-dir", "runs/val",
+            "validate",
+            "--setup",
+            "rig.toml",
+            "--model",
+            "runs/train/model.bin",
+            "--data",
+            "test.npz",
+            "--mode",
+            "passive",
+            "--run-dir",
+            "runs/val",
         ],
     );
     let result: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(d.join("runs/val/validation.json")).unwrap()).unwrap();
+        serde_json::from_slice(&std::fs::read(d.join("runs/val/validation.json")).unwrap())
+            .unwrap();
     assert_eq!(result["mode"], "passive");
     assert_eq!(result["seed"], 5);
     assert_eq!(result["iterations"], 50);
@@ -87,11 +120,27 @@ fn a_bad_setup_table_is_an_error_naming_the_flag() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     std::fs::write(d.join("rig.toml"), SETUP.replace("bins = 40", "binz = 40")).unwrap();
-    let out = activetouch(d, &["train", "--setup", "rig.toml", "--data", "x.npz", "--out", "m.bin"]);
+    let out = activetouch(
+        d,
+        &[
+            "train", "--setup", "rig.toml", "--data", "x.npz", "--out", "m.bin",
+        ],
+    );
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("--binz"), "{stderr}");
-    let out = activetouch(d, &["train", "--setup", "missing.toml", "--data", "x.npz", "--out", "m.bin"]);
+    let out = activetouch(
+        d,
+        &[
+            "train",
+            "--setup",
+            "missing.toml",
+            "--data",
+            "x.npz",
+            "--out",
+            "m.bin",
+        ],
+    );
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("missing.toml"));
 }

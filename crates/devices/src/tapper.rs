@@ -291,7 +291,10 @@ mod tests {
         assert!(t.tap_at(1.0, 2.0).is_err());
         let last = t.robot.0.moves.last().unwrap().position_mm;
         assert_eq!(last.z, TapMotion::default().approach_height_mm);
-        assert!(t.sensor.contexts.is_empty(), "nothing recorded when the press failed");
+        assert!(
+            t.sensor.contexts.is_empty(),
+            "nothing recorded when the press failed"
+        );
 
         struct WrongShape;
         impl TactileSensor for WrongShape {

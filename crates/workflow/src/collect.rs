@@ -102,8 +102,17 @@ pub enum CollectError {
         #[source]
         source: std::io::Error,
     },
-    #[error("collection interrupted after {done} of {total} taps; run the same command again to resume")]
+    #[error(
+        "collection interrupted after {done} of {total} taps; run the same command again to resume"
+    )]
     Interrupted { done: u64, total: u64 },
+}
+
+/// Shape of every tap of a collection: samples per tap × data dimensions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TapShape {
+    pub n_samples: usize,
+    pub n_dims: usize,
 }
 
 /// What a collection run did.
@@ -125,8 +134,7 @@ pub struct CollectSummary {
 pub fn collect(
     setup: &Setup,
     out_dir: &Path,
-    n_samples: usize,
-    n_dims: usize,
+    tap_shape: TapShape,
     metadata: DatasetMetadata,
     tap: &mut dyn FnMut(&PlannedTap, &Pose) -> Result<Tap, DeviceError>,
     progress: &mut dyn FnMut(u64, u64),
@@ -145,8 +153,8 @@ pub fn collect(
     let planned = plan(setup);
     let total = planned.len() as u64;
     let header = JournalHeader {
-        n_samples,
-        n_dims,
+        n_samples: tap_shape.n_samples,
+        n_dims: tap_shape.n_dims,
         planned_taps: total,
         setup_fingerprint: setup.fingerprint(),
     };

@@ -10,7 +10,7 @@ pub mod journal;
 pub mod run_dir;
 pub mod setup;
 
-pub use collect::{collect, plan, rig_pose, CollectError, CollectSummary, PlannedTap};
+pub use collect::{collect, plan, rig_pose, CollectError, CollectSummary, PlannedTap, TapShape};
 pub use journal::{Journal, JournalError, JournalHeader, JournalRecord};
 pub use run_dir::RunDir;
 pub use setup::{Setup, SetupError};

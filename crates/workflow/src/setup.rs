@@ -321,7 +321,10 @@ impl Setup {
             ));
         }
         if Pose::from_wire(r.tool).is_none() {
-            return Err(invalid("robot.tool", "must be 7 finite numbers with a non-zero quaternion".into()));
+            return Err(invalid(
+                "robot.tool",
+                "must be 7 finite numbers with a non-zero quaternion".into(),
+            ));
         }
         if Pose::from_wire(r.work_object).is_none() {
             return Err(invalid(
@@ -330,10 +333,16 @@ impl Setup {
             ));
         }
         if !(r.speed.linear_mm_s > 0.0 && r.speed.linear_mm_s.is_finite()) {
-            return Err(invalid("robot.speed.linear_mm_s", "must be positive".into()));
+            return Err(invalid(
+                "robot.speed.linear_mm_s",
+                "must be positive".into(),
+            ));
         }
         if !(r.speed.angular_deg_s > 0.0 && r.speed.angular_deg_s.is_finite()) {
-            return Err(invalid("robot.speed.angular_deg_s", "must be positive".into()));
+            return Err(invalid(
+                "robot.speed.angular_deg_s",
+                "must be positive".into(),
+            ));
         }
         let s = &r.safety;
         s.validate()
@@ -347,10 +356,15 @@ impl Setup {
                 ),
             ));
         }
-        if matches!(self.sensor.kind, SensorKind::TactipCamera | SensorKind::IcubCan)
-            && self.sensor.device.is_none()
+        if matches!(
+            self.sensor.kind,
+            SensorKind::TactipCamera | SensorKind::IcubCan
+        ) && self.sensor.device.is_none()
         {
-            return Err(invalid("sensor.device", "is required for hardware sensors".into()));
+            return Err(invalid(
+                "sensor.device",
+                "is required for hardware sensors".into(),
+            ));
         }
         let g = &self.grid;
         if g.locations.count == 0 {
@@ -359,15 +373,24 @@ impl Setup {
         if !(g.locations.step_mm.is_finite() && g.locations.start_mm.is_finite())
             || (g.locations.count > 1 && g.locations.step_mm <= 0.0)
         {
-            return Err(invalid("grid.locations.step_mm", "must be finite and positive".into()));
+            return Err(invalid(
+                "grid.locations.step_mm",
+                "must be finite and positive".into(),
+            ));
         }
         if g.identities.count == 0 {
-            return Err(invalid("grid.identities.count", "must be at least 1".into()));
+            return Err(invalid(
+                "grid.identities.count",
+                "must be at least 1".into(),
+            ));
         }
         if !(g.identities.step_deg.is_finite() && g.identities.start_deg.is_finite())
             || (g.identities.count > 1 && g.identities.step_deg <= 0.0)
         {
-            return Err(invalid("grid.identities.step_deg", "must be finite and positive".into()));
+            return Err(invalid(
+                "grid.identities.step_deg",
+                "must be finite and positive".into(),
+            ));
         }
         if g.repeats == 0 {
             return Err(invalid("grid.repeats", "must be at least 1".into()));
@@ -400,7 +423,8 @@ impl Setup {
                 ));
             }
         }
-        self.class_grid().map_err(|e| invalid("grid", e.to_string()))?;
+        self.class_grid()
+            .map_err(|e| invalid("grid", e.to_string()))?;
         Ok(())
     }
 
@@ -409,8 +433,12 @@ impl Setup {
         let l = self.grid.locations;
         let i = self.grid.identities;
         ClassGrid::new(
-            (0..l.count).map(|k| l.start_mm + k as f64 * l.step_mm).collect(),
-            (0..i.count).map(|k| i.start_deg + k as f64 * i.step_deg).collect(),
+            (0..l.count)
+                .map(|k| l.start_mm + k as f64 * l.step_mm)
+                .collect(),
+            (0..i.count)
+                .map(|k| i.start_deg + k as f64 * i.step_deg)
+                .collect(),
         )
     }
 

@@ -50,8 +50,16 @@ fn invalid_values_name_their_key() {
         ("repeats = 5", "repeats = 0", "grid.repeats"),
         ("max_step_mm = 60", "max_step_mm = -1", "robot.safety"),
         ("n_samples = 25", "n_samples = 0", "tap"),
-        ("intrinsics = \"kinect2\"", "intrinsics = \"kinect1\"", "camera.intrinsics"),
-        ("linear_mm_s = 20", "linear_mm_s = 80", "robot.speed.linear_mm_s"),
+        (
+            "intrinsics = \"kinect2\"",
+            "intrinsics = \"kinect1\"",
+            "camera.intrinsics",
+        ),
+        (
+            "linear_mm_s = 20",
+            "linear_mm_s = 80",
+            "robot.speed.linear_mm_s",
+        ),
     ];
     for (from, to, key) in cases {
         let text = base().replacen(from, to, 1);

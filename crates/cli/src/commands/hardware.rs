@@ -25,7 +25,9 @@ pub fn open_sensor(
                     TrackerConfig::default(),
                     elements,
                 )
-                .with_context(|| format!("calibrating the TacTip on the first frame of {device}"))?;
+                .with_context(|| {
+                    format!("calibrating the TacTip on the first frame of {device}")
+                })?;
                 return Ok(Box::new(sensor));
             }
             bail!(

@@ -64,7 +64,10 @@ pub fn expand(argv: Vec<OsString>) -> Result<Expanded> {
         }
     }
     if let Some(dir) = &run_dir {
-        if !args[sub + 1..].iter().any(|a| a == "--out" || a.starts_with("--out=")) {
+        if !args[sub + 1..]
+            .iter()
+            .any(|a| a == "--out" || a.starts_with("--out="))
+        {
             if let Some(name) = default_output(&command) {
                 args.push("--out".into());
                 args.push(dir.join(name).display().to_string());
@@ -153,7 +156,9 @@ fn injected_flags(setup: &Setup, command: &str, user: &[String]) -> Result<Vec<S
                             toml::Value::String(s) => Ok(s.clone()),
                             toml::Value::Integer(n) => Ok(n.to_string()),
                             toml::Value::Float(x) => Ok(x.to_string()),
-                            other => bail!("`{key}`: list items must be numbers or strings, not {other}"),
+                            other => {
+                                bail!("`{key}`: list items must be numbers or strings, not {other}")
+                            }
                         })
                         .collect();
                     out.extend([flag, parts?.join(",")]);
@@ -203,8 +208,8 @@ pub fn finish(
         copy_into(out, run.root())?;
     }
     if let Some((path, _)) = &expanded.setup {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("reading {}", path.display()))?;
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
         std::fs::write(run.file("setup.toml"), text)
             .with_context(|| format!("writing {}", run.file("setup.toml").display()))?;
     }

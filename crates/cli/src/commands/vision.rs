@@ -195,7 +195,7 @@ fn load_intrinsics(spec: &str) -> Result<Intrinsics> {
     } else {
         toml::from_str(&text).with_context(|| format!("{spec}: bad intrinsics TOML"))?
     };
-    k.validate().with_context(|| format!("{spec}"))?;
+    k.validate().with_context(|| spec.to_string())?;
     Ok(k)
 }
 

@@ -5,7 +5,7 @@ use activetouch_devices::{DeviceError, Pose, Robot, SafeRobot, TactileSensor, Ta
 use activetouch_perception::DatasetMetadata;
 use activetouch_sim::{geometry::Object, EdgeSetup, SimWorld};
 use activetouch_workflow::setup::{RobotKind, SensorKind};
-use activetouch_workflow::{collect, CollectError, Setup};
+use activetouch_workflow::{collect, CollectError, Setup, TapShape};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::PathBuf;
@@ -100,8 +100,7 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
         collect(
             &setup,
             &args.out,
-            n_samples,
-            n_dims,
+            TapShape { n_samples, n_dims },
             metadata,
             &mut tap,
             &mut progress,
@@ -119,13 +118,14 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
         let sensor = hardware_sensor(&setup)?;
         let n_dims = sensor.n_dims();
         let mut tapper = make_tapper(&setup, robot, sensor)?;
-        let mut tap =
-            |_: &activetouch_workflow::PlannedTap, pose: &Pose| tapper.tap_at_pose(pose);
+        let mut tap = |_: &activetouch_workflow::PlannedTap, pose: &Pose| tapper.tap_at_pose(pose);
         collect(
             &setup,
             &args.out,
-            setup.tap.n_samples,
-            n_dims,
+            TapShape {
+                n_samples: setup.tap.n_samples,
+                n_dims,
+            },
             metadata,
             &mut tap,
             &mut progress,
@@ -176,7 +176,10 @@ fn simulated_world(setup: &Setup) -> Result<(SimWorld, usize)> {
     let n_dims = edge_setup.n_dims();
     let object = Object::straight_edge(setup.rig.edge_origin_mm, setup.rig.edge_normal_deg - 90.0)
         .context("building the rig's straight edge")?;
-    Ok((SimWorld::physics_edge(edge_setup, object, setup.seed), n_dims))
+    Ok((
+        SimWorld::physics_edge(edge_setup, object, setup.seed),
+        n_dims,
+    ))
 }
 
 fn make_tapper<R: Robot, S: TactileSensor>(
@@ -196,9 +199,11 @@ fn make_tapper<R: Robot, S: TactileSensor>(
 fn hardware_sensor(setup: &Setup) -> Result<Box<dyn TactileSensor>> {
     let device = setup.sensor.device.clone().unwrap_or_default();
     match setup.sensor.kind {
-        SensorKind::TactipCamera | SensorKind::IcubCan => {
-            crate::commands::hardware::open_sensor(setup.sensor.kind, &device, setup.sensor.elements)
-        }
+        SensorKind::TactipCamera | SensorKind::IcubCan => crate::commands::hardware::open_sensor(
+            setup.sensor.kind,
+            &device,
+            setup.sensor.elements,
+        ),
         other => Err(DeviceError::InvalidArgument {
             command: "collect".into(),
             reason: format!(
