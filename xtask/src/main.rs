@@ -69,7 +69,14 @@ fn reproduce(args: &[String]) -> Result<()> {
         i += 1;
     }
     run(Command::new(cargo())
-        .args(["run", "--release", "--quiet", "--package", "activetouch", "--"])
+        .args([
+            "run",
+            "--release",
+            "--quiet",
+            "--package",
+            "activetouch",
+            "--",
+        ])
         .arg("reproduce")
         .arg("--out")
         .arg(&out)
@@ -111,11 +118,7 @@ fn print_summary(criterion_dir: &Path) -> Result<()> {
     Ok(())
 }
 
-fn collect_estimates(
-    root: &Path,
-    dir: &Path,
-    rows: &mut Vec<(String, f64, f64)>,
-) -> Result<()> {
+fn collect_estimates(root: &Path, dir: &Path, rows: &mut Vec<(String, f64, f64)>) -> Result<()> {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return Ok(());
     };

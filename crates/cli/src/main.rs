@@ -100,7 +100,10 @@ fn main() -> std::process::ExitCode {
         // -- workflow
         Command::Collect(args) => commands::workflow::collect_command(&args),
     };
-    let result = match (commands::run_config::finish(&expanded, run, &result), result) {
+    let result = match (
+        commands::run_config::finish(&expanded, run, &result),
+        result,
+    ) {
         (Err(error), Ok(())) => Err(error),
         (_, result) => result,
     };

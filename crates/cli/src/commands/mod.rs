@@ -1,10 +1,10 @@
 //! One module per area of the command line.
-pub mod perception;
 pub mod abb;
-pub mod vision;
-pub mod simulate;
-pub mod hardware;
-pub mod workflow;
-pub mod sensors;
 pub mod control;
+pub mod hardware;
+pub mod perception;
 pub mod run_config;
+pub mod sensors;
+pub mod simulate;
+pub mod vision;
+pub mod workflow;
