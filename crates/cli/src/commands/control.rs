@@ -3,13 +3,14 @@
 use activetouch_control::{
     follow_edge, BayesPerceiver, EdgePolicy, EdgeServo, Fixation, FollowHooks, RunStatus,
 };
-use activetouch_devices::{Robot, SafeRobot, SafetyEnvelope, Tapper, ViolationPolicy};
+use activetouch_devices::{Pose, Robot, SafeRobot, SafetyEnvelope, Tapper, ViolationPolicy};
 use activetouch_experiments::common::{self, BASE_SEED};
 use activetouch_experiments::{angle_position, exploration, manipulation};
 use activetouch_perception::HistogramModel;
 use activetouch_sim::{EdgeSetup, Object, RollerSetup, SensorKind, ShapeSpec, SimWorld};
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use nalgebra::{UnitQuaternion, Vector3};
 use std::path::PathBuf;
 
 /// Edge following around an object outline.
@@ -48,6 +49,11 @@ pub struct FollowArgs {
     /// Robot placement noise of the simulated robot (sd, mm).
     #[arg(long, default_value_t = 0.0)]
     pub robot_noise_mm: f64,
+    /// Real robots: the work object (object frame) `x,y,z` in mm in the robot base frame; the
+    /// object's top face is its origin. The default is a point an IRB 120 reaches with the tool
+    /// pointing down.
+    #[arg(long, value_delimiter = ',', num_args = 3, default_values_t = [400.0, 0.0, 100.0])]
+    pub work_object_mm: Vec<f64>,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     #[arg(long)]
@@ -212,6 +218,41 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
     } else {
         let robot = activetouch_abb::connect_robot_url(&args.robot)
             .with_context(|| format!("--robot {}", args.robot))?;
+        let [wx, wy, wz] = [
+            args.work_object_mm[0],
+            args.work_object_mm[1],
+            args.work_object_mm[2],
+        ];
+        let work_object = Vector3::new(wx, wy, wz);
+        // RAPID sets the work object on the controller; EGM's frame is fixed by EGMActPose in
+        // RAPID, so there the offset is applied on this side.
+        let mut robot: Box<dyn Robot + Send> = if args.robot.starts_with("egm://") {
+            Box::new(WorkObjectOffset {
+                inner: robot,
+                offset_mm: work_object,
+            })
+        } else {
+            let mut robot = robot;
+            robot
+                .set_work_object(&Pose::from_xyz_mm(wx, wy, wz))
+                .context("setting the work object")?;
+            robot
+        };
+        let start = match args.start_mm {
+            Some(p) => p,
+            None => {
+                config.start_angle_deg.get_or_insert(90.0);
+                common::rightmost_point(&object).0
+            }
+        };
+        let motion = common::edge_motion(&setup);
+        // Tool pointing down (180° about x keeps the tool x axis, hence the sensor yaw, at 0).
+        let above_start = Pose {
+            position_mm: Vector3::new(start[0], start[1], motion.approach_height_mm),
+            orientation: UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
+        };
+        approach(robot.as_mut(), &above_start, 10.0, 10.0)
+            .context("approaching the start point from the robot's current pose")?;
         let outline = object.outline_mm();
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
         for p in &outline {
@@ -220,7 +261,6 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
                 hi[k] = hi[k].max(p[k]);
             }
         }
-        let motion = common::edge_motion(&setup);
         let mut envelope = SafetyEnvelope::with_box(
             [lo[0] - 60.0, lo[1] - 60.0, -motion.press_depth_mm - 1.0],
             [hi[0] + 60.0, hi[1] + 60.0, motion.approach_height_mm + 50.0],
@@ -231,13 +271,6 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
         let world = SimWorld::physics_edge(setup.clone(), object.clone(), args.seed);
         let mut tapper = Tapper::new(robot, world.sensor(), motion)?;
         let mut perceiver = BayesPerceiver::new(model.clone());
-        let start = match args.start_mm {
-            Some(p) => p,
-            None => {
-                config.start_angle_deg.get_or_insert(90.0);
-                common::rightmost_point(&object).0
-            }
-        };
         let truth = |p: [f64; 2]| Some(common::true_edge(&object, p));
         follow_edge(
             &mut tapper,
@@ -281,6 +314,89 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
     write_json(&args.out, &value)?;
     if run.status == RunStatus::Budget {
         eprintln!("warning: the tap budget ran out before the contour closed (raise --max-taps)");
+    }
+    Ok(())
+}
+
+/// Expresses a robot's poses in a work object translated by `offset_mm` from its own frame, for
+/// interfaces (EGM) whose frame is fixed on the controller side.
+struct WorkObjectOffset<R> {
+    inner: R,
+    offset_mm: Vector3<f64>,
+}
+
+impl<R: Robot> Robot for WorkObjectOffset<R> {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+    fn pose(&mut self) -> Result<Pose, activetouch_devices::DeviceError> {
+        Ok(self.inner.pose()?.translated(-self.offset_mm))
+    }
+    fn move_linear(&mut self, target: &Pose) -> Result<(), activetouch_devices::DeviceError> {
+        self.inner.move_linear(&target.translated(self.offset_mm))
+    }
+    fn move_joints(
+        &mut self,
+        joints_deg: &[f64; 6],
+    ) -> Result<(), activetouch_devices::DeviceError> {
+        self.inner.move_joints(joints_deg)
+    }
+    fn set_speed(
+        &mut self,
+        speed: activetouch_devices::Speed,
+    ) -> Result<(), activetouch_devices::DeviceError> {
+        self.inner.set_speed(speed)
+    }
+    fn set_tcp(&mut self, tool: &Pose) -> Result<(), activetouch_devices::DeviceError> {
+        self.inner.set_tcp(tool)
+    }
+    fn set_work_object(
+        &mut self,
+        work_object: &Pose,
+    ) -> Result<(), activetouch_devices::DeviceError> {
+        self.inner.set_work_object(work_object)
+    }
+    fn stop(&mut self) -> Result<(), activetouch_devices::DeviceError> {
+        self.inner.stop()
+    }
+}
+
+/// Brings a real robot from wherever it is to `target`: first straight up to the target's
+/// height if it is lower, then along a straight line in steps of at most `max_step_mm` and
+/// `max_rotation_deg`, so that no single command is a long blind move. The follow loop's safety
+/// envelope takes over once the robot is above the object.
+fn approach(
+    robot: &mut dyn Robot,
+    target: &Pose,
+    max_step_mm: f64,
+    max_rotation_deg: f64,
+) -> Result<()> {
+    let mut current = robot.pose()?;
+    if current.position_mm.z < target.position_mm.z {
+        let mut up = current;
+        up.position_mm.z = target.position_mm.z;
+        robot.move_linear(&up)?;
+        current = up;
+    }
+    let distance = (target.position_mm - current.position_mm).norm();
+    let rotation = current
+        .orientation
+        .angle_to(&target.orientation)
+        .to_degrees();
+    let steps = ((distance / max_step_mm)
+        .max(rotation / max_rotation_deg)
+        .ceil() as usize)
+        .max(1);
+    for k in 1..=steps {
+        let t = k as f64 / steps as f64;
+        let orientation = current
+            .orientation
+            .try_slerp(&target.orientation, t, 1e-9)
+            .unwrap_or(target.orientation);
+        robot.move_linear(&Pose {
+            position_mm: current.position_mm + (target.position_mm - current.position_mm) * t,
+            orientation,
+        })?;
     }
     Ok(())
 }
