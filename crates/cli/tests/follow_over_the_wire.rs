@@ -57,6 +57,7 @@ fn following_over_rapid_matches_the_pure_simulation() {
     let dir = tempfile::tempdir().unwrap();
     let wire = follow(&format!("rapid://{addr}"), &dir.path().join("wire.json"));
     let _ = server.kill();
+    let _ = server.wait();
     let sim = follow("sim", &dir.path().join("sim.json"));
 
     assert_eq!(wire["status"], "closed", "{}", wire["reason"]);
