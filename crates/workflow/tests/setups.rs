@@ -25,7 +25,7 @@ fn every_example_setup_parses() {
             seen += 1;
         }
     }
-    assert!(seen >= 3, "expected the example setups, found {seen}");
+    assert!(seen >= 4, "expected the example setups, found {seen}");
 }
 
 fn base() -> String {

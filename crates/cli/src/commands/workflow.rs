@@ -28,6 +28,10 @@ pub struct CollectArgs {
     /// Override the setup's seed.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Record at most this many taps in this run, then stop cleanly (exit 0); run the command
+    /// again to continue. Useful to check a rig before a long collection.
+    #[arg(long)]
+    pub max_taps: Option<u64>,
 }
 
 pub fn collect_command(args: &CollectArgs) -> Result<()> {
@@ -78,7 +82,9 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
         bar.set_length(total);
         bar.set_position(done);
     };
-    let should_stop = || stop.load(Ordering::Relaxed);
+    let recorded = std::cell::Cell::new(0u64);
+    let limit_reached = || args.max_taps.is_some_and(|limit| recorded.get() >= limit);
+    let should_stop = || stop.load(Ordering::Relaxed) || limit_reached();
     let metadata = DatasetMetadata {
         sensor: sensor_name(setup.sensor.kind).into(),
         seed: Some(setup.seed),
@@ -95,6 +101,7 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
             // The simulator draws tap k's noise from (seed, k): restoring k makes a resumed
             // collection byte-identical to an uninterrupted one.
             world.set_tap_count(planned.index);
+            recorded.set(recorded.get() + 1);
             tapper.tap_at_pose(pose)
         };
         collect(
@@ -118,7 +125,10 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
         let sensor = hardware_sensor(&setup)?;
         let n_dims = sensor.n_dims();
         let mut tapper = make_tapper(&setup, robot, sensor)?;
-        let mut tap = |_: &activetouch_workflow::PlannedTap, pose: &Pose| tapper.tap_at_pose(pose);
+        let mut tap = |_: &activetouch_workflow::PlannedTap, pose: &Pose| {
+            recorded.set(recorded.get() + 1);
+            tapper.tap_at_pose(pose)
+        };
         collect(
             &setup,
             &args.out,
@@ -143,6 +153,15 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
                     "resumed_from": summary.resumed_from,
                     "recorded": summary.recorded,
                 })
+            );
+            Ok(())
+        }
+        Err(CollectError::Interrupted { done, total })
+            if limit_reached() && !stop.load(Ordering::Relaxed) =>
+        {
+            println!(
+                "{}",
+                serde_json::json!({ "paused": true, "taps_done": done, "taps": total })
             );
             Ok(())
         }
