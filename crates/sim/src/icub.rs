@@ -209,16 +209,7 @@ impl IcubFingertip {
         n_samples: usize,
         rng: &mut R,
     ) -> Result<Tap, SimError> {
-        if n_samples == 0 {
-            return Err(SimError::InvalidArgument(
-                "a tap needs at least one sample".into(),
-            ));
-        }
-        if !(pose.is_finite() && max_depth_mm.is_finite()) {
-            return Err(SimError::InvalidArgument(format!(
-                "non-finite tap pose {pose:?} / depth {max_depth_mm}"
-            )));
-        }
+        pose.check_tap_request(max_depth_mm, n_samples)?;
         let nz = &self.noise;
         let jittered = PlanarPose {
             x_mm: pose.x_mm + nz.lateral_sd_mm * normal(rng),

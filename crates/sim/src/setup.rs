@@ -121,6 +121,26 @@ impl PlanarPose {
         Point2::new(self.x_mm, self.y_mm)
     }
 
+    /// Checks a tap request (at this pose, to `depth_mm`, with `n_samples`) that every sensor
+    /// model refuses in the same way.
+    pub(crate) fn check_tap_request(
+        &self,
+        depth_mm: f64,
+        n_samples: usize,
+    ) -> Result<(), SimError> {
+        if n_samples == 0 {
+            return Err(SimError::InvalidArgument(
+                "a tap needs at least one sample".into(),
+            ));
+        }
+        if !(self.is_finite() && depth_mm.is_finite()) {
+            return Err(SimError::InvalidArgument(format!(
+                "non-finite tap pose {self:?} / depth {depth_mm}"
+            )));
+        }
+        Ok(())
+    }
+
     pub fn is_finite(&self) -> bool {
         self.x_mm.is_finite() && self.y_mm.is_finite() && self.yaw_deg.is_finite()
     }

@@ -138,16 +138,7 @@ impl TactipEdgeSensor {
         n_samples: usize,
         rng: &mut R,
     ) -> Result<Tap, SimError> {
-        if n_samples == 0 {
-            return Err(SimError::InvalidArgument(
-                "a tap needs at least one sample".into(),
-            ));
-        }
-        if !(pose.is_finite() && depth_mm.is_finite()) {
-            return Err(SimError::InvalidArgument(format!(
-                "non-finite tap pose {pose:?} / depth {depth_mm}"
-            )));
-        }
+        pose.check_tap_request(depth_mm, n_samples)?;
         let nz = &self.noise;
         let depth = (depth_mm + nz.depth_sd_mm * normal(rng)).min(6.0);
         let jittered = PlanarPose {
