@@ -12,6 +12,7 @@
 
 mod camera;
 mod error;
+mod frame;
 mod pose;
 mod robot;
 mod safety;
@@ -20,6 +21,7 @@ mod tapper;
 
 pub use camera::{CameraIntrinsics, DepthCamera, DepthFrame};
 pub use error::DeviceError;
+pub use frame::WorkObjectOffset;
 pub use pose::Pose;
 pub use robot::{Robot, Speed};
 pub use safety::{SafeRobot, SafetyEnvelope, ViolationPolicy};

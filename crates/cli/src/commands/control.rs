@@ -3,7 +3,9 @@
 use activetouch_control::{
     follow_edge, BayesPerceiver, EdgePolicy, EdgeServo, Fixation, FollowHooks, RunStatus,
 };
-use activetouch_devices::{Pose, Robot, SafeRobot, SafetyEnvelope, Tapper, ViolationPolicy};
+use activetouch_devices::{
+    Pose, Robot, SafeRobot, SafetyEnvelope, Tapper, ViolationPolicy, WorkObjectOffset,
+};
 use activetouch_experiments::common::{self, BASE_SEED};
 use activetouch_experiments::{angle_position, exploration, manipulation};
 use activetouch_perception::HistogramModel;
@@ -227,10 +229,7 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
         // RAPID sets the work object on the controller; EGM's frame is fixed by EGMActPose in
         // RAPID, so there the offset is applied on this side.
         let mut robot: Box<dyn Robot + Send> = if args.robot.starts_with("egm://") {
-            Box::new(WorkObjectOffset {
-                inner: robot,
-                offset_mm: work_object,
-            })
+            Box::new(WorkObjectOffset::new(robot, work_object))
         } else {
             let mut robot = robot;
             robot
@@ -316,49 +315,6 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
         eprintln!("warning: the tap budget ran out before the contour closed (raise --max-taps)");
     }
     Ok(())
-}
-
-/// Expresses a robot's poses in a work object translated by `offset_mm` from its own frame, for
-/// interfaces (EGM) whose frame is fixed on the controller side.
-struct WorkObjectOffset<R> {
-    inner: R,
-    offset_mm: Vector3<f64>,
-}
-
-impl<R: Robot> Robot for WorkObjectOffset<R> {
-    fn name(&self) -> &str {
-        self.inner.name()
-    }
-    fn pose(&mut self) -> Result<Pose, activetouch_devices::DeviceError> {
-        Ok(self.inner.pose()?.translated(-self.offset_mm))
-    }
-    fn move_linear(&mut self, target: &Pose) -> Result<(), activetouch_devices::DeviceError> {
-        self.inner.move_linear(&target.translated(self.offset_mm))
-    }
-    fn move_joints(
-        &mut self,
-        joints_deg: &[f64; 6],
-    ) -> Result<(), activetouch_devices::DeviceError> {
-        self.inner.move_joints(joints_deg)
-    }
-    fn set_speed(
-        &mut self,
-        speed: activetouch_devices::Speed,
-    ) -> Result<(), activetouch_devices::DeviceError> {
-        self.inner.set_speed(speed)
-    }
-    fn set_tcp(&mut self, tool: &Pose) -> Result<(), activetouch_devices::DeviceError> {
-        self.inner.set_tcp(tool)
-    }
-    fn set_work_object(
-        &mut self,
-        work_object: &Pose,
-    ) -> Result<(), activetouch_devices::DeviceError> {
-        self.inner.set_work_object(work_object)
-    }
-    fn stop(&mut self) -> Result<(), activetouch_devices::DeviceError> {
-        self.inner.stop()
-    }
 }
 
 /// Brings a real robot from wherever it is to `target`: first straight up to the target's
