@@ -2,7 +2,10 @@
 //! likelihood location error vs location, Figs. 7 and 9 offline (replay of the simulated test
 //! set) tracking of `x_traj(t) = 0.4 t sin(2πt/20)` with α ∈ {1, 0.95, 0} and a 20 mm unknown
 //! disturbance at t = 50 s, Figs. 8 and 10 the same online on the physics world (moves of up to
-//! ±10 mm, robot position noise).
+//! ±10 mm, robot position noise). Every tracking condition runs [`tracking_repeats`] independent
+//! times (offline on independent test collections, online on independent world seeds), the same
+//! collections and seeds for every α, so that the α trade-off before the disturbance is judged
+//! by paired differences with 95 % confidence intervals ([`mean_ci95`]) over 10–50 s.
 
 use crate::common::{self, Effort, BASE_SEED};
 use crate::output::{csv, json, Cell};
@@ -16,7 +19,9 @@ use activetouch_control::{
 use activetouch_devices::{TapMotion, Tapper};
 use activetouch_perception::validation::{passive_class_errors, LikelihoodTable};
 use activetouch_perception::{Dataset, HistogramModel};
-use activetouch_sim::{RollerSetup, SensorKind, SimRobot, SimSensor, SimWorld};
+use activetouch_sim::{
+    generate_roller, GenerateOptions, RollerSetup, SensorKind, SimRobot, SimSensor, SimWorld, Split,
+};
 use std::path::Path;
 
 /// Disturbance of the paper: 20 mm of sweep location at t = 50 s.
@@ -190,9 +195,60 @@ fn fig6(
     Ok(())
 }
 
+/// Independent runs per condition of Figs. 7–10: offline each uses its own test collection
+/// (the replay of one collection is deterministic, so repeats on it would be copies), online
+/// its own world seed. The accuracy claims compare α's by paired differences over these runs.
+pub fn tracking_repeats(effort: Effort) -> usize {
+    if effort.quick {
+        8
+    } else {
+        40
+    }
+}
+
+/// Start of the "before the disturbance" window (s): the first taps of every α start from the
+/// same uniform belief and are identical, so the window starts after this start-up transient.
+pub const BEFORE_FROM_S: f64 = 10.0;
+
+/// Two-sided 97.5 % quantile of Student's t with `df` degrees of freedom.
+fn t975(df: usize) -> f64 {
+    const T: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
+    ];
+    match df {
+        0 => f64::INFINITY,
+        1..=30 => T[df - 1],
+        _ => 1.96 + 2.4 / df as f64,
+    }
+}
+
+/// Mean and 95 % confidence half-width of the mean (NaN-free inputs; half-width ∞ for n < 2).
+pub fn mean_ci95(v: &[f64]) -> (f64, f64) {
+    let n = v.len();
+    if n == 0 {
+        return (f64::NAN, f64::INFINITY);
+    }
+    let m = v.iter().sum::<f64>() / n as f64;
+    if n < 2 {
+        return (m, f64::INFINITY);
+    }
+    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1) as f64;
+    (m, t975(n - 1) * (var / n as f64).sqrt())
+}
+
 struct Condition {
     alpha: f64,
     disturbed: bool,
+}
+
+/// Per condition, over the repeats: error before the disturbance (window
+/// [`BEFORE_FROM_S`]–50 s; whole run when undisturbed), recovery times, late error.
+struct ConditionStats {
+    before: Vec<f64>,
+    recoveries: Vec<Option<f64>>,
+    late: Vec<f64>,
 }
 
 fn tracking(
@@ -241,48 +297,78 @@ fn tracking(
             disturbed: true,
         },
     ];
-    let repeats = effort.online_repeats();
+    let repeats = tracking_repeats(effort);
+    // Trajectories of the first few repeats go to the CSV (the rest only to the accuracy CSV).
+    let logged_repeats = effort.online_repeats();
+    // Offline: repeat 0 replays the test set of the figures, repeat r > 0 an independent test
+    // collection; every α runs on the same collections and world seeds (paired comparison).
+    let tests: Vec<Option<Dataset>> = match test {
+        Some(t) => {
+            let mut v = vec![Some(t.clone())];
+            for rep in 1..repeats {
+                let options = GenerateOptions::new(BASE_SEED + 7000 + rep as u64, Split::Test);
+                v.push(Some(generate_roller(setup, &options)?));
+            }
+            v
+        }
+        None => vec![None; repeats],
+    };
     let mut rows = Vec::new();
+    let mut acc_rows = Vec::new();
     let mut summary = Vec::new();
     let mut plain_charts = Vec::new();
     let mut dist_charts = Vec::new();
-    // Per condition: mean tracking error (undisturbed part) and recovery times over repeats.
-    let mut stats: Vec<(f64, Vec<Option<f64>>, f64)> = Vec::new();
-    for (c, cond) in conditions.iter().enumerate() {
-        let mut errs = Vec::new();
-        let mut recs = Vec::new();
-        let mut late = Vec::new();
-        for rep in 0..repeats {
-            let seed = BASE_SEED + 100 + 10 * c as u64 + rep as u64 + if online { 1000 } else { 0 };
+    let mut stats: Vec<ConditionStats> = Vec::new();
+    for cond in conditions.iter() {
+        let mut st = ConditionStats {
+            before: Vec::new(),
+            recoveries: Vec::new(),
+            late: Vec::new(),
+        };
+        for (rep, test_r) in tests.iter().enumerate() {
+            let seed = BASE_SEED + 100 + rep as u64 + if online { 1000 } else { 0 };
             let cfg = config(setup, cond.alpha);
             let d = cond.disturbed.then_some((DISTURBANCE_AT_S, DISTURBANCE_MM));
-            let run = run_once(setup, model, test, &cfg, d, noise, seed)?;
-            let before = run
-                .tracking_error_between(0.0, DISTURBANCE_AT_S)
-                .unwrap_or(f64::NAN);
-            errs.push(if cond.disturbed {
-                before
+            let run = run_once(setup, model, test_r.as_ref(), &cfg, d, noise, seed)?;
+            let err = if cond.disturbed {
+                run.tracking_error_between(BEFORE_FROM_S, DISTURBANCE_AT_S)
             } else {
-                run.summary.mean_tracking_error_mm.unwrap_or(f64::NAN)
-            });
+                run.summary.mean_tracking_error_mm
+            }
+            .unwrap_or(f64::NAN);
+            st.before.push(err);
+            let recovery = cond
+                .disturbed
+                .then(|| run.recovery_time_s(DISTURBANCE_AT_S, RECOVERY_TOLERANCE_MM, 5))
+                .flatten();
             if cond.disturbed {
-                recs.push(run.recovery_time_s(DISTURBANCE_AT_S, RECOVERY_TOLERANCE_MM, 5));
-                late.push(
+                st.recoveries.push(recovery);
+                st.late.push(
                     run.tracking_error_between(DISTURBANCE_AT_S + 30.0, 101.0)
                         .unwrap_or(f64::NAN),
                 );
             }
-            for s in &run.steps {
-                rows.push(vec![
-                    Cell::from(cond.alpha),
-                    Cell::from(if cond.disturbed { "yes" } else { "no" }),
-                    rep.into(),
-                    s.t_s.into(),
-                    s.target_mm.into(),
-                    s.true_mm.into(),
-                    s.believed_mm.into(),
-                    s.move_classes.into(),
-                ]);
+            acc_rows.push(vec![
+                Cell::from(cond.alpha),
+                Cell::from(if cond.disturbed { "yes" } else { "no" }),
+                rep.into(),
+                Cell::from(if cond.disturbed { "10-50" } else { "0-100" }),
+                err.into(),
+                recovery.unwrap_or(f64::NAN).into(),
+            ]);
+            if rep < logged_repeats {
+                for s in &run.steps {
+                    rows.push(vec![
+                        Cell::from(cond.alpha),
+                        Cell::from(if cond.disturbed { "yes" } else { "no" }),
+                        rep.into(),
+                        s.t_s.into(),
+                        s.target_mm.into(),
+                        s.true_mm.into(),
+                        s.believed_mm.into(),
+                        s.move_classes.into(),
+                    ]);
+                }
             }
             if rep == 0 {
                 let chart = Chart {
@@ -327,7 +413,7 @@ fn tracking(
                 }
                 summary.push(serde_json::json!({
                     "alpha": cond.alpha, "disturbed": cond.disturbed, "summary": run.summary,
-                    "recovery_time_s": if cond.disturbed { run.recovery_time_s(DISTURBANCE_AT_S, RECOVERY_TOLERANCE_MM, 5) } else { None },
+                    "recovery_time_s": recovery,
                 }));
                 json(
                     dir,
@@ -340,8 +426,7 @@ fn tracking(
                 )?;
             }
         }
-        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-        stats.push((mean(&errs), recs, mean(&late)));
+        stats.push(st);
     }
     json(dir, prefix, &summary)?;
     csv(
@@ -359,6 +444,19 @@ fn tracking(
         ],
         rows,
     )?;
+    csv(
+        dir,
+        &format!("{prefix}_accuracy"),
+        &[
+            "alpha",
+            "disturbed",
+            "repeat",
+            "window_s",
+            "mean_abs_error_mm",
+            "recovery_time_s",
+        ],
+        acc_rows,
+    )?;
     let name_plain = format!("{prefix}_{}", if online { "fig8" } else { "fig7" });
     let name_dist = format!("{prefix}_{}", if online { "fig10" } else { "fig9" });
     plot::panels(&dir.join(&name_plain), (1200, 450), 2, &plain_charts)?;
@@ -367,7 +465,8 @@ fn tracking(
     section.figures.push(name_dist);
 
     let where_ = if online { "online" } else { "offline" };
-    let (e1, e0) = (stats[0].0, stats[1].0);
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let (e1, e0) = (mean(&stats[0].before), mean(&stats[1].before));
     section.claims.push(Claim::new(
         fig_plain,
         format!("{where_}: recursive Bayes (α = 1) tracks better than maximum likelihood (α = 0)"),
@@ -376,14 +475,26 @@ fn tracking(
         } else {
             "α=1 near perfect; α=0 sub-mm deviations"
         },
-        format!("mean |error| α=1 {e1:.2} mm, α=0 {e0:.2} mm"),
+        format!("mean |error| over {repeats} runs: α=1 {e1:.2} mm, α=0 {e0:.2} mm"),
         e1 < e0,
     ));
     let fmt_rec = |r: &[Option<f64>]| {
-        r.iter()
-            .map(|x| x.map_or("never".to_string(), |v| format!("{v:.0} s")))
-            .collect::<Vec<_>>()
-            .join(", ")
+        let t: Vec<f64> = r.iter().flatten().copied().collect();
+        let never = r.len() - t.len();
+        if t.is_empty() {
+            return format!("never ({never}/{} runs)", r.len());
+        }
+        let lo = t.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = t.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let mut out = if hi - lo < 0.5 {
+            format!("{lo:.0} s in every run")
+        } else {
+            format!("{:.1} s mean ({lo:.0}–{hi:.0} s)", mean(&t))
+        };
+        if never > 0 {
+            out.push_str(&format!(", never in {never}/{} runs", r.len()));
+        }
+        out
     };
     let never = |r: &[Option<f64>]| r.iter().all(|x| x.is_none());
     let all_within = |r: &[Option<f64>], lo: f64, hi: f64| {
@@ -395,34 +506,68 @@ fn tracking(
         "not corrected",
         format!(
             "recovery: {}; late error {:.1} mm",
-            fmt_rec(&stats[2].1),
-            stats[2].2
+            fmt_rec(&stats[2].recoveries),
+            mean(&stats[2].late)
         ),
-        never(&stats[2].1),
+        never(&stats[2].recoveries),
     ));
     section.claims.push(Claim::new(
         fig_dist,
         format!("{where_}: α = 0.95 recovers after a delay"),
         "∼10 s",
-        format!("recovery: {}", fmt_rec(&stats[3].1)),
-        all_within(&stats[3].1, 2.0, 30.0),
+        format!("recovery: {}", fmt_rec(&stats[3].recoveries)),
+        all_within(&stats[3].recoveries, 2.0, 30.0),
     ));
     section.claims.push(Claim::new(
         fig_dist,
         format!("{where_}: α = 0 recovers at once (within 5 s: the ±10 mm clamp needs ≥ 2 moves for 20 mm)"),
         "immediately",
-        format!("recovery: {}", fmt_rec(&stats[4].1)),
-        all_within(&stats[4].1, 0.0, 5.0),
+        format!("recovery: {}", fmt_rec(&stats[4].recoveries)),
+        all_within(&stats[4].recoveries, 0.0, 5.0),
     ));
+    // Paired differences over the same collections / seeds: e(0.95) − e(1) and e(0) − e(0.95).
+    let diff = |a: &[f64], b: &[f64]| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x - y).collect() };
+    let (m1, _) = mean_ci95(&stats[2].before);
+    let (m095, _) = mean_ci95(&stats[3].before);
+    let (m0, _) = mean_ci95(&stats[4].before);
+    let (d1, c1) = mean_ci95(&diff(&stats[3].before, &stats[2].before));
+    let (d0, c0) = mean_ci95(&diff(&stats[4].before, &stats[3].before));
+    // α = 0 must be worse than α = 0.95 beyond the CI; α = 1 must not be worse than α = 0.95
+    // beyond the CI. When 1 vs 0.95 is not resolved the row says so.
+    let resolved_1 = d1 - c1 > 0.0;
+    let holds = d0 - c0 > 0.0 && d1 + c1 >= 0.0;
     section.claims.push(Claim::new(
         fig_dist,
         format!("{where_}: accuracy before the disturbance falls as α decreases (1 → 0.95 → 0)"),
         "trade-off",
         format!(
-            "{:.2} / {:.2} / {:.2} mm",
-            stats[2].0, stats[3].0, stats[4].0
+            "{BEFORE_FROM_S:.0}–{DISTURBANCE_AT_S:.0} s, {repeats} paired runs: {m1:.2} / {m095:.2} / {m0:.2} mm; \
+             0.95 − 1: {d1:+.3} ± {c1:.3} mm{}; 0 − 0.95: {d0:+.3} ± {c0:.3} mm (95 % CI)",
+            if resolved_1 {
+                ""
+            } else {
+                " (α = 0.95 ≈ α = 1: not resolved, both within ~2 location classes)"
+            }
         ),
-        stats[2].0 <= stats[3].0 && stats[3].0 <= stats[4].0,
+        holds,
     ));
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn confidence_interval_of_a_mean() {
+        // n = 4, mean 2.5, sd = 1.2910: half-width t(3) · sd / 2 = 3.182 · 0.6455.
+        let (m, h) = mean_ci95(&[1.0, 2.0, 3.0, 4.0]);
+        assert!((m - 2.5).abs() < 1e-12);
+        assert!((h - 3.182 * 1.290_994_4 / 2.0).abs() < 1e-6);
+        assert_eq!(mean_ci95(&[5.0, 5.0, 5.0]), (5.0, 0.0));
+        assert!(mean_ci95(&[1.0]).1.is_infinite());
+        assert!(mean_ci95(&[]).0.is_nan());
+        // The quantile falls monotonically towards the normal 1.96.
+        assert!((1..200).all(|df| t975(df) >= t975(df + 1) && t975(df) > 1.96));
+    }
 }

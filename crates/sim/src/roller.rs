@@ -4,14 +4,26 @@
 //! the cylinder centre half as far as the sensor.
 //!
 //! Frames: the cylinder axis is along y; its top touches the plane z = 0 directly above the
-//! axis. `offset_mm = u` is the cylinder axis minus the sensor axis (world x). The pad, pressed
-//! to depth δ at u = 0, touches the cylinder while `40 − √(u² + (40 − δ)²) > 0`, i.e.
-//! `|u| < u_c(δ)`; the nominal δ = 2.92 mm gives `u_c = 15 mm`.
+//! axis. `offset_mm = u` is the cylinder axis minus the sensor axis (world x). The pad (radius
+//! R = 20 mm), pressed to depth δ at u = 0, overlaps the cylinder (radius r = 20 mm) along their
+//! line of centres by `d(u) = R + r − √(u² + (R + r − δ)²)` ([`indentation_mm`]); they touch
+//! while `d > 0`, i.e. `|u| < u_c(δ)`.
+//!
+//! **Stick or roll.** The pad drives the cylinder through friction at the contact, and the
+//! friction available grows with the normal force, i.e. with the indentation; the cylinder
+//! resists through the rolling resistance of the rubber plate and the home magnets of its ends.
+//! It therefore rolls only while `d ≥` [`ROLL_DEPTH_MM`] (1 mm); at shallower, glancing contact
+//! the pad slides over the stationary cylinder ([`rolls`]). The nominal press δ = 4 mm makes
+//! rolling span `|u| ≤ 15 mm` exactly (`√((40 − 1)² − 36²) = 15`), so the cylinder is rolled,
+//! with at least 1 mm of indentation, over the paper's contact range 5–65 mm of the sweep, and
+//! the glancing contacts (`15 < |u| < u_c = 17.4 mm`) fall just outside it, at 2.6–5 mm and
+//! 65–67.4 mm, where the paper reports "glancing or no contacts" (Sec. IV-B).
 //!
 //! Location classes (the paper's sensor position along its 80 mm sweep, 0.1 mm steps) map to
-//! `u` as the data collection produced them: contact starts at 5 mm with `u = +15`, the cylinder
+//! `u` as the data collection produced them: rolling starts at 5 mm with `u = +15`, the cylinder
 //! rolls (u changes at half the sensor's rate) until `u = −15` at 65 mm, and outside the
-//! contact the cylinder stays put (u changes at the full rate): see [`offset_of_location_mm`].
+//! rolling range the cylinder stays put (u changes at the full rate): see
+//! [`offset_of_location_mm`].
 
 use crate::membrane::{hex_pins_on_dome, Membrane, MembraneParams};
 use crate::rng::normal;
@@ -20,9 +32,13 @@ use activetouch_perception::Tap;
 
 pub const CYLINDER_RADIUS_MM: f64 = 20.0;
 pub const PAD_RADIUS_MM: f64 = 20.0;
-/// Nominal press depth of the sweep (mm), chosen so that contact spans u ∈ [−15, 15] mm.
-pub const NOMINAL_DEPTH_MM: f64 = 2.916_876;
-/// Half-width of the contact range in cylinder offset (mm).
+/// Nominal press depth of the sweep (mm): the pad apex this far below the cylinder's top at zero
+/// offset, so that the cylinder rolls over u ∈ [−15, 15] mm (see module docs).
+pub const NOMINAL_DEPTH_MM: f64 = 4.0;
+/// Smallest indentation (mm) at which the pad's friction rolls the cylinder; shallower
+/// (glancing) contact slides over it.
+pub const ROLL_DEPTH_MM: f64 = 1.0;
+/// Half-width of the rolling range in cylinder offset (mm) at the nominal depth.
 pub const CONTACT_HALF_RANGE_MM: f64 = 15.0;
 /// Location (mm along the sweep) where the cylinder offset is zero.
 pub const CENTRE_LOCATION_MM: f64 = 35.0;
@@ -57,10 +73,22 @@ pub fn location_of_offset_mm(offset_mm: f64) -> f64 {
     }
 }
 
+/// Overlap (mm) of the pad pressed by `depth_mm` and a cylinder at offset `offset_mm`, along
+/// their line of centres; negative when they do not touch.
+pub fn indentation_mm(offset_mm: f64, depth_mm: f64) -> f64 {
+    let sum = PAD_RADIUS_MM + CYLINDER_RADIUS_MM;
+    sum - (offset_mm * offset_mm + (sum - depth_mm).powi(2)).sqrt()
+}
+
 /// True when the pad pressed by `depth_mm` touches a cylinder at offset `offset_mm`.
 pub fn in_contact(offset_mm: f64, depth_mm: f64) -> bool {
-    let sum = PAD_RADIUS_MM + CYLINDER_RADIUS_MM;
-    sum - (offset_mm * offset_mm + (sum - depth_mm).powi(2)).sqrt() > 0.0
+    indentation_mm(offset_mm, depth_mm) > 0.0
+}
+
+/// True when a lateral move of the pad pressed by `depth_mm` rolls a cylinder at offset
+/// `offset_mm` (indentation at least [`ROLL_DEPTH_MM`]); otherwise it slides over it or misses.
+pub fn rolls(offset_mm: f64, depth_mm: f64) -> bool {
+    indentation_mm(offset_mm, depth_mm) >= ROLL_DEPTH_MM - 1e-9
 }
 
 /// Noise of the roller data. See `docs/simulation.md`.
@@ -217,13 +245,47 @@ mod tests {
     use super::*;
 
     #[test]
-    fn nominal_depth_gives_contact_between_5_and_65_mm() {
-        assert!(in_contact(offset_of_location_mm(5.5), NOMINAL_DEPTH_MM));
-        assert!(in_contact(offset_of_location_mm(64.5), NOMINAL_DEPTH_MM));
-        assert!(!in_contact(offset_of_location_mm(4.0), NOMINAL_DEPTH_MM));
-        assert!(!in_contact(offset_of_location_mm(66.0), NOMINAL_DEPTH_MM));
+    fn nominal_depth_rolls_the_cylinder_between_5_and_65_mm() {
+        let d = NOMINAL_DEPTH_MM;
+        // Rolling (indentation ≥ 1 mm) exactly over the paper's contact range.
+        for x in [5.05, 10.0, 35.0, 60.0, 64.95] {
+            assert!(rolls(offset_of_location_mm(x), d), "x = {x}");
+        }
+        for x in [4.9, 65.1] {
+            assert!(!rolls(offset_of_location_mm(x), d), "x = {x}");
+        }
+        assert!((indentation_mm(CONTACT_HALF_RANGE_MM, d) - ROLL_DEPTH_MM).abs() < 1e-9);
+        assert!((indentation_mm(0.0, d) - d).abs() < 1e-12);
+        // Glancing (sliding) contact just outside it, none beyond u_c ≈ 17.4 mm.
+        for x in [3.0, 4.9, 65.1, 67.0] {
+            assert!(in_contact(offset_of_location_mm(x), d), "x = {x}");
+        }
+        for x in [0.0, 2.4, 67.6, 79.9] {
+            assert!(!in_contact(offset_of_location_mm(x), d), "x = {x}");
+        }
         for x in [0.0, 3.0, 10.0, 35.0, 60.0, 70.0, 79.9] {
             assert!((location_of_offset_mm(offset_of_location_mm(x)) - x).abs() < 1e-9);
         }
+    }
+
+    /// The ends of the rolling range are a firm contact: several pins move by more than the
+    /// per-frame tracking noise (0.03 mm; ~0.09 mm at the ends, ~1 mm at the centre), while
+    /// the no-contact increments leave the pins at rest.
+    #[test]
+    fn ends_of_the_rolling_range_move_several_pins() {
+        use rand::SeedableRng;
+        let sensor = RollerSensor::with_noise(RollerNoise::none());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let moved = |u: f64, rng: &mut rand_chacha::ChaCha8Rng| {
+            let tap = sensor.increment(u, u, NOMINAL_DEPTH_MM, 1, rng).unwrap();
+            let v = tap.values();
+            (0..RollerSensor::N_PINS)
+                .filter(|&p| v[p].hypot(v[p + RollerSensor::N_PINS]) > 0.05)
+                .count()
+        };
+        for u in [0.0, CONTACT_HALF_RANGE_MM, -CONTACT_HALF_RANGE_MM] {
+            assert!(moved(u, &mut rng) >= 4, "u = {u}");
+        }
+        assert_eq!(moved(18.0, &mut rng), 0);
     }
 }

@@ -16,13 +16,13 @@
 //! believes its encoders would. The sensor sees the true pose when the tap context carries the
 //! pose this robot reported; a context pose from any other robot is used as given.
 //!
-//! Roller physics: while the pad is pressed on the cylinder (z ≤ 0 and in contact), lateral
+//! Roller physics: while the pad is pressed on the cylinder (z ≤ 0, indentation ≥ 1 mm), lateral
 //! sensor motion rolls the cylinder by half as much (integrated in 0.05 mm steps); a lifted pad
 //! leaves it where it is. Use `move_linear` at the pressed height and `record_tap` directly —
 //! `Tapper::tap_at` lifts between taps and therefore does not roll the cylinder.
 
 use crate::rng::{normal, stream};
-use crate::roller::{in_contact, location_of_offset_mm};
+use crate::roller::{location_of_offset_mm, rolls};
 use crate::setup::{EdgeRelative, EdgeSetup, PlanarPose, RollerSetup};
 use crate::{Object, SimError};
 use activetouch_devices::{DeviceError, Pose, Robot, Speed, TactileSensor, TapContext};
@@ -286,7 +286,8 @@ impl Robot for SimRobot {
         }
         s.n_moves += 1;
         if let Setup::Roller(setup) = &s.setup {
-            // Roll the cylinder along the straight path while the pad presses on it.
+            // Roll the cylinder along the straight path while the pad presses on it hard enough
+            // (`roller::rolls`); glancing contact slides over it.
             let depth_of = |z: f64| -z;
             let (from, to) = (s.actual.position_mm, actual.position_mm);
             let steps = (((to.x - from.x).abs() / 0.05).ceil() as usize).max(1);
@@ -299,7 +300,7 @@ impl Robot for SimRobot {
                 let x1 = from.x + t1 * (to.x - from.x);
                 let z = from.z + t0 * (to.z - from.z);
                 let depth = depth_of(z);
-                if depth > 0.0 && in_contact(cyl - x0, depth.min(nominal + 2.0)) {
+                if depth > 0.0 && rolls(cyl - x0, depth.min(nominal + 2.0)) {
                     cyl += (x1 - x0) / 2.0;
                 }
             }

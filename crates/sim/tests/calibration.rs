@@ -118,7 +118,8 @@ fn roller_location_error_is_u_shaped() {
     let test = generate(kind, &options(3, Split::Test, None, None)).unwrap();
     let e = common::errors_by_location(&train, &test);
     let locs = test.grid().locations_mm();
-    let (centre, _) = mean_over(locs, &e, |x| (15.0..55.0).contains(&x));
+    // The paper's central contact range: the cylinder is rolled with ≥ 1 mm indentation.
+    let (centre, _) = mean_over(locs, &e, |x| (5.0..65.0).contains(&x));
     let (low, _) = mean_over(locs, &e, |x| x < 5.0);
     let (high, _) = mean_over(locs, &e, |x| x > 65.0);
     eprintln!("roller: centre {centre:.2} mm, x<5 {low:.1} mm, x>65 {high:.1} mm");

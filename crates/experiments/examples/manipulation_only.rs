@@ -1,0 +1,40 @@
+//! Runs only the manipulation paper's runners (Figs. 5–10 on the simulated TacTip roller) and
+//! prints their claims: `cargo run --release -p activetouch-experiments --example
+//! manipulation_only -- [--quick] [OUT_DIR]` (default `target/reproduce-manipulation`).
+
+use activetouch_experiments::common::Effort;
+use activetouch_experiments::manipulation;
+use std::path::PathBuf;
+use std::time::Instant;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let quick = args.iter().any(|a| a == "--quick");
+    let out = args
+        .iter()
+        .find(|a| !a.starts_with("--"))
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("target/reproduce-manipulation"));
+    std::fs::create_dir_all(&out)?;
+    let start = Instant::now();
+    let section = manipulation::run(&out, Effort { quick })?;
+    for c in &section.claims {
+        println!(
+            "{} | {} | {} | {} | {}",
+            c.figure,
+            c.claim,
+            c.paper,
+            c.ours,
+            if c.holds { "yes" } else { "NO" }
+        );
+    }
+    for n in &section.notes {
+        println!("note: {n}");
+    }
+    println!(
+        "{:.1} s, outputs in {}",
+        start.elapsed().as_secs_f64(),
+        out.display()
+    );
+    Ok(())
+}
