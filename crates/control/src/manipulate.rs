@@ -9,7 +9,7 @@
 //! that the location tapped at time t is the one the policy chose for time t.
 
 use crate::follow::{mean, RunStatus};
-use crate::perceiver::{estimate, Fill, Perceiver};
+use crate::perceiver::{estimate, location_marginal, Fill, Perceiver};
 use crate::policy::Trajectory;
 use crate::ControlError;
 use activetouch_devices::{Robot, TactileSensor, Tapper};
@@ -91,6 +91,12 @@ pub struct ManipulateStep {
     /// True location, when known.
     pub true_mm: Option<f64>,
     pub move_classes: i64,
+    /// Posterior probability of the MAP location class after this tap (belief evolution).
+    #[serde(default)]
+    pub map_probability: Option<f64>,
+    /// Central 90 % credible interval (mm) of the location marginal after this tap.
+    #[serde(default)]
+    pub credible_90_mm: Option<[f64; 2]>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -143,6 +149,28 @@ impl ManipulateRun {
             .find(|&i| i + hold <= ok.len() && ok[i..i + hold].iter().all(|&b| b))
             .map(|i| after[i].t_s - from_s)
     }
+}
+
+/// Central credible interval `[lo, hi]` (mm) holding `mass` of a location marginal: the
+/// locations where the cumulative probability crosses `(1 − mass)/2` and `(1 + mass)/2`.
+fn credible_interval_mm(marginal: &[f64], locations_mm: &[f64], mass: f64) -> [f64; 2] {
+    let total: f64 = marginal.iter().sum();
+    let (lo_q, hi_q) = ((1.0 - mass) / 2.0 * total, (1.0 + mass) / 2.0 * total);
+    let (mut lo, mut hi) = (0, marginal.len().saturating_sub(1));
+    let mut cumulative = 0.0;
+    let mut found_lo = false;
+    for (i, p) in marginal.iter().enumerate() {
+        cumulative += p;
+        if !found_lo && cumulative >= lo_q {
+            lo = i;
+            found_lo = true;
+        }
+        if cumulative >= hi_q {
+            hi = i;
+            break;
+        }
+    }
+    [locations_mm[lo], locations_mm[hi.max(lo)]]
 }
 
 /// Moves to `(x, y)` at the pressed height (descending from above on the first call) and
@@ -217,7 +245,9 @@ where
             tapper.tap_at(px, py)?
         };
         perceiver.observe(&tap)?;
-        let x_est = locations[estimate(perceiver).location];
+        let marginal = location_marginal(perceiver);
+        let map_class = estimate(perceiver).location;
+        let x_est = locations[map_class];
         let true_mm = hooks.truth.as_mut().and_then(|f| f(tapper));
         // Keep the believed location after the move inside the range the model covers: beyond
         // it the sensor would only walk off the object.
@@ -235,6 +265,8 @@ where
             believed_mm: x_est,
             true_mm,
             move_classes: dl,
+            map_probability: Some(marginal[map_class]),
+            credible_90_mm: Some(credible_interval_mm(&marginal, &locations, 0.9)),
         });
         x += dl as f64 * step;
         if dl != 0 {
@@ -260,4 +292,23 @@ where
         summary,
         steps,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::credible_interval_mm;
+
+    #[test]
+    fn credible_interval_covers_the_central_mass() {
+        let locations: Vec<f64> = (0..10).map(|i| i as f64).collect();
+        let mut marginal = vec![0.0; 10];
+        marginal[4] = 0.5;
+        marginal[5] = 0.5;
+        assert_eq!(credible_interval_mm(&marginal, &locations, 0.9), [4.0, 5.0]);
+        let uniform = vec![0.1; 10];
+        assert_eq!(credible_interval_mm(&uniform, &locations, 0.8), [0.0, 8.0]);
+        let mut peak = vec![0.0; 10];
+        peak[7] = 1.0;
+        assert_eq!(credible_interval_mm(&peak, &locations, 0.9), [7.0, 7.0]);
+    }
 }

@@ -15,6 +15,7 @@ pub mod output;
 pub mod plot;
 pub mod report;
 mod reproduce;
+pub mod run_figures;
 
 pub use error::ExperimentError;
 pub use reproduce::reproduce;

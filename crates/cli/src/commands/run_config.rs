@@ -6,9 +6,12 @@
 //!   setup's `seed` and robot address fill `--seed` / `--robot` where the command has them. Flags
 //!   on the command line win.
 //! - `--run-dir DIR` (any run command): a self-describing run directory — `manifest.json` with the
-//!   command, the fully resolved arguments, the version, seed, setup, status and elapsed time,
-//!   plus a copy of the command's output (or the output itself when `--out` is not given).
+//!   command, the fully resolved arguments, the version, seed, setup, status (with the error of
+//!   a failed run) and elapsed time, plus a copy of the command's output (or the output itself
+//!   when `--out` is not given) and figures drawn from it under `figures/` (SVG + PNG; see
+//!   `activetouch_experiments::run_figures`), which the manifest lists.
 
+use activetouch_experiments::run_figures;
 use activetouch_workflow::setup::RobotKind;
 use activetouch_workflow::{RunDir, Setup};
 use anyhow::{bail, Context, Result};
@@ -193,7 +196,9 @@ pub fn begin(expanded: &Expanded) -> Result<Option<(RunDir, std::time::Instant)>
     Ok(Some((run, std::time::Instant::now())))
 }
 
-/// Finishes the run directory: final manifest and a copy of the output.
+/// Finishes the run directory: a copy of the output, the figures drawn from it, the setup, and
+/// the final manifest. A figure that cannot be drawn does not fail the run: the manifest says
+/// why under `figures_error`.
 pub fn finish(
     expanded: &Expanded,
     run: Option<(RunDir, std::time::Instant)>,
@@ -204,8 +209,20 @@ pub fn finish(
     };
     let status = if result.is_ok() { "ok" } else { "failed" };
     let elapsed = started.elapsed().as_secs_f64();
+    let mut figures = Vec::new();
+    let mut figures_error = None;
     if let (Ok(()), Some(out)) = (result, &expanded.out) {
         copy_into(out, run.root())?;
+        let data = (expanded.command == "train")
+            .then(|| find_option(&string_args(expanded), "--data").map(PathBuf::from))
+            .flatten();
+        match run_figures::figures_for_run(&expanded.command, out, data.as_deref(), run.root()) {
+            Ok(written) => figures = written,
+            Err(error) => {
+                eprintln!("warning: the run's figures could not be drawn: {error}");
+                figures_error = Some(error.to_string());
+            }
+        }
     }
     if let Some((path, _)) = &expanded.setup {
         let text =
@@ -213,9 +230,21 @@ pub fn finish(
         std::fs::write(run.file("setup.toml"), text)
             .with_context(|| format!("writing {}", run.file("setup.toml").display()))?;
     }
-    let manifest = manifest(expanded, status, Some(elapsed));
-    RunDir::create(run.root(), &expanded.command, seed_of(expanded), &manifest)
-        .with_context(|| format!("updating {}", run.root().display()))?;
+    let mut manifest = manifest(expanded, status, Some(elapsed));
+    if let Err(error) = result {
+        manifest["error"] = format!("{error:#}").into();
+    }
+    if let Some(error) = figures_error {
+        manifest["figures_error"] = error.into();
+    }
+    // A seed the command line left at its default is the one the output records.
+    let seed = seed_of(expanded).or_else(|| {
+        let out = expanded.out.as_ref().filter(|_| result.is_ok())?;
+        let text = std::fs::read(out).ok()?;
+        serde_json::from_slice::<serde_json::Value>(&text).ok()?["seed"].as_u64()
+    });
+    run.finish(&expanded.command, seed, &manifest, &figures)
+        .with_context(|| format!("updating {}", run.root().join("manifest.json").display()))?;
     Ok(())
 }
 
@@ -229,13 +258,16 @@ fn manifest(expanded: &Expanded, status: &str, elapsed_s: Option<f64>) -> serde_
     })
 }
 
-fn seed_of(expanded: &Expanded) -> Option<u64> {
-    let args: Vec<String> = expanded
+fn string_args(expanded: &Expanded) -> Vec<String> {
+    expanded
         .argv
         .iter()
         .map(|a| a.to_string_lossy().into_owned())
-        .collect();
-    find_option(&args, "--seed").and_then(|s| s.parse().ok())
+        .collect()
+}
+
+fn seed_of(expanded: &Expanded) -> Option<u64> {
+    find_option(&string_args(expanded), "--seed").and_then(|s| s.parse().ok())
 }
 
 /// Copies an output file or directory into the run directory, unless it is already inside it.

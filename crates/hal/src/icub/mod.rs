@@ -1,7 +1,8 @@
 //! The iCub capacitive fingertip (12 taxels) over CAN: the frame codec ([`decode`], [`encode`],
 //! [`FingertipAssembler`]), raw → pressure with a per-taxel [`Baseline`], the [`CanTransport`]
 //! trait with a recorded-log replay ([`CandumpReplay`]) and, behind feature `socketcan`, a
-//! SocketCAN transport; and [`IcubFingertip`], the `TactileSensor`.
+//! SocketCAN transport; [`IcubFingertip`], the `TactileSensor`, and [`StreamingFingertip`], which
+//! streams readings during the press.
 
 mod candump;
 mod codec;
@@ -10,6 +11,7 @@ mod pressure;
 mod sensor;
 #[cfg(feature = "socketcan")]
 mod socket;
+mod stream;
 mod transport;
 
 pub use candump::{format_line, parse_line, CandumpLine, CandumpReplay};
@@ -23,4 +25,5 @@ pub use pressure::Baseline;
 pub use sensor::{FingertipConfig, IcubFingertip};
 #[cfg(feature = "socketcan")]
 pub use socket::SocketCanTransport;
+pub use stream::StreamingFingertip;
 pub use transport::{CanTransport, MemoryTransport, Recv, TimedFrame};

@@ -136,7 +136,8 @@ impl<T: CanTransport> IcubFingertip<T> {
         Ok(r)
     }
 
-    fn record(&mut self, n_samples: usize) -> Result<Tap, HalError> {
+    /// Reads `n_samples` consecutive readings now, as baseline-compensated pressures.
+    pub(crate) fn record_readings(&mut self, n_samples: usize) -> Result<Tap, HalError> {
         let mut values = Vec::with_capacity(n_samples * N_TAXELS);
         for _ in 0..n_samples {
             let r = self.read()?;
@@ -156,7 +157,7 @@ impl<T: CanTransport> TactileSensor for IcubFingertip<T> {
     /// Records `n_samples` consecutive readings as baseline-compensated pressures.
     fn record_tap(&mut self, context: &TapContext) -> Result<Tap, DeviceError> {
         let name = self.name.clone();
-        self.record(context.n_samples)
+        self.record_readings(context.n_samples)
             .map_err(|e| e.into_device_error(&name))
     }
 }

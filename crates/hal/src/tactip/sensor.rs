@@ -99,7 +99,8 @@ impl<F: FrameSource> TacTipSensor<F> {
         }
     }
 
-    fn record(&mut self, n_samples: usize) -> Result<Tap, HalError> {
+    /// Reads `n_samples` frames now, tracking from the reference layout, into a tap.
+    pub(crate) fn record_frames(&mut self, n_samples: usize) -> Result<Tap, HalError> {
         if n_samples == 0 {
             return Err(HalError::Config("a tap needs at least one sample".into()));
         }
@@ -160,7 +161,7 @@ impl<F: FrameSource> TactileSensor for TacTipSensor<F> {
     /// Records `context.n_samples` frames from the source, starting from the reference layout.
     fn record_tap(&mut self, context: &TapContext) -> Result<Tap, DeviceError> {
         let name = self.name.clone();
-        self.record(context.n_samples)
+        self.record_frames(context.n_samples)
             .map_err(|e| e.into_device_error(&name))
     }
 }
