@@ -64,7 +64,11 @@ fn open_can_interface(interface: &str) -> Result<Box<dyn TactileSensor>> {
     sensor
         .calibrate_baseline(10)
         .context("measuring the no-contact baseline")?;
-    Ok(Box::new(sensor))
+    // A live bus streams from the start of the press (`begin_tap`) to its bottom; a replayed
+    // candump log is not real time and keeps the plain driver.
+    Ok(Box::new(activetouch_hal::icub::StreamingFingertip::new(
+        sensor, None,
+    )))
 }
 
 #[cfg(not(feature = "socketcan"))]
