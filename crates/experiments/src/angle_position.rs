@@ -10,8 +10,8 @@ use crate::report::{Claim, PaperSection};
 use crate::ExperimentError;
 use activetouch_control::{Fixation, FollowConfig, FollowRun, RunStatus};
 use activetouch_perception::validation::{
-    passive_class_errors, run_validation, LikelihoodTable, ValidationConfig, ValidationMode,
-    ValidationResult,
+    passive_class_errors, run_validation, LikelihoodTable, ThresholdResult, ValidationConfig,
+    ValidationMode, ValidationResult,
 };
 use activetouch_sim::{EdgeSetup, Object, SensorKind};
 use std::path::Path;
@@ -60,6 +60,12 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
         &mut section,
     )?;
     let trained = common::train_edge(&setup, BASE_SEED)?;
+    section.notes.push(format!(
+        "Measurement model: eq. 1 histograms ({} bins) with a vanishing regularising count \
+         ε = {:e} (eq. 1 has none; see docs/simulation.md, \"iCub measurement model\").",
+        trained.model.n_bins(),
+        trained.model.epsilon()
+    ));
     let table = LikelihoodTable::from_model(&trained.model, &trained.test)?;
     fig6(dir, &table, effort, &mut section)?;
     fig7(dir, &table, effort, &mut section)?;
@@ -94,6 +100,13 @@ fn fig6(
             (grid.locations_mm()[l], a, p)
         })
         .collect();
+    let taps_at = |loc_mm: f64| {
+        let l = grid.nearest_location(loc_mm);
+        (0..n_id)
+            .map(|i| errors.mean_reaction_time_taps[l * n_id + i])
+            .sum::<f64>()
+            / n_id as f64
+    };
     json(dir, "angle_position_fig6", &errors)?;
     csv(
         dir,
@@ -150,17 +163,86 @@ fn fig6(
         "Fig. 6",
         "passive perception is best at the sensor's centre",
         "best at the 9 mm class",
-        format!("best at {:.0} mm ({:.1}°)", best.0, best.1),
+        format!(
+            "best at {:.0} mm ({:.1}°, {:.1} taps; 9 mm: {:.1}°, {:.1} taps)",
+            best.0,
+            best.1,
+            taps_at(best.0),
+            by_location[grid.nearest_location(centre)].1,
+            taps_at(centre)
+        ),
         (best.0 - centre).abs() <= 1.0,
     ));
     section.claims.push(Claim::new(
         "Fig. 6",
         "smallest passive angle error (per position, threshold 0.45)",
-        "3.7°",
-        format!("{:.1}°", best.1),
+        "3.7° (≈ 5 taps)",
+        format!("{:.1}° ({:.1} taps)", best.1, taps_at(best.0)),
         best.1 <= 3.7 * 2.0,
     ));
     Ok(())
+}
+
+/// Tolerance of the saturation statistic as a fraction of one class width (5° angle classes,
+/// 1 mm position classes → 0.5°, 0.1 mm).
+pub const SATURATION_CLASS_FRACTION: f64 = 0.1;
+
+/// Where an error-vs-reaction-time curve of Fig. 7C/D saturates.
+///
+/// The paper (§III-C) reads Figs. 7C/D as "decisions at around 4–6 taps give the minimum
+/// classification error": the active error falls with the reaction time and then stays flat.
+/// The argmin of a flat, Monte-Carlo-noisy curve is not that statement (it can sit anywhere
+/// on the plateau), so the claim is checked with the **smallest mean reaction time whose error
+/// is within `tolerance` of the curve's minimum** over the thresholds.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Saturation {
+    /// Threshold at the saturation point.
+    pub threshold: f64,
+    /// Mean reaction time there (taps).
+    pub reaction_time_taps: f64,
+    /// Mean error there (deg or mm).
+    pub error: f64,
+    /// Minimum error over all thresholds (the argmin of the curve).
+    pub min_error: f64,
+    /// Threshold and reaction time of that minimum.
+    pub min_threshold: f64,
+    pub min_reaction_time_taps: f64,
+    /// The tolerance used (same unit as the error).
+    pub tolerance: f64,
+}
+
+/// The saturation point of `error` over `results` (see [`Saturation`]); `None` if no threshold
+/// has a finite error and reaction time.
+pub fn saturation(
+    results: &[ThresholdResult],
+    error: impl Fn(&ThresholdResult) -> f64,
+    tolerance: f64,
+) -> Option<Saturation> {
+    let points: Vec<(f64, f64, f64)> = results
+        .iter()
+        .map(|r| (r.threshold, r.mean_reaction_time_taps, error(r)))
+        .filter(|p| p.1.is_finite() && p.2.is_finite())
+        .collect();
+    let min = points.iter().copied().min_by(|a, b| a.2.total_cmp(&b.2))?;
+    let sat = points
+        .iter()
+        .copied()
+        .filter(|p| p.2 <= min.2 + tolerance)
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    Some(Saturation {
+        threshold: sat.0,
+        reaction_time_taps: sat.1,
+        error: sat.2,
+        min_error: min.2,
+        min_threshold: min.0,
+        min_reaction_time_taps: min.1,
+        tolerance,
+    })
+}
+
+/// A threshold as the paper writes it (0.05, 0.8, 0.999), free of float noise.
+fn fmt_threshold(t: f64) -> String {
+    format!("{}", (t * 1000.0).round() / 1000.0)
 }
 
 fn best(result: &ValidationResult, angle: bool) -> (f64, f64, f64) {
@@ -231,7 +313,13 @@ fn fig7(
                 Series::line("active", active.results.iter().map(f).collect(), PALETTE[1]),
             ]
         };
-    let charts = vec![
+    let grid = table.grid();
+    let angle_class_deg = grid.identity_error_deg(0, 1.min(grid.n_identities() - 1));
+    let angle_tol = SATURATION_CLASS_FRACTION * angle_class_deg;
+    let position_tol = SATURATION_CLASS_FRACTION * grid.location_step_mm();
+    let sat_angle = saturation(&active.results, |r| r.mean_angle_error_deg, angle_tol);
+    let sat_position = saturation(&active.results, |r| r.mean_position_error_mm, position_tol);
+    let mut charts = vec![
         Chart {
             title: "A: angle error vs threshold".into(),
             x_label: "belief threshold".into(),
@@ -261,13 +349,26 @@ fn fig7(
             ..Default::default()
         },
     ];
+    // Mark where the active curves saturate (the Fig. 7C/D claim).
+    for (chart, sat) in charts[2..].iter_mut().zip([sat_angle, sat_position]) {
+        if let Some(sat) = sat {
+            chart.series.push(
+                Series::line(
+                    format!("active saturation ({:.1} taps)", sat.reaction_time_taps),
+                    vec![(sat.reaction_time_taps, sat.error)],
+                    PALETTE[3],
+                )
+                .markers(),
+            );
+        }
+    }
     plot::panels(&dir.join("angle_position_fig7"), (1100, 800), 2, &charts)?;
     section.figures.push("angle_position_fig7".into());
 
     let (pa, _, _) = best(passive, true);
-    let (aa, at, art) = best(active, true);
+    let (aa, _, _) = best(active, true);
     let (pp, _, _) = best(passive, false);
-    let (ap, _, aprt) = best(active, false);
+    let (ap, _, _) = best(active, false);
     section.claims.push(Claim::new(
         "Fig. 7A",
         "active beats passive angle perception by a large factor (best over thresholds)",
@@ -282,14 +383,43 @@ fn fig7(
         format!("{pp:.2} mm → {ap:.2} mm (×{:.1})", pp / ap),
         pp / ap >= 2.0,
     ));
+    json(
+        dir,
+        "angle_position_fig7_saturation",
+        &serde_json::json!({"angle": sat_angle, "position": sat_position}),
+    )?;
+    let (ours, holds) = match (sat_angle, sat_position) {
+        (Some(a), Some(p)) => (
+            format!(
+                "angle: {:.1} taps ({:.2}° at threshold {}; argmin {:.2}° at {:.1} taps, threshold {}); \
+                 position: {:.1} taps ({:.3} mm at {}; argmin {:.3} mm at {:.1} taps, threshold {})",
+                a.reaction_time_taps,
+                a.error,
+                fmt_threshold(a.threshold),
+                a.min_error,
+                a.min_reaction_time_taps,
+                fmt_threshold(a.min_threshold),
+                p.reaction_time_taps,
+                p.error,
+                fmt_threshold(p.threshold),
+                p.min_error,
+                p.min_reaction_time_taps,
+                fmt_threshold(p.min_threshold),
+            ),
+            (3.0..=8.0).contains(&a.reaction_time_taps)
+                && (3.0..=8.0).contains(&p.reaction_time_taps),
+        ),
+        _ => ("no finite active results".to_string(), false),
+    };
     section.claims.push(Claim::new(
         "Fig. 7C/D",
-        "decisions take about 4–6 taps near the best threshold (active)",
-        "4–6 taps",
         format!(
-            "{art:.1} taps (angle optimum, threshold {at:.2}); {aprt:.1} taps (position optimum)"
+            "the active error saturates after about 4–6 taps (smallest reaction time within \
+             {angle_tol:.1}° / {position_tol:.1} mm, a tenth of a class, of the minimum error)"
         ),
-        (3.0..=8.0).contains(&art),
+        "4–6 taps",
+        ours,
+        holds,
     ));
     Ok(())
 }
@@ -451,5 +581,49 @@ pub fn trace_chart(name: &str, object: &Object, run: &FollowRun) -> Chart {
         ],
         equal_aspect: true,
         ..Default::default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn point(threshold: f64, taps: f64, angle_deg: f64) -> ThresholdResult {
+        ThresholdResult {
+            threshold,
+            mean_angle_error_deg: angle_deg,
+            mean_position_error_mm: 0.0,
+            mean_reaction_time_taps: taps,
+            capped_trials: 0,
+            iterations: 100,
+        }
+    }
+
+    #[test]
+    fn saturation_is_the_fastest_point_within_tolerance_of_the_minimum() {
+        // A plateau: the argmin (3.02° at 26 taps) is far from where the curve flattens.
+        let curve = vec![
+            point(0.1, 3.1, 4.2),
+            point(0.3, 4.6, 3.35),
+            point(0.5, 6.0, 3.25),
+            point(0.85, 26.5, 3.02),
+            point(0.95, 42.0, 3.08),
+        ];
+        let s = saturation(&curve, |r| r.mean_angle_error_deg, 0.5).unwrap();
+        assert_eq!(s.threshold, 0.3);
+        assert_eq!(s.reaction_time_taps, 4.6);
+        assert_eq!(s.min_threshold, 0.85);
+        assert!((s.min_error - 3.02).abs() < 1e-12);
+        // A zero tolerance gives the argmin itself.
+        let s0 = saturation(&curve, |r| r.mean_angle_error_deg, 0.0).unwrap();
+        assert_eq!(s0.reaction_time_taps, 26.5);
+    }
+
+    #[test]
+    fn saturation_skips_non_finite_points_and_handles_empty_curves() {
+        let curve = vec![point(0.1, 2.0, f64::NAN), point(0.5, 5.0, 3.0)];
+        let s = saturation(&curve, |r| r.mean_angle_error_deg, 0.5).unwrap();
+        assert_eq!(s.reaction_time_taps, 5.0);
+        assert!(saturation(&[], |r| r.mean_angle_error_deg, 0.5).is_none());
     }
 }

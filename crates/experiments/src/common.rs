@@ -57,7 +57,7 @@ pub struct Trained {
 pub fn train_edge(setup: &EdgeSetup, seed: u64) -> Result<Trained, ExperimentError> {
     let train = generate_edge(setup, &GenerateOptions::new(seed, Split::Train))?;
     let test = generate_edge(setup, &GenerateOptions::new(seed, Split::Test))?;
-    let model = HistogramModel::train(&train, &HistogramConfig::default())?;
+    let model = HistogramModel::train(&train, &setup.histogram_config())?;
     Ok(Trained { train, test, model })
 }
 

@@ -2,14 +2,14 @@
 //! Bayesian perception at belief threshold 0.45 — reaction time (taps) and angle/position error —
 //! per position class, plus single-tap maximum-likelihood errors, on simulated train/test data.
 //!
-//! `cargo run --release -p activetouch-sim --example icub_reaction [n_angles] [iterations] [seed]`
-//! (defaults: the paper's 72 angles, 10 trials per class, seed 7).
+//! `cargo run --release -p activetouch-sim --example icub_reaction [n_angles] [iterations] [seed]
+//! [epsilon]` (defaults: the paper's 72 angles, 10 trials per class, seed 7, the setup's ε).
 
 use activetouch_perception::validation::{
     passive_class_errors, run_validation, LikelihoodTable, ValidationConfig, ValidationMode,
 };
-use activetouch_perception::{HistogramConfig, HistogramModel};
-use activetouch_sim::{generate, GenerateOptions, SensorKind, Split};
+use activetouch_perception::HistogramModel;
+use activetouch_sim::{generate, EdgeSetup, GenerateOptions, SensorKind, Split};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -22,7 +22,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let train = generate(SensorKind::IcubEdge, &opts(Split::Train))?;
     let test = generate(SensorKind::IcubEdge, &opts(Split::Test))?;
-    let model = HistogramModel::train(&train, &HistogramConfig::default())?;
+    // ε: 4th argument, default the paper setup's (`EdgeSetup::histogram_config`).
+    let mut config = EdgeSetup::icub_edge().histogram_config();
+    if let Some(e) = args.get(3) {
+        config.epsilon = e.parse()?;
+    }
+    let model = HistogramModel::train(&train, &config)?;
     let table = LikelihoodTable::from_model(&model, &test)?;
     let grid = table.grid().clone();
     let (nl, ni) = (grid.n_locations(), grid.n_identities());

@@ -23,7 +23,7 @@ use crate::roller::RollerSensor;
 use crate::tactip::TactipEdgeSensor;
 use crate::{Object, SimError};
 use activetouch_devices::Pose;
-use activetouch_perception::{ClassGrid, Tap};
+use activetouch_perception::{ClassGrid, HistogramConfig, Tap};
 use nalgebra::{Point2, UnitQuaternion, Vector3};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -175,6 +175,16 @@ impl EdgeRelative {
     }
 }
 
+/// Regularising count ε of the angle/position paper's measurement model (iCub edge).
+///
+/// That paper's eq. 1, `P_k(s|c) = h_k(s) / Σ_s h_k(s)`, has no regularisation: a value in an
+/// empty bin of a class has probability zero. ε only keeps the logarithm of eq. 2 finite; it
+/// must be negligible against one count (a class's histogram holds 5 taps × 100 samples = 500
+/// values per taxel, so an empty bin gets ≈ 2·10⁻¹², i.e. ln P ≈ −27 against ≈ −2 for an
+/// occupied bin). The exploration and manipulation papers' ε ≪ 1 (eq. 3 there) stays at
+/// [`activetouch_perception::DEFAULT_EPSILON`]. See docs/simulation.md, "iCub reaction times".
+pub const ICUB_EPSILON: f64 = 1e-9;
+
 /// The physical model behind an edge setup.
 #[derive(Debug, Clone)]
 pub enum EdgeSensorModel {
@@ -265,6 +275,19 @@ impl EdgeSetup {
 
     pub fn n_samples(&self) -> usize {
         self.n_samples
+    }
+
+    /// The paper's measurement model settings (100 bins; ε per paper): iCub edge — the
+    /// angle/position paper's unregularised eq. 1, approximated by [`ICUB_EPSILON`]; TacTip
+    /// edge — the exploration paper's ε ≪ 1 (the perception crate's default).
+    pub fn histogram_config(&self) -> HistogramConfig {
+        match self.kind {
+            SensorKind::IcubEdge => HistogramConfig {
+                epsilon: ICUB_EPSILON,
+                ..HistogramConfig::default()
+            },
+            _ => HistogramConfig::default(),
+        }
     }
 
     /// Nominal press depth (mm below the object's top) of the data collection.
