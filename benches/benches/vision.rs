@@ -1,6 +1,7 @@
 //! Vision pipeline budget (DESIGN §7): PlanePCA normals + region growing on a 512×424 frame
 //! ≤ 30 ms on one core. The frame is a simulated Kinect V2 view of a 50 mm disk (default oblique
-//! setup), rendered once outside the timed loops.
+//! setup), rendered once outside the timed loops. Also reports the median CPU time per frame
+//! (robust to the shared machine's load) to `target/criterion/summary-extra.txt`.
 
 use activetouch_devices::DepthCamera;
 use activetouch_sim::kinect::{ExtrudedObject, KinectNoise, SimKinect};
@@ -33,6 +34,7 @@ fn bench(c: &mut Criterion) {
         roi: Some(PixelRect::central(k.width, k.height, 0.25)),
     };
     let region = RegionParams::default();
+    cpu_time_per_frame(&cloud, &params, &region, &seeds);
     let mut g = c.benchmark_group("vision");
     g.sample_size(20);
     g.bench_function("normals_default_window5x5_512x424", |b| {
@@ -71,6 +73,68 @@ fn bench(c: &mut Criterion) {
         })
     });
     g.finish();
+}
+
+/// This thread's time on a CPU (ns), from `/proc/thread-self/schedstat`: on the shared machine
+/// wall-clock numbers swing with the load, CPU time much less.
+fn thread_cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
+}
+
+/// Median CPU time (ms) of one normals + region-growing frame over 7 batches of 8 frames, written to
+/// `target/criterion/summary-extra.txt` for `cargo xtask bench`.
+fn cpu_time_per_frame(
+    cloud: &OrganizedCloud,
+    params: &NormalParams,
+    region: &RegionParams,
+    seeds: &Seeds,
+) {
+    let ms = |f: &mut dyn FnMut()| -> Option<f64> {
+        // The kernel updates the counter at scheduler ticks (≈ 4 ms), so time batches of frames.
+        let mut v = Vec::new();
+        for _ in 0..7 {
+            let t0 = thread_cpu_ns()?;
+            for _ in 0..8 {
+                f();
+            }
+            v.push((thread_cpu_ns()? - t0) as f64 * 1e-6 / 8.0);
+        }
+        v.sort_by(f64::total_cmp);
+        Some(v[v.len() / 2])
+    };
+    let normals = estimate_normals(cloud, params).expect("normals");
+    let (Some(n), Some(r), Some(both)) = (
+        ms(&mut || {
+            black_box(estimate_normals(black_box(cloud), params).expect("normals"));
+        }),
+        ms(&mut || {
+            black_box(grow_region(cloud, black_box(&normals), region, seeds).expect("region"));
+        }),
+        ms(&mut || {
+            let n = estimate_normals(black_box(cloud), params).expect("normals");
+            black_box(grow_region(cloud, &n, region, seeds).expect("region"));
+        }),
+    ) else {
+        return;
+    };
+    let line = format!(
+        "vision: normals {n:.1} ms + region growing {r:.1} ms = {both:.1} ms of CPU time per 512x424 frame (median of 7 batches of 8; budget <= 30 ms)"
+    );
+    eprintln!("{line}");
+    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../target/criterion/summary-extra.txt");
+    if let Some(dir) = path.parent() {
+        let _ = std::fs::create_dir_all(dir);
+    }
+    if let Ok(mut f) = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&path)
+    {
+        use std::io::Write;
+        let _ = writeln!(f, "{line}");
+    }
 }
 
 criterion_group!(benches, bench);

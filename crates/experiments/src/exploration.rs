@@ -16,7 +16,7 @@ use activetouch_sim::kinect::{ExtrudedObject, KinectNoise, SimKinect};
 use activetouch_sim::{EdgeSetup, Object, SensorKind};
 use activetouch_vision::{
     extract_contour, visual_prior_weights, DepthImage, Extrinsics, Intrinsics, PipelineParams,
-    PriorParams, VisualContour,
+    PipelineStats, PixelRect, PriorParams, Seeds, VisionError, VisualContour,
 };
 use std::path::Path;
 
@@ -46,10 +46,13 @@ pub fn sigmas() -> Vec<f64> {
     vec![0.01, 0.03, 0.1, 0.18, 0.3, 0.5, 1.0, 2.0, 5.0, 10.0, 100.0]
 }
 
-/// The visual contour of an object seen by the simulated oblique Kinect V2.
-pub fn visual_contour(object: &Object, seed: u64) -> Result<VisualContour, ExperimentError> {
-    let vision =
-        |e: activetouch_vision::VisionError| ExperimentError::Other(format!("vision: {e}"));
+/// A simulated oblique Kinect V2 frame of `object` extruded to [`DISK_THICKNESS_MM`] on the
+/// table (z = 0), with the camera-to-robot extrinsics of the simulated camera (the robot frame
+/// is the object frame of the simulation).
+pub fn sim_depth_frame(
+    object: &Object,
+    seed: u64,
+) -> Result<(DepthImage, Extrinsics), ExperimentError> {
     let kin =
         |e: activetouch_sim::kinect::KinectError| ExperimentError::Other(format!("kinect: {e}"));
     let extruded = ExtrudedObject::new(object.outline_mm(), DISK_THICKNESS_MM).map_err(kin)?;
@@ -62,15 +65,40 @@ pub fn visual_contour(object: &Object, seed: u64) -> Result<VisualContour, Exper
     };
     let depth =
         DepthImage::from_u16_mm(frame.width as usize, frame.height as usize, &frame.depth_mm)
-            .map_err(vision)?;
-    let out = extract_contour(
-        &depth,
-        &Intrinsics::kinect2(),
-        &extrinsics,
-        &PipelineParams::default(),
-    )
-    .map_err(vision)?;
-    out.visual_contour().map_err(vision)
+            .map_err(|e| ExperimentError::Other(format!("vision: {e}")))?;
+    Ok((depth, extrinsics))
+}
+
+/// The exploration paper's visual pipeline on one depth frame (§III-C: PlanePCA normals,
+/// region growing from the lowest-curvature pixel of the central quarter of the image,
+/// perimeter → robot frame). Errors name what is wrong: a frame whose size does not match the
+/// intrinsics, invalid intrinsics, an all-invalid frame, a region that never closes.
+pub fn contour_from_depth(
+    depth: &DepthImage,
+    intrinsics: &Intrinsics,
+    extrinsics: &Extrinsics,
+) -> Result<(VisualContour, PipelineStats), VisionError> {
+    intrinsics.validate()?;
+    let params = PipelineParams {
+        seeds: Seeds::Auto {
+            roi: Some(PixelRect::central(
+                intrinsics.width,
+                intrinsics.height,
+                0.25,
+            )),
+        },
+        ..PipelineParams::default()
+    };
+    let out = extract_contour(depth, intrinsics, extrinsics, &params)?;
+    Ok((out.visual_contour()?, out.stats))
+}
+
+/// The visual contour of an object seen by the simulated oblique Kinect V2.
+pub fn visual_contour(object: &Object, seed: u64) -> Result<VisualContour, ExperimentError> {
+    let (depth, extrinsics) = sim_depth_frame(object, seed)?;
+    contour_from_depth(&depth, &Intrinsics::kinect2(), &extrinsics)
+        .map(|(c, _)| c)
+        .map_err(|e| ExperimentError::Other(format!("vision: {e}")))
 }
 
 /// Eq. 9 prior weights at a sensor position, on the tactile grid of `setup` (None when vision
@@ -98,6 +126,34 @@ pub fn prior_at(
     .ok()
 }
 
+/// How often a run's decision episodes started from the visual prior and how often vision had
+/// no estimate (uniform prior instead).
+#[derive(Debug, Default)]
+pub struct PriorUse {
+    pub visual: std::cell::Cell<usize>,
+    pub uniform: std::cell::Cell<usize>,
+}
+
+/// The belief re-initialisation hook of §III-B for [`activetouch_control::follow_edge`]: at
+/// every new decision episode, the eq. 9 visual prior (precision `sigma`) at the sensor
+/// position, from `contour`; uniform where vision has no estimate. Counts the episodes of each
+/// kind in `uses`. Used by the exploration runners and by `activetouch follow --vision`.
+pub fn visual_prior<'a>(
+    setup: &'a EdgeSetup,
+    contour: &'a VisualContour,
+    sigma: f64,
+    uses: Option<&'a PriorUse>,
+) -> Box<activetouch_control::follow::PriorFn<'a>> {
+    Box::new(move |p: [f64; 2], _| {
+        let w = prior_at(setup, contour, sigma, p);
+        if let Some(u) = uses {
+            let c = if w.is_some() { &u.visual } else { &u.uniform };
+            c.set(c.get() + 1);
+        }
+        w
+    })
+}
+
 /// One edge-following run around `object`: touch alone (`sigma = None`) or touch + vision.
 pub fn run_one(
     setup: &EdgeSetup,
@@ -109,7 +165,7 @@ pub fn run_one(
     seed: u64,
 ) -> Result<FollowRun, ExperimentError> {
     let prior: Option<Box<activetouch_control::follow::PriorFn<'_>>> = match (contour, sigma) {
-        (Some(c), Some(s)) => Some(Box::new(move |p: [f64; 2], _| prior_at(setup, c, s, p))),
+        (Some(c), Some(s)) => Some(visual_prior(setup, c, s, None)),
         _ => None,
     };
     common::follow_on_physics(

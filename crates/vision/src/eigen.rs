@@ -106,32 +106,148 @@ pub fn sym_eigen3_upper(u: [f64; 6]) -> Option<SymEigen3> {
 }
 
 /// The smallest eigenvalue and its unit eigenvector only — what PlanePCA needs — from the upper
-/// triangle `[a00, a01, a02, a11, a12, a22]`: the trigonometric eigenvalue and one cross product
-/// of the rows of `A − λ₀I`, about three times cheaper than [`sym_eigen3_upper`], to which it
-/// falls back when λ₀ is (nearly) repeated and the cross product is ill-conditioned. Constant work;
-/// `None` for non-finite input.
+/// triangle `[a00, a01, a02, a11, a12, a22]`, without trigonometry: λ₀ is the smallest root of
+/// the characteristic polynomial `p(λ) = λ³ − c₂λ² + c₁λ − c₀`, found by at most
+/// [`ROOT_ITERATIONS`] Halley steps from λ = 0 (for a covariance, 0 ≤ λ₀ and `p` is concave
+/// and increasing below λ₀, so the iterates rise onto λ₀, cubically once close; a plane's
+/// λ₀ ≪ λ₁ takes 2–3 steps), checked to be the smallest root (below the mean
+/// eigenvalue, at least 1 % of the trace below λ₁ of the deflated quadratic), and the vector
+/// from one cross product of the rows of `A − λ₀I`. Falls back to the trigonometric
+/// [`sym_eigen3_upper`] whenever a check fails (indefinite input, repeated or nearly repeated λ₀,
+/// no convergence). Bounded work; `None` for non-finite input.
 pub fn smallest_eigenpair_upper(u: [f64; 6]) -> Option<(f64, Vector3<f64>)> {
-    if !u.iter().all(|v| v.is_finite()) {
-        return None;
+    let s = match Scaled::new(u) {
+        Ok(s) => s,
+        Err(answer) => return answer,
+    };
+    let (mut lam, mut valid, mut step) = (0.0f64, true, 0.0);
+    for _ in 0..BRANCH_FREE_STEPS {
+        let (st, ok) = s.halley(lam);
+        valid &= ok;
+        step = st;
+        lam -= st;
     }
-    let scale = u.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    if scale == 0.0 {
-        return Some((0.0, Vector3::z()));
+    s.finish(lam, step, valid)
+}
+
+/// [`smallest_eigenpair_upper`] of two matrices at once, with the same result for each: the
+/// first Halley steps of both run in lock-step, so their (latency-bound) dependency chains
+/// overlap in the processor — about half the time per matrix for the per-pixel solves of
+/// [`crate::normals`].
+pub fn smallest_eigenpairs_upper_x2(u: [[f64; 6]; 2]) -> [Option<(f64, Vector3<f64>)>; 2] {
+    let (a, b) = match (Scaled::new(u[0]), Scaled::new(u[1])) {
+        (Ok(a), Ok(b)) => (a, b),
+        _ => {
+            return [
+                smallest_eigenpair_upper(u[0]),
+                smallest_eigenpair_upper(u[1]),
+            ]
+        }
+    };
+    let (mut la, mut va, mut sa) = (0.0f64, true, 0.0);
+    let (mut lb, mut vb, mut sb) = (0.0f64, true, 0.0);
+    for _ in 0..BRANCH_FREE_STEPS {
+        let (x, okx) = a.halley(la);
+        let (y, oky) = b.halley(lb);
+        va &= okx;
+        vb &= oky;
+        sa = x;
+        sb = y;
+        la -= x;
+        lb -= y;
     }
-    let [b00, b01, b02, b11, b12, b22] = u.map(|v| v / scale);
-    let q = (b00 + b11 + b22) / 3.0;
-    let (c00, c11, c22) = (b00 - q, b11 - q, b22 - q);
-    let p2 = (c00 * c00 + c11 * c11 + c22 * c22 + 2.0 * (b01 * b01 + b02 * b02 + b12 * b12)) / 6.0;
-    if p2 > 1e-30 {
-        let p = p2.sqrt();
-        let (d00, d11, d22, d01, d02, d12) = (c00 / p, c11 / p, c22 / p, b01 / p, b02 / p, b12 / p);
-        let det = d00 * (d11 * d22 - d12 * d12) - d01 * (d01 * d22 - d12 * d02)
-            + d02 * (d01 * d12 - d11 * d02);
-        let phi = (0.5 * det).clamp(-1.0, 1.0).acos() / 3.0;
-        let lam = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
-        let lam_mid = q + 2.0 * p * (phi - 2.0 * std::f64::consts::FRAC_PI_3).cos();
-        // Well separated from the middle eigenvalue: the rows of B − λI span a plane.
-        if lam_mid - lam > 1e-6 * p {
+    [a.finish(la, sa, va), b.finish(lb, sb, vb)]
+}
+
+/// A matrix scaled by its largest entry, with the coefficients of its characteristic
+/// polynomial `λ³ − c₂λ² + c₁λ − c₀`.
+#[derive(Clone, Copy)]
+struct Scaled {
+    u: [f64; 6],
+    scale: f64,
+    b: [f64; 6],
+    c2: f64,
+    c1: f64,
+    c0: f64,
+}
+
+impl Scaled {
+    /// `Err` carries the answer for input that needs no iteration (non-finite or zero).
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    fn new(u: [f64; 6]) -> Result<Self, Option<(f64, Vector3<f64>)>> {
+        if !u.iter().all(|v| v.is_finite()) {
+            return Err(None);
+        }
+        let scale = u.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if scale == 0.0 {
+            return Err(Some((0.0, Vector3::z())));
+        }
+        let inv = 1.0 / scale;
+        let b = u.map(|v| v * inv);
+        let [b00, b01, b02, b11, b12, b22] = b;
+        Ok(Self {
+            u,
+            scale,
+            b,
+            c2: b00 + b11 + b22,
+            c1: b00 * b11 + b00 * b22 + b11 * b22 - b01 * b01 - b02 * b02 - b12 * b12,
+            c0: b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02)
+                + b02 * (b01 * b12 - b11 * b02),
+        })
+    }
+
+    /// One Halley step (cubic convergence) at `lam`, and whether it was well defined there.
+    #[inline(always)]
+    fn halley(&self, lam: f64) -> (f64, bool) {
+        let (c2, c1, c0) = (self.c2, self.c1, self.c0);
+        let f = ((lam - c2) * lam + c1) * lam - c0;
+        let df = (3.0 * lam - 2.0 * c2) * lam + c1;
+        let d2f = 6.0 * lam - 2.0 * c2;
+        let denom = 2.0 * df * df - f * d2f;
+        (2.0 * f * df / denom, df > 0.0 && denom > 0.0)
+    }
+
+    /// The gap λ₁ − λ₀ from the deflated quadratic (the other two roots have sum s and product
+    /// c₁ − λ₀s).
+    #[inline(always)]
+    fn gap(&self, lam: f64) -> f64 {
+        let s = self.c2 - lam;
+        let prod = self.c1 - lam * s;
+        let disc = (0.25 * s * s - prod).max(0.0);
+        (0.5 * s - disc.sqrt()) - lam
+    }
+
+    /// After the branch-free steps: checked steps until the stopping rule, then the vector, or
+    /// the trigonometric solver. Near a double root convergence slows down, so the stopping
+    /// rule is relative to the gap: a step δ ≤ 1e-6 (λ₁ − λ₀) leaves an error of order
+    /// δ³/(λ₁ − λ₀)², i.e. λ₀ exact to rounding.
+    fn finish(&self, mut lam: f64, mut step: f64, valid: bool) -> Option<(f64, Vector3<f64>)> {
+        let c2 = self.c2;
+        let mut separation = None;
+        if valid {
+            for k in 0..=(ROOT_ITERATIONS - BRANCH_FREE_STEPS) {
+                if k > 0 {
+                    let (st, ok) = self.halley(lam);
+                    if !ok {
+                        break;
+                    }
+                    step = st;
+                    lam -= st;
+                }
+                if step.abs() <= 1e-4 * c2.abs() {
+                    let g = self.gap(lam);
+                    if step.abs() <= 1e-6 * g {
+                        separation = Some(g);
+                        break;
+                    }
+                }
+            }
+        }
+        // Well separated from the middle eigenvalue (the root is then well conditioned, and the
+        // rows of B − λI span a plane); otherwise the trigonometric solver below.
+        if separation.is_some_and(|g| lam < c2 / 3.0 && g > 1e-2 * c2.abs()) {
+            let [b00, b01, b02, b11, b12, b22] = self.b;
             let r0 = Vector3::new(b00 - lam, b01, b02);
             let r1 = Vector3::new(b01, b11 - lam, b12);
             let r2 = Vector3::new(b02, b12, b22 - lam);
@@ -145,13 +261,20 @@ pub fn smallest_eigenpair_upper(u: [f64; 6]) -> Option<(f64, Vector3<f64>)> {
                 (x12, n12)
             };
             if nb > 1e-20 {
-                return Some((lam * scale, best / nb.sqrt()));
+                return Some((lam * self.scale, best / nb.sqrt()));
             }
         }
+        let e = sym_eigen3_upper(self.u)?;
+        Some((e.values[0], e.vectors[0]))
     }
-    let e = sym_eigen3_upper(u)?;
-    Some((e.values[0], e.vectors[0]))
 }
+
+/// Most Halley steps [`smallest_eigenpair_upper`] takes before falling back to the
+/// trigonometric solver.
+pub const ROOT_ITERATIONS: usize = 12;
+
+/// Halley steps taken before the first convergence check.
+const BRANCH_FREE_STEPS: usize = 3;
 
 fn identity_with(value: f64) -> SymEigen3 {
     SymEigen3 {
@@ -292,6 +415,48 @@ mod tests {
             let a = Matrix3::new(d[0], d[1], d[2], d[1], d[3], d[4], d[2], d[4], d[5]);
             prop_assert!((a * v - v * lam).norm() <= 1e-7 * scale);
             prop_assert!((v.norm() - 1.0).abs() < 1e-12);
+        }
+
+        #[test]
+        fn smallest_pair_of_plane_like_covariances_matches_the_full_solver(
+            axis in prop::array::uniform3(-1.0f64..1.0),
+            angle in -3.2f64..3.2,
+            l1 in 1e-2f64..1e3,
+            l2 in 1e-2f64..1e3,
+            flat in 0.0f64..1.0,
+        ) {
+            prop_assume!(Vector3::from(axis).norm() > 1e-3);
+            let r = Rotation3::from_axis_angle(&Unit::new_normalize(Vector3::from(axis)), angle);
+            let l0 = flat * flat * flat * l1.min(l2);
+            let a = r.matrix() * Matrix3::from_diagonal(&Vector3::new(l0, l1, l2)) * r.matrix().transpose();
+            let d = [a[(0, 0)], a[(0, 1)], a[(0, 2)], a[(1, 1)], a[(1, 2)], a[(2, 2)]];
+            let (lam, v) = smallest_eigenpair_upper(d).unwrap();
+            let scale = d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            prop_assert!((lam - l0).abs() <= 1e-12 * scale, "λ0 {lam} vs {l0}");
+            let want = r.matrix() * Vector3::x();
+            if l1.min(l2) - l0 > 1e-3 * scale {
+                prop_assert!(v.dot(&want).abs() > 1.0 - 1e-9, "{v} vs {want}");
+            }
+        }
+
+        #[test]
+        fn the_two_at_once_solver_gives_the_single_results(
+            d in prop::array::uniform6(-1e3f64..1e3),
+            e in prop::array::uniform6(-1e3f64..1e3),
+            psd in any::<bool>(),
+        ) {
+            // Also covariance-like input (A Aᵀ), the case the fast path serves.
+            let m = |d: [f64; 6]| {
+                let a = Matrix3::new(d[0], d[1], d[2], d[1], d[3], d[4], d[2], d[4], d[5]);
+                let a = if psd { a * a.transpose() } else { a };
+                [a[(0, 0)], a[(0, 1)], a[(0, 2)], a[(1, 1)], a[(1, 2)], a[(2, 2)]]
+            };
+            let (x, y) = (m(d), m(e));
+            let both = smallest_eigenpairs_upper_x2([x, y]);
+            prop_assert_eq!(both[0], smallest_eigenpair_upper(x));
+            prop_assert_eq!(both[1], smallest_eigenpair_upper(y));
+            let nan = [f64::NAN, 0.0, 0.0, 1.0, 0.0, 1.0];
+            prop_assert_eq!(smallest_eigenpairs_upper_x2([nan, x]), [None, smallest_eigenpair_upper(x)]);
         }
 
         #[test]

@@ -11,7 +11,7 @@
 //! - [`NeighbourSearch::Window`] (default): all the valid pixels of the
 //!   `(2h+1) × (2h+1)` image window around the pixel (`k` ≤ (2h+1)², the image-neighbourhood
 //!   approximation of the k nearest neighbours that organized clouds allow). Computed in constant
-//!   time per pixel from integral images of the first and second moments, so it meets the 30 ms
+//!   time per pixel from running column sums of the first and second moments, so it meets the 30 ms
 //!   frame budget on one core.
 //! - [`NeighbourSearch::KdTree`]: the exact `k` nearest neighbours in 3D (query point included,
 //!   as in PCL and Open3D) from a kiddo kd-tree, parallel over points with rayon.
@@ -20,7 +20,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use crate::cloud::OrganizedCloud;
-use crate::eigen::smallest_eigenpair_upper;
+use crate::eigen::{smallest_eigenpair_upper, smallest_eigenpairs_upper_x2};
 use crate::error::{Result, VisionError};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
@@ -53,11 +53,11 @@ pub struct NormalParams {
 }
 
 impl Default for NormalParams {
-    /// All valid pixels of the 5 × 5 window (k ≤ 25), from integral images: at 1.2 m a Kinect V2
-    /// pixel spans ≈ 3.3 mm, so the patch is ≈ 16 mm across — wide enough to average the ≈ 1–2 mm
+    /// All valid pixels of the 5 × 5 window (k ≤ 25), from running moment sums: at 1.2 m a Kinect
+    /// V2 pixel spans ≈ 3.3 mm, so the patch is ≈ 16 mm across — wide enough to average the ≈ 1–2 mm
     /// axial noise to a few degrees of normal error. This is the default because it meets the
     /// 30 ms frame budget on one core; [`NeighbourSearch::WindowKnn`] (the 16 of the 25 nearest in
-    /// 3D, closer to the paper's k nearest neighbours, ≈ 3× slower) keeps neighbourhoods from
+    /// 3D, closer to the paper's k nearest neighbours, ≈ 4× slower) keeps neighbourhoods from
     /// reaching across depth jumps — with the window, the jump at a rim is instead refused by
     /// region growing's distance criterion d0, and the smoothing across it is part of why the
     /// contour lies inside the outline.
@@ -148,7 +148,20 @@ fn plane_from_cov(cov: [f64; 6], to_view: [f64; 3]) -> Option<([f64; 3], f64)> {
     if !(trace > 0.0) {
         return None;
     }
-    let (lam0, mut n) = smallest_eigenpair_upper(cov)?;
+    plane_from_eigenpair(smallest_eigenpair_upper(cov), trace, to_view)
+}
+
+/// Normal and curvature from the smallest eigenpair of a covariance of the given trace.
+#[inline]
+fn plane_from_eigenpair(
+    pair: Option<(f64, nalgebra::Vector3<f64>)>,
+    trace: f64,
+    to_view: [f64; 3],
+) -> Option<([f64; 3], f64)> {
+    if !(trace > 0.0) {
+        return None;
+    }
+    let (lam0, mut n) = pair?;
     let lam0 = lam0.max(0.0);
     if n.x * to_view[0] + n.y * to_view[1] + n.z * to_view[2] < 0.0 {
         n = -n;
@@ -173,37 +186,44 @@ fn window_normals(cloud: &OrganizedCloud, h: usize, params: &NormalParams) -> Su
     if n_valid > 0.0 {
         reference = reference.map(|r| r / n_valid);
     }
-    // Integral image of [1, x, y, z, xx, xy, xz, yy, yz, zz], (w+1) × (ht+1).
-    let stride = w + 1;
-    let mut integral = vec![[0.0f64; CH]; stride * (ht + 1)];
-    for v in 0..ht {
-        let mut row = [0.0f64; CH];
-        for u in 0..w {
-            let p = pts[v * w + u];
+    // Moments [1, x, y, z, xx, xy, xz, yy, yz, zz] summed per column over the band of rows
+    // v−h..=v+h, updated row by row (add the row entering, subtract the one leaving); the window
+    // sum at (u, v) is then the sum of 2h+1 column entries. Memory is one row of sums, and
+    // invalid pixels cost nothing.
+    let moments = |p: [f64; 3]| {
+        let (x, y, z) = (
+            p[0] - reference[0],
+            p[1] - reference[1],
+            p[2] - reference[2],
+        );
+        [1.0, x, y, z, x * x, x * y, x * z, y * y, y * z, z * z]
+    };
+    let mut band = vec![[0.0f64; CH]; w];
+    let update = |row: usize, sign: f64, band: &mut [[f64; CH]]| {
+        for (col, p) in band.iter_mut().zip(&pts[row * w..(row + 1) * w]) {
             if p[2].is_finite() {
-                let (x, y, z) = (
-                    p[0] - reference[0],
-                    p[1] - reference[1],
-                    p[2] - reference[2],
-                );
-                let m = [1.0, x, y, z, x * x, x * y, x * z, y * y, y * z, z * z];
+                let m = moments(*p);
                 for c in 0..CH {
-                    row[c] += m[c];
+                    col[c] += sign * m[c];
                 }
             }
-            let above = integral[v * stride + u + 1];
-            let cell = &mut integral[(v + 1) * stride + u + 1];
-            for c in 0..CH {
-                cell[c] = above[c] + row[c];
-            }
         }
+    };
+    for row in 0..h.min(ht) {
+        update(row, 1.0, &mut band);
     }
     let mut normals = vec![[f64::NAN; 3]; w * ht];
     let mut curvature = vec![f64::NAN; w * ht];
     let min_n = params.min_neighbours as f64;
+    let vp = params.viewpoint_mm;
+    let mut row: Vec<(usize, [f64; 6], [f64; 3])> = Vec::with_capacity(w);
     for v in 0..ht {
-        let v0 = v.saturating_sub(h);
-        let v1 = (v + h + 1).min(ht);
+        if v + h < ht {
+            update(v + h, 1.0, &mut band);
+        }
+        if v > h {
+            update(v - h - 1, -1.0, &mut band);
+        }
         for u in 0..w {
             let i = v * w + u;
             let p = pts[i];
@@ -212,13 +232,11 @@ fn window_normals(cloud: &OrganizedCloud, h: usize, params: &NormalParams) -> Su
             }
             let u0 = u.saturating_sub(h);
             let u1 = (u + h + 1).min(w);
-            let a = &integral[v1 * stride + u1];
-            let b = &integral[v0 * stride + u1];
-            let c = &integral[v1 * stride + u0];
-            let d = &integral[v0 * stride + u0];
             let mut s = [0.0f64; CH];
-            for ch in 0..CH {
-                s[ch] = a[ch] - b[ch] - c[ch] + d[ch];
+            for col in &band[u0..u1] {
+                for ch in 0..CH {
+                    s[ch] += col[ch];
+                }
             }
             let n = s[0];
             if n < min_n {
@@ -233,14 +251,26 @@ fn window_normals(cloud: &OrganizedCloud, h: usize, params: &NormalParams) -> Su
                 s[8] - s[2] * mz,
                 s[9] - s[3] * mz,
             ];
-            let vp = params.viewpoint_mm;
-            if let Some((nrm, curv)) =
-                plane_from_cov(cov, [vp[0] - p[0], vp[1] - p[1], vp[2] - p[2]])
-            {
+            row.push((i, cov, [vp[0] - p[0], vp[1] - p[1], vp[2] - p[2]]));
+        }
+        // The row's eigen-solves two at a time (see `smallest_eigenpairs_upper_x2`).
+        let mut put = |(i, cov, to_view): (usize, [f64; 6], [f64; 3]), pair| {
+            let trace = cov[0] + cov[3] + cov[5];
+            if let Some((nrm, curv)) = plane_from_eigenpair(pair, trace, to_view) {
                 normals[i] = nrm;
                 curvature[i] = curv;
             }
+        };
+        let mut pairs = row.chunks_exact(2);
+        for two in &mut pairs {
+            let [a, b] = smallest_eigenpairs_upper_x2([two[0].1, two[1].1]);
+            put(two[0], a);
+            put(two[1], b);
         }
+        for &one in pairs.remainder() {
+            put(one, smallest_eigenpair_upper(one.1));
+        }
+        row.clear();
     }
     SurfaceNormals {
         width: w,

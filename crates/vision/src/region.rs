@@ -35,7 +35,6 @@ use crate::cloud::OrganizedCloud;
 use crate::error::{Result, VisionError};
 use crate::normals::SurfaceNormals;
 use serde::{Deserialize, Serialize};
-use std::collections::VecDeque;
 
 /// The three membership criteria of Algorithm 1 and the acceptance rules of a region.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -156,56 +155,57 @@ impl Region {
     }
 }
 
-const NEIGHBOURS: [(isize, isize); 8] = [
-    (1, 0),
-    (1, 1),
-    (0, 1),
-    (-1, 1),
-    (-1, 0),
-    (-1, -1),
-    (0, -1),
-    (1, -1),
-];
-
-/// Algorithm 1 from the given seeds; `blocked` pixels are never added.
+/// Algorithm 1 from the given seeds: every pixel added gets `label` in `labels`; pixels already
+/// labelled (this region or earlier ones) are never added. Returns the region's pixels.
+///
+/// A pixel joins when *some* region neighbour admits it; that set (everything reachable from the
+/// seeds along admitted links) does not depend on the order pixels are visited, so a stack
+/// serves as well as the paper's queue.
 fn grow(
     cloud: &OrganizedCloud,
     normals: &SurfaceNormals,
     params: &RegionParams,
     seeds: &[(usize, usize)],
-    blocked: Option<&[bool]>,
-) -> Region {
+    labels: &mut [u32],
+    label: u32,
+) -> Vec<u32> {
     let (w, h) = (cloud.width(), cloud.height());
-    let mut mask = vec![false; w * h];
-    let mut queue = VecDeque::new();
     let d0_rel_sq = (params.d0_percent_of_range * 0.01).powi(2);
     let cos_max = params.normal_angle_max_deg.to_radians().cos();
     let pts = cloud.points();
-    let mut count = 0;
+    let nrm = &normals.normals;
+    let mut pixels: Vec<u32> = Vec::new();
+    let mut stack: Vec<u32> = Vec::new();
     for &(u, v) in seeds {
         let i = v * w + u;
-        if !mask[i] {
-            mask[i] = true;
-            count += 1;
-            queue.push_back(i);
+        if labels[i] == 0 || labels[i] == INELIGIBLE {
+            labels[i] = label;
+            pixels.push(i as u32);
+            stack.push(i as u32);
         }
     }
-    while let Some(i) = queue.pop_front() {
-        let (u, v) = ((i % w) as isize, (i / w) as isize);
-        let (pi, ni) = (pts[i], normals.normals[i]);
+    // Neighbour offsets in the row-major image (8-connected); border pixels take the checked path.
+    let wi = w as isize;
+    let offsets: [isize; 8] = [1, wi + 1, wi, wi - 1, -1, -wi - 1, -wi, -wi + 1];
+    const DU: [isize; 8] = [1, 1, 0, -1, -1, -1, 0, 1];
+    const DV: [isize; 8] = [0, 1, 1, 1, 0, -1, -1, -1];
+    while let Some(i) = stack.pop() {
+        let i = i as usize;
+        let (u, v) = (i % w, i / w);
+        let interior = u > 0 && v > 0 && u + 1 < w && v + 1 < h;
+        let (pi, ni) = (pts[i], nrm[i]);
         // Cloud in the camera frame: ‖p_i‖ is the range.
         let d0_sq = d0_rel_sq * (pi[0] * pi[0] + pi[1] * pi[1] + pi[2] * pi[2]);
-        for (du, dv) in NEIGHBOURS {
-            let (uj, vj) = (u + du, v + dv);
-            if uj < 0 || vj < 0 || uj >= w as isize || vj >= h as isize {
-                continue;
+        for k in 0..8 {
+            if !interior {
+                let (uj, vj) = (u as isize + DU[k], v as isize + DV[k]);
+                if uj < 0 || vj < 0 || uj >= w as isize || vj >= h as isize {
+                    continue;
+                }
             }
-            let j = vj as usize * w + uj as usize;
-            if mask[j] || blocked.is_some_and(|b| b[j]) || !normals.is_valid(j) {
-                continue;
-            }
-            // b) curvature of the candidate
-            if !(normals.curvature[j] < params.curvature_max) {
+            let j = (i as isize + offsets[k]) as usize;
+            // Labelled already, or failing b) — the candidate's curvature (see `new_labels`).
+            if labels[j] != 0 {
                 continue;
             }
             // a) distance
@@ -215,22 +215,58 @@ fn grow(
                 continue;
             }
             // c) normal angle
-            let nj = normals.normals[j];
+            let nj = nrm[j];
             if !(ni[0] * nj[0] + ni[1] * nj[1] + ni[2] * nj[2] > cos_max) {
                 continue;
             }
-            mask[j] = true;
-            count += 1;
-            queue.push_back(j);
+            labels[j] = label;
+            pixels.push(j as u32);
+            stack.push(j as u32);
         }
+    }
+    pixels
+}
+
+/// Label of the pixels that fail criterion b) (curvature ≥ λ0, or no normal): they can never
+/// join a region, so one look at the label rejects them.
+const INELIGIBLE: u32 = u32::MAX;
+
+/// Labels before any region is grown: 0 (free) or [`INELIGIBLE`].
+fn new_labels(normals: &SurfaceNormals, params: &RegionParams) -> Vec<u32> {
+    normals
+        .curvature
+        .iter()
+        .map(|&c| {
+            if c < params.curvature_max {
+                0
+            } else {
+                INELIGIBLE
+            }
+        })
+        .collect()
+}
+
+/// The region mask of a pixel list.
+fn region_of(w: usize, h: usize, pixels: &[u32], seeds: Vec<(usize, usize)>) -> Region {
+    let mut mask = vec![false; w * h];
+    for &i in pixels {
+        mask[i as usize] = true;
     }
     Region {
         width: w,
         height: h,
         mask,
-        pixel_count: count,
-        seeds: seeds.to_vec(),
+        pixel_count: pixels.len(),
+        seeds,
     }
+}
+
+/// True when one of the pixels lies on the image border.
+fn pixels_touch_border(w: usize, h: usize, pixels: &[u32]) -> bool {
+    pixels.iter().any(|&i| {
+        let (u, v) = (i as usize % w, i as usize / w);
+        u == 0 || v == 0 || u + 1 == w || v + 1 == h
+    })
 }
 
 /// Segments the surface region (Algorithm 1) that contains the seed(s). The region must close
@@ -277,9 +313,10 @@ pub fn grow_region(
                     )));
                 }
             }
-            let region = grow(cloud, normals, params, list, None);
-            check_closed(&region, params)?;
-            Ok(region)
+            let mut labels = new_labels(normals, params);
+            let pixels = grow(cloud, normals, params, list, &mut labels, 1);
+            check_closed(w, h, &pixels, params)?;
+            Ok(region_of(w, h, &pixels, list.clone()))
         }
         Seeds::Auto { roi } => {
             let roi = roi.unwrap_or(PixelRect {
@@ -304,13 +341,15 @@ pub fn grow_region(
                     params.curvature_max
                 )));
             }
-            candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            let mut tried = vec![false; w * h];
+            candidates.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            // Pixels of the regions grown so far carry their attempt's number (blocked for the
+            // later ones).
+            let mut labels = new_labels(normals, params);
             let mut reasons = Vec::new();
             let mut attempts = 0;
-            let mut best: Option<Region> = None;
+            let mut best: Option<((usize, usize), Vec<u32>)> = None;
             for &(_, i) in &candidates {
-                if tried[i] {
+                if labels[i] != 0 {
                     continue;
                 }
                 if attempts == params.max_seed_attempts {
@@ -318,17 +357,12 @@ pub fn grow_region(
                 }
                 attempts += 1;
                 let seed = (i % w, i / w);
-                let region = grow(cloud, normals, params, &[seed], Some(&tried));
-                for (t, m) in tried.iter_mut().zip(&region.mask) {
-                    *t |= *m;
-                }
-                match check_closed(&region, params) {
+                let label = (attempts as u32).min(INELIGIBLE - 1);
+                let pixels = grow(cloud, normals, params, &[seed], &mut labels, label);
+                match check_closed(w, h, &pixels, params) {
                     Ok(()) => {
-                        if best
-                            .as_ref()
-                            .is_none_or(|b| region.pixel_count > b.pixel_count)
-                        {
-                            best = Some(region);
+                        if best.as_ref().is_none_or(|b| pixels.len() > b.1.len()) {
+                            best = Some((seed, pixels));
                         }
                     }
                     Err(e) => {
@@ -338,13 +372,14 @@ pub fn grow_region(
                     }
                 }
             }
-            best.ok_or_else(|| {
-                VisionError::RegionNotClosed(format!(
+            best.map(|(seed, pixels)| region_of(w, h, &pixels, vec![seed]))
+                .ok_or_else(|| {
+                    VisionError::RegionNotClosed(format!(
                     "no closed region from {attempts} automatic seed(s) in {roi:?} (give a seed or \
                      a tighter region of interest); first failures: {}",
                     reasons.join("; ")
                 ))
-            })
+                })
         }
     }
 }
@@ -365,20 +400,24 @@ pub fn grow_region_unchecked(
             u < cloud.width() && v < cloud.height() && normals.is_valid(v * cloud.width() + u)
         })
         .collect();
-    Ok(grow(cloud, normals, params, &seeds, None))
+    let (w, h) = (cloud.width(), cloud.height());
+    let mut labels = new_labels(normals, params);
+    let pixels = grow(cloud, normals, params, &seeds, &mut labels, 1);
+    Ok(region_of(w, h, &pixels, seeds))
 }
 
-fn check_closed(region: &Region, params: &RegionParams) -> Result<()> {
-    if region.touches_border() {
+fn check_closed(w: usize, h: usize, pixels: &[u32], params: &RegionParams) -> Result<()> {
+    if pixels_touch_border(w, h, pixels) {
         return Err(VisionError::RegionNotClosed(format!(
             "the region of {} pixels reaches the image border",
-            region.pixel_count
+            pixels.len()
         )));
     }
-    if region.pixel_count < params.min_region_pixels {
+    if pixels.len() < params.min_region_pixels {
         return Err(VisionError::RegionNotClosed(format!(
             "the region has only {} pixels (< {})",
-            region.pixel_count, params.min_region_pixels
+            pixels.len(),
+            params.min_region_pixels
         )));
     }
     Ok(())

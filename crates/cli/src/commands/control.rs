@@ -56,10 +56,133 @@ pub struct FollowArgs {
     /// pointing down.
     #[arg(long, value_delimiter = ',', num_args = 3, default_values_t = [400.0, 0.0, 100.0])]
     pub work_object_mm: Vec<f64>,
+    /// Visual prior (exploration paper §III-B, eq. 9): `sim` renders the simulated Kinect V2
+    /// frame of the object (oblique camera, object extruded 20 mm); anything else is a 16-bit
+    /// depth PNG (mm, 0 = invalid) of the object, read with `--intrinsics` / `--extrinsics`.
+    /// Every decision episode then starts from the visual prior at the sensor position; when
+    /// vision gives no contour the run falls back to touch alone with a warning.
+    #[arg(long)]
+    pub vision: Option<String>,
+    /// Precision σ of the visual prior (paper optimum 0.3; small = trust vision); needs --vision.
+    #[arg(long)]
+    pub sigma: Option<f64>,
+    /// With `--vision depth.png`: `kinect2` (default) or a TOML/JSON file with width, height,
+    /// fx, fy, cx, cy (pixels), as for `vision contour`.
+    #[arg(long)]
+    pub intrinsics: Option<String>,
+    /// With `--vision depth.png`: camera-to-robot extrinsics TOML (as written by `vision render
+    /// --write-extrinsics`); the robot frame is the frame of the follow positions (the object
+    /// frame). Identity if omitted.
+    #[arg(long)]
+    pub extrinsics: Option<PathBuf>,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     #[arg(long)]
     pub out: PathBuf,
+}
+
+/// Where `follow --vision` takes its frame from, checked before the run.
+enum VisionSource {
+    Sim,
+    Png {
+        depth: activetouch_vision::DepthImage,
+        intrinsics: activetouch_vision::Intrinsics,
+        extrinsics: activetouch_vision::Extrinsics,
+    },
+}
+
+/// The visual side of a `follow --vision` run, as recorded in run.json.
+struct VisionOutcome {
+    contour: Option<activetouch_vision::VisualContour>,
+    stats: Option<activetouch_vision::PipelineStats>,
+    warning: Option<String>,
+}
+
+/// Reads and checks the `--vision` input; bad input (unreadable file, frame size that does not
+/// match the intrinsics, bad intrinsics/extrinsics files, σ out of range) is an error here.
+fn vision_source(args: &FollowArgs) -> Result<Option<(VisionSource, f64)>> {
+    let Some(spec) = &args.vision else {
+        if args.sigma.is_some() || args.intrinsics.is_some() || args.extrinsics.is_some() {
+            bail!("--sigma, --intrinsics and --extrinsics need --vision sim|depth.png");
+        }
+        return Ok(None);
+    };
+    let sigma = args.sigma.unwrap_or(exploration::SWEEP_SIGMA);
+    if !(sigma.is_finite() && sigma > 0.0) {
+        bail!("--sigma must be a positive number, got {sigma}");
+    }
+    if spec == "sim" {
+        if args.intrinsics.is_some() || args.extrinsics.is_some() {
+            bail!("--intrinsics/--extrinsics describe a real camera; --vision sim uses the simulated Kinect V2's own");
+        }
+        return Ok(Some((VisionSource::Sim, sigma)));
+    }
+    let path = std::path::Path::new(spec);
+    let depth = activetouch_vision::io::read_depth_png(path)
+        .with_context(|| format!("--vision {spec}: expected `sim` or a 16-bit depth PNG (mm)"))?;
+    let intrinsics =
+        super::vision::load_intrinsics(args.intrinsics.as_deref().unwrap_or("kinect2"))?;
+    if (depth.width(), depth.height()) != (intrinsics.width, intrinsics.height) {
+        bail!(
+            "--vision {spec}: the depth frame is {}x{} pixels but the intrinsics are for {}x{} (give the camera's --intrinsics)",
+            depth.width(),
+            depth.height(),
+            intrinsics.width,
+            intrinsics.height
+        );
+    }
+    let extrinsics = match &args.extrinsics {
+        Some(p) => super::vision::load_extrinsics(p)?,
+        None => activetouch_vision::Extrinsics::identity(),
+    };
+    Ok(Some((
+        VisionSource::Png {
+            depth,
+            intrinsics,
+            extrinsics,
+        },
+        sigma,
+    )))
+}
+
+/// Runs the vision pipeline; when it gives nothing (no valid pixel, no closed region, too short
+/// a contour) the outcome carries the reason and the run goes on with touch alone.
+fn run_vision(source: &VisionSource, object: &Object, seed: u64) -> Result<VisionOutcome> {
+    let result = match source {
+        VisionSource::Sim => {
+            let (depth, extrinsics) = exploration::sim_depth_frame(object, seed)?;
+            exploration::contour_from_depth(
+                &depth,
+                &activetouch_vision::Intrinsics::kinect2(),
+                &extrinsics,
+            )
+        }
+        VisionSource::Png {
+            depth,
+            intrinsics,
+            extrinsics,
+        } => exploration::contour_from_depth(depth, intrinsics, extrinsics),
+    };
+    use activetouch_vision::VisionError as V;
+    match result {
+        Ok((contour, stats)) => Ok(VisionOutcome {
+            contour: Some(contour),
+            stats: Some(stats),
+            warning: None,
+        }),
+        Err(
+            e @ (V::AllInvalid | V::RegionNotClosed(_) | V::Seed(_) | V::ContourTooShort { .. }),
+        ) => {
+            let warning = format!("vision gave no contour ({e}); following by touch alone");
+            eprintln!("warning: {warning}");
+            Ok(VisionOutcome {
+                contour: None,
+                stats: None,
+                warning: Some(warning),
+            })
+        }
+        Err(e) => Err(anyhow::Error::new(e).context("--vision")),
+    }
 }
 
 /// Trajectory-following manipulation of the rolling cylinder.
@@ -168,6 +291,7 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
         bail!("--gain must be a positive number, got {}", args.gain);
     }
     let object = load_object(&args.object)?;
+    let vision = vision_source(args)?;
     let model = match &args.model {
         Some(p) => HistogramModel::load(p).with_context(|| format!("--model {}", p.display()))?,
         None => common::train_edge(&setup, BASE_SEED)?.model,
@@ -205,6 +329,25 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
     config.max_taps = args.max_taps.max(1);
     // The general follower recovers from overshooting sharp convex corners (docs/reproduction.md).
     config.backtrack_after = Some(2);
+    let vision = match &vision {
+        Some((source, sigma)) => Some((run_vision(source, &object, args.seed)?, *sigma)),
+        None => None,
+    };
+    let prior_use = exploration::PriorUse::default();
+    let prior = || match &vision {
+        Some((
+            VisionOutcome {
+                contour: Some(c), ..
+            },
+            sigma,
+        )) => Some(exploration::visual_prior(
+            &setup,
+            c,
+            *sigma,
+            Some(&prior_use),
+        )),
+        _ => None,
+    };
     let run = if args.robot == "sim" {
         common::follow_on_physics(
             &setup,
@@ -215,7 +358,7 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
             args.start_mm,
             args.robot_noise_mm,
             args.seed,
-            None,
+            prior(),
         )?
     } else {
         let robot = activetouch_abb::connect_robot_url(&args.robot)
@@ -279,7 +422,7 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
             start,
             FollowHooks {
                 truth: Some(&truth),
-                prior: None,
+                prior: prior(),
             },
         )?
     };
@@ -295,6 +438,15 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
         s.mean_angle_error_deg.unwrap_or(f64::NAN),
         s.mean_position_error_mm.unwrap_or(f64::NAN),
     );
+    if let Some((v, sigma)) = &vision {
+        if v.contour.is_some() {
+            println!(
+                "vision: visual prior σ = {sigma} at {} of {} decision episodes",
+                prior_use.visual.get(),
+                prior_use.visual.get() + prior_use.uniform.get()
+            );
+        }
+    }
     let value = serde_json::json!({
         "object": object.name(),
         "sensor": kind.as_str(),
@@ -307,6 +459,16 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
         "reason": run.reason,
         "summary": run.summary,
         "outline_mm": object.outline_mm(),
+        "vision": vision.as_ref().map(|(v, sigma)| serde_json::json!({
+            "source": args.vision,
+            "used": v.contour.is_some(),
+            "sigma": sigma,
+            "warning": v.warning,
+            "episodes_with_visual_prior": prior_use.visual.get(),
+            "episodes_with_uniform_prior": prior_use.uniform.get(),
+            "pipeline": v.stats,
+            "contour_mm": v.contour.as_ref().map(|c| c.points_mm()),
+        })),
         "decisions": run.decisions,
         "steps": run.steps,
     });

@@ -183,7 +183,7 @@ fn parse_pixel(text: &str, what: &str) -> Result<(usize, usize)> {
     Ok((u as usize, v as usize))
 }
 
-fn load_intrinsics(spec: &str) -> Result<Intrinsics> {
+pub(crate) fn load_intrinsics(spec: &str) -> Result<Intrinsics> {
     if spec == "kinect2" {
         return Ok(Intrinsics::kinect2());
     }
@@ -205,7 +205,7 @@ fn load_extrinsics_config(path: &Path) -> Result<ExtrinsicsConfig> {
     toml::from_str(&text).with_context(|| format!("{}: bad extrinsics TOML", path.display()))
 }
 
-fn load_extrinsics(path: &Path) -> Result<Extrinsics> {
+pub(crate) fn load_extrinsics(path: &Path) -> Result<Extrinsics> {
     load_extrinsics_config(path)?
         .to_extrinsics()
         .with_context(|| format!("{}", path.display()))

@@ -1,0 +1,226 @@
+//! `activetouch follow --vision sim|depth.png --sigma s` (exploration paper §III-B): every
+//! decision episode starts from the eq. 9 visual prior; bad camera input is an error, and a
+//! frame in which vision finds nothing makes the follower go on by touch alone with a warning.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn activetouch(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_activetouch"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn ok(args: &[&str]) -> Output {
+    let out = activetouch(args);
+    assert!(
+        out.status.success(),
+        "{args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn fails(args: &[&str], needles: &[&str]) {
+    let out = activetouch(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{args:?} should have failed");
+    for n in needles {
+        assert!(
+            err.contains(n),
+            "{args:?}: error {err:?} should mention {n:?}"
+        );
+    }
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// A short `follow` around the 50 mm disk of the exploration paper (the camera frames it).
+fn follow<'a>(out: &'a Path, extra: &[&'a str], max_taps: &'a str) -> Vec<&'a str> {
+    let mut args = vec![
+        "follow",
+        "--object",
+        "disk:radius=50",
+        "--seed",
+        "3",
+        "--max-taps",
+        max_taps,
+        "--out",
+        s(out),
+    ];
+    args.extend_from_slice(extra);
+    args
+}
+
+#[test]
+fn vision_sim_starts_every_episode_from_the_visual_prior_and_closes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run.json");
+    let o = ok(&follow(
+        &out,
+        &["--vision", "sim", "--sigma", "0.3"],
+        "2000",
+    ));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("vision: visual prior σ = 0.3"), "{stdout}");
+    let run = json(&out);
+    let v = &run["vision"];
+    assert_eq!(v["used"], true, "{v}");
+    assert_eq!(v["source"], "sim");
+    assert_eq!(v["sigma"], 0.3);
+    assert!(v["warning"].is_null());
+    // The visual contour of the 50 mm disk lies inside it (paper Fig. 9A).
+    let contour = v["contour_mm"].as_array().unwrap();
+    assert!(contour.len() > 20, "{} contour points", contour.len());
+    let mean_r = contour
+        .iter()
+        .map(|p| p[0].as_f64().unwrap().hypot(p[1].as_f64().unwrap()))
+        .sum::<f64>()
+        / contour.len() as f64;
+    assert!(mean_r > 35.0 && mean_r < 50.0, "mean radius {mean_r}");
+    let n_decisions = run["summary"]["n_decisions"].as_u64().unwrap();
+    let with_prior = v["episodes_with_visual_prior"].as_u64().unwrap();
+    // The first episode and one after each decision but the closing one (and each backtrack).
+    assert!(with_prior >= n_decisions, "{with_prior} vs {n_decisions}");
+    assert_eq!(v["episodes_with_uniform_prior"], 0);
+    assert_eq!(run["status"], "closed", "{}", run["reason"]);
+}
+
+#[test]
+fn vision_from_a_depth_png_with_its_extrinsics_matches_the_simulated_camera() {
+    let dir = tempfile::tempdir().unwrap();
+    let (png, cam) = (dir.path().join("d.png"), dir.path().join("cam.toml"));
+    ok(&[
+        "vision",
+        "render",
+        "--object",
+        "disk:radius=50",
+        "--thickness-mm",
+        "20",
+        "--seed",
+        "3",
+        "--write-extrinsics",
+        s(&cam),
+        "--out",
+        s(&png),
+    ]);
+    let out = dir.path().join("run.json");
+    ok(&follow(
+        &out,
+        &[
+            "--vision",
+            s(&png),
+            "--intrinsics",
+            "kinect2",
+            "--extrinsics",
+            s(&cam),
+            "--sigma",
+            "1",
+        ],
+        "40",
+    ));
+    let v = json(&out)["vision"].clone();
+    assert_eq!(v["used"], true, "{v}");
+    assert_eq!(v["sigma"], 1.0);
+    assert!(v["episodes_with_visual_prior"].as_u64().unwrap() >= 1);
+    let centroid = &v["pipeline"]["contour_centroid_mm"];
+    assert!(
+        centroid[0].as_f64().unwrap().abs() < 5.0 && centroid[1].as_f64().unwrap().abs() < 10.0,
+        "the contour is in the robot frame around the disk: {centroid}"
+    );
+    // Without the extrinsics the contour is in the camera frame, nowhere near the disk, but
+    // the pipeline itself still runs.
+    let plain = dir.path().join("plain.json");
+    ok(&follow(&plain, &["--vision", s(&png)], "5"));
+    assert_eq!(json(&plain)["vision"]["used"], true);
+}
+
+#[test]
+fn vision_that_finds_nothing_falls_back_to_touch_with_a_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    // All invalid, and a fronto-parallel wall (one plane that reaches the image border: the
+    // region never closes).
+    for (name, depth, why) in [
+        ("zero.png", 0u16, "no valid pixel"),
+        ("wall.png", 1000u16, "does not close"),
+    ] {
+        let png = dir.path().join(name);
+        activetouch_vision::io::write_depth_png_u16(&png, 512, 424, &vec![depth; 512 * 424])
+            .unwrap();
+        let out = dir.path().join(format!("{name}.json"));
+        let o = ok(&follow(&out, &["--vision", s(&png)], "30"));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("warning: vision gave no contour") && err.contains(why),
+            "{name}: {err}"
+        );
+        let run = json(&out);
+        let v = &run["vision"];
+        assert_eq!(v["used"], false, "{v}");
+        assert!(v["warning"].as_str().unwrap().contains(why));
+        assert!(v["contour_mm"].is_null());
+        assert_eq!(v["episodes_with_visual_prior"], 0);
+        assert!(
+            run["summary"]["n_taps"].as_u64().unwrap() > 0,
+            "touch went on"
+        );
+    }
+}
+
+#[test]
+fn bad_camera_input_is_an_error_that_names_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = d.join("run.json");
+    let small = d.join("small.png");
+    activetouch_vision::io::write_depth_png_u16(&small, 64, 48, &vec![900; 64 * 48]).unwrap();
+    fails(
+        &follow(&out, &["--vision", s(&small)], "5"),
+        &["64x48", "512x424", "--intrinsics"],
+    );
+    // Intrinsics that do not match the frame.
+    let k = d.join("k.toml");
+    std::fs::write(
+        &k,
+        "width = 640\nheight = 480\nfx = 500.0\nfy = 500.0\ncx = 320.0\ncy = 240.0\n",
+    )
+    .unwrap();
+    let frame = d.join("frame.png");
+    activetouch_vision::io::write_depth_png_u16(&frame, 512, 424, &vec![900; 512 * 424]).unwrap();
+    fails(
+        &follow(&out, &["--vision", s(&frame), "--intrinsics", s(&k)], "5"),
+        &["512x424", "640x480"],
+    );
+    // Not a PNG, a missing file, bad extrinsics.
+    let text = d.join("notes.png");
+    std::fs::write(&text, "not a png").unwrap();
+    fails(&follow(&out, &["--vision", s(&text)], "5"), &["notes.png"]);
+    fails(
+        &follow(&out, &["--vision", s(&d.join("missing.png"))], "5"),
+        &["missing.png", "sim"],
+    );
+    let cam = d.join("cam.toml");
+    std::fs::write(&cam, "translation_mm = [0, 0]\n").unwrap();
+    fails(
+        &follow(&out, &["--vision", s(&frame), "--extrinsics", s(&cam)], "5"),
+        &["cam.toml"],
+    );
+    // σ must be positive and needs --vision; the simulated camera has its own calibration.
+    fails(
+        &follow(&out, &["--vision", "sim", "--sigma", "0"], "5"),
+        &["--sigma"],
+    );
+    fails(&follow(&out, &["--sigma", "0.3"], "5"), &["--vision"]);
+    fails(
+        &follow(&out, &["--vision", "sim", "--intrinsics", s(&k)], "5"),
+        &["--vision sim"],
+    );
+    assert!(!out.exists(), "no run log is written for refused input");
+}
