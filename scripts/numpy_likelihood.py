@@ -13,9 +13,15 @@ Definition (crates/perception/src/model.rs, issue 2):
 
 Usage:
   OPENBLAS_NUM_THREADS=1 python3 scripts/numpy_likelihood.py --train train.npz --test test.npz \
-      [--bins 100] [--epsilon 0.01] --out loglik.npz
-Prints the evaluation time per test tap (training excluded).
+      [--bins 100] [--epsilon 0.01] --out loglik.npz [--compare rust.npz]
+Prints the evaluation time per test tap (training excluded). With --compare, also checks the
+`loglik` of `activetouch likelihood --model M.bin --data test.npz --out rust.npz` (M.bin trained on
+the same train.npz with the same --bins/--epsilon) with numpy.allclose (default tolerances) and
+exits non-zero if it fails. activetouch stores the deltas ln(n+eps) - ln(eps) as float32, so it
+differs from this float64 implementation by at most max_delta * 2**-24 (+1e-10), well inside
+allclose for any realistic tap (crates/perception/src/model.rs, HistogramModel::tolerance).
 """
+import sys
 import argparse
 import time
 
@@ -75,6 +81,7 @@ def main():
     ap.add_argument("--bins", type=int, default=100)
     ap.add_argument("--epsilon", type=float, default=0.01)
     ap.add_argument("--out", required=True)
+    ap.add_argument("--compare", help="activetouch likelihood output to check with numpy.allclose")
     a = ap.parse_args()
     tr, te = np.load(a.train), np.load(a.test)
     mins, maxs, table, (n_loc, n_id) = train(tr, a.bins, a.epsilon)
@@ -85,6 +92,16 @@ def main():
     np.savez(a.out, loglik=ll.reshape(len(taps), n_loc, n_id),
              location_index=te["location_index"], identity_index=te["identity_index"])
     print(f"numpy: {len(taps)} taps x {n_loc * n_id} classes in {dt:.3f} s = {dt / len(taps) * 1e6:.1f} us per tap")
+    if a.compare:
+        rust = np.load(a.compare)["loglik"]
+        mine = ll.reshape(len(taps), n_loc, n_id)
+        if rust.shape != mine.shape:
+            sys.exit(f"compare: shape {rust.shape} != {mine.shape}")
+        ok = np.allclose(rust, mine)
+        print(f"compare: max |activetouch - numpy| = {np.abs(rust - mine).max():.3g}, "
+              f"numpy.allclose: {ok}")
+        if not ok:
+            sys.exit(1)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,9 @@
 //!   `location * n_identities + identity` everywhere.
 //! * [`Tap`], [`Dataset`], [`DatasetMetadata`] — validated data; `.npz` files numpy loads.
 //! * [`HistogramModel`] — the histogram likelihood (manipulation eq. 3, exploration eq. 7),
-//!   single-tap and batch (faer matrix product) evaluation, versioned bincode files.
+//!   single-tap and batch (cache-blocked; or as a faer matrix product) evaluation from compact
+//!   f32 tables within [`HistogramModel::tolerance`] of the f64 definition, versioned bincode
+//!   files.
 //! * [`Belief`], [`ShiftFill`], [`Decision`], [`Prior`] — recursive Bayes, marginals, decisions,
 //!   belief shifting, uniform / visual Gaussian / power-law priors.
 //! * [`EvidenceAccumulator`] — tap → update → decide, with reaction time.
@@ -46,7 +48,7 @@ pub use error::PerceptionError;
 pub use grid::{wrap_angle_deg, ClassGrid};
 pub use model::{
     HistogramConfig, HistogramModel, BATCH_TOLERANCE, DEFAULT_EPSILON, DEFAULT_N_BINS,
-    MODEL_FORMAT_VERSION, MODEL_MAGIC,
+    DELTA_RELATIVE_ERROR, MODEL_FORMAT_VERSION, MODEL_MAGIC,
 };
 pub use prior::Prior;
 pub use tap::Tap;

@@ -22,11 +22,16 @@
 //! — tactile data are sparse: a bin far from a pin's rest value is seen by few classes. A tap's
 //! samples are binned and, per dim, repeated bins are counted, so each distinct (dim, bin) row is
 //! added once, weighted by its count: `loglik_c = base_c + Σ count · δ / (n_samples · n_dims)`.
+//! The deltas are stored as **f32** (and sparse rows' classes as u16), which halves the bytes a
+//! tap touches in a table of tens of MB; sums are formed in f64. The evaluated log-likelihoods
+//! are within [`HistogramModel::tolerance`] (`max δ · 2⁻²⁴ + 1e-10`, below 1e-6 in practice) of
+//! the f64 definition (tested against a direct f64 evaluation).
 //! [`HistogramModel::log_likelihood_batch_matmul`] forms the same sum as a matrix product (faer):
 //! `counts [taps × used (dim, bin) columns] · δ [used columns × classes]`;
-//! [`HistogramModel::log_likelihood_batch`] uses it for blocks whose count matrix is dense and the
-//! sparse kernel otherwise. All paths agree to within [`BATCH_TOLERANCE`] (only the f64 summation
-//! order differs), and with `scripts/numpy_likelihood.py` to 1e-9 (tested).
+//! [`HistogramModel::log_likelihood_batch`] forms it as a sparse × dense product blocked over
+//! taps, table rows and classes (cache-resident tiles), which is faster. All paths agree to within [`BATCH_TOLERANCE`] (they use the same
+//! stored deltas; only the f64 summation order differs), and with the f64 numpy implementation
+//! `scripts/numpy_likelihood.py` within the model's tolerance and `numpy.allclose` (tested).
 
 use std::path::Path;
 
@@ -41,6 +46,9 @@ pub const DEFAULT_EPSILON: f64 = 0.01;
 pub const DEFAULT_N_BINS: usize = 100;
 /// Maximum absolute difference between single-tap and batch log-likelihoods.
 pub const BATCH_TOLERANCE: f64 = 1e-9;
+/// Relative rounding error of a stored delta (f32, round to nearest: 2⁻²⁴); see
+/// [`HistogramModel::tolerance`].
+pub const DELTA_RELATIVE_ERROR: f64 = 1.0 / 16_777_216.0;
 
 /// File magic of a saved [`HistogramModel`].
 pub const MODEL_MAGIC: &[u8; 8] = b"ATHISTM\0";
@@ -49,6 +57,13 @@ pub const MODEL_FORMAT_VERSION: u32 = 1;
 
 /// Taps per batch block of [`HistogramModel::log_likelihood_batch`].
 const BATCH_BLOCK: usize = 256;
+
+/// Classes per block of the class-blocked batch table (8 f64 = one cache line).
+const CLASS_BLOCK: usize = 8;
+
+/// A (dim, bin) row is stored densely when more than `1 / DENSE_FRACTION` of the classes occupy
+/// it.
+const DENSE_FRACTION: usize = 4;
 
 /// Training settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -97,15 +112,30 @@ pub struct HistogramModel {
     base: Vec<f64>,
     /// Per (dim, bin) column `k * n_bins + b`: where its deltas live.
     rows: Vec<Row>,
-    /// Deltas `ln(n_kc(b) + ε) − ln ε` of dense rows (every class, in class order).
-    dense: Vec<f64>,
-    /// Classes and deltas of sparse rows (only classes with `n_kc(b) > 0`).
-    sparse_class: Vec<u32>,
-    sparse_delta: Vec<f64>,
+    /// Deltas `ln(n_kc(b) + ε) − ln ε` of dense rows (every class, in class order), rounded to
+    /// f32 (see [`HistogramModel::tolerance`]).
+    dense: Vec<f32>,
+    /// Classes and f32 deltas of sparse rows (only classes with `n_kc(b) > 0`); u16 classes, so
+    /// a grid of more than 65536 classes stores every non-empty row densely.
+    sparse_class: Vec<u16>,
+    sparse_delta: Vec<f32>,
+    /// The largest delta (of the f64 definition).
+    max_delta: f64,
+    /// The dense rows again (the same f32-rounded values, widened to f64), class-blocked for
+    /// batches: `[class block][dense row][CLASS_BLOCK]` (last block zero-padded), built on the
+    /// first batch call. One class block of every dense
+    /// row is small enough to stay in L2 while a whole block of taps is evaluated against it.
+    blocked: std::sync::OnceLock<Vec<Line>>,
 }
 
-/// One table row: dense (`n_classes` deltas at `offset` in `dense`) or sparse (`len` entries at
-/// `offset` in `sparse_*`).
+/// One class block of one dense row, in f64 (the batch kernel then needs no conversions): a cache
+/// line (64-byte aligned, so one load touches one line).
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+struct Line([f64; CLASS_BLOCK]);
+
+/// One table row: dense (`n_classes` deltas at `offset` in `dense`; `len` = its index among the
+/// dense rows) or sparse (`len` entries at `offset` in `sparse_*`).
 #[derive(Debug, Clone, Copy)]
 struct Row {
     offset: usize,
@@ -193,6 +223,8 @@ impl HistogramModel {
             Vec::new(),
         );
         let mut column = vec![0u32; n_classes];
+        let sparse_allowed = n_classes <= usize::from(u16::MAX) + 1;
+        let mut max_delta: f64 = 0.0;
         for k in 0..n_dims {
             for b in 0..n_bins {
                 for (c, n) in column.iter_mut().enumerate() {
@@ -200,14 +232,21 @@ impl HistogramModel {
                 }
                 let nnz = column.iter().filter(|&&n| n > 0).count();
                 let delta = |n: u32| (f64::from(n) + config.epsilon).ln() - ln_eps;
+                if let Some(&n) = column.iter().max() {
+                    max_delta = max_delta.max(delta(n));
+                }
                 // Dense rows add with contiguous SIMD; sparse rows touch only occupied classes.
-                if nnz * 4 > n_classes {
+                if nnz > 0 && (nnz * DENSE_FRACTION > n_classes || !sparse_allowed) {
                     rows.push(Row {
                         offset: dense.len(),
-                        len: n_classes as u32,
+                        len: (dense.len() / n_classes) as u32,
                         is_dense: true,
                     });
-                    dense.extend(column.iter().map(|&n| if n > 0 { delta(n) } else { 0.0 }));
+                    dense.extend(
+                        column
+                            .iter()
+                            .map(|&n| if n > 0 { delta(n) as f32 } else { 0.0 }),
+                    );
                 } else {
                     rows.push(Row {
                         offset: sparse_class.len(),
@@ -215,8 +254,8 @@ impl HistogramModel {
                         is_dense: false,
                     });
                     for (c, &n) in column.iter().enumerate().filter(|(_, &n)| n > 0) {
-                        sparse_class.push(c as u32);
-                        sparse_delta.push(delta(n));
+                        sparse_class.push(c as u16);
+                        sparse_delta.push(delta(n) as f32);
                     }
                 }
             }
@@ -235,7 +274,29 @@ impl HistogramModel {
             dense,
             sparse_class,
             sparse_delta,
+            max_delta,
+            blocked: std::sync::OnceLock::new(),
         }
+    }
+
+    fn n_dense_rows(&self) -> usize {
+        self.dense.len() / self.grid.n_classes()
+    }
+
+    fn blocked_table(&self) -> &[Line] {
+        self.blocked.get_or_init(|| {
+            let (n_classes, n_dense) = (self.grid.n_classes(), self.n_dense_rows());
+            let n_blocks = n_classes.div_ceil(CLASS_BLOCK);
+            let mut t = vec![Line([0.0; CLASS_BLOCK]); n_blocks * n_dense];
+            for (r, row) in self.dense.chunks_exact(n_classes).enumerate() {
+                for (cb, seg) in row.chunks(CLASS_BLOCK).enumerate() {
+                    for (d, &v) in t[cb * n_dense + r].0.iter_mut().zip(seg) {
+                        *d = f64::from(v);
+                    }
+                }
+            }
+            t
+        })
     }
 
     /// Adds `w ·` the deltas of column `col` into `out` (length `n_classes`).
@@ -244,19 +305,11 @@ impl HistogramModel {
         let row = self.rows[col];
         if row.is_dense {
             let vals = &self.dense[row.offset..row.offset + out.len()];
-            if w == 1.0 {
-                out.iter_mut().zip(vals).for_each(|(o, &v)| *o += v);
-            } else {
-                out.iter_mut().zip(vals).for_each(|(o, &v)| *o += w * v);
-            }
+            out.iter_mut()
+                .zip(vals)
+                .for_each(|(o, &v)| *o += w * f64::from(v));
         } else {
-            let range = row.offset..row.offset + row.len as usize;
-            for (&c, &v) in self.sparse_class[range.clone()]
-                .iter()
-                .zip(&self.sparse_delta[range])
-            {
-                out[c as usize] += w * v;
-            }
+            self.add_sparse_row(out, row, w);
         }
     }
 
@@ -301,7 +354,18 @@ impl HistogramModel {
         &self.counts[start..start + nb]
     }
 
-    /// `log P_k(b|c)` for every class, in class order.
+    /// Bound on `|evaluated − exact|` of any log-likelihood this model returns, against the
+    /// f64 evaluation of the written definition: `max δ · 2⁻²⁴` (the deltas are stored as f32;
+    /// the mean of eq. 7 cannot err more than its worst term) plus `1e-10` for the f64 sums.
+    /// With ε = 0.01 and up to 10⁵ training samples per class (`max δ = ln((N + ε)/ε) ≤ 16.2`)
+    /// this is below 1e-6, so `numpy.allclose` (rtol 1e-5) holds against an f64 implementation
+    /// whenever `|loglik| > 0.1`, i.e. for any tap not almost certain in every dim; typical
+    /// errors are far smaller (the roundings of different deltas have random signs).
+    pub fn tolerance(&self) -> f64 {
+        self.max_delta * DELTA_RELATIVE_ERROR + 1e-10
+    }
+
+    /// `log P_k(b|c)` for every class, in class order (within [`HistogramModel::tolerance`]).
     pub fn log_probability_row(&self, dim: usize, bin: usize) -> Vec<f64> {
         let mut row = vec![0.0; self.grid.n_classes()];
         self.add_row(&mut row, dim * self.config.n_bins + bin, 1.0);
@@ -356,12 +420,14 @@ impl HistogramModel {
     }
 
     /// Log-likelihoods of many taps, flat `n_taps × n_classes` (tap-major, class order), in
-    /// blocks of taps processed in parallel (rayon). Each block is evaluated as the matrix product
-    /// `counts · δ` (faer, see [`HistogramModel::log_likelihood_batch_matmul`]) when its count
-    /// matrix is dense enough (≥ 1/4 of the entries non-zero, e.g. few dims such as the iCub's
-    /// 12 taxels), else tap by tap with the sparse kernel of [`HistogramModel::log_likelihood`],
-    /// which does far fewer operations on sparse data such as TacTip taps. Deterministic: the
-    /// block split and the choice do not depend on the thread count.
+    /// blocks of 256 taps processed in parallel (rayon). Each block scatters its taps' sparse
+    /// rows, then adds the dense rows tile by tile (256 rows × 8 classes of a class-blocked f64
+    /// copy of the dense table, built on the first call, which stays in L1 while every tap of
+    /// the block uses it) into register accumulators: the table streams from memory once per
+    /// block instead of once per tap. Faster than the faer product
+    /// ([`HistogramModel::log_likelihood_batch_matmul`]) on every paper setup, since it skips
+    /// the zero counts. Equals [`HistogramModel::log_likelihood`] within [`BATCH_TOLERANCE`];
+    /// deterministic (the block split does not depend on the thread count).
     pub fn log_likelihood_batch(&self, taps: &[Tap]) -> Result<Vec<f64>, PerceptionError> {
         self.batch(taps, false)
     }
@@ -406,20 +472,8 @@ impl HistogramModel {
             tap_runs.push(runs);
         }
         let n_used = used.len();
-        let n_runs: usize = tap_runs.iter().map(Vec::len).sum();
-        if !force_matmul && n_runs * 4 < taps.len() * n_used {
-            for ((tap, runs), row) in taps
-                .iter()
-                .zip(&tap_runs)
-                .zip(out.chunks_exact_mut(n_classes))
-            {
-                row.fill(0.0);
-                self.accumulate_runs(row, runs);
-                let scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
-                row.iter_mut()
-                    .zip(&self.base)
-                    .for_each(|(o, b)| *o = b + *o * scale);
-            }
+        if !force_matmul {
+            self.batch_block_blocked(taps, &tap_runs, out);
             return;
         }
         let mut lhs = faer::Mat::<f64>::zeros(taps.len(), n_used);
@@ -573,11 +627,29 @@ impl HistogramModel {
 }
 
 impl HistogramModel {
-    /// `out += count · deltas[col]` for every run. Dispatches once to an AVX2 build of the same
-    /// code when the CPU has it (no FMA, so the results are identical).
+    /// `out += w · deltas` of one sparse row.
+    #[inline(always)]
+    fn add_sparse_row(&self, out: &mut [f64], row: Row, w: f64) {
+        let range = row.offset..row.offset + row.len as usize;
+        for (&c, &v) in self.sparse_class[range.clone()]
+            .iter()
+            .zip(&self.sparse_delta[range])
+        {
+            out[usize::from(c)] += w * f64::from(v);
+        }
+    }
+
+    /// `out += count · deltas[col]` for every run. Dispatches once to an AVX-512 or AVX2 build
+    /// of the same code when the CPU has it (no FMA, and every class's sum is formed in the same
+    /// order in every build, so the results are identical).
     fn accumulate_runs(&self, out: &mut [f64], runs: &[(u32, u32)]) {
         #[cfg(target_arch = "x86_64")]
         {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU supports AVX-512F (checked just above).
+                unsafe { self.accumulate_runs_avx512(out, runs) };
+                return;
+            }
             if std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU supports AVX2 (checked just above).
                 unsafe { self.accumulate_runs_avx2(out, runs) };
@@ -588,17 +660,257 @@ impl HistogramModel {
     }
 
     #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn accumulate_runs_avx512(&self, out: &mut [f64], runs: &[(u32, u32)]) {
+        self.accumulate_runs_generic(out, runs);
+    }
+
+    #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn accumulate_runs_avx2(&self, out: &mut [f64], runs: &[(u32, u32)]) {
         self.accumulate_runs_generic(out, runs);
     }
 
+    /// Sparse rows are scattered as they come; dense rows are added four at a time
+    /// (`out += (w0·r0 + w1·r1) + (w2·r2 + w3·r3)`, one pass over `out` per four rows), with the
+    /// rows a few groups ahead prefetched: the runs are known up front and the rows are scattered
+    /// over a table far larger than the caches.
     #[inline(always)]
     fn accumulate_runs_generic(&self, out: &mut [f64], runs: &[(u32, u32)]) {
+        let n = out.len();
+        let mut dense: Vec<(usize, f64)> = Vec::with_capacity(runs.len());
         for &(col, count) in runs {
-            self.add_row(out, col as usize, f64::from(count));
+            let row = self.rows[col as usize];
+            if row.is_dense {
+                dense.push((row.offset, f64::from(count)));
+            } else if row.len > 0 {
+                self.add_sparse_row(out, row, f64::from(count));
+            }
+        }
+        let row = |offset: usize| &self.dense[offset..offset + n];
+        let mut groups = dense.chunks_exact(4);
+        let mut ahead = dense.get(4 * PREFETCH_GROUPS..).unwrap_or(&[]).iter();
+        for g in groups.by_ref() {
+            for _ in 0..4 {
+                if let Some(&(offset, _)) = ahead.next() {
+                    prefetch_row(row(offset));
+                }
+            }
+            let (r0, r1, r2, r3) = (row(g[0].0), row(g[1].0), row(g[2].0), row(g[3].0));
+            let (w0, w1, w2, w3) = (g[0].1, g[1].1, g[2].1, g[3].1);
+            for ((((o, &a), &b), &c), &d) in out.iter_mut().zip(r0).zip(r1).zip(r2).zip(r3) {
+                *o += (w0 * f64::from(a) + w1 * f64::from(b))
+                    + (w2 * f64::from(c) + w3 * f64::from(d));
+            }
+        }
+        for &(offset, w) in groups.remainder() {
+            out.iter_mut()
+                .zip(row(offset))
+                .for_each(|(o, &v)| *o += w * f64::from(v));
         }
     }
+}
+
+impl HistogramModel {
+    /// The default batch kernel for one block of taps: sparse rows are scattered into each tap's
+    /// output; dense rows are summed one class block at a time, for every tap of the block, into
+    /// register accumulators, from the class-blocked table whose block slice stays in L2 — each
+    /// table byte is fetched from memory once per block of taps instead of once per tap.
+    fn batch_block_blocked(&self, taps: &[Tap], tap_runs: &[Vec<(u32, u32)>], out: &mut [f64]) {
+        let n_classes = self.grid.n_classes();
+        let n_dense = self.n_dense_rows();
+        let blocked = self.blocked_table();
+        // Per tap: the dense rows seen once (added without a multiply), then the others.
+        let mut dense_runs: Vec<DenseRuns> = Vec::with_capacity(taps.len());
+        for (runs, row) in tap_runs.iter().zip(out.chunks_exact_mut(n_classes)) {
+            row.fill(0.0);
+            let mut d = DenseRuns::default();
+            for &(col, count) in runs {
+                let r = self.rows[col as usize];
+                if r.is_dense {
+                    let dense_row = r.len;
+                    if count == 1 {
+                        d.ones.push(dense_row);
+                    } else {
+                        d.weighted.push((dense_row, f64::from(count)));
+                    }
+                } else if r.len > 0 {
+                    self.add_sparse_row(row, r, f64::from(count));
+                }
+            }
+            dense_runs.push(d);
+        }
+        add_blocked(blocked, n_dense, n_classes, &dense_runs, out);
+        for (tap, row) in taps.iter().zip(out.chunks_exact_mut(n_classes)) {
+            let scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
+            row.iter_mut()
+                .zip(&self.base)
+                .for_each(|(o, b)| *o = b + *o * scale);
+        }
+    }
+}
+
+/// `out[t] += Σ w · dense row` over each tap's dense runs, class block by class block (see
+/// [`HistogramModel::batch_block_blocked`]); dispatched like [`HistogramModel::accumulate_runs`].
+fn add_blocked(
+    blocked: &[Line],
+    n_dense: usize,
+    n_classes: usize,
+    runs: &[DenseRuns],
+    out: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F (checked just above).
+            unsafe { add_blocked_avx512(blocked, n_dense, n_classes, runs, out) };
+            return;
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { add_blocked_avx2(blocked, n_dense, n_classes, runs, out) };
+            return;
+        }
+    }
+    add_blocked_generic(blocked, n_dense, n_classes, runs, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn add_blocked_avx512(
+    blocked: &[Line],
+    n_dense: usize,
+    n_classes: usize,
+    runs: &[DenseRuns],
+    out: &mut [f64],
+) {
+    add_blocked_generic(blocked, n_dense, n_classes, runs, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn add_blocked_avx2(
+    blocked: &[Line],
+    n_dense: usize,
+    n_classes: usize,
+    runs: &[DenseRuns],
+    out: &mut [f64],
+) {
+    add_blocked_generic(blocked, n_dense, n_classes, runs, out);
+}
+
+#[inline(always)]
+fn add_blocked_generic(
+    blocked: &[Line],
+    n_dense: usize,
+    n_classes: usize,
+    runs: &[DenseRuns],
+    out: &mut [f64],
+) {
+    const B: usize = CLASS_BLOCK;
+    if n_dense == 0 {
+        return;
+    }
+    // Row tiles × class blocks: the table tile (`ROW_TILE` lines of one class block) stays in L1
+    // while every tap of the block adds its runs that fall inside the tile. Each tap's runs are
+    // sorted by dense row (dims ascending, bins ascending), so its runs of a tile are one
+    // contiguous range; the per-tap cursors `ones_at` / `weighted_at` mark where the current
+    // tile starts. (Taps outside class blocks, with a whole row tile in L2, measured slower.)
+    let (mut ones_at, mut weighted_at) = (vec![0usize; runs.len()], vec![0usize; runs.len()]);
+    let (mut ones_end, mut weighted_end) = (vec![0usize; runs.len()], vec![0usize; runs.len()]);
+    for tile_start in (0..n_dense).step_by(ROW_TILE) {
+        let tile_end = (tile_start + ROW_TILE).min(n_dense) as u32;
+        for (t, r) in runs.iter().enumerate() {
+            ones_end[t] = ones_at[t] + r.ones[ones_at[t]..].partition_point(|&x| x < tile_end);
+            weighted_end[t] = weighted_at[t]
+                + r.weighted[weighted_at[t]..].partition_point(|&(x, _)| x < tile_end);
+        }
+        for (cb, slice) in blocked.chunks_exact(n_dense).enumerate() {
+            let c0 = cb * B;
+            let width = B.min(n_classes - c0);
+            for (t, tap_runs) in runs.iter().enumerate() {
+                // four accumulators hide the add latency
+                let mut acc = [[0.0f64; B]; 4];
+                let ones = &tap_runs.ones[ones_at[t]..ones_end[t]];
+                let mut quads = ones.chunks_exact(4);
+                for q in quads.by_ref() {
+                    for (a, &r) in acc.iter_mut().zip(q) {
+                        let x = &slice[r as usize].0;
+                        for i in 0..B {
+                            a[i] += x[i];
+                        }
+                    }
+                }
+                for &r in quads.remainder() {
+                    let x = &slice[r as usize].0;
+                    for i in 0..B {
+                        acc[0][i] += x[i];
+                    }
+                }
+                let weighted = &tap_runs.weighted[weighted_at[t]..weighted_end[t]];
+                let mut quads = weighted.chunks_exact(4);
+                for q in quads.by_ref() {
+                    for (a, &(r, w)) in acc.iter_mut().zip(q) {
+                        let x = &slice[r as usize].0;
+                        for i in 0..B {
+                            a[i] += w * x[i];
+                        }
+                    }
+                }
+                for &(r, w) in quads.remainder() {
+                    let x = &slice[r as usize].0;
+                    for i in 0..B {
+                        acc[1][i] += w * x[i];
+                    }
+                }
+                let o = &mut out[t * n_classes + c0..t * n_classes + c0 + width];
+                if let Ok(o) = <&mut [f64; B]>::try_from(&mut *o) {
+                    for i in 0..B {
+                        o[i] += (acc[0][i] + acc[1][i]) + (acc[2][i] + acc[3][i]);
+                    }
+                } else {
+                    for (i, o) in o.iter_mut().enumerate() {
+                        *o += (acc[0][i] + acc[1][i]) + (acc[2][i] + acc[3][i]);
+                    }
+                }
+            }
+        }
+        ones_at.copy_from_slice(&ones_end);
+        weighted_at.copy_from_slice(&weighted_end);
+    }
+}
+
+/// Dense rows per tile of [`add_blocked`] (256 lines = 16 KiB, half an L1 data cache).
+const ROW_TILE: usize = 256;
+
+/// One tap's dense runs for [`add_blocked`]: rows with count 1, and rows with their counts.
+#[derive(Default)]
+struct DenseRuns {
+    ones: Vec<u32>,
+    weighted: Vec<(u32, f64)>,
+}
+
+/// Dense-row groups (of four rows) prefetched ahead of the one being added.
+const PREFETCH_GROUPS: usize = 2;
+/// Leading cache lines of a row prefetched (the hardware prefetcher continues the stream).
+const PREFETCH_LINES: usize = 4;
+
+/// Asks the CPU to bring the first cache lines of `row` towards L1 (a hint; no effect on
+/// results).
+#[inline(always)]
+fn prefetch_row(row: &[f32]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let bytes = std::mem::size_of_val(row).min(PREFETCH_LINES * 64);
+        let base = row.as_ptr().cast::<i8>();
+        for offset in (0..bytes).step_by(64) {
+            // SAFETY: prefetch never faults; the address is inside `row` anyway.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(base.add(offset)) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = row;
 }
 
 /// Bin arithmetic shared by training and evaluation.
@@ -620,39 +932,91 @@ impl<'a> Binner<'a> {
         if range <= 0.0 {
             return 0;
         }
-        let x = ((f64::from(v) - lo) / range * self.n_bins as f64).floor();
-        if x <= 0.0 {
-            0
-        } else if x >= (self.n_bins - 1) as f64 {
-            self.n_bins - 1
+        let x = (f64::from(v) - lo) / range * self.n_bins as f64;
+        // floor, then clamp to [0, n_bins − 1]: for x ≥ 0 truncation is the floor (and `as`
+        // saturates); without SSE4.1 `f64::floor` would be a libm call per value.
+        if x >= 0.0 {
+            (x as usize).min(self.n_bins - 1)
         } else {
-            x as usize
+            0
         }
     }
 
     /// The tap's distinct (dim, bin) columns (`k * n_bins + b`) with their counts, dims
-    /// ascending, bins ascending within a dim.
+    /// ascending, bins ascending within a dim. Dispatched like the kernels (the binning loop
+    /// vectorises; every build computes the same bins).
     fn bin_runs(&self, tap: &Tap, runs: &mut Vec<(u32, u32)>) {
-        let (n_s, n_d) = (tap.n_samples(), tap.n_dims());
-        let mut bins = vec![0u16; n_s * n_d];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU supports AVX-512F (checked just above).
+                unsafe { self.bin_runs_avx512(tap, runs) };
+                return;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                unsafe { self.bin_runs_avx2(tap, runs) };
+                return;
+            }
+        }
+        self.bin_runs_generic(tap, runs);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn bin_runs_avx512(&self, tap: &Tap, runs: &mut Vec<(u32, u32)>) {
+        self.bin_runs_generic(tap, runs);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn bin_runs_avx2(&self, tap: &Tap, runs: &mut Vec<(u32, u32)>) {
+        self.bin_runs_generic(tap, runs);
+    }
+
+    #[inline(always)]
+    fn bin_runs_generic(&self, tap: &Tap, runs: &mut Vec<(u32, u32)>) {
+        let (n_d, nb) = (tap.n_dims(), self.n_bins);
+        let lo: Vec<f64> = self.mins.iter().map(|&m| f64::from(m)).collect();
+        let range: Vec<f64> = self
+            .maxs
+            .iter()
+            .zip(&lo)
+            .map(|(&m, &l)| f64::from(m) - l)
+            .collect();
+        // Counting, not sorting: per dim, a histogram over its [lowest, highest] bin (read back,
+        // which also clears it). The bins are computed row by row (vectorised) and stored
+        // transposed, so each dim's histogram pass stays in L1.
+        let n_s = tap.n_samples();
+        let mut by_dim = vec![0u16; n_d * n_s];
+        let mut bins = vec![0u32; n_d];
+        let top = (nb - 1) as u32;
         for (j, row) in tap.values().chunks_exact(n_d).enumerate() {
-            for (k, &v) in row.iter().enumerate() {
-                bins[k * n_s + j] = self.bin(k, v) as u16;
+            // as Binner::bin, in a form that vectorises
+            for (((b, &v), &l), &r) in bins.iter_mut().zip(row).zip(&lo).zip(&range) {
+                let x = (f64::from(v) - l) / r * nb as f64;
+                let i = if x >= 0.0 { (x as u32).min(top) } else { 0 };
+                *b = if r > 0.0 { i } else { 0 };
+            }
+            for (k, &b) in bins.iter().enumerate() {
+                by_dim[k * n_s + j] = b as u16;
             }
         }
         runs.clear();
-        for (k, dim_bins) in bins.chunks_exact_mut(n_s).enumerate() {
-            dim_bins.sort_unstable();
-            let base = (k * self.n_bins) as u32;
-            let mut i = 0;
-            while i < n_s {
-                let b = dim_bins[i];
-                let mut n = 1;
-                while i + n < n_s && dim_bins[i + n] == b {
-                    n += 1;
+        let mut hist = vec![0u32; nb];
+        for (k, dim_bins) in by_dim.chunks_exact(n_s).enumerate() {
+            let (mut first, mut last) = (u16::MAX, 0u16);
+            for &b in dim_bins {
+                hist[usize::from(b)] += 1;
+                first = first.min(b);
+                last = last.max(b);
+            }
+            let (lo, hi) = (usize::from(first), usize::from(last));
+            for (b, n) in (lo..=hi).zip(&mut hist[lo..=hi]) {
+                if *n > 0 {
+                    runs.push(((k * nb + b) as u32, *n));
+                    *n = 0;
                 }
-                runs.push((base + u32::from(b), n as u32));
-                i += n;
             }
         }
     }
@@ -700,10 +1064,156 @@ mod tests {
             .unwrap();
         let want0 = (((1.0f64 + 0.5) / 2.0).ln() + (0.5f64 / 2.0).ln()) / 2.0;
         let want1 = ((0.5f64 / 2.0).ln() + (2.5f64 / 2.0).ln()) / 2.0;
+        // δ is stored as f32: within the documented bound (here ln(2.5/0.5) · 2⁻²⁴ + 1e-10)
+        let tol = m.tolerance();
+        assert!(tol < 1e-7, "{tol}");
         assert!(
-            (ll[0] - want0).abs() < 1e-12 && (ll[1] - want1).abs() < 1e-12,
+            (ll[0] - want0).abs() <= tol && (ll[1] - want1).abs() <= tol,
             "{ll:?}"
         );
+    }
+
+    /// The written definition evaluated directly in f64 from the counts: mean over samples and
+    /// dims of `ln((n_kc(b) + ε) / Σ_b n_kc(b))`.
+    fn reference_loglik(m: &HistogramModel, tap: &Tap) -> Vec<f64> {
+        (0..m.n_classes())
+            .map(|c| {
+                let mut sum = 0.0;
+                for row in tap.values().chunks_exact(tap.n_dims()) {
+                    for (k, &v) in row.iter().enumerate() {
+                        let counts = m.counts(c, k);
+                        let total: u32 = counts.iter().sum();
+                        let n = f64::from(counts[m.bin(k, v)]);
+                        sum += ((n + m.epsilon()) / f64::from(total)).ln();
+                    }
+                }
+                sum / (tap.n_samples() * tap.n_dims()) as f64
+            })
+            .collect()
+    }
+
+    #[test]
+    fn compact_tables_stay_within_the_documented_tolerance() {
+        use crate::synthetic::{synthetic_contact_dataset, synthetic_dataset, SyntheticSpec};
+        // few classes (dense rows) and many (sparse rows); contact-like and noisy data
+        for (grid, contact) in [
+            (
+                ClassGrid::regular(0.0, 1.0, 4, 0.0, 90.0, 4).unwrap(),
+                false,
+            ),
+            (
+                ClassGrid::regular(0.0, 1.0, 12, 0.0, 20.0, 18).unwrap(),
+                true,
+            ),
+        ] {
+            let spec = |seed, noise| SyntheticSpec {
+                n_samples: 12,
+                n_dims: 9,
+                taps_per_class: 3,
+                noise,
+                seed,
+            };
+            let make = |seed, noise| {
+                if contact {
+                    synthetic_contact_dataset(&grid, &spec(seed, noise)).unwrap()
+                } else {
+                    synthetic_dataset(&grid, &spec(seed, noise)).unwrap()
+                }
+            };
+            let m = HistogramModel::train(&make(1, 0.2), &HistogramConfig::default()).unwrap();
+            assert!(m.tolerance() < 1e-6, "{}", m.tolerance());
+            let test = make(2, 0.4);
+            let batch = m.log_likelihood_batch(test.taps()).unwrap();
+            let mut worst: f64 = 0.0;
+            for (i, tap) in test.taps().iter().enumerate() {
+                let want = reference_loglik(&m, tap);
+                let got = m.log_likelihood(tap).unwrap();
+                for c in 0..m.n_classes() {
+                    assert!((got[c] - batch[i * m.n_classes() + c]).abs() <= BATCH_TOLERANCE);
+                    worst = worst.max((got[c] - want[c]).abs());
+                    // numpy.allclose with its default tolerances
+                    assert!((got[c] - want[c]).abs() <= 1e-8 + 1e-5 * want[c].abs());
+                }
+            }
+            assert!(worst <= m.tolerance(), "{worst} > {}", m.tolerance());
+            assert!(worst > 0.0, "f32 tables should differ from f64 somewhere");
+        }
+    }
+
+    #[test]
+    fn batch_tiles_padding_and_blocks_agree_with_single_taps() {
+        use crate::synthetic::{synthetic_dataset, SyntheticSpec};
+        // 599 classes (a padded last class block), 40 dims × 20 bins with wide noise: several row
+        // tiles of dense rows plus sparse rows; 599 taps: three tap blocks
+        let grid = ClassGrid::locations_only((0..599).map(f64::from).collect()).unwrap();
+        let spec = |seed, taps_per_class| SyntheticSpec {
+            n_samples: 8,
+            n_dims: 40,
+            taps_per_class,
+            noise: 0.6,
+            seed,
+        };
+        let cfg = HistogramConfig {
+            n_bins: 20,
+            epsilon: 0.01,
+        };
+        let m =
+            HistogramModel::train(&synthetic_dataset(&grid, &spec(1, 4)).unwrap(), &cfg).unwrap();
+        assert!(m.n_dense_rows() > 2 * ROW_TILE, "{}", m.n_dense_rows());
+        assert!(!m.sparse_class.is_empty());
+        let test = synthetic_dataset(&grid, &spec(2, 1)).unwrap();
+        let batch = m.log_likelihood_batch(test.taps()).unwrap();
+        let matmul = m.log_likelihood_batch_matmul(test.taps()).unwrap();
+        for (i, tap) in test.taps().iter().enumerate().step_by(7) {
+            let single = m.log_likelihood(tap).unwrap();
+            let want = reference_loglik(&m, tap);
+            for c in 0..m.n_classes() {
+                let (b, p) = (batch[i * m.n_classes() + c], matmul[i * m.n_classes() + c]);
+                assert!(
+                    (single[c] - b).abs() <= BATCH_TOLERANCE,
+                    "{} vs {b}",
+                    single[c]
+                );
+                assert!(
+                    (single[c] - p).abs() <= BATCH_TOLERANCE,
+                    "{} vs {p}",
+                    single[c]
+                );
+                assert!((single[c] - want[c]).abs() <= m.tolerance());
+            }
+        }
+    }
+
+    #[test]
+    fn tap_runs_count_the_defined_bins() {
+        // dim 1 is constant in training (bin 0 always); test values reach outside the range
+        let grid = ClassGrid::locations_only(vec![0.0, 1.0]).unwrap();
+        let train = Dataset::new(
+            grid,
+            vec![
+                Tap::new(2, 3, vec![0.0, 5.0, -1.0, 1.0, 5.0, 1.0]).unwrap(),
+                Tap::new(2, 3, vec![0.3, 5.0, 0.0, 0.7, 5.0, 0.5]).unwrap(),
+            ],
+            vec![0, 1],
+            vec![0, 0],
+            DatasetMetadata::default(),
+        )
+        .unwrap();
+        let m = HistogramModel::train(&train, &HistogramConfig::default()).unwrap();
+        let values: Vec<f32> = (0..40 * 3).map(|i| (i as f32 * 0.37).sin() * 1.6).collect();
+        let tap = Tap::new(40, 3, values).unwrap();
+        let mut runs = Vec::new();
+        Binner::new(&m.mins, &m.maxs, m.n_bins()).bin_runs(&tap, &mut runs);
+        let mut want = std::collections::BTreeMap::new();
+        for row in tap.values().chunks_exact(3) {
+            for (k, &v) in row.iter().enumerate() {
+                *want
+                    .entry((k * m.n_bins() + m.bin(k, v)) as u32)
+                    .or_insert(0u32) += 1;
+            }
+        }
+        assert_eq!(runs, want.into_iter().collect::<Vec<_>>());
+        assert!(runs.iter().any(|&(c, _)| c == 0) && runs.iter().any(|&(c, _)| c == 99));
     }
 
     #[test]

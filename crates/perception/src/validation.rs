@@ -11,9 +11,21 @@
 //! reaction time (taps).
 //!
 //! Every test tap's likelihood is evaluated once ([`LikelihoodTable`], batch evaluation) and
-//! reused. Trials run in parallel (rayon); each trial's RNG is a ChaCha8 seeded from
-//! `(seed, threshold index, iteration, mode)` and results are reduced in a fixed order, so a seed
-//! gives bit-identical results for any thread count.
+//! reused.
+//!
+//! **Common random numbers across thresholds.** Iteration `i` runs one trajectory that serves
+//! every threshold: the taps drawn (passive) and the moves `target − x_est` after each tap
+//! (active) do not depend on the threshold until it decides, so one accumulation up to the
+//! highest threshold (or the cap) records each threshold's decision, errors and reaction time at
+//! the first tap its threshold is exceeded. Each threshold's result is exactly what running that
+//! threshold alone gives (tested), and each threshold still averages `iterations` independent
+//! trials; across thresholds the trials share their random numbers, so differences between
+//! thresholds are less noisy than with independent trials (and the curves are monotone in the
+//! threshold for reaction time). The cost is that of the highest threshold alone instead of the
+//! sum over thresholds. Iterations run in parallel (rayon); iteration `i`'s RNG is a ChaCha8
+//! seeded from `(seed, i, mode)` and results are reduced in iteration order, so a seed gives
+//! bit-identical results for any thread count. (Before this scheme each threshold drew its own
+//! trials from `(seed, threshold index, i, mode)`: same statistics, other random numbers.)
 //!
 //! Safeguard: a trial that has not crossed the threshold after `max_taps` taps (default
 //! [`DEFAULT_MAX_TAPS`]; e.g. threshold 1.0 can never be crossed strictly) stops and decides by
@@ -226,18 +238,31 @@ struct Outcome {
 struct TrialSpec<'a> {
     table: &'a LikelihoodTable,
     prior: &'a Belief,
-    /// `None`: decide after one tap (single-tap MAP).
-    threshold: Option<f64>,
+    /// Decision thresholds in ascending order; `f64::NEG_INFINITY` decides after one tap
+    /// (single-tap MAP).
+    thresholds: &'a [f64],
     /// `Some(target class)` in active mode.
     target: Option<usize>,
     max_taps: usize,
 }
 
-/// One trial. The belief is kept unnormalised between taps (its total mass `z` is tracked) so
-/// that one fused pass per tap does the Bayes product, the marginals and the normaliser; it is
-/// rescaled only when `z` drifts towards underflow. Decisions divide by `z`, so this equals
+/// One trajectory for every threshold of `spec` at once (common random numbers): the drawn taps
+/// and, in active mode, the moves `target − x_est` do not depend on the threshold, so a single
+/// accumulation records, tap by tap, the decision of each threshold the moment the belief first
+/// exceeds it (and of the rest at the `max_taps` cap). `out[i]` is exactly the outcome a trial
+/// run for `spec.thresholds[i]` alone, with the same RNG, would give.
+///
+/// The belief is kept unnormalised between taps (its total mass `z` is tracked) so that one
+/// fused pass per tap does the Bayes product, the marginals and the normaliser; it is rescaled
+/// only when `z` drifts towards underflow. Decisions divide by `z`, so this equals
 /// [`Belief::update`] followed by [`Belief::decide`] up to rounding.
-fn run_trial(spec: &TrialSpec, start_class: usize, rng: &mut ChaCha8Rng) -> Outcome {
+fn run_trajectory(
+    spec: &TrialSpec,
+    start_class: usize,
+    rng: &mut ChaCha8Rng,
+    out: &mut Vec<Outcome>,
+) {
+    out.clear();
     let grid = &spec.table.grid;
     let (n_loc, n_id) = (grid.n_locations(), grid.n_identities());
     let (mut true_loc, true_id) = grid.class_labels(start_class);
@@ -269,29 +294,29 @@ fn run_trial(spec: &TrialSpec, start_class: usize, rng: &mut ChaCha8Rng) -> Outc
         }
         taps += 1;
         let loc_est = argmax(&loc_marg);
-        let (decided, capped) = match spec.threshold {
-            None => (true, false),
-            Some(th) => {
-                let best = if n_id == 1 {
-                    loc_marg[loc_est]
-                } else {
-                    id_marg[argmax(&id_marg)]
-                };
-                if best / z > th {
-                    (true, false)
-                } else {
-                    (taps >= spec.max_taps, taps >= spec.max_taps)
-                }
+        let id_est = if n_id == 1 { 0 } else { argmax(&id_marg) };
+        // Exploration eq. 3 / angle-position eq. 7: the identity marginal's maximum (location
+        // for location-only grids) must exceed the threshold.
+        let best = if n_id == 1 {
+            loc_marg[loc_est]
+        } else {
+            id_marg[id_est]
+        } / z;
+        let capped = taps >= spec.max_taps;
+        while let Some(&th) = spec.thresholds.get(out.len()) {
+            let crossed = best > th;
+            if !(crossed || capped) {
+                break;
             }
-        };
-        if decided {
-            let id_est = if n_id == 1 { 0 } else { argmax(&id_marg) };
-            return Outcome {
+            out.push(Outcome {
                 angle_error_deg: grid.identity_error_deg(id_est, true_id),
                 position_error_mm: grid.location_error_mm(loc_est, true_loc),
                 taps,
-                capped,
-            };
+                capped: !crossed,
+            });
+        }
+        if out.len() == spec.thresholds.len() {
+            return;
         }
         if let Some(target) = spec.target {
             let delta = target as i64 - loc_est as i64;
@@ -417,46 +442,49 @@ pub fn run_validation(
     };
     let n_classes = grid.n_classes();
     let iterations = config.iterations;
-    let outcomes: Vec<Outcome> = (0..config.thresholds.len() * iterations)
+    // Thresholds ascending (the trajectory decides them in that order); results keep the
+    // caller's order.
+    let mut order: Vec<usize> = (0..config.thresholds.len()).collect();
+    order.sort_by(|&i, &j| config.thresholds[i].total_cmp(&config.thresholds[j]));
+    let sorted: Vec<f64> = order.iter().map(|&i| config.thresholds[i]).collect();
+    let spec = TrialSpec {
+        table,
+        prior: &prior,
+        thresholds: &sorted,
+        target,
+        max_taps: config.max_taps,
+    };
+    // One trajectory per iteration serves every threshold (common random numbers).
+    let outcomes: Vec<Vec<Outcome>> = (0..iterations)
         .into_par_iter()
-        .with_min_len(64)
-        .map(|job| {
-            let (t_idx, it) = (job / iterations, job % iterations);
-            let spec = TrialSpec {
-                table,
-                prior: &prior,
-                threshold: Some(config.thresholds[t_idx]),
-                target,
-                max_taps: config.max_taps,
-            };
-            let mut rng = trial_rng(config.seed, t_idx as u64, it as u64, config.mode.tag());
+        .with_min_len(16)
+        .map_init(Vec::new, |buf, it| {
+            let mut rng = trial_rng(config.seed, 0, it as u64, config.mode.tag());
             let start = rng.random_range(0..n_classes);
-            run_trial(&spec, start, &mut rng)
+            run_trajectory(&spec, start, &mut rng, buf);
+            buf.clone()
         })
         .collect();
-    let results = config
-        .thresholds
-        .iter()
-        .zip(outcomes.chunks_exact(iterations))
-        .map(|(&threshold, chunk)| {
-            let (mut a, mut p, mut r, mut capped) = (0.0, 0.0, 0.0, 0);
-            for o in chunk {
-                a += o.angle_error_deg;
-                p += o.position_error_mm;
-                r += o.taps as f64;
-                capped += usize::from(o.capped);
-            }
-            let n = iterations as f64;
-            ThresholdResult {
-                threshold,
-                mean_angle_error_deg: a / n,
-                mean_position_error_mm: p / n,
-                mean_reaction_time_taps: r / n,
-                capped_trials: capped,
-                iterations,
-            }
-        })
-        .collect();
+    let mut results: Vec<Option<ThresholdResult>> = vec![None; config.thresholds.len()];
+    for (k, &t_idx) in order.iter().enumerate() {
+        let (mut a, mut p, mut r, mut capped) = (0.0, 0.0, 0.0, 0);
+        for o in outcomes.iter().map(|v| &v[k]) {
+            a += o.angle_error_deg;
+            p += o.position_error_mm;
+            r += o.taps as f64;
+            capped += usize::from(o.capped);
+        }
+        let n = iterations as f64;
+        results[t_idx] = Some(ThresholdResult {
+            threshold: sorted[k],
+            mean_angle_error_deg: a / n,
+            mean_position_error_mm: p / n,
+            mean_reaction_time_taps: r / n,
+            capped_trials: capped,
+            iterations,
+        });
+    }
+    let results = results.into_iter().flatten().collect();
     Ok(ValidationResult {
         mode: config.mode,
         seed: config.seed,
@@ -501,10 +529,11 @@ pub fn passive_class_errors(
     }
     let grid = &table.grid;
     let prior = check_common(max_taps, &Prior::Uniform, grid)?;
+    let thresholds = [threshold.unwrap_or(f64::NEG_INFINITY)];
     let spec = TrialSpec {
         table,
         prior: &prior,
-        threshold,
+        thresholds: &thresholds,
         target: None,
         max_taps,
     };
@@ -512,9 +541,11 @@ pub fn passive_class_errors(
         .into_par_iter()
         .map(|c| {
             let (mut a, mut p, mut r) = (0.0, 0.0, 0.0);
+            let mut out = Vec::with_capacity(1);
             for it in 0..iterations_per_class {
                 let mut rng = trial_rng(seed, c as u64, it as u64, 3);
-                let o = run_trial(&spec, c, &mut rng);
+                run_trajectory(&spec, c, &mut rng, &mut out);
+                let o = out[0];
                 a += o.angle_error_deg;
                 p += o.position_error_mm;
                 r += o.taps as f64;

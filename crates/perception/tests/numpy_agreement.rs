@@ -1,5 +1,6 @@
-//! The independent numpy implementation `scripts/numpy_likelihood.py` must agree with this
-//! crate's single-tap and batch likelihoods (skipped, with a printed reason, without numpy).
+//! The independent numpy implementation `scripts/numpy_likelihood.py` (f64 throughout) must agree
+//! with this crate's single-tap and batch likelihoods within `numpy.allclose`'s default tolerances
+//! and the model's documented tolerance (skipped, with a printed reason, without numpy).
 
 use std::path::Path;
 use std::process::Command;
@@ -80,10 +81,20 @@ fn numpy_implementation_agrees() {
         let single = m.log_likelihood(tap).unwrap();
         for c in 0..grid.n_classes() {
             let n = np_ll[i * grid.n_classes() + c];
-            worst = worst
-                .max((single[c] - n).abs())
-                .max((batch[i * grid.n_classes() + c] - n).abs());
+            for r in [single[c], batch[i * grid.n_classes() + c]] {
+                worst = worst.max((r - n).abs());
+                // numpy.allclose(rust, numpy) with its default rtol 1e-5, atol 1e-8
+                assert!(
+                    (r - n).abs() <= 1e-8 + 1e-5 * n.abs(),
+                    "tap {i} class {c}: {r} vs {n}"
+                );
+            }
         }
     }
-    assert!(worst < 1e-9, "max |rust − numpy| = {worst}");
+    // the f32 tables' documented bound against the f64 definition
+    assert!(
+        worst <= m.tolerance(),
+        "max |rust − numpy| = {worst} > {}",
+        m.tolerance()
+    );
 }

@@ -125,6 +125,43 @@ fn validation_is_deterministic_across_thread_counts() {
 }
 
 #[test]
+fn thresholds_share_trajectories_but_each_equals_its_own_run() {
+    let grid = ClassGrid::regular(0.0, 1.0, 5, 0.0, 60.0, 6).unwrap();
+    let train = synthetic_dataset(&grid, &spec(1, 0.8)).unwrap();
+    let test = synthetic_dataset(&grid, &spec(2, 0.8)).unwrap();
+    let m = HistogramModel::train(&train, &HistogramConfig::default()).unwrap();
+    let table = LikelihoodTable::from_model(&m, &test).unwrap();
+    for mode in [ValidationMode::Passive, ValidationMode::Active] {
+        // unsorted, with a duplicate: results come back in the caller's order
+        let thresholds = vec![0.9, 0.3, 0.99, 0.3, 0.6];
+        let mut cfg = ValidationConfig::new(mode, thresholds.clone(), 200, 5);
+        cfg.max_taps = 25;
+        let all = run_validation(&table, &cfg).unwrap();
+        for (i, &th) in thresholds.iter().enumerate() {
+            let alone = run_validation(
+                &table,
+                &ValidationConfig {
+                    thresholds: vec![th],
+                    ..cfg.clone()
+                },
+            )
+            .unwrap();
+            assert_eq!(all.results[i], alone.results[0], "{mode:?} threshold {th}");
+        }
+        // common random numbers: reaction time cannot decrease with the threshold
+        let r = |th: f64| {
+            all.results
+                .iter()
+                .find(|t| t.threshold == th)
+                .unwrap()
+                .mean_reaction_time_taps
+        };
+        assert!(r(0.3) <= r(0.6) && r(0.6) <= r(0.9) && r(0.9) <= r(0.99));
+        assert!(r(0.3) < r(0.99), "{all:?}");
+    }
+}
+
+#[test]
 fn validation_rejects_bad_arguments() {
     let grid = ClassGrid::regular(0.0, 1.0, 2, 0.0, 90.0, 2).unwrap();
     let d = synthetic_dataset(&grid, &spec(1, 0.3)).unwrap();
