@@ -30,11 +30,7 @@ pub fn open_sensor(
                 })?;
                 return Ok(Box::new(sensor));
             }
-            bail!(
-                "sensor.device = \"{device}\": live TacTip cameras need the `opencv` feature \
-                 (cargo build --release -p activetouch --features opencv); without it, give a \
-                 directory of PNG frames"
-            )
+            open_camera(device, elements)
         }
         SensorKind::IcubCan => {
             if let Some(n) = elements {
@@ -55,6 +51,57 @@ pub fn open_sensor(
         }
         other => bail!("{other:?} is a simulated sensor, not a device"),
     }
+}
+
+/// A live camera (`/dev/videoN` or `N`) or a video file, through OpenCV. A live camera streams
+/// from the start of the press; a video file is not real time and keeps the plain driver.
+#[cfg(feature = "opencv")]
+fn open_camera(device: &str, elements: Option<usize>) -> Result<Box<dyn TactileSensor>> {
+    use activetouch_hal::camera::{CameraConfig, CameraSource, OpenCvCamera};
+    use activetouch_hal::tactip::{StreamingTacTip, DEFAULT_STREAM_CAPACITY};
+    let index = device
+        .strip_prefix("/dev/video")
+        .unwrap_or(device)
+        .parse::<i32>()
+        .ok();
+    let source = match index {
+        Some(i) => CameraSource::Device(i),
+        None if Path::new(device).is_file() => CameraSource::File(device.into()),
+        None => bail!(
+            "sensor.device = \"{device}\" is neither a PNG frame directory, a camera \
+             (/dev/videoN or N) nor a video file"
+        ),
+    };
+    let live = index.is_some();
+    let camera = OpenCvCamera::open(CameraConfig {
+        source,
+        ..CameraConfig::default()
+    })
+    .with_context(|| format!("opening the camera {device}"))?;
+    let sensor = TacTipSensor::calibrate(
+        camera,
+        DetectorConfig::default(),
+        TrackerConfig::default(),
+        elements,
+    )
+    .with_context(|| format!("calibrating the TacTip on the first frame of {device}"))?;
+    if live {
+        Ok(Box::new(StreamingTacTip::new(
+            sensor,
+            DEFAULT_STREAM_CAPACITY,
+        )))
+    } else {
+        Ok(Box::new(sensor))
+    }
+}
+
+#[cfg(not(feature = "opencv"))]
+fn open_camera(device: &str, _elements: Option<usize>) -> Result<Box<dyn TactileSensor>> {
+    bail!(
+        "sensor.device = \"{device}\": live TacTip cameras need the `opencv` feature \
+         (cargo build --release -p activetouch --features opencv); without it, give a \
+         directory of PNG frames"
+    )
 }
 
 #[cfg(feature = "socketcan")]
