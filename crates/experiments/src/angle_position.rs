@@ -415,7 +415,8 @@ fn fig7(
         "Fig. 7C/D",
         format!(
             "the active error saturates after about 4–6 taps (smallest reaction time within \
-             {angle_tol:.1}° / {position_tol:.1} mm, a tenth of a class, of the minimum error)"
+             {angle_tol:.1}° / {position_tol:.1} mm, a tenth of a class, of the minimum error; \
+             accepted: 3–8 taps)"
         ),
         "4–6 taps",
         ours,
@@ -527,7 +528,7 @@ fn fig8(
     };
     section.claims.push(Claim::new(
         "Fig. 8",
-        "about 6 taps per decision",
+        "about 6 taps per decision (accepted: 3–10)",
         "≈ 6 taps",
         format!("{mean_tpd:.1} taps"),
         (3.0..=10.0).contains(&mean_tpd),
