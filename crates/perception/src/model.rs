@@ -23,9 +23,16 @@
 //! samples are binned and, per dim, repeated bins are counted, so each distinct (dim, bin) row is
 //! added once, weighted by its count: `loglik_c = base_c + Σ count · δ / (n_samples · n_dims)`.
 //! The deltas are stored as **f32** (and sparse rows' classes as u16), which halves the bytes a
-//! tap touches in a table of tens of MB; sums are formed in f64. The evaluated log-likelihoods
-//! are within [`HistogramModel::tolerance`] (`max δ · 2⁻²⁴ + 1e-10`, below 1e-6 in practice) of
-//! the f64 definition (tested against a direct f64 evaluation).
+//! tap touches in a table of tens of MB; sums are formed in f64. Dense deltas are rounded to a
+//! fixed-point grid, multiples of `2^−s` below 2²⁴ units (`s` the largest that fits `max δ`;
+//! exact in f32), and stored a second time as the training counts they are a function of, one
+//! byte per class, when every dense count is below 64: the single-tap kernel reads those bytes
+//! (a quarter of the f32 row), maps them to their fixed-point deltas with in-register lookups
+//! and sums `count · q` exactly in integers (AVX-512 VBMI + VNNI, 64 entries per instruction;
+//! a scalar loop elsewhere gives the same integers), so results are identical on every CPU.
+//! The evaluated log-likelihoods are within [`HistogramModel::tolerance`] (`max δ · 2⁻²⁴ +
+//! 1e-10`, below 1e-6 in practice) of the f64 definition (tested against a direct f64
+//! evaluation).
 //! [`HistogramModel::log_likelihood_batch_matmul`] forms the same sum as a matrix product (faer):
 //! `counts [taps × used (dim, bin) columns] · δ [used columns × classes]`;
 //! [`HistogramModel::log_likelihood_batch`] forms it as a sparse × dense product blocked over
@@ -52,7 +59,7 @@ pub const DELTA_RELATIVE_ERROR: f64 = 1.0 / 16_777_216.0;
 
 /// File magic of a saved [`HistogramModel`].
 pub const MODEL_MAGIC: &[u8; 8] = b"ATHISTM\0";
-/// Format version of the saved model; bump on any change of [`ModelFile`] layout.
+/// Format version of the saved model; bump on any change of `ModelFile` layout.
 pub const MODEL_FORMAT_VERSION: u32 = 1;
 
 /// Taps per batch block of [`HistogramModel::log_likelihood_batch`].
@@ -64,6 +71,44 @@ const CLASS_BLOCK: usize = 8;
 /// A (dim, bin) row is stored densely when more than `1 / DENSE_FRACTION` of the classes occupy
 /// it.
 const DENSE_FRACTION: usize = 4;
+
+/// Counts a byte-coded dense row may hold (see `HistogramModel::dense_code`).
+const CODE_LUT: usize = 64;
+
+/// 64 bytes of byte-coded dense rows, aligned so that one load touches one cache line.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+struct CodeLine([u8; 64]);
+
+/// The largest `s` with `round(max_delta · 2^s) < 2²⁴`: dense deltas are stored as multiples of
+/// `2^−s` below 2²⁴ units, so their rounding error `2^−(s+1)` is at most `max_delta / (2²⁴ −
+/// ½)`, the f32 bound of [`HistogramModel::tolerance`] up to a part in 10⁷.
+fn fixed_shift(max_delta: f64) -> i32 {
+    if max_delta.is_nan() || max_delta <= 0.0 {
+        return 0;
+    }
+    let limit = f64::from(1u32 << 24);
+    let mut s = ((limit - 0.5) / max_delta).log2().floor() as i32;
+    s = s.clamp(-60, 60);
+    while s > -60 && (max_delta * 2f64.powi(s)).round() >= limit {
+        s -= 1;
+    }
+    while s < 60 && (max_delta * 2f64.powi(s + 1)).round() < limit {
+        s += 1;
+    }
+    s
+}
+
+/// Which kernel [`HistogramModel::log_likelihood_batch`] uses (`Blocked` and `Matmul` only to
+/// test and compare them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum BatchKernel {
+    /// Per tap when the dense rows are byte-coded, else `Blocked`.
+    Auto,
+    #[cfg_attr(not(test), allow(dead_code))]
+    Blocked,
+    Matmul,
+}
 
 /// Training settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -119,6 +164,21 @@ pub struct HistogramModel {
     /// a grid of more than 65536 classes stores every non-empty row densely.
     sparse_class: Vec<u16>,
     sparse_delta: Vec<f32>,
+    /// The dense rows again as their training counts `n_kc(b)`, one byte per class, each row
+    /// padded to whole 64-class lines (row `i` at lines `i · code_lines ..`), when every
+    /// dense-row count is below [`CODE_LUT`]; empty otherwise. A dense delta is a function of
+    /// its count only, so [`HistogramModel::code_q`] recovers it exactly from a quarter of the
+    /// bytes: the single-tap kernel reads these (see [`HistogramModel::dense_sums`]).
+    dense_code: Vec<CodeLine>,
+    /// 64-byte lines per coded dense row.
+    code_lines: usize,
+    /// `q(n) = round(δ(n) · 2^fixed_shift)` for `n < CODE_LUT` (`q(0)` = 0): the dense deltas
+    /// are exactly `q · 2^−fixed_shift` (below 2²⁴, so also exact in f32).
+    code_q: [u32; CODE_LUT],
+    /// Byte `j` of `code_q`, per `j` (the in-register lookup tables of the AVX-512 kernel).
+    code_planes: [[u8; CODE_LUT]; 3],
+    /// `2^−fixed_shift`: the unit of the fixed-point dense deltas.
+    fixed_unit: f64,
     /// The largest delta (of the f64 definition).
     max_delta: f64,
     /// The dense rows again (the same f32-rounded values, widened to f64), class-blocked for
@@ -136,7 +196,7 @@ struct Line([f64; CLASS_BLOCK]);
 
 /// One table row: dense (`n_classes` deltas at `offset` in `dense`; `len` = its index among the
 /// dense rows) or sparse (`len` entries at `offset` in `sparse_*`).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 struct Row {
     offset: usize,
     len: u32,
@@ -224,17 +284,27 @@ impl HistogramModel {
         );
         let mut column = vec![0u32; n_classes];
         let sparse_allowed = n_classes <= usize::from(u16::MAX) + 1;
-        let mut max_delta: f64 = 0.0;
+        let delta = |n: u32| (f64::from(n) + config.epsilon).ln() - ln_eps;
+        // δ increases with the count, so the largest delta is that of the largest count.
+        let max_delta = delta(counts.iter().copied().max().unwrap_or(0));
+        let shift = fixed_shift(max_delta);
+        let (scale, fixed_unit) = (2f64.powi(shift), 2f64.powi(-shift));
+        let quant = |n: u32| {
+            if n > 0 {
+                (delta(n) * scale).round() as u32
+            } else {
+                0
+            }
+        };
+        let code_lines = n_classes.div_ceil(64);
+        let mut dense_code: Vec<CodeLine> = Vec::new();
+        let mut max_dense_count = 0u32;
         for k in 0..n_dims {
             for b in 0..n_bins {
                 for (c, n) in column.iter_mut().enumerate() {
                     *n = counts[(c * n_dims + k) * n_bins + b];
                 }
                 let nnz = column.iter().filter(|&&n| n > 0).count();
-                let delta = |n: u32| (f64::from(n) + config.epsilon).ln() - ln_eps;
-                if let Some(&n) = column.iter().max() {
-                    max_delta = max_delta.max(delta(n));
-                }
                 // Dense rows add with contiguous SIMD; sparse rows touch only occupied classes.
                 if nnz > 0 && (nnz * DENSE_FRACTION > n_classes || !sparse_allowed) {
                     rows.push(Row {
@@ -245,8 +315,15 @@ impl HistogramModel {
                     dense.extend(
                         column
                             .iter()
-                            .map(|&n| if n > 0 { delta(n) as f32 } else { 0.0 }),
+                            .map(|&n| (f64::from(quant(n)) * fixed_unit) as f32),
                     );
+                    let start = dense_code.len();
+                    dense_code.resize(start + code_lines, CodeLine([0; 64]));
+                    for (c, &n) in column.iter().enumerate() {
+                        dense_code[start + c / 64].0[c % 64] = n.min(255) as u8;
+                    }
+                    max_dense_count =
+                        max_dense_count.max(column.iter().copied().max().unwrap_or(0));
                 } else {
                     rows.push(Row {
                         offset: sparse_class.len(),
@@ -258,6 +335,17 @@ impl HistogramModel {
                         sparse_delta.push(delta(n) as f32);
                     }
                 }
+            }
+        }
+        if max_dense_count as usize >= CODE_LUT {
+            dense_code = Vec::new();
+        }
+        let mut code_q = [0u32; CODE_LUT];
+        let mut code_planes = [[0u8; CODE_LUT]; 3];
+        for (n, q) in code_q.iter_mut().enumerate() {
+            *q = quant(n as u32);
+            for (j, plane) in code_planes.iter_mut().enumerate() {
+                plane[n] = (*q >> (8 * j)) as u8;
             }
         }
         Self {
@@ -274,6 +362,11 @@ impl HistogramModel {
             dense,
             sparse_class,
             sparse_delta,
+            dense_code,
+            code_lines,
+            code_q,
+            code_planes,
+            fixed_unit,
             max_delta,
             blocked: std::sync::OnceLock::new(),
         }
@@ -355,8 +448,10 @@ impl HistogramModel {
     }
 
     /// Bound on `|evaluated − exact|` of any log-likelihood this model returns, against the
-    /// f64 evaluation of the written definition: `max δ · 2⁻²⁴` (the deltas are stored as f32;
-    /// the mean of eq. 7 cannot err more than its worst term) plus `1e-10` for the f64 sums.
+    /// f64 evaluation of the written definition: `max δ · 2⁻²⁴` (sparse deltas are stored as
+    /// f32, dense ones on the fixed-point grid `2^−s` with `round(max δ · 2^s) < 2²⁴`, which
+    /// errs at most `max δ / (2²⁴ − ½)`; the mean of eq. 7 cannot err more than its worst term)
+    /// plus `1e-10` for the f64 sums (and the part in 10⁷ by which the grid may exceed 2⁻²⁴).
     /// With ε = 0.01 and up to 10⁵ training samples per class (`max δ = ln((N + ε)/ε) ≤ 16.2`)
     /// this is below 1e-6, so `numpy.allclose` (rtol 1e-5) holds against an f64 implementation
     /// whenever `|loglik| > 0.1`, i.e. for any tap not almost certain in every dim; typical
@@ -406,6 +501,12 @@ impl HistogramModel {
                 out.len()
             )));
         }
+        self.evaluate_into(tap, out);
+        Ok(())
+    }
+
+    /// [`HistogramModel::log_likelihood_into`] after its checks.
+    fn evaluate_into(&self, tap: &Tap, out: &mut [f64]) {
         out.fill(0.0);
         let nb = self.config.n_bins;
         let binner = Binner::new(&self.mins, &self.maxs, nb);
@@ -416,11 +517,12 @@ impl HistogramModel {
         out.iter_mut()
             .zip(&self.base)
             .for_each(|(o, b)| *o = b + *o * scale);
-        Ok(())
     }
 
     /// Log-likelihoods of many taps, flat `n_taps × n_classes` (tap-major, class order), in
-    /// blocks of 256 taps processed in parallel (rayon). Each block scatters its taps' sparse
+    /// parallel (rayon). When the model has byte-coded dense rows (every dense count below 64,
+    /// see the module docs) each tap is evaluated by the single-tap kernel, which is the faster
+    /// one then. Otherwise in blocks of 256 taps: each block scatters its taps' sparse
     /// rows, then adds the dense rows tile by tile (256 rows × 8 classes of a class-blocked f64
     /// copy of the dense table, built on the first call, which stays in L1 while every tap of
     /// the block uses it) into register accumulators: the table streams from memory once per
@@ -429,25 +531,34 @@ impl HistogramModel {
     /// the zero counts. Equals [`HistogramModel::log_likelihood`] within [`BATCH_TOLERANCE`];
     /// deterministic (the block split does not depend on the thread count).
     pub fn log_likelihood_batch(&self, taps: &[Tap]) -> Result<Vec<f64>, PerceptionError> {
-        self.batch(taps, false)
+        self.batch(taps, BatchKernel::Auto)
     }
 
     /// As [`HistogramModel::log_likelihood_batch`], always as a faer matrix product per block.
     pub fn log_likelihood_batch_matmul(&self, taps: &[Tap]) -> Result<Vec<f64>, PerceptionError> {
-        self.batch(taps, true)
+        self.batch(taps, BatchKernel::Matmul)
     }
 
-    fn batch(&self, taps: &[Tap], force_matmul: bool) -> Result<Vec<f64>, PerceptionError> {
+    fn batch(&self, taps: &[Tap], kernel: BatchKernel) -> Result<Vec<f64>, PerceptionError> {
         for (i, tap) in taps.iter().enumerate() {
             self.check_tap(tap)
                 .map_err(|e| PerceptionError::InvalidTap(format!("tap {i}: {e}")))?;
         }
         let n_classes = self.grid.n_classes();
         let mut out = vec![0.0; taps.len() * n_classes];
+        if kernel == BatchKernel::Auto && !self.dense_code.is_empty() {
+            // The byte-coded single-tap kernel reads a quarter of the bytes of the f32 table and
+            // adds 64 entries per instruction: faster per tap than the blocked f64 kernel, and
+            // equal to `log_likelihood` by construction.
+            out.par_chunks_mut(n_classes)
+                .zip(taps.par_iter())
+                .for_each(|(row, tap)| self.evaluate_into(tap, row));
+            return Ok(out);
+        }
         out.par_chunks_mut(BATCH_BLOCK * n_classes)
             .zip(taps.par_chunks(BATCH_BLOCK))
             .for_each(|(out_block, tap_block)| {
-                self.batch_block(tap_block, out_block, force_matmul)
+                self.batch_block(tap_block, out_block, kernel == BatchKernel::Matmul)
             });
         Ok(out)
     }
@@ -643,6 +754,10 @@ impl HistogramModel {
     /// of the same code when the CPU has it (no FMA, and every class's sum is formed in the same
     /// order in every build, so the results are identical).
     fn accumulate_runs(&self, out: &mut [f64], runs: &[(u32, u32)]) {
+        if !self.dense_code.is_empty() {
+            self.accumulate_runs_fixed(out, runs);
+            return;
+        }
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx512f") {
@@ -712,6 +827,75 @@ impl HistogramModel {
 }
 
 impl HistogramModel {
+    /// `out += count · deltas[col]` for every run, reading the byte-coded dense rows: sparse rows
+    /// are scattered in f64 as they come; the dense rows' sum `Σ count · q(n_kc(b))` is formed
+    /// exactly in integers ([`HistogramModel::dense_sums`]) and added once, scaled by
+    /// `2^−fixed_shift`. Integer sums do not depend on order, so every build and kernel gives the
+    /// same result bit for bit.
+    fn accumulate_runs_fixed(&self, out: &mut [f64], runs: &[(u32, u32)]) {
+        // Branch-free split into dense and sparse runs (which kind comes next is unpredictable).
+        let mut dense = vec![(0u32, 0u32); runs.len()];
+        let mut sparse = vec![(Row::default(), 0u32); runs.len()];
+        let (mut n_dense, mut n_sparse) = (0, 0);
+        for &(col, count) in runs {
+            let row = self.rows[col as usize];
+            dense[n_dense] = (row.len, count);
+            sparse[n_sparse] = (row, count);
+            n_dense += usize::from(row.is_dense);
+            n_sparse += usize::from(!row.is_dense);
+        }
+        dense.truncate(n_dense);
+        for &(row, count) in &sparse[..n_sparse] {
+            self.add_sparse_row(out, row, f64::from(count));
+        }
+        let mut total = vec![0u64; out.len()];
+        self.dense_sums(&dense, &mut total);
+        let unit = self.fixed_unit;
+        out.iter_mut()
+            .zip(&total)
+            .for_each(|(o, &t)| *o += t as f64 * unit);
+    }
+
+    /// `total[c] = Σ count · q(code of class c in dense row r)` over `(r, count)`: the AVX-512
+    /// VBMI/VNNI kernel ([`fixed::dense_sums`]) when the CPU has it and the counts fit its byte
+    /// weights, else the scalar loop; both exact.
+    fn dense_sums(&self, dense: &[(u32, u32)], total: &mut [u64]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let weight_sum: u64 = dense.iter().map(|&(_, w)| u64::from(w)).sum();
+            if dense.iter().all(|&(_, w)| w <= 127)
+                && weight_sum * 255 < i32::MAX as u64
+                && fixed::available()
+            {
+                // SAFETY: the CPU has the kernel's features (checked by `available`), and the
+                // weights fit its signed bytes and i32 lanes (checked just above).
+                unsafe {
+                    fixed::dense_sums(
+                        &self.dense_code,
+                        self.code_lines,
+                        &self.code_planes,
+                        dense,
+                        total,
+                    )
+                };
+                return;
+            }
+        }
+        self.dense_sums_generic(dense, total);
+    }
+
+    fn dense_sums_generic(&self, dense: &[(u32, u32)], total: &mut [u64]) {
+        let n = total.len();
+        for &(r, w) in dense {
+            let start = r as usize * self.code_lines;
+            let lines = &self.dense_code[start..start + self.code_lines];
+            let codes = lines.iter().flat_map(|l| l.0.iter()).take(n);
+            for (t, &code) in total.iter_mut().zip(codes) {
+                *t += u64::from(w) * u64::from(self.code_q[usize::from(code) & (CODE_LUT - 1)]);
+            }
+        }
+    }
+
     /// The default batch kernel for one block of taps: sparse rows are scattered into each tap's
     /// output; dense rows are summed one class block at a time, for every tap of the block, into
     /// register accumulators, from the class-blocked table whose block slice stays in L2 — each
@@ -913,6 +1097,111 @@ fn prefetch_row(row: &[f32]) {
     let _ = row;
 }
 
+/// The AVX-512 kernel of [`HistogramModel::dense_sums`]. Per 64-class line and four dense rows:
+/// the rows' count bytes are interleaved (unpacks: one dword per class holding its four rows'
+/// counts), each byte is mapped to one byte of its fixed-point delta by an in-register 64-entry
+/// lookup (`vpermb`, one per delta byte), and `vpdpbusd` adds `Σ_rows count · byte` into i32
+/// lanes — 64 table entries per instruction, exact.
+#[cfg(target_arch = "x86_64")]
+mod fixed {
+    use super::{CodeLine, CODE_LUT};
+    use std::arch::x86_64::*;
+
+    /// Row groups prefetched ahead of the one being added.
+    const AHEAD: usize = 6;
+
+    pub(super) fn available() -> bool {
+        std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512bw")
+            && std::arch::is_x86_feature_detected!("avx512vbmi")
+            && std::arch::is_x86_feature_detected!("avx512vnni")
+    }
+
+    /// # Safety
+    /// The CPU must have AVX-512 F/BW/VBMI/VNNI; every weight must be ≤ 127 and
+    /// `255 · Σ weights < 2³¹`; `total.len() ≤ 64 · lines`.
+    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
+    pub(super) unsafe fn dense_sums(
+        code: &[CodeLine],
+        lines: usize,
+        planes: &[[u8; CODE_LUT]; 3],
+        rows: &[(u32, u32)],
+        total: &mut [u64],
+    ) {
+        let n = total.len();
+        debug_assert!(n <= 64 * lines);
+        // SAFETY (all loads below): `planes` rows are 64 bytes; every row offset indexes a
+        // whole coded row of `lines` lines inside `code`.
+        let lut = planes.map(|p| unsafe { _mm512_loadu_si512(p.as_ptr().cast()) });
+        // Groups of four rows (the last padded with weight-0 repeats of a real row).
+        let groups: Vec<([usize; 4], i32)> = rows
+            .chunks(4)
+            .map(|g| {
+                let mut at = [g[0].0 as usize * lines; 4];
+                let mut w = [0u8; 4];
+                for (i, &(r, c)) in g.iter().enumerate() {
+                    assert!((r as usize + 1) * lines <= code.len());
+                    at[i] = r as usize * lines;
+                    w[i] = c as u8;
+                }
+                (at, i32::from_le_bytes(w))
+            })
+            .collect();
+        let base = code.as_ptr();
+        for line in 0..lines {
+            let zero = _mm512_setzero_si512();
+            let mut acc = [[zero; 4]; 3];
+            for (g, &(at, w)) in groups.iter().enumerate() {
+                if let Some(&(ahead, _)) = groups.get(g + AHEAD) {
+                    for a in ahead {
+                        // SAFETY: prefetch never faults; the address is inside `code` anyway.
+                        unsafe { _mm_prefetch::<_MM_HINT_T0>(base.add(a + line).cast()) };
+                    }
+                }
+                let wv = _mm512_set1_epi32(w);
+                let r = at.map(|a| unsafe { _mm512_load_si512(base.add(a + line).cast()) });
+                let (lo01, hi01) = (
+                    _mm512_unpacklo_epi8(r[0], r[1]),
+                    _mm512_unpackhi_epi8(r[0], r[1]),
+                );
+                let (lo23, hi23) = (
+                    _mm512_unpacklo_epi8(r[2], r[3]),
+                    _mm512_unpackhi_epi8(r[2], r[3]),
+                );
+                // y[q], 128-bit lane l, dword i: class 16 l + 4 q + i, bytes = rows 0..3
+                let y = [
+                    _mm512_unpacklo_epi16(lo01, lo23),
+                    _mm512_unpackhi_epi16(lo01, lo23),
+                    _mm512_unpacklo_epi16(hi01, hi23),
+                    _mm512_unpackhi_epi16(hi01, hi23),
+                ];
+                for (acc_p, lut_p) in acc.iter_mut().zip(&lut) {
+                    for (a, &yq) in acc_p.iter_mut().zip(&y) {
+                        *a = _mm512_dpbusd_epi32(*a, _mm512_permutexvar_epi8(yq, *lut_p), wv);
+                    }
+                }
+            }
+            for q in 0..4 {
+                let mut v = [[0i32; 16]; 3];
+                for (vp, acc_p) in v.iter_mut().zip(&acc) {
+                    // SAFETY: 16 i32 into a 16-element array.
+                    unsafe { _mm512_storeu_si512(vp.as_mut_ptr().cast(), acc_p[q]) };
+                }
+                for l in 0..4 {
+                    for i in 0..4 {
+                        let class = 64 * line + 16 * l + 4 * q + i;
+                        if class < n {
+                            let d = 4 * l + i;
+                            total[class] +=
+                                v[0][d] as u64 + ((v[1][d] as u64) << 8) + ((v[2][d] as u64) << 16);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// Bin arithmetic shared by training and evaluation.
 struct Binner<'a> {
     mins: &'a [f32],
@@ -1012,12 +1301,17 @@ impl<'a> Binner<'a> {
                 last = last.max(b);
             }
             let (lo, hi) = (usize::from(first), usize::from(last));
+            // Branch-free: write every bin of the span, keep the occupied ones (the occupancy
+            // pattern is random, a branch on it mispredicts about once per run).
+            let start = runs.len();
+            runs.resize(start + hi - lo + 1, (0, 0));
+            let mut kept = start;
             for (b, n) in (lo..=hi).zip(&mut hist[lo..=hi]) {
-                if *n > 0 {
-                    runs.push(((k * nb + b) as u32, *n));
-                    *n = 0;
-                }
+                runs[kept] = ((k * nb + b) as u32, *n);
+                kept += usize::from(*n > 0);
+                *n = 0;
             }
+            runs.truncate(kept);
         }
     }
 }
@@ -1162,11 +1456,14 @@ mod tests {
         assert!(m.n_dense_rows() > 2 * ROW_TILE, "{}", m.n_dense_rows());
         assert!(!m.sparse_class.is_empty());
         let test = synthetic_dataset(&grid, &spec(2, 1)).unwrap();
-        let batch = m.log_likelihood_batch(test.taps()).unwrap();
+        assert!(!m.dense_code.is_empty());
+        let auto = m.log_likelihood_batch(test.taps()).unwrap();
+        let batch = m.batch(test.taps(), BatchKernel::Blocked).unwrap();
         let matmul = m.log_likelihood_batch_matmul(test.taps()).unwrap();
         for (i, tap) in test.taps().iter().enumerate().step_by(7) {
             let single = m.log_likelihood(tap).unwrap();
             let want = reference_loglik(&m, tap);
+            assert_eq!(single, auto[i * m.n_classes()..(i + 1) * m.n_classes()]);
             for c in 0..m.n_classes() {
                 let (b, p) = (batch[i * m.n_classes() + c], matmul[i * m.n_classes() + c]);
                 assert!(
@@ -1180,6 +1477,75 @@ mod tests {
                     single[c]
                 );
                 assert!((single[c] - want[c]).abs() <= m.tolerance());
+            }
+        }
+    }
+
+    #[test]
+    fn fixed_point_dense_kernel_is_exact_and_matches_the_scalar_sums() {
+        use crate::synthetic::{synthetic_dataset, SyntheticSpec};
+        // 150 classes: two full 64-class lines and a padded one
+        let grid = ClassGrid::locations_only((0..150).map(f64::from).collect()).unwrap();
+        let spec = |seed, taps_per_class| SyntheticSpec {
+            n_samples: 10,
+            n_dims: 30,
+            taps_per_class,
+            noise: 0.5,
+            seed,
+        };
+        let cfg = HistogramConfig {
+            n_bins: 16,
+            epsilon: 0.01,
+        };
+        let m =
+            HistogramModel::train(&synthetic_dataset(&grid, &spec(1, 3)).unwrap(), &cfg).unwrap();
+        assert!(!m.dense_code.is_empty() && m.n_dense_rows() > 8);
+        // the stored dense deltas are exactly q · 2^−s, within the tolerance of the definition
+        let n_classes = m.n_classes();
+        for (r, row) in m.dense.chunks_exact(n_classes).enumerate() {
+            for (c, &v) in row.iter().enumerate() {
+                let n = m.dense_code[r * m.code_lines + c / 64].0[c % 64];
+                assert_eq!(
+                    f64::from(v),
+                    f64::from(m.code_q[usize::from(n)]) * m.fixed_unit
+                );
+                let exact = if n > 0 {
+                    (f64::from(n) + 0.01).ln() - 0.01f64.ln()
+                } else {
+                    0.0
+                };
+                assert!((f64::from(v) - exact).abs() <= m.tolerance());
+            }
+        }
+        let binner = Binner::new(&m.mins, &m.maxs, m.n_bins());
+        let test = synthetic_dataset(&grid, &spec(2, 1)).unwrap();
+        for tap in test.taps().iter().step_by(11) {
+            let mut runs = Vec::new();
+            binner.bin_runs(tap, &mut runs);
+            let mut dense: Vec<(u32, u32)> = runs
+                .iter()
+                .filter(|&&(col, _)| m.rows[col as usize].is_dense)
+                .map(|&(col, w)| (m.rows[col as usize].len, w))
+                .collect();
+            // odd group sizes and a weight above the kernel's byte range (scalar fallback)
+            for extra in [None, Some(200)] {
+                if let Some(w) = extra {
+                    dense.push((0, w));
+                }
+                let (mut fast, mut scalar) = (vec![0u64; n_classes], vec![0u64; n_classes]);
+                m.dense_sums(&dense, &mut fast);
+                m.dense_sums_generic(&dense, &mut scalar);
+                assert_eq!(fast, scalar);
+                let mut f64_sum = vec![0.0; n_classes];
+                for &(r, w) in &dense {
+                    let row = &m.dense[r as usize * n_classes..(r as usize + 1) * n_classes];
+                    for (o, &v) in f64_sum.iter_mut().zip(row) {
+                        *o += f64::from(w) * f64::from(v);
+                    }
+                }
+                for (&t, &f) in fast.iter().zip(&f64_sum) {
+                    assert!((t as f64 * m.fixed_unit - f).abs() <= 1e-9 * f.abs().max(1.0));
+                }
             }
         }
     }
