@@ -22,6 +22,15 @@
 //! — tactile data are sparse: a bin far from a pin's rest value is seen by few classes. A tap's
 //! samples are binned and, per dim, repeated bins are counted, so each distinct (dim, bin) row is
 //! added once, weighted by its count: `loglik_c = base_c + Σ count · δ / (n_samples · n_dims)`.
+//! (When the dense rows are byte-coded, see below, rows occupied by more than 1/8 of the
+//! classes whose counts fit a byte are dense too: the byte kernel adds a whole row in about the
+//! time a sparse scatter adds that many classes.) Evaluation bins with one multiply per value
+//! (`(v − min_k) · n_bins / range_k`, precomputed per dim, vectorised over a sample row), which
+//! can differ from the written divide only within `(n_bins + 1) · 10⁻¹⁴` of an interior bin
+//! edge; such values are re-binned by the definition, so the bins are exactly the defined ones
+//! (tested, including values where the multiply alone rounds across an edge). Samples are
+//! counted in a per-thread table of one byte per (dim, bin), reused with the other buffers, so
+//! a warm single-tap call does not allocate.
 //! The deltas are stored as **f32** (and sparse rows' classes as u16), which halves the bytes a
 //! tap touches in a table of tens of MB; sums are formed in f64. Dense deltas are rounded to a
 //! fixed-point grid, multiples of `2^−s` below 2²⁴ units (`s` the largest that fits `max δ`;
@@ -71,6 +80,11 @@ const CLASS_BLOCK: usize = 8;
 /// A (dim, bin) row is stored densely when more than `1 / DENSE_FRACTION` of the classes occupy
 /// it.
 const DENSE_FRACTION: usize = 4;
+
+/// When the dense rows are byte-coded, a row whose counts fit a byte is also stored densely
+/// when more than `1 / CODED_DENSE_FRACTION` of the classes occupy it: the byte kernel adds a
+/// whole row in about the time a sparse scatter adds this many classes.
+const CODED_DENSE_FRACTION: usize = 8;
 
 /// Counts a byte-coded dense row may hold (see `HistogramModel::dense_code`).
 const CODE_LUT: usize = 64;
@@ -186,6 +200,9 @@ pub struct HistogramModel {
     /// first batch call. One class block of every dense
     /// row is small enough to stay in L2 while a whole block of taps is evaluated against it.
     blocked: std::sync::OnceLock<Vec<Line>>,
+    /// Per dim: `(f64(min_k), n_bins / (max_k − min_k))` (scale 0 for a constant dim), the
+    /// fast form of the bin definition used by [`HistogramModel::tap_runs`].
+    bin_plan: Vec<(f64, f64)>,
 }
 
 /// One class block of one dense row, in f64 (the batch kernel then needs no conversions): a cache
@@ -299,14 +316,35 @@ impl HistogramModel {
         let code_lines = n_classes.div_ceil(64);
         let mut dense_code: Vec<CodeLine> = Vec::new();
         let mut max_dense_count = 0u32;
+        // Occupied classes and largest count of the column of (dim k, bin b).
+        let column_stats = |k: usize, b: usize| {
+            (0..n_classes).fold((0usize, 0u32), |(nnz, max), c| {
+                let n = counts[(c * n_dims + k) * n_bins + b];
+                (nnz + usize::from(n > 0), max.max(n))
+            })
+        };
+        let wide = |nnz: usize| nnz > 0 && (nnz * DENSE_FRACTION > n_classes || !sparse_allowed);
+        // Whether the dense rows of the basic rule are byte-coded; if so, narrower rows whose
+        // counts fit a byte are dense too (see `CODED_DENSE_FRACTION`).
+        let coded = (0..n_dims).all(|k| {
+            (0..n_bins).all(|b| {
+                let (nnz, max) = column_stats(k, b);
+                !wide(nnz) || (max as usize) < CODE_LUT
+            })
+        });
         for k in 0..n_dims {
             for b in 0..n_bins {
                 for (c, n) in column.iter_mut().enumerate() {
                     *n = counts[(c * n_dims + k) * n_bins + b];
                 }
                 let nnz = column.iter().filter(|&&n| n > 0).count();
+                let max = column.iter().copied().max().unwrap_or(0);
                 // Dense rows add with contiguous SIMD; sparse rows touch only occupied classes.
-                if nnz > 0 && (nnz * DENSE_FRACTION > n_classes || !sparse_allowed) {
+                if wide(nnz)
+                    || (coded
+                        && nnz * CODED_DENSE_FRACTION > n_classes
+                        && (max as usize) < CODE_LUT)
+                {
                     rows.push(Row {
                         offset: dense.len(),
                         len: (dense.len() / n_classes) as u32,
@@ -340,6 +378,19 @@ impl HistogramModel {
         if max_dense_count as usize >= CODE_LUT {
             dense_code = Vec::new();
         }
+        let bin_plan = mins
+            .iter()
+            .zip(&maxs)
+            .map(|(&lo, &hi)| {
+                let (lo, range) = (f64::from(lo), f64::from(hi) - f64::from(lo));
+                let scale = if range > 0.0 {
+                    n_bins as f64 / range
+                } else {
+                    0.0
+                };
+                (lo, scale)
+            })
+            .collect();
         let mut code_q = [0u32; CODE_LUT];
         let mut code_planes = [[0u8; CODE_LUT]; 3];
         for (n, q) in code_q.iter_mut().enumerate() {
@@ -369,6 +420,7 @@ impl HistogramModel {
             fixed_unit,
             max_delta,
             blocked: std::sync::OnceLock::new(),
+            bin_plan,
         }
     }
 
@@ -508,11 +560,14 @@ impl HistogramModel {
     /// [`HistogramModel::log_likelihood_into`] after its checks.
     fn evaluate_into(&self, tap: &Tap, out: &mut [f64]) {
         out.fill(0.0);
-        let nb = self.config.n_bins;
-        let binner = Binner::new(&self.mins, &self.maxs, nb);
-        let mut runs = Vec::new();
-        binner.bin_runs(tap, &mut runs);
-        self.accumulate_runs(out, &runs);
+        SCRATCH.with(|scratch| {
+            let mut scratch = scratch.borrow_mut();
+            let scratch = &mut *scratch;
+            self.tap_runs(tap, &mut scratch.bins);
+            let runs = std::mem::take(&mut scratch.bins.runs);
+            self.accumulate_runs(out, &runs, &mut scratch.sums);
+            scratch.bins.runs = runs;
+        });
         let scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
         out.iter_mut()
             .zip(&self.base)
@@ -566,14 +621,14 @@ impl HistogramModel {
     fn batch_block(&self, taps: &[Tap], out: &mut [f64], force_matmul: bool) {
         let n_classes = self.grid.n_classes();
         let nb = self.config.n_bins;
-        let binner = Binner::new(&self.mins, &self.maxs, nb);
         // Compact the (dim, bin) columns used by this block.
         let mut column_of = vec![u32::MAX; self.n_dims * nb];
         let mut used: Vec<u32> = Vec::new();
         let mut tap_runs = Vec::with_capacity(taps.len());
+        let mut scratch = BinScratch::default();
         for tap in taps {
-            let mut runs = Vec::new();
-            binner.bin_runs(tap, &mut runs);
+            self.tap_runs(tap, &mut scratch);
+            let runs = scratch.runs.clone();
             for &(col, _) in &runs {
                 if column_of[col as usize] == u32::MAX {
                     column_of[col as usize] = used.len() as u32;
@@ -753,9 +808,9 @@ impl HistogramModel {
     /// `out += count · deltas[col]` for every run. Dispatches once to an AVX-512 or AVX2 build
     /// of the same code when the CPU has it (no FMA, and every class's sum is formed in the same
     /// order in every build, so the results are identical).
-    fn accumulate_runs(&self, out: &mut [f64], runs: &[(u32, u32)]) {
+    fn accumulate_runs(&self, out: &mut [f64], runs: &[(u32, u32)], sums: &mut SumScratch) {
         if !self.dense_code.is_empty() {
-            self.accumulate_runs_fixed(out, runs);
+            self.accumulate_runs_fixed(out, runs, sums);
             return;
         }
         #[cfg(target_arch = "x86_64")]
@@ -832,10 +887,17 @@ impl HistogramModel {
     /// exactly in integers ([`HistogramModel::dense_sums`]) and added once, scaled by
     /// `2^−fixed_shift`. Integer sums do not depend on order, so every build and kernel gives the
     /// same result bit for bit.
-    fn accumulate_runs_fixed(&self, out: &mut [f64], runs: &[(u32, u32)]) {
+    fn accumulate_runs_fixed(&self, out: &mut [f64], runs: &[(u32, u32)], sums: &mut SumScratch) {
         // Branch-free split into dense and sparse runs (which kind comes next is unpredictable).
-        let mut dense = vec![(0u32, 0u32); runs.len()];
-        let mut sparse = vec![(Row::default(), 0u32); runs.len()];
+        let SumScratch {
+            dense,
+            sparse,
+            total,
+        } = sums;
+        dense.clear();
+        dense.resize(runs.len(), (0, 0));
+        sparse.clear();
+        sparse.resize(runs.len(), (Row::default(), 0));
         let (mut n_dense, mut n_sparse) = (0, 0);
         for &(col, count) in runs {
             let row = self.rows[col as usize];
@@ -848,11 +910,12 @@ impl HistogramModel {
         for &(row, count) in &sparse[..n_sparse] {
             self.add_sparse_row(out, row, f64::from(count));
         }
-        let mut total = vec![0u64; out.len()];
-        self.dense_sums(&dense, &mut total);
+        total.clear();
+        total.resize(out.len(), 0);
+        self.dense_sums(dense, total);
         let unit = self.fixed_unit;
         out.iter_mut()
-            .zip(&total)
+            .zip(total.iter())
             .for_each(|(o, &t)| *o += t as f64 * unit);
     }
 
@@ -1108,7 +1171,7 @@ mod fixed {
     use std::arch::x86_64::*;
 
     /// Row groups prefetched ahead of the one being added.
-    const AHEAD: usize = 6;
+    const AHEAD: usize = 16;
 
     pub(super) fn available() -> bool {
         std::arch::is_x86_feature_detected!("avx512f")
@@ -1198,6 +1261,168 @@ mod fixed {
                     }
                 }
             }
+        }
+    }
+}
+
+/// Reused per-thread buffers of the single-tap path (no allocation per tap once warm).
+#[derive(Default)]
+struct Scratch {
+    bins: BinScratch,
+    sums: SumScratch,
+}
+
+/// Buffers of [`HistogramModel::tap_runs`]; `cells` is all zero between calls.
+#[derive(Default)]
+struct BinScratch {
+    /// Per (dim, bin) column: samples of the current tap in it (one byte: a small table stays
+    /// in L1; taps of more than 255 samples take the sorting-free histogram path of
+    /// [`Binner::bin_runs`] instead).
+    cells: Vec<u8>,
+    /// One sample row's bins and near-edge flags; per dim the lowest and highest bin seen.
+    bins: Vec<u32>,
+    near: Vec<u32>,
+    first: Vec<u32>,
+    last: Vec<u32>,
+    /// The result: `(column, count)`.
+    runs: Vec<(u32, u32)>,
+}
+
+/// Buffers of [`HistogramModel::accumulate_runs_fixed`].
+#[derive(Default)]
+struct SumScratch {
+    dense: Vec<(u32, u32)>,
+    sparse: Vec<(Row, u32)>,
+    total: Vec<u64>,
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Scratch::default());
+}
+
+impl HistogramModel {
+    /// The tap's distinct (dim, bin) columns (`k * n_bins + b`) with their counts, dims
+    /// ascending, bins ascending within a dim, into `scratch.runs` — exactly the bins of
+    /// [`HistogramModel::bin`]. Fast form: `x = (v − min_k) · (n_bins / range_k)` (a multiply
+    /// instead of the definition's divide, vectorised over a sample row) differs from the
+    /// definition's `x` by at most 4 units in the last place, so it can give a different floor
+    /// only within `(n_bins + 1) · 10⁻¹⁴` of an interior bin edge; such values (rare) are
+    /// re-binned by the definition itself. Samples are counted in a per-column table (no sort),
+    /// read back over each dim's span of bins, which also clears it.
+    fn tap_runs(&self, tap: &Tap, scratch: &mut BinScratch) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512dq")
+            {
+                // SAFETY: the CPU supports AVX-512F/DQ (checked just above).
+                unsafe { self.tap_runs_avx512(tap, scratch) };
+                return;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                unsafe { self.tap_runs_avx2(tap, scratch) };
+                return;
+            }
+        }
+        self.tap_runs_generic(tap, scratch);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512dq")]
+    unsafe fn tap_runs_avx512(&self, tap: &Tap, scratch: &mut BinScratch) {
+        self.tap_runs_generic(tap, scratch);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn tap_runs_avx2(&self, tap: &Tap, scratch: &mut BinScratch) {
+        self.tap_runs_generic(tap, scratch);
+    }
+
+    #[inline(always)]
+    fn tap_runs_generic(&self, tap: &Tap, scratch: &mut BinScratch) {
+        if tap.n_samples() > usize::from(u8::MAX) {
+            Binner::new(&self.mins, &self.maxs, self.config.n_bins)
+                .bin_runs(tap, &mut scratch.runs);
+            return;
+        }
+        let (n_d, nb) = (tap.n_dims(), self.config.n_bins);
+        let BinScratch {
+            cells,
+            bins,
+            near,
+            first,
+            last,
+            runs,
+        } = scratch;
+        if cells.len() < n_d * nb {
+            cells.resize(n_d * nb, 0);
+        }
+        let cells = &mut cells[..n_d * nb];
+        bins.resize(n_d, 0);
+        near.resize(n_d, 0);
+        first.clear();
+        first.resize(n_d, u32::MAX);
+        last.clear();
+        last.resize(n_d, 0);
+        let plan = &self.bin_plan[..n_d];
+        let top = (nb - 1) as i64;
+        let nbf = nb as f64;
+        let tol = (nbf + 1.0) * 1e-14;
+        let binner = Binner::new(&self.mins, &self.maxs, nb);
+        for row in tap.values().chunks_exact(n_d) {
+            let mut any = 0u32;
+            for (((b, f), &v), &(lo, scale)) in
+                bins.iter_mut().zip(near.iter_mut()).zip(row).zip(plan)
+            {
+                let x = (f64::from(v) - lo) * scale;
+                // max/min give 0 for NaN, as the definition's `x >= 0` test does
+                let xm = x.max(0.0).min(nbf);
+                // SAFETY: `xm` is finite and in [0, n_bins].
+                let i = unsafe { xm.to_int_unchecked::<i64>() };
+                let frac = xm - i as f64;
+                let edge = (frac < tol && i >= 1 && i <= top) || (frac > 1.0 - tol && i < top);
+                *b = i.min(top) as u32;
+                *f = u32::from(edge);
+                any |= *f;
+            }
+            if any != 0 {
+                for (k, (b, &f)) in bins.iter_mut().zip(near.iter()).enumerate() {
+                    if f != 0 {
+                        *b = binner.bin(k, row[k]) as u32;
+                    }
+                }
+            }
+            for ((lo, hi), &b) in first.iter_mut().zip(last.iter_mut()).zip(bins.iter()) {
+                *lo = (*lo).min(b);
+                *hi = (*hi).max(b);
+            }
+            for (dim_cells, &b) in cells.chunks_exact_mut(nb).zip(bins.iter()) {
+                dim_cells[b as usize] += 1;
+            }
+        }
+        runs.clear();
+        for (k, ((dim_cells, &lo), &hi)) in cells
+            .chunks_exact_mut(nb)
+            .zip(first.iter())
+            .zip(last.iter())
+            .enumerate()
+        {
+            if lo > hi {
+                continue;
+            }
+            let (lo, hi) = (lo as usize, hi as usize);
+            // Branch-free: write every bin of the span, keep the occupied ones.
+            let start = runs.len();
+            runs.resize(start + hi - lo + 1, (0, 0));
+            let mut kept = start;
+            for (b, n) in (lo..=hi).zip(&mut dim_cells[lo..=hi]) {
+                runs[kept] = ((k * nb + b) as u32, u32::from(*n));
+                kept += usize::from(*n > 0);
+                *n = 0;
+            }
+            runs.truncate(kept);
         }
     }
 }
@@ -1517,11 +1742,11 @@ mod tests {
                 assert!((f64::from(v) - exact).abs() <= m.tolerance());
             }
         }
-        let binner = Binner::new(&m.mins, &m.maxs, m.n_bins());
         let test = synthetic_dataset(&grid, &spec(2, 1)).unwrap();
+        let mut scratch = BinScratch::default();
         for tap in test.taps().iter().step_by(11) {
-            let mut runs = Vec::new();
-            binner.bin_runs(tap, &mut runs);
+            m.tap_runs(tap, &mut scratch);
+            let runs = scratch.runs.clone();
             let mut dense: Vec<(u32, u32)> = runs
                 .iter()
                 .filter(|&&(col, _)| m.rows[col as usize].is_dense)
@@ -1548,6 +1773,100 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Values on and next to every bin edge (and far outside the range): the fast binning
+    /// of `tap_runs` gives exactly the bins of the definition.
+    #[test]
+    fn fast_binning_is_exact_at_bin_edges() {
+        let grid = ClassGrid::locations_only(vec![0.0, 1.0]).unwrap();
+        let (lo, hi) = ([-0.37f32, 0.1, 3.0, -1e-3], [2.71f32, 0.3, 3.0, 7e4]);
+        let train = Dataset::new(
+            grid,
+            vec![
+                Tap::new(1, 4, lo.to_vec()).unwrap(),
+                Tap::new(1, 4, hi.to_vec()).unwrap(),
+            ],
+            vec![0, 1],
+            vec![0, 0],
+            DatasetMetadata::default(),
+        )
+        .unwrap();
+        for n_bins in [7, 100, 1000] {
+            let config = HistogramConfig {
+                n_bins,
+                ..HistogramConfig::default()
+            };
+            let m = HistogramModel::train(&train, &config).unwrap();
+            let mut values = Vec::new();
+            for e in 0..=n_bins + 1 {
+                let row: Vec<f32> = (0..4)
+                    .map(|k| {
+                        let (l, h) = (f64::from(lo[k]), f64::from(hi[k]));
+                        (l + (h - l) * e as f64 / n_bins as f64) as f32
+                    })
+                    .collect();
+                for step in [-2i32, -1, 0, 1, 2] {
+                    for &v in &row {
+                        let bits = v.to_bits() as i32;
+                        let moved = if v >= 0.0 { bits + step } else { bits - step };
+                        values.push(f32::from_bits(moved as u32));
+                    }
+                }
+            }
+            values.extend([f32::MAX, f32::MIN, -1e30, 1e30]);
+            values.extend([0.0, -0.0, f32::MIN_POSITIVE, -f32::MIN_POSITIVE]);
+            // taps of at most 200 samples (longer taps take the histogram path)
+            for chunk in values.chunks(4 * 200) {
+                let tap = Tap::new(chunk.len() / 4, 4, chunk.to_vec()).unwrap();
+                let mut want = std::collections::BTreeMap::new();
+                for row in tap.values().chunks_exact(4) {
+                    for (k, &v) in row.iter().enumerate() {
+                        *want
+                            .entry((k * n_bins + m.bin(k, v)) as u32)
+                            .or_insert(0u32) += 1;
+                    }
+                }
+                let mut scratch = BinScratch::default();
+                m.tap_runs(&tap, &mut scratch);
+                assert_eq!(scratch.runs, want.into_iter().collect::<Vec<_>>());
+                // the portable build of the same code (what CPUs without AVX2 run) agrees
+                let dispatched = scratch.runs.clone();
+                m.tap_runs_generic(&tap, &mut scratch);
+                assert_eq!(scratch.runs, dispatched);
+            }
+            // a long tap (the histogram path) counts every sample
+            let long = Tap::new(values.len() / 4, 4, values.clone()).unwrap();
+            let mut scratch = BinScratch::default();
+            m.tap_runs(&long, &mut scratch);
+            let total: u32 = scratch.runs.iter().map(|&(_, n)| n).sum();
+            assert_eq!(total as usize, values.len());
+        }
+        // Ranges and values (found by search) where the multiply form alone rounds across the
+        // edge: x is 57.99999999999999 by the definition and 58 by the multiply, and so on.
+        let lo = [-4.475_570_7f32, -4.882_157, 3.881_877, -4.6722];
+        let hi = [-0.345_266_82f32, 1.094_761_5, 5.384_190_6, 2.999_120_2];
+        let v = [-2.079_994_4f32, 0.616_608, 4.032_108_3, -0.222_834_35];
+        let grid = ClassGrid::locations_only(vec![0.0, 1.0]).unwrap();
+        let train = Dataset::new(
+            grid,
+            vec![
+                Tap::new(1, 4, lo.to_vec()).unwrap(),
+                Tap::new(1, 4, hi.to_vec()).unwrap(),
+            ],
+            vec![0, 1],
+            vec![0, 0],
+            DatasetMetadata::default(),
+        )
+        .unwrap();
+        let m = HistogramModel::train(&train, &HistogramConfig::default()).unwrap();
+        let mut scratch = BinScratch::default();
+        m.tap_runs(&Tap::new(1, 4, v.to_vec()).unwrap(), &mut scratch);
+        let want: Vec<(u32, u32)> = (0..4)
+            .map(|k| ((k * 100 + m.bin(k, v[k])) as u32, 1))
+            .collect();
+        assert_eq!(scratch.runs, want);
+        assert_eq!(want[0].0, 57);
     }
 
     #[test]
@@ -1578,7 +1897,11 @@ mod tests {
                     .or_insert(0u32) += 1;
             }
         }
-        assert_eq!(runs, want.into_iter().collect::<Vec<_>>());
+        let want: Vec<_> = want.into_iter().collect();
+        assert_eq!(runs, want);
+        let mut scratch = BinScratch::default();
+        m.tap_runs(&tap, &mut scratch);
+        assert_eq!(scratch.runs, want);
         assert!(runs.iter().any(|&(c, _)| c == 0) && runs.iter().any(|&(c, _)| c == 99));
     }
 
