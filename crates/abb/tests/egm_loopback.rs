@@ -165,6 +165,15 @@ fn faulty_datagrams_are_counted_and_the_robot_still_converges() {
             .move_linear(&start.translated(Vector3::new(0.0, dy, 0.0)))
             .expect("converges despite faults");
     }
+    // Stop injecting, then let the datagrams still in flight (delayed ones included) reach the
+    // client before comparing the two sides' counts.
+    vc.set_egm_faults(EgmFaults::default()).unwrap();
+    assert!(
+        eventually(|| robot.client().counters().malformed == vc.egm_stats().corrupted),
+        "every corrupted datagram is counted as malformed: client {:?}, controller {:?}",
+        robot.client().counters(),
+        vc.egm_stats()
+    );
     let c = robot.client().counters();
     let s = vc.egm_stats();
     assert!(
