@@ -1272,21 +1272,31 @@ struct Scratch {
     sums: SumScratch,
 }
 
-/// Buffers of [`HistogramModel::tap_runs`]; `cells` is all zero between calls.
+/// Buffers of [`HistogramModel::tap_runs`]; the cell tables are all zero between calls.
 #[derive(Default)]
 struct BinScratch {
-    /// Per (dim, bin) column: samples of the current tap in it (one byte: a small table stays
-    /// in L1; taps of more than 255 samples take the sorting-free histogram path of
-    /// [`Binner::bin_runs`] instead).
+    /// Per (dim, bin) column: samples of the current tap in it — one byte while a tap has at
+    /// most 255 samples (the table stays in L1), four bytes for longer taps.
     cells: Vec<u8>,
-    /// One sample row's bins and near-edge flags; per dim the lowest and highest bin seen.
+    wide_cells: Vec<u32>,
+    rows: RowBins,
+    /// The result: `(column, count)`.
+    runs: Vec<(u32, u32)>,
+}
+
+/// One sample row's bins and near-edge flags; per dim the lowest and highest bin seen.
+#[derive(Default)]
+struct RowBins {
     bins: Vec<u32>,
     near: Vec<u32>,
     first: Vec<u32>,
     last: Vec<u32>,
-    /// The result: `(column, count)`.
-    runs: Vec<(u32, u32)>,
 }
+
+/// A per-column sample counter of [`HistogramModel::count_runs`].
+trait CellCount: Copy + Default + PartialEq + From<u8> + Into<u32> + std::ops::AddAssign {}
+impl CellCount for u8 {}
+impl CellCount for u32 {}
 
 /// Buffers of [`HistogramModel::accumulate_runs_fixed`].
 #[derive(Default)]
@@ -1342,22 +1352,36 @@ impl HistogramModel {
 
     #[inline(always)]
     fn tap_runs_generic(&self, tap: &Tap, scratch: &mut BinScratch) {
-        if tap.n_samples() > usize::from(u8::MAX) {
-            Binner::new(&self.mins, &self.maxs, self.config.n_bins)
-                .bin_runs(tap, &mut scratch.runs);
-            return;
-        }
-        let (n_d, nb) = (tap.n_dims(), self.config.n_bins);
         let BinScratch {
             cells,
+            wide_cells,
+            rows,
+            runs,
+        } = scratch;
+        if tap.n_samples() <= usize::from(u8::MAX) {
+            self.count_runs(tap, cells, rows, runs);
+        } else {
+            self.count_runs(tap, wide_cells, rows, runs);
+        }
+    }
+
+    #[inline(always)]
+    fn count_runs<C: CellCount>(
+        &self,
+        tap: &Tap,
+        cells: &mut Vec<C>,
+        rows: &mut RowBins,
+        runs: &mut Vec<(u32, u32)>,
+    ) {
+        let (n_d, nb) = (tap.n_dims(), self.config.n_bins);
+        let RowBins {
             bins,
             near,
             first,
             last,
-            runs,
-        } = scratch;
+        } = rows;
         if cells.len() < n_d * nb {
-            cells.resize(n_d * nb, 0);
+            cells.resize(n_d * nb, C::default());
         }
         let cells = &mut cells[..n_d * nb];
         bins.resize(n_d, 0);
@@ -1399,7 +1423,7 @@ impl HistogramModel {
                 *hi = (*hi).max(b);
             }
             for (dim_cells, &b) in cells.chunks_exact_mut(nb).zip(bins.iter()) {
-                dim_cells[b as usize] += 1;
+                dim_cells[b as usize] += C::from(1);
             }
         }
         runs.clear();
@@ -1418,9 +1442,9 @@ impl HistogramModel {
             runs.resize(start + hi - lo + 1, (0, 0));
             let mut kept = start;
             for (b, n) in (lo..=hi).zip(&mut dim_cells[lo..=hi]) {
-                runs[kept] = ((k * nb + b) as u32, u32::from(*n));
-                kept += usize::from(*n > 0);
-                *n = 0;
+                runs[kept] = ((k * nb + b) as u32, (*n).into());
+                kept += usize::from(*n != C::default());
+                *n = C::default();
             }
             runs.truncate(kept);
         }
@@ -1453,90 +1477,6 @@ impl<'a> Binner<'a> {
             (x as usize).min(self.n_bins - 1)
         } else {
             0
-        }
-    }
-
-    /// The tap's distinct (dim, bin) columns (`k * n_bins + b`) with their counts, dims
-    /// ascending, bins ascending within a dim. Dispatched like the kernels (the binning loop
-    /// vectorises; every build computes the same bins).
-    fn bin_runs(&self, tap: &Tap, runs: &mut Vec<(u32, u32)>) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the CPU supports AVX-512F (checked just above).
-                unsafe { self.bin_runs_avx512(tap, runs) };
-                return;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2 (checked just above).
-                unsafe { self.bin_runs_avx2(tap, runs) };
-                return;
-            }
-        }
-        self.bin_runs_generic(tap, runs);
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    unsafe fn bin_runs_avx512(&self, tap: &Tap, runs: &mut Vec<(u32, u32)>) {
-        self.bin_runs_generic(tap, runs);
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn bin_runs_avx2(&self, tap: &Tap, runs: &mut Vec<(u32, u32)>) {
-        self.bin_runs_generic(tap, runs);
-    }
-
-    #[inline(always)]
-    fn bin_runs_generic(&self, tap: &Tap, runs: &mut Vec<(u32, u32)>) {
-        let (n_d, nb) = (tap.n_dims(), self.n_bins);
-        let lo: Vec<f64> = self.mins.iter().map(|&m| f64::from(m)).collect();
-        let range: Vec<f64> = self
-            .maxs
-            .iter()
-            .zip(&lo)
-            .map(|(&m, &l)| f64::from(m) - l)
-            .collect();
-        // Counting, not sorting: per dim, a histogram over its [lowest, highest] bin (read back,
-        // which also clears it). The bins are computed row by row (vectorised) and stored
-        // transposed, so each dim's histogram pass stays in L1.
-        let n_s = tap.n_samples();
-        let mut by_dim = vec![0u16; n_d * n_s];
-        let mut bins = vec![0u32; n_d];
-        let top = (nb - 1) as u32;
-        for (j, row) in tap.values().chunks_exact(n_d).enumerate() {
-            // as Binner::bin, in a form that vectorises
-            for (((b, &v), &l), &r) in bins.iter_mut().zip(row).zip(&lo).zip(&range) {
-                let x = (f64::from(v) - l) / r * nb as f64;
-                let i = if x >= 0.0 { (x as u32).min(top) } else { 0 };
-                *b = if r > 0.0 { i } else { 0 };
-            }
-            for (k, &b) in bins.iter().enumerate() {
-                by_dim[k * n_s + j] = b as u16;
-            }
-        }
-        runs.clear();
-        let mut hist = vec![0u32; nb];
-        for (k, dim_bins) in by_dim.chunks_exact(n_s).enumerate() {
-            let (mut first, mut last) = (u16::MAX, 0u16);
-            for &b in dim_bins {
-                hist[usize::from(b)] += 1;
-                first = first.min(b);
-                last = last.max(b);
-            }
-            let (lo, hi) = (usize::from(first), usize::from(last));
-            // Branch-free: write every bin of the span, keep the occupied ones (the occupancy
-            // pattern is random, a branch on it mispredicts about once per run).
-            let start = runs.len();
-            runs.resize(start + hi - lo + 1, (0, 0));
-            let mut kept = start;
-            for (b, n) in (lo..=hi).zip(&mut hist[lo..=hi]) {
-                runs[kept] = ((k * nb + b) as u32, *n);
-                kept += usize::from(*n > 0);
-                *n = 0;
-            }
-            runs.truncate(kept);
         }
     }
 }
@@ -1816,7 +1756,7 @@ mod tests {
             }
             values.extend([f32::MAX, f32::MIN, -1e30, 1e30]);
             values.extend([0.0, -0.0, f32::MIN_POSITIVE, -f32::MIN_POSITIVE]);
-            // taps of at most 200 samples (longer taps take the histogram path)
+            // taps of at most 200 samples (longer taps count in the four-byte cell table)
             for chunk in values.chunks(4 * 200) {
                 let tap = Tap::new(chunk.len() / 4, 4, chunk.to_vec()).unwrap();
                 let mut want = std::collections::BTreeMap::new();
@@ -1835,7 +1775,7 @@ mod tests {
                 m.tap_runs_generic(&tap, &mut scratch);
                 assert_eq!(scratch.runs, dispatched);
             }
-            // a long tap (the histogram path) counts every sample
+            // a long tap (the four-byte cell table) counts every sample
             let long = Tap::new(values.len() / 4, 4, values.clone()).unwrap();
             let mut scratch = BinScratch::default();
             m.tap_runs(&long, &mut scratch);
@@ -1887,8 +1827,9 @@ mod tests {
         let m = HistogramModel::train(&train, &HistogramConfig::default()).unwrap();
         let values: Vec<f32> = (0..40 * 3).map(|i| (i as f32 * 0.37).sin() * 1.6).collect();
         let tap = Tap::new(40, 3, values).unwrap();
+        // the four-byte cell table of long taps, forced on a short one
         let mut runs = Vec::new();
-        Binner::new(&m.mins, &m.maxs, m.n_bins()).bin_runs(&tap, &mut runs);
+        m.count_runs::<u32>(&tap, &mut Vec::new(), &mut RowBins::default(), &mut runs);
         let mut want = std::collections::BTreeMap::new();
         for row in tap.values().chunks_exact(3) {
             for (k, &v) in row.iter().enumerate() {
