@@ -120,6 +120,16 @@ mod tests {
         frames
     }
 
+    /// A streaming fingertip on `transport`, its baseline measured on the first two readings.
+    fn streaming<T: CanTransport + Send + 'static>(
+        transport: T,
+        capacity: Option<usize>,
+    ) -> StreamingFingertip<T> {
+        let mut tip = IcubFingertip::new(transport, FingertipConfig::default()).unwrap();
+        tip.calibrate_baseline(2).unwrap();
+        StreamingFingertip::new(tip, capacity)
+    }
+
     fn wait_until_finished<T: CanTransport + Send + 'static>(s: &StreamingFingertip<T>) {
         let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
         while !s.capture_finished() {
@@ -130,13 +140,7 @@ mod tests {
 
     #[test]
     fn the_press_is_streamed_and_resampled_to_the_model_samples() {
-        let mut tip = IcubFingertip::new(
-            MemoryTransport::new(press_frames()),
-            FingertipConfig::default(),
-        )
-        .unwrap();
-        tip.calibrate_baseline(2).unwrap();
-        let mut s = StreamingFingertip::new(tip, None);
+        let mut s = streaming(MemoryTransport::new(press_frames()), None);
         assert_eq!(s.n_dims(), 12);
         s.begin_tap(&context(5)).unwrap();
         assert!(s.is_capturing());
@@ -163,9 +167,7 @@ mod tests {
             .map(|(k, f)| crate::icub::format_line(100.0 + 0.01 * k as f64, "can0", f) + "\n")
             .collect();
         let replay = crate::icub::CandumpReplay::from_text("press.log", &log);
-        let mut tip = IcubFingertip::new(replay, FingertipConfig::default()).unwrap();
-        tip.calibrate_baseline(2).unwrap();
-        let mut s = StreamingFingertip::new(tip, None);
+        let mut s = streaming(replay, None);
         s.begin_tap(&context(3)).unwrap();
         wait_until_finished(&s);
         let tap = s.record_tap(&context(3)).unwrap();
@@ -175,13 +177,7 @@ mod tests {
 
     #[test]
     fn a_small_buffer_still_spans_the_whole_press() {
-        let mut tip = IcubFingertip::new(
-            MemoryTransport::new(press_frames()),
-            FingertipConfig::default(),
-        )
-        .unwrap();
-        tip.calibrate_baseline(2).unwrap();
-        let mut s = StreamingFingertip::new(tip, Some(4));
+        let mut s = streaming(MemoryTransport::new(press_frames()), Some(4));
         s.begin_tap(&context(3)).unwrap();
         wait_until_finished(&s);
         let tap = s.record_tap(&context(3)).unwrap();
@@ -192,13 +188,7 @@ mod tests {
 
     #[test]
     fn without_begin_tap_the_tap_is_read_at_the_bottom() {
-        let mut tip = IcubFingertip::new(
-            MemoryTransport::new(press_frames()),
-            FingertipConfig::default(),
-        )
-        .unwrap();
-        tip.calibrate_baseline(2).unwrap();
-        let mut s = StreamingFingertip::new(tip, None);
+        let mut s = streaming(MemoryTransport::new(press_frames()), None);
         let tap = s.record_tap(&context(3)).unwrap();
         let p5: Vec<f32> = (0..3).map(|j| tap.sample(j)[5]).collect();
         assert_eq!(p5, vec![0.0, 5.0, 10.0]);
