@@ -302,53 +302,19 @@ fn fig7(
             })
         }),
     )?;
-    let series =
-        |f: &dyn Fn(&activetouch_perception::validation::ThresholdResult) -> (f64, f64)| {
-            vec![
-                Series::line(
-                    "passive",
-                    passive.results.iter().map(f).collect(),
-                    PALETTE[0],
-                ),
-                Series::line("active", active.results.iter().map(f).collect(), PALETTE[1]),
-            ]
-        };
     let grid = table.grid();
     let angle_class_deg = grid.identity_error_deg(0, 1.min(grid.n_identities() - 1));
     let angle_tol = SATURATION_CLASS_FRACTION * angle_class_deg;
     let position_tol = SATURATION_CLASS_FRACTION * grid.location_step_mm();
     let sat_angle = saturation(&active.results, |r| r.mean_angle_error_deg, angle_tol);
     let sat_position = saturation(&active.results, |r| r.mean_position_error_mm, position_tol);
-    let mut charts = vec![
-        Chart {
-            title: "A: angle error vs threshold".into(),
-            x_label: "belief threshold".into(),
-            y_label: "mean angle error (deg)".into(),
-            series: series(&|t| (t.threshold, t.mean_angle_error_deg)),
-            ..Default::default()
-        },
-        Chart {
-            title: "B: position error vs threshold".into(),
-            x_label: "belief threshold".into(),
-            y_label: "mean position error (mm)".into(),
-            series: series(&|t| (t.threshold, t.mean_position_error_mm)),
-            ..Default::default()
-        },
-        Chart {
-            title: "C: angle error vs reaction time".into(),
-            x_label: "mean reaction time (taps)".into(),
-            y_label: "mean angle error (deg)".into(),
-            series: series(&|t| (t.mean_reaction_time_taps, t.mean_angle_error_deg)),
-            ..Default::default()
-        },
-        Chart {
-            title: "D: position error vs reaction time".into(),
-            x_label: "mean reaction time (taps)".into(),
-            y_label: "mean position error (mm)".into(),
-            series: series(&|t| (t.mean_reaction_time_taps, t.mean_position_error_mm)),
-            ..Default::default()
-        },
-    ];
+    let mut charts = fig7_panels(
+        ["A", "B", "C", "D"],
+        &[
+            ErrorCurve::line("passive", &passive.results, PALETTE[0]),
+            ErrorCurve::line("active", &active.results, PALETTE[1]),
+        ],
+    );
     // Mark where the active curves saturate (the Fig. 7C/D claim).
     for (chart, sat) in charts[2..].iter_mut().zip([sat_angle, sat_position]) {
         if let Some(sat) = sat {
@@ -548,6 +514,91 @@ fn fig8(
         errs.join("; ")
     ));
     Ok(())
+}
+
+/// One curve of the Fig. 7 panels: a validation result, one point per threshold.
+pub struct ErrorCurve<'a> {
+    pub name: String,
+    pub results: &'a [ThresholdResult],
+    pub color: plotters::style::RGBColor,
+    /// Also mark every threshold's point.
+    pub markers: bool,
+}
+
+impl<'a> ErrorCurve<'a> {
+    pub fn line(
+        name: impl Into<String>,
+        results: &'a [ThresholdResult],
+        color: plotters::style::RGBColor,
+    ) -> Self {
+        Self {
+            name: name.into(),
+            results,
+            color,
+            markers: false,
+        }
+    }
+}
+
+/// The four panels of Fig. 7 — mean angle and position error against the belief threshold
+/// and against the mean reaction time — one line per curve; panel titles start with
+/// `prefixes` (`A`–`D` in the paper figure, the mode in a run directory).
+pub fn fig7_panels(prefixes: [&str; 4], curves: &[ErrorCurve]) -> Vec<Chart> {
+    type Axis = fn(&ThresholdResult) -> f64;
+    let threshold: Axis = |t| t.threshold;
+    let reaction: Axis = |t| t.mean_reaction_time_taps;
+    let angle: Axis = |t| t.mean_angle_error_deg;
+    let position: Axis = |t| t.mean_position_error_mm;
+    let panels = [
+        (
+            "angle error vs threshold",
+            "belief threshold",
+            "mean angle error (deg)",
+            threshold,
+            angle,
+        ),
+        (
+            "position error vs threshold",
+            "belief threshold",
+            "mean position error (mm)",
+            threshold,
+            position,
+        ),
+        (
+            "angle error vs reaction time",
+            "mean reaction time (taps)",
+            "mean angle error (deg)",
+            reaction,
+            angle,
+        ),
+        (
+            "position error vs reaction time",
+            "mean reaction time (taps)",
+            "mean position error (mm)",
+            reaction,
+            position,
+        ),
+    ];
+    panels
+        .into_iter()
+        .zip(prefixes)
+        .map(|((title, x_label, y_label, x, y), prefix)| Chart {
+            title: format!("{prefix}: {title}"),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            series: curves
+                .iter()
+                .flat_map(|c| {
+                    let points: Vec<(f64, f64)> = c.results.iter().map(|t| (x(t), y(t))).collect();
+                    let marks = c
+                        .markers
+                        .then(|| Series::line("per threshold", points.clone(), c.color).markers());
+                    std::iter::once(Series::line(c.name.clone(), points, c.color)).chain(marks)
+                })
+                .collect(),
+            ..Default::default()
+        })
+        .collect()
 }
 
 /// A traced contour over the true outline.

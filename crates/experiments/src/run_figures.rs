@@ -14,6 +14,7 @@
 //! - `train`: `classes` (training taps per class and the mean log-likelihood of each class's
 //!   training taps under its own histograms, eqs. 3 and 7).
 
+use crate::angle_position::{fig7_panels, ErrorCurve};
 use crate::plot::{self, heat, Chart, Drawing, Series, PALETTE};
 use crate::ExperimentError;
 use activetouch_control::{DecisionRecord, FollowStep, ManipulateStep};
@@ -658,51 +659,14 @@ pub fn validate_figures(
     result: &ValidationResult,
     run_dir: &Path,
 ) -> Result<Vec<RunFigure>, ExperimentError> {
-    use activetouch_perception::validation::ThresholdResult as R;
-    let mut rows: Vec<&R> = result.results.iter().collect();
+    let mut rows = result.results.clone();
     rows.sort_by(|a, b| a.threshold.total_cmp(&b.threshold));
     let mode = format!("{:?}", result.mode).to_lowercase();
-    let line = |name: &str, x: fn(&R) -> f64, y: fn(&R) -> f64, color| {
-        let points: Vec<(f64, f64)> = rows.iter().map(|r| (x(r), y(r))).collect();
-        vec![
-            Series::line(name, points.clone(), color),
-            Series::line("per threshold", points, color).markers(),
-        ]
+    let curve = ErrorCurve {
+        markers: true,
+        ..ErrorCurve::line(mode.clone(), &rows, PALETTE[2])
     };
-    let threshold = |r: &R| r.threshold;
-    let reaction = |r: &R| r.mean_reaction_time_taps;
-    let angle = |r: &R| r.mean_angle_error_deg;
-    let position = |r: &R| r.mean_position_error_mm;
-    let charts = [
-        Chart {
-            title: format!("{mode}: angle error vs threshold"),
-            x_label: "decision threshold".into(),
-            y_label: "mean angle error (deg)".into(),
-            series: line("angle", threshold, angle, PALETTE[2]),
-            ..Default::default()
-        },
-        Chart {
-            title: format!("{mode}: position error vs threshold"),
-            x_label: "decision threshold".into(),
-            y_label: "mean position error (mm)".into(),
-            series: line("position", threshold, position, PALETTE[0]),
-            ..Default::default()
-        },
-        Chart {
-            title: format!("{mode}: angle error vs reaction time"),
-            x_label: "mean reaction time (taps)".into(),
-            y_label: "mean angle error (deg)".into(),
-            series: line("angle", reaction, angle, PALETTE[2]),
-            ..Default::default()
-        },
-        Chart {
-            title: format!("{mode}: position error vs reaction time"),
-            x_label: "mean reaction time (taps)".into(),
-            y_label: "mean position error (mm)".into(),
-            series: line("position", reaction, position, PALETTE[0]),
-            ..Default::default()
-        },
-    ];
+    let charts = fig7_panels([mode.as_str(); 4], &[curve]);
     Ok(vec![write(
         run_dir,
         "errors",
