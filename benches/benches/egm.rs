@@ -11,7 +11,6 @@ use activetouch_devices::{Pose, Robot};
 use criterion::{criterion_group, Criterion};
 use prost::Message;
 use std::hint::black_box;
-use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 fn robot_message() -> Vec<u8> {
@@ -74,31 +73,6 @@ fn codec(c: &mut Criterion) {
 }
 
 criterion_group!(benches, codec);
-
-fn summary_path() -> PathBuf {
-    let target = std::env::var_os("CARGO_TARGET_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../target")));
-    target.join("criterion").join("summary-extra.txt")
-}
-
-/// Replaces this bench's lines (prefix `egm `) in the shared summary file.
-fn write_summary(lines: &[String]) {
-    let path = summary_path();
-    if let Some(dir) = path.parent() {
-        let _ = std::fs::create_dir_all(dir);
-    }
-    let mut kept: Vec<String> = std::fs::read_to_string(&path)
-        .unwrap_or_default()
-        .lines()
-        .filter(|l| !l.starts_with("egm "))
-        .map(str::to_string)
-        .collect();
-    kept.extend(lines.iter().cloned());
-    if let Err(e) = std::fs::write(&path, kept.join("\n") + "\n") {
-        eprintln!("could not write {}: {e}", path.display());
-    }
-}
 
 fn soak() {
     let seconds: f64 = std::env::var("ACTIVETOUCH_EGM_SOAK_S")
@@ -171,7 +145,7 @@ fn soak() {
     for l in &lines {
         println!("{l}");
     }
-    write_summary(&lines);
+    activetouch_benches::write_summary_lines("egm ", &lines);
 }
 
 fn main() {

@@ -14,7 +14,6 @@
 //! kernel's best and worst case.
 
 use std::hint::black_box;
-use std::io::Write;
 use std::time::{Duration, Instant};
 
 use activetouch_perception::synthetic::{
@@ -178,7 +177,7 @@ fn likelihood(c: &mut Criterion) {
         let test = sim(kind, Split::Test, 2, None);
         if let Some(line) = numpy_side_by_side(kind, &train, &test) {
             println!("{line}");
-            write_extra(&line);
+            activetouch_benches::write_summary_line(&line);
         }
     }
 }
@@ -234,18 +233,6 @@ fn numpy_side_by_side(kind: SensorKind, train: &Dataset, test: &Dataset) -> Opti
         rayon::current_num_threads(),
         numpy_us / ours
     ))
-}
-
-fn write_extra(line: &str) {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/criterion");
-    let _ = std::fs::create_dir_all(&dir);
-    if let Ok(mut f) = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(dir.join("summary-extra.txt"))
-    {
-        let _ = writeln!(f, "{line}");
-    }
 }
 
 fn belief_update(c: &mut Criterion) {
@@ -318,7 +305,7 @@ fn monte_carlo(c: &mut Criterion) {
         taps
     );
     println!("{line}");
-    write_extra(&line);
+    activetouch_benches::write_summary_line(&line);
 }
 
 criterion_group! {

@@ -52,19 +52,7 @@ fn bench_pins(c: &mut Criterion) {
                 n as f64 / wall
             );
             eprintln!("{line}");
-            let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-                .join("../target/criterion/summary-extra.txt");
-            if let Some(dir) = path.parent() {
-                let _ = std::fs::create_dir_all(dir);
-            }
-            if let Ok(mut f) = std::fs::OpenOptions::new()
-                .create(true)
-                .append(true)
-                .open(&path)
-            {
-                use std::io::Write;
-                let _ = writeln!(f, "{line}");
-            }
+            activetouch_benches::write_summary_line(&line);
         }
     }
 
@@ -137,15 +125,9 @@ fn bench_pins(c: &mut Criterion) {
     g.finish();
 }
 
-/// User + system CPU time of the calling thread (s), from `/proc/thread-self/stat`.
+/// CPU time of the calling thread (s).
 fn thread_cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/thread-self/stat").ok()?;
-    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
-    let rest = &stat[stat.rfind(')')? + 2..];
-    let fields: Vec<&str> = rest.split_whitespace().collect();
-    let utime: f64 = fields.get(11)?.parse().ok()?;
-    let stime: f64 = fields.get(12)?.parse().ok()?;
-    Some((utime + stime) / 100.0)
+    activetouch_benches::thread_cpu_ns().map(|ns| ns as f64 * 1e-9)
 }
 
 criterion_group!(benches, bench_pins);

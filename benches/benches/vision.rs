@@ -77,11 +77,6 @@ fn bench(c: &mut Criterion) {
 
 /// This thread's time on a CPU (ns), from `/proc/thread-self/schedstat`: on the shared machine
 /// wall-clock numbers swing with the load, CPU time much less.
-fn thread_cpu_ns() -> Option<u64> {
-    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    s.split_whitespace().next()?.parse().ok()
-}
-
 /// Median CPU time (ms) of one normals + region-growing frame over 7 batches of 8 frames, written to
 /// `target/criterion/summary-extra.txt` for `cargo xtask bench`.
 fn cpu_time_per_frame(
@@ -94,11 +89,11 @@ fn cpu_time_per_frame(
         // The kernel updates the counter at scheduler ticks (≈ 4 ms), so time batches of frames.
         let mut v = Vec::new();
         for _ in 0..7 {
-            let t0 = thread_cpu_ns()?;
+            let t0 = activetouch_benches::thread_cpu_ns()?;
             for _ in 0..8 {
                 f();
             }
-            v.push((thread_cpu_ns()? - t0) as f64 * 1e-6 / 8.0);
+            v.push((activetouch_benches::thread_cpu_ns()? - t0) as f64 * 1e-6 / 8.0);
         }
         v.sort_by(f64::total_cmp);
         Some(v[v.len() / 2])
@@ -122,19 +117,7 @@ fn cpu_time_per_frame(
         "vision: normals {n:.1} ms + region growing {r:.1} ms = {both:.1} ms of CPU time per 512x424 frame (median of 7 batches of 8; budget <= 30 ms)"
     );
     eprintln!("{line}");
-    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../target/criterion/summary-extra.txt");
-    if let Some(dir) = path.parent() {
-        let _ = std::fs::create_dir_all(dir);
-    }
-    if let Ok(mut f) = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&path)
-    {
-        use std::io::Write;
-        let _ = writeln!(f, "{line}");
-    }
+    activetouch_benches::write_summary_line(&line);
 }
 
 criterion_group!(benches, bench);
