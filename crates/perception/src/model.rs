@@ -22,26 +22,26 @@
 //! — tactile data are sparse: a bin far from a pin's rest value is seen by few classes. A tap's
 //! samples are binned and, per dim, repeated bins are counted, so each distinct (dim, bin) row is
 //! added once, weighted by its count: `loglik_c = base_c + Σ count · δ / (n_samples · n_dims)`.
-//! (When the dense rows are byte-coded, see below, rows occupied by more than 1/8 of the
-//! classes whose counts fit a byte are dense too: the byte kernel adds a whole row in about the
-//! time a sparse scatter adds that many classes.) Evaluation bins with one multiply per value
-//! (`(v − min_k) · n_bins / range_k`, precomputed per dim, vectorised over a sample row), which
-//! can differ from the written divide only within `(n_bins + 1) · 10⁻¹⁴` of an interior bin
-//! edge; such values are re-binned by the definition, so the bins are exactly the defined ones
-//! (tested, including values where the multiply alone rounds across an edge). Samples are
-//! counted in a per-thread table of one byte per (dim, bin), reused with the other buffers, so
-//! a warm single-tap call does not allocate.
-//! The deltas are stored as **f32** (and sparse rows' classes as u16), which halves the bytes a
-//! tap touches in a table of tens of MB; sums are formed in f64. Dense deltas are rounded to a
-//! fixed-point grid, multiples of `2^−s` below 2²⁴ units (`s` the largest that fits `max δ`;
-//! exact in f32), and stored a second time as the training counts they are a function of, one
-//! byte per class, when every dense count is below 64: the single-tap kernel reads those bytes
-//! (a quarter of the f32 row), maps them to their fixed-point deltas with in-register lookups
-//! and sums `count · q` exactly in integers (AVX-512 VBMI + VNNI, 64 entries per instruction;
-//! a scalar loop elsewhere gives the same integers), so results are identical on every CPU.
-//! The evaluated log-likelihoods are within [`HistogramModel::tolerance`] (`max δ · 2⁻²⁴ +
-//! 1e-10`, below 1e-6 in practice) of the f64 definition (tested against a direct f64
-//! evaluation).
+//! Evaluation bins with one multiply per value (`(v − min_k) · n_bins / range_k`, precomputed
+//! per dim, vectorised over a block of 64 dims), which can differ from the written divide only
+//! within `(n_bins + 1) · 10⁻¹⁴` of an interior bin edge; such values are re-binned by the
+//! definition, so the bins are exactly the defined ones (tested, including values where the
+//! multiply alone rounds across an edge). Samples are counted per block of dims in a per-thread
+//! table of one byte per (dim, bin) that stays in L1, reused with the other buffers, so a warm
+//! single-tap call does not allocate.
+//!
+//! Every delta is rounded to a fixed-point grid, multiples of `2^−s` below 2²⁴ units (`s` the
+//! largest that fits `max δ`; exact in f32), and stored as **f32** (sparse rows' classes as
+//! u16); the f32 paths sum in f64. A delta is a function of its training count only, so the
+//! table is stored a second time as the counts themselves, one byte per class for every
+//! (dim, bin) column (when at most an eighth of the columns have a count of 128 or more; those
+//! few are added from their f32 rows): the single-tap kernel reads those bytes (a quarter of an
+//! f32 row, no per-column lookup, no sparse scatter), maps them to their fixed-point deltas with
+//! in-register lookups and sums `count · q` exactly in integers (AVX-512 VBMI + VNNI, 64
+//! entries per instruction; a scalar loop elsewhere gives the same integers), so results are
+//! identical on every CPU. The evaluated log-likelihoods are within
+//! [`HistogramModel::tolerance`] (`max δ · 2⁻²⁴ + 1e-10`, below 1e-6 in practice) of the f64
+//! definition (tested against a direct f64 evaluation).
 //! [`HistogramModel::log_likelihood_batch_matmul`] forms the same sum as a matrix product (faer):
 //! `counts [taps × used (dim, bin) columns] · δ [used columns × classes]`;
 //! [`HistogramModel::log_likelihood_batch`] forms it as a sparse × dense product blocked over
@@ -81,14 +81,20 @@ const CLASS_BLOCK: usize = 8;
 /// it.
 const DENSE_FRACTION: usize = 4;
 
-/// When the dense rows are byte-coded, a row whose counts fit a byte is also stored densely
-/// when more than `1 / CODED_DENSE_FRACTION` of the classes occupy it: the byte kernel adds a
-/// whole row in about the time a sparse scatter adds this many classes.
-const CODED_DENSE_FRACTION: usize = 8;
+/// Counts a byte-coded column may hold (see `HistogramModel::dense_code`): a count is its own
+/// code, looked up in a 128-entry table (two registers of the AVX-512 kernel; one when every
+/// coded count is below 64).
+const CODE_LUT: usize = 128;
 
-/// Counts a byte-coded dense row may hold (see `HistogramModel::dense_code`).
-const CODE_LUT: usize = 64;
+/// Largest byte-code table (bytes) a model builds; larger models evaluate from the f32 rows.
+const MAX_CODE_BYTES: usize = 1 << 28;
 
+/// Table entries (classes × dims × bins) a model may have: its file is limited to 2³¹ bytes,
+/// and row offsets are 32-bit.
+const MAX_TABLE_ENTRIES: usize = 1 << 31;
+
+/// [`Row::len`] of a dense row.
+const DENSE: u32 = u32::MAX;
 /// 64 bytes of byte-coded dense rows, aligned so that one load touches one cache line.
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(64))]
@@ -178,14 +184,23 @@ pub struct HistogramModel {
     /// a grid of more than 65536 classes stores every non-empty row densely.
     sparse_class: Vec<u16>,
     sparse_delta: Vec<f32>,
-    /// The dense rows again as their training counts `n_kc(b)`, one byte per class, each row
-    /// padded to whole 64-class lines (row `i` at lines `i · code_lines ..`), when every
-    /// dense-row count is below [`CODE_LUT`]; empty otherwise. A dense delta is a function of
-    /// its count only, so [`HistogramModel::code_q`] recovers it exactly from a quarter of the
-    /// bytes: the single-tap kernel reads these (see [`HistogramModel::dense_sums`]).
+    /// Every (dim, bin) column again as its training counts `n_kc(b)`, one byte per class,
+    /// padded to whole 64-class lines (column `k · n_bins + b` at lines `col · code_lines ..`),
+    /// when the table is at most [`MAX_CODE_BYTES`] and at most an eighth of the columns have a
+    /// count ≥ [`CODE_LUT`] (those stay zero here and are marked in `uncoded_columns`); empty
+    /// otherwise. Every stored delta is a function of its count only, so
+    /// [`HistogramModel::code_q`] recovers it exactly from a quarter of the bytes of an f32 row:
+    /// the single-tap kernel reads these (see [`HistogramModel::dense_sums`]) and needs no
+    /// per-column lookup.
     dense_code: Vec<CodeLine>,
-    /// 64-byte lines per coded dense row.
+    /// 64-byte lines per coded column.
     code_lines: usize,
+    /// Every coded count is below 64 (the kernel's lookup then needs one register per plane).
+    code_narrow: bool,
+    /// Bit per column: its counts do not fit a byte code (evaluated from its f32 row instead).
+    uncoded_columns: Vec<u64>,
+    /// How many bits of `uncoded_columns` are set.
+    n_uncoded_columns: usize,
     /// `q(n) = round(δ(n) · 2^fixed_shift)` for `n < CODE_LUT` (`q(0)` = 0): the dense deltas
     /// are exactly `q · 2^−fixed_shift` (below 2²⁴, so also exact in f32).
     code_q: [u32; CODE_LUT],
@@ -200,9 +215,11 @@ pub struct HistogramModel {
     /// first batch call. One class block of every dense
     /// row is small enough to stay in L2 while a whole block of taps is evaluated against it.
     blocked: std::sync::OnceLock<Vec<Line>>,
-    /// Per dim: `(f64(min_k), n_bins / (max_k − min_k))` (scale 0 for a constant dim), the
-    /// fast form of the bin definition used by [`HistogramModel::tap_runs`].
-    bin_plan: Vec<(f64, f64)>,
+    /// Per dim: `f64(min_k)` and `n_bins / (max_k − min_k)` (0 for a constant dim), the fast
+    /// form of the bin definition used by [`HistogramModel::tap_runs`] (two arrays, so a block
+    /// of dims loads each with contiguous vector loads).
+    bin_lo: Vec<f64>,
+    bin_scale: Vec<f64>,
 }
 
 /// One class block of one dense row, in f64 (the batch kernel then needs no conversions): a cache
@@ -211,13 +228,19 @@ pub struct HistogramModel {
 #[repr(C, align(64))]
 struct Line([f64; CLASS_BLOCK]);
 
-/// One table row: dense (`n_classes` deltas at `offset` in `dense`; `len` = its index among the
-/// dense rows) or sparse (`len` entries at `offset` in `sparse_*`).
+/// One table row: dense (`len` = [`DENSE`]; `start` = its index among the dense rows, whose
+/// `n_classes` deltas are at `start · n_classes` in `dense`) or sparse (`len` entries at `start`
+/// in `sparse_*`).
 #[derive(Debug, Clone, Copy, Default)]
 struct Row {
-    offset: usize,
+    start: u32,
     len: u32,
-    is_dense: bool,
+}
+
+impl Row {
+    fn is_dense(self) -> bool {
+        self.len == DENSE
+    }
 }
 
 impl HistogramModel {
@@ -239,6 +262,15 @@ impl HistogramModel {
         }
         data.require_every_class("training")?;
         let (n_dims, n_samples) = (data.n_dims(), data.n_samples());
+        let entries = data.grid().n_classes() as u128 * n_dims as u128 * config.n_bins as u128;
+        if entries >= MAX_TABLE_ENTRIES as u128 {
+            return Err(PerceptionError::InvalidArgument(format!(
+                "a model of {} classes × {n_dims} dims × {} bins has {entries} table entries, more \
+                 than the {MAX_TABLE_ENTRIES} a model file can hold; use fewer bins",
+                data.grid().n_classes(),
+                config.n_bins
+            )));
+        }
         let mut mins = vec![f32::INFINITY; n_dims];
         let mut maxs = vec![f32::NEG_INFINITY; n_dims];
         for tap in data.taps() {
@@ -314,81 +346,83 @@ impl HistogramModel {
             }
         };
         let code_lines = n_classes.div_ceil(64);
-        let mut dense_code: Vec<CodeLine> = Vec::new();
-        let mut max_dense_count = 0u32;
-        // Occupied classes and largest count of the column of (dim k, bin b).
-        let column_stats = |k: usize, b: usize| {
-            (0..n_classes).fold((0usize, 0u32), |(nnz, max), c| {
-                let n = counts[(c * n_dims + k) * n_bins + b];
-                (nnz + usize::from(n > 0), max.max(n))
-            })
+        let n_columns = n_dims * n_bins;
+        let column_max = |col: usize| {
+            let (k, b) = (col / n_bins, col % n_bins);
+            (0..n_classes)
+                .map(|c| counts[(c * n_dims + k) * n_bins + b])
+                .max()
+                .unwrap_or(0)
         };
+        let uncodable = (0..n_columns)
+            .filter(|&col| column_max(col) as usize >= CODE_LUT)
+            .count();
+        let coded = n_columns
+            .checked_mul(code_lines * 64)
+            .is_some_and(|bytes| bytes <= MAX_CODE_BYTES)
+            && uncodable * 8 <= n_columns;
+        let mut dense_code: Vec<CodeLine> = Vec::new();
+        let mut uncoded_columns = Vec::new();
+        let mut max_coded_count = 0u32;
+        if coded {
+            dense_code = vec![CodeLine([0; 64]); n_columns * code_lines];
+            uncoded_columns = vec![0u64; n_columns.div_ceil(64)];
+        }
         let wide = |nnz: usize| nnz > 0 && (nnz * DENSE_FRACTION > n_classes || !sparse_allowed);
-        // Whether the dense rows of the basic rule are byte-coded; if so, narrower rows whose
-        // counts fit a byte are dense too (see `CODED_DENSE_FRACTION`).
-        let coded = (0..n_dims).all(|k| {
-            (0..n_bins).all(|b| {
-                let (nnz, max) = column_stats(k, b);
-                !wide(nnz) || (max as usize) < CODE_LUT
-            })
-        });
         for k in 0..n_dims {
             for b in 0..n_bins {
+                let col = k * n_bins + b;
                 for (c, n) in column.iter_mut().enumerate() {
                     *n = counts[(c * n_dims + k) * n_bins + b];
                 }
                 let nnz = column.iter().filter(|&&n| n > 0).count();
                 let max = column.iter().copied().max().unwrap_or(0);
+                if coded {
+                    if (max as usize) < CODE_LUT {
+                        let lines = &mut dense_code[col * code_lines..(col + 1) * code_lines];
+                        for (c, &n) in column.iter().enumerate() {
+                            lines[c / 64].0[c % 64] = n as u8;
+                        }
+                        max_coded_count = max_coded_count.max(max);
+                    } else {
+                        uncoded_columns[col / 64] |= 1 << (col % 64);
+                    }
+                }
                 // Dense rows add with contiguous SIMD; sparse rows touch only occupied classes.
-                if wide(nnz)
-                    || (coded
-                        && nnz * CODED_DENSE_FRACTION > n_classes
-                        && (max as usize) < CODE_LUT)
-                {
+                // Both store the fixed-point deltas `q · 2^−s` (exact in f32).
+                if wide(nnz) {
                     rows.push(Row {
-                        offset: dense.len(),
-                        len: (dense.len() / n_classes) as u32,
-                        is_dense: true,
+                        start: (dense.len() / n_classes) as u32,
+                        len: DENSE,
                     });
                     dense.extend(
                         column
                             .iter()
                             .map(|&n| (f64::from(quant(n)) * fixed_unit) as f32),
                     );
-                    let start = dense_code.len();
-                    dense_code.resize(start + code_lines, CodeLine([0; 64]));
-                    for (c, &n) in column.iter().enumerate() {
-                        dense_code[start + c / 64].0[c % 64] = n.min(255) as u8;
-                    }
-                    max_dense_count =
-                        max_dense_count.max(column.iter().copied().max().unwrap_or(0));
                 } else {
                     rows.push(Row {
-                        offset: sparse_class.len(),
+                        start: sparse_class.len() as u32,
                         len: nnz as u32,
-                        is_dense: false,
                     });
                     for (c, &n) in column.iter().enumerate().filter(|(_, &n)| n > 0) {
                         sparse_class.push(c as u16);
-                        sparse_delta.push(delta(n) as f32);
+                        sparse_delta.push((f64::from(quant(n)) * fixed_unit) as f32);
                     }
                 }
             }
         }
-        if max_dense_count as usize >= CODE_LUT {
-            dense_code = Vec::new();
-        }
-        let bin_plan = mins
+        let bin_lo = mins.iter().map(|&lo| f64::from(lo)).collect();
+        let bin_scale = mins
             .iter()
             .zip(&maxs)
             .map(|(&lo, &hi)| {
-                let (lo, range) = (f64::from(lo), f64::from(hi) - f64::from(lo));
-                let scale = if range > 0.0 {
+                let range = f64::from(hi) - f64::from(lo);
+                if range > 0.0 {
                     n_bins as f64 / range
                 } else {
                     0.0
-                };
-                (lo, scale)
+                }
             })
             .collect();
         let mut code_q = [0u32; CODE_LUT];
@@ -415,13 +449,29 @@ impl HistogramModel {
             sparse_delta,
             dense_code,
             code_lines,
+            code_narrow: max_coded_count < 64,
+            n_uncoded_columns: uncodable,
+            uncoded_columns,
             code_q,
             code_planes,
             fixed_unit,
             max_delta,
             blocked: std::sync::OnceLock::new(),
-            bin_plan,
+            bin_lo,
+            bin_scale,
         }
+    }
+
+    /// Whether the columns are byte-coded: then the single-tap kernel is the faster batch
+    /// kernel too.
+    fn prefers_single_tap_kernel(&self) -> bool {
+        !self.dense_code.is_empty()
+    }
+
+    /// Whether column `col` of a byte-coded model is evaluated from its f32 row instead.
+    #[inline(always)]
+    fn is_uncoded_column(&self, col: u32) -> bool {
+        self.uncoded_columns[col as usize / 64] & (1 << (col % 64)) != 0
     }
 
     fn n_dense_rows(&self) -> usize {
@@ -448,8 +498,9 @@ impl HistogramModel {
     #[inline(always)]
     fn add_row(&self, out: &mut [f64], col: usize, w: f64) {
         let row = self.rows[col];
-        if row.is_dense {
-            let vals = &self.dense[row.offset..row.offset + out.len()];
+        if row.is_dense() {
+            let start = row.start as usize * out.len();
+            let vals = &self.dense[start..start + out.len()];
             out.iter_mut()
                 .zip(vals)
                 .for_each(|(o, &v)| *o += w * f64::from(v));
@@ -601,7 +652,7 @@ impl HistogramModel {
         }
         let n_classes = self.grid.n_classes();
         let mut out = vec![0.0; taps.len() * n_classes];
-        if kernel == BatchKernel::Auto && !self.dense_code.is_empty() {
+        if kernel == BatchKernel::Auto && self.prefers_single_tap_kernel() {
             // The byte-coded single-tap kernel reads a quarter of the bytes of the f32 table and
             // adds 64 entries per instruction: faster per tap than the blocked f64 kernel, and
             // equal to `log_likelihood` by construction.
@@ -796,7 +847,7 @@ impl HistogramModel {
     /// `out += w · deltas` of one sparse row.
     #[inline(always)]
     fn add_sparse_row(&self, out: &mut [f64], row: Row, w: f64) {
-        let range = row.offset..row.offset + row.len as usize;
+        let range = row.start as usize..row.start as usize + row.len as usize;
         for (&c, &v) in self.sparse_class[range.clone()]
             .iter()
             .zip(&self.sparse_delta[range])
@@ -813,6 +864,11 @@ impl HistogramModel {
             self.accumulate_runs_fixed(out, runs, sums);
             return;
         }
+        self.accumulate_f32_rows(out, runs);
+    }
+
+    /// `out += count · deltas[col]` for every run, from the f32 rows.
+    fn accumulate_f32_rows(&self, out: &mut [f64], runs: &[(u32, u32)]) {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx512f") {
@@ -851,8 +907,8 @@ impl HistogramModel {
         let mut dense: Vec<(usize, f64)> = Vec::with_capacity(runs.len());
         for &(col, count) in runs {
             let row = self.rows[col as usize];
-            if row.is_dense {
-                dense.push((row.offset, f64::from(count)));
+            if row.is_dense() {
+                dense.push((row.start as usize * n, f64::from(count)));
             } else if row.len > 0 {
                 self.add_sparse_row(out, row, f64::from(count));
             }
@@ -882,74 +938,89 @@ impl HistogramModel {
 }
 
 impl HistogramModel {
-    /// `out += count · deltas[col]` for every run, reading the byte-coded dense rows: sparse rows
-    /// are scattered in f64 as they come; the dense rows' sum `Σ count · q(n_kc(b))` is formed
-    /// exactly in integers ([`HistogramModel::dense_sums`]) and added once, scaled by
-    /// `2^−fixed_shift`. Integer sums do not depend on order, so every build and kernel gives the
-    /// same result bit for bit.
+    /// `out += count · deltas[col]` for every run, reading the byte-coded columns: their sum
+    /// `Σ count · q` is formed exactly in integers by [`HistogramModel::dense_sums`] and added
+    /// once, scaled by `2^−fixed_shift`; the few columns with a count too large for a byte code
+    /// are added from their f32 rows first, in run order. Integer sums do not depend on order,
+    /// so every build and kernel gives the same result bit for bit.
     fn accumulate_runs_fixed(&self, out: &mut [f64], runs: &[(u32, u32)], sums: &mut SumScratch) {
-        // Branch-free split into dense and sparse runs (which kind comes next is unpredictable).
         let SumScratch {
-            dense,
-            sparse,
+            coded,
+            uncoded,
             total,
+            kernel,
         } = sums;
-        dense.clear();
-        dense.resize(runs.len(), (0, 0));
-        sparse.clear();
-        sparse.resize(runs.len(), (Row::default(), 0));
-        let (mut n_dense, mut n_sparse) = (0, 0);
-        for &(col, count) in runs {
-            let row = self.rows[col as usize];
-            dense[n_dense] = (row.len, count);
-            sparse[n_sparse] = (row, count);
-            n_dense += usize::from(row.is_dense);
-            n_sparse += usize::from(!row.is_dense);
-        }
-        dense.truncate(n_dense);
-        for &(row, count) in &sparse[..n_sparse] {
-            self.add_sparse_row(out, row, f64::from(count));
-        }
+        let coded_runs = if self.n_uncoded_columns == 0 {
+            runs
+        } else {
+            coded.clear();
+            uncoded.clear();
+            for &(col, count) in runs {
+                if self.is_uncoded_column(col) {
+                    uncoded.push((col, count));
+                } else {
+                    coded.push((col, count));
+                }
+            }
+            self.accumulate_f32_rows(out, uncoded);
+            &coded[..]
+        };
         total.clear();
         total.resize(out.len(), 0);
-        self.dense_sums(dense, total);
+        self.dense_sums(coded_runs, total, kernel);
         let unit = self.fixed_unit;
         out.iter_mut()
             .zip(total.iter())
             .for_each(|(o, &t)| *o += t as f64 * unit);
     }
 
-    /// `total[c] = Σ count · q(code of class c in dense row r)` over `(r, count)`: the AVX-512
-    /// VBMI/VNNI kernel ([`fixed::dense_sums`]) when the CPU has it and the counts fit its byte
-    /// weights, else the scalar loop; both exact.
-    fn dense_sums(&self, dense: &[(u32, u32)], total: &mut [u64]) {
+    /// `total[c] += Σ count · q(code of class c in column r)` over `(r, count)`: the
+    /// AVX-512 VBMI/VNNI kernel ([`fixed::dense_sums`]) when the CPU has it and the counts fit
+    /// its byte weights, else the scalar loop; both exact.
+    fn dense_sums(&self, coded: &[(u32, u32)], total: &mut [u64], buffers: &mut KernelScratch) {
+        let KernelScratch { groups, partial } = buffers;
         #[cfg(target_arch = "x86_64")]
         {
-            let weight_sum: u64 = dense.iter().map(|&(_, w)| u64::from(w)).sum();
-            if dense.iter().all(|&(_, w)| w <= 127)
+            let weight_sum: u64 = coded.iter().map(|&(_, w)| u64::from(w)).sum();
+            if coded.iter().all(|&(_, w)| w <= 127)
                 && weight_sum * 255 < i32::MAX as u64
                 && fixed::available()
             {
-                // SAFETY: the CPU has the kernel's features (checked by `available`), and the
-                // weights fit its signed bytes and i32 lanes (checked just above).
+                fixed::group_rows(coded, self.code_lines, groups);
+                // SAFETY: the CPU has the kernel's features (checked by `available`), the
+                // weights fit its signed bytes and i32 lanes (checked just above), and every
+                // group addresses whole coded rows of `dense_code`.
                 unsafe {
-                    fixed::dense_sums(
-                        &self.dense_code,
-                        self.code_lines,
-                        &self.code_planes,
-                        dense,
-                        total,
-                    )
+                    if self.code_narrow {
+                        fixed::dense_sums::<false>(
+                            &self.dense_code,
+                            self.code_lines,
+                            &self.code_planes,
+                            groups,
+                            total,
+                            partial,
+                        )
+                    } else {
+                        fixed::dense_sums::<true>(
+                            &self.dense_code,
+                            self.code_lines,
+                            &self.code_planes,
+                            groups,
+                            total,
+                            partial,
+                        )
+                    }
                 };
                 return;
             }
         }
-        self.dense_sums_generic(dense, total);
+        let _ = (groups, partial);
+        self.dense_sums_generic(coded, total);
     }
 
-    fn dense_sums_generic(&self, dense: &[(u32, u32)], total: &mut [u64]) {
+    fn dense_sums_generic(&self, coded: &[(u32, u32)], total: &mut [u64]) {
         let n = total.len();
-        for &(r, w) in dense {
+        for &(r, w) in coded {
             let start = r as usize * self.code_lines;
             let lines = &self.dense_code[start..start + self.code_lines];
             let codes = lines.iter().flat_map(|l| l.0.iter()).take(n);
@@ -974,8 +1045,8 @@ impl HistogramModel {
             let mut d = DenseRuns::default();
             for &(col, count) in runs {
                 let r = self.rows[col as usize];
-                if r.is_dense {
-                    let dense_row = r.len;
+                if r.is_dense() {
+                    let dense_row = r.start;
                     if count == 1 {
                         d.ones.push(dense_row);
                     } else {
@@ -1142,6 +1213,22 @@ const PREFETCH_GROUPS: usize = 2;
 /// Leading cache lines of a row prefetched (the hardware prefetcher continues the stream).
 const PREFETCH_LINES: usize = 4;
 
+/// Asks the CPU to bring every cache line of `values` into L2 (a hint; no effect on results).
+#[inline(always)]
+fn prefetch_slice(values: &[f32]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T1};
+        let base = values.as_ptr().cast::<i8>();
+        for offset in (0..std::mem::size_of_val(values)).step_by(64) {
+            // SAFETY: prefetch never faults; the address is inside `values` anyway.
+            unsafe { _mm_prefetch::<_MM_HINT_T1>(base.add(offset)) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = values;
+}
+
 /// Asks the CPU to bring the first cache lines of `row` towards L1 (a hint; no effect on
 /// results).
 #[inline(always)]
@@ -1160,18 +1247,24 @@ fn prefetch_row(row: &[f32]) {
     let _ = row;
 }
 
-/// The AVX-512 kernel of [`HistogramModel::dense_sums`]. Per 64-class line and four dense rows:
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+/// Four coded rows for [`fixed::dense_sums`]: their first lines in `dense_code` and their
+/// counts as the four bytes of one weight (a short last group repeats a row with weight 0).
+#[derive(Debug, Clone, Copy, Default)]
+struct Group {
+    at: [usize; 4],
+    weights: i32,
+}
+
+/// The AVX-512 kernel of [`HistogramModel::dense_sums`]. Per 64-class line and four coded rows:
 /// the rows' count bytes are interleaved (unpacks: one dword per class holding its four rows'
-/// counts), each byte is mapped to one byte of its fixed-point delta by an in-register 64-entry
-/// lookup (`vpermb`, one per delta byte), and `vpdpbusd` adds `Σ_rows count · byte` into i32
-/// lanes — 64 table entries per instruction, exact.
+/// counts), each byte is mapped to one byte of its fixed-point delta by an in-register lookup
+/// (`vpermb` over 64 entries, or `vpermt2b` over 128, one per delta byte), and `vpdpbusd` adds
+/// `Σ_rows count · byte` into i32 lanes — 64 table entries per instruction, exact.
 #[cfg(target_arch = "x86_64")]
 mod fixed {
-    use super::{CodeLine, CODE_LUT};
+    use super::{CodeLine, Group, CODE_LUT};
     use std::arch::x86_64::*;
-
-    /// Row groups prefetched ahead of the one being added.
-    const AHEAD: usize = 16;
 
     pub(super) fn available() -> bool {
         std::arch::is_x86_feature_detected!("avx512f")
@@ -1180,89 +1273,131 @@ mod fixed {
             && std::arch::is_x86_feature_detected!("avx512vnni")
     }
 
+    /// Groups `rows` (coded row, count ≤ 127) in fours; panics if a count does not fit a byte
+    /// (the caller checks).
+    pub(super) fn group_rows(rows: &[(u32, u32)], lines: usize, groups: &mut Vec<Group>) {
+        groups.clear();
+        groups.extend(rows.chunks(4).map(|g| {
+            let mut at = [g[0].0 as usize * lines; 4];
+            let mut w = [0u8; 4];
+            for (i, &(r, c)) in g.iter().enumerate() {
+                at[i] = r as usize * lines;
+                w[i] = u8::try_from(c).expect("weights are checked to fit a byte");
+            }
+            Group {
+                at,
+                weights: i32::from_le_bytes(w),
+            }
+        }));
+    }
+
+    /// `WIDE`: codes up to 127 (two lookup registers per plane), else up to 63.
+    ///
+    /// The groups are taken [`CHUNK`] at a time (their rows fit L2 together): line by line
+    /// within a chunk (12 register accumulators per line, added to `partial` at the end of the
+    /// line), while the next chunk's rows are prefetched into L2 — the rows are scattered over
+    /// a table larger than L2, and this keeps many loads in flight.
+    ///
     /// # Safety
     /// The CPU must have AVX-512 F/BW/VBMI/VNNI; every weight must be ≤ 127 and
-    /// `255 · Σ weights < 2³¹`; `total.len() ≤ 64 · lines`.
+    /// `255 · Σ weights < 2³¹`; every group's rows must lie inside `code` (`lines` lines each);
+    /// `total.len() ≤ 64 · lines`.
     #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
-    pub(super) unsafe fn dense_sums(
+    pub(super) unsafe fn dense_sums<const WIDE: bool>(
         code: &[CodeLine],
         lines: usize,
         planes: &[[u8; CODE_LUT]; 3],
-        rows: &[(u32, u32)],
+        groups: &[Group],
         total: &mut [u64],
+        partial: &mut Vec<[i32; 16]>,
     ) {
         let n = total.len();
         debug_assert!(n <= 64 * lines);
-        // SAFETY (all loads below): `planes` rows are 64 bytes; every row offset indexes a
-        // whole coded row of `lines` lines inside `code`.
-        let lut = planes.map(|p| unsafe { _mm512_loadu_si512(p.as_ptr().cast()) });
-        // Groups of four rows (the last padded with weight-0 repeats of a real row).
-        let groups: Vec<([usize; 4], i32)> = rows
-            .chunks(4)
-            .map(|g| {
-                let mut at = [g[0].0 as usize * lines; 4];
-                let mut w = [0u8; 4];
-                for (i, &(r, c)) in g.iter().enumerate() {
-                    assert!((r as usize + 1) * lines <= code.len());
-                    at[i] = r as usize * lines;
-                    w[i] = c as u8;
-                }
-                (at, i32::from_le_bytes(w))
-            })
-            .collect();
+        for g in groups {
+            for a in g.at {
+                assert!(a + lines <= code.len());
+            }
+        }
+        // SAFETY (all loads below): `planes` rows are 128 bytes; every row offset indexes a
+        // whole coded row of `lines` lines inside `code` (asserted above).
+        let lut_lo = planes.map(|p| unsafe { _mm512_loadu_si512(p.as_ptr().cast()) });
+        let lut_hi = planes.map(|p| unsafe { _mm512_loadu_si512(p[64..].as_ptr().cast()) });
         let base = code.as_ptr();
-        for line in 0..lines {
-            let zero = _mm512_setzero_si512();
-            let mut acc = [[zero; 4]; 3];
-            for (g, &(at, w)) in groups.iter().enumerate() {
-                if let Some(&(ahead, _)) = groups.get(g + AHEAD) {
-                    for a in ahead {
+        partial.clear();
+        partial.resize(12 * lines, [0; 16]);
+        let chunk_at =
+            |start: usize| &groups[start.min(groups.len())..(start + CHUNK).min(groups.len())];
+        for start in (0..groups.len()).step_by(CHUNK) {
+            let (chunk, next) = (chunk_at(start), chunk_at(start + CHUNK));
+            for line in 0..lines {
+                for g in next {
+                    for a in g.at {
                         // SAFETY: prefetch never faults; the address is inside `code` anyway.
-                        unsafe { _mm_prefetch::<_MM_HINT_T0>(base.add(a + line).cast()) };
+                        unsafe { _mm_prefetch::<_MM_HINT_T1>(base.add(a + line).cast()) };
                     }
                 }
-                let wv = _mm512_set1_epi32(w);
-                let r = at.map(|a| unsafe { _mm512_load_si512(base.add(a + line).cast()) });
-                let (lo01, hi01) = (
-                    _mm512_unpacklo_epi8(r[0], r[1]),
-                    _mm512_unpackhi_epi8(r[0], r[1]),
-                );
-                let (lo23, hi23) = (
-                    _mm512_unpacklo_epi8(r[2], r[3]),
-                    _mm512_unpackhi_epi8(r[2], r[3]),
-                );
-                // y[q], 128-bit lane l, dword i: class 16 l + 4 q + i, bytes = rows 0..3
-                let y = [
-                    _mm512_unpacklo_epi16(lo01, lo23),
-                    _mm512_unpackhi_epi16(lo01, lo23),
-                    _mm512_unpacklo_epi16(hi01, hi23),
-                    _mm512_unpackhi_epi16(hi01, hi23),
-                ];
-                for (acc_p, lut_p) in acc.iter_mut().zip(&lut) {
-                    for (a, &yq) in acc_p.iter_mut().zip(&y) {
-                        *a = _mm512_dpbusd_epi32(*a, _mm512_permutexvar_epi8(yq, *lut_p), wv);
+                let zero = _mm512_setzero_si512();
+                let mut acc = [[zero; 4]; 3];
+                for g in chunk.iter() {
+                    let wv = _mm512_set1_epi32(g.weights);
+                    let r =
+                        g.at.map(|a| unsafe { _mm512_load_si512(base.add(a + line).cast()) });
+                    let (lo01, hi01) = (
+                        _mm512_unpacklo_epi8(r[0], r[1]),
+                        _mm512_unpackhi_epi8(r[0], r[1]),
+                    );
+                    let (lo23, hi23) = (
+                        _mm512_unpacklo_epi8(r[2], r[3]),
+                        _mm512_unpackhi_epi8(r[2], r[3]),
+                    );
+                    // y[q], 128-bit lane l, dword i: class 16 l + 4 q + i, bytes = rows 0..3
+                    let y = [
+                        _mm512_unpacklo_epi16(lo01, lo23),
+                        _mm512_unpackhi_epi16(lo01, lo23),
+                        _mm512_unpacklo_epi16(hi01, hi23),
+                        _mm512_unpackhi_epi16(hi01, hi23),
+                    ];
+                    for ((acc_p, lo), hi) in acc.iter_mut().zip(&lut_lo).zip(&lut_hi) {
+                        for (a, &yq) in acc_p.iter_mut().zip(&y) {
+                            let q = if WIDE {
+                                _mm512_permutex2var_epi8(*lo, yq, *hi)
+                            } else {
+                                _mm512_permutexvar_epi8(yq, *lo)
+                            };
+                            *a = _mm512_dpbusd_epi32(*a, q, wv);
+                        }
+                    }
+                }
+                let sums = &mut partial[12 * line..12 * (line + 1)];
+                for (slot, a) in sums.iter_mut().zip(acc.iter().flatten()) {
+                    // SAFETY: 16 i32 to and from a 16-element array.
+                    unsafe {
+                        let s = _mm512_loadu_si512(slot.as_ptr().cast());
+                        _mm512_storeu_si512(slot.as_mut_ptr().cast(), _mm512_add_epi32(s, *a));
                     }
                 }
             }
+        }
+        for (line, sums) in partial.chunks_exact(12).enumerate() {
+            // sums[4 p + q]: plane p, y vector q
             for q in 0..4 {
-                let mut v = [[0i32; 16]; 3];
-                for (vp, acc_p) in v.iter_mut().zip(&acc) {
-                    // SAFETY: 16 i32 into a 16-element array.
-                    unsafe { _mm512_storeu_si512(vp.as_mut_ptr().cast(), acc_p[q]) };
-                }
                 for l in 0..4 {
                     for i in 0..4 {
                         let class = 64 * line + 16 * l + 4 * q + i;
                         if class < n {
                             let d = 4 * l + i;
-                            total[class] +=
-                                v[0][d] as u64 + ((v[1][d] as u64) << 8) + ((v[2][d] as u64) << 16);
+                            total[class] += sums[q][d] as u64
+                                + ((sums[4 + q][d] as u64) << 8)
+                                + ((sums[8 + q][d] as u64) << 16);
                         }
                     }
                 }
             }
         }
     }
+
+    /// Row groups per chunk of [`dense_sums`] (64 rows).
+    const CHUNK: usize = 16;
 }
 
 /// Reused per-thread buffers of the single-tap path (no allocation per tap once warm).
@@ -1275,8 +1410,8 @@ struct Scratch {
 /// Buffers of [`HistogramModel::tap_runs`]; the cell tables are all zero between calls.
 #[derive(Default)]
 struct BinScratch {
-    /// Per (dim, bin) column: samples of the current tap in it — one byte while a tap has at
-    /// most 255 samples (the table stays in L1), four bytes for longer taps.
+    /// Per (dim, bin) cell of the current block of dims: samples of the tap in it — one byte
+    /// while a tap has at most 255 samples, four bytes for longer taps.
     cells: Vec<u8>,
     wide_cells: Vec<u32>,
     rows: RowBins,
@@ -1284,26 +1419,61 @@ struct BinScratch {
     runs: Vec<(u32, u32)>,
 }
 
-/// One sample row's bins and near-edge flags; per dim the lowest and highest bin seen.
+/// One sample row's bins and near-edge flags (for a block of dims).
 #[derive(Default)]
 struct RowBins {
     bins: Vec<u32>,
     near: Vec<u32>,
-    first: Vec<u32>,
-    last: Vec<u32>,
 }
 
 /// A per-column sample counter of [`HistogramModel::count_runs`].
-trait CellCount: Copy + Default + PartialEq + From<u8> + Into<u32> + std::ops::AddAssign {}
-impl CellCount for u8 {}
-impl CellCount for u32 {}
+trait CellCount: Copy + Default + PartialEq + From<u8> + Into<u32> + std::ops::AddAssign {
+    /// Bit `j` set where `chunk[j]` is not zero (`chunk` has 64 cells).
+    fn occupied(chunk: &[Self]) -> u64;
+}
+
+impl CellCount for u8 {
+    /// Eight cells per word: the top bit of each byte of `((w & 0x7f…) + 0x7f…) | w` is set
+    /// exactly where the byte is not zero; a multiply gathers the eight top bits.
+    #[inline(always)]
+    fn occupied(chunk: &[u8]) -> u64 {
+        const LOW7: u64 = 0x7f7f_7f7f_7f7f_7f7f;
+        const GATHER: u64 = 0x0102_0408_1020_4080;
+        chunk
+            .chunks_exact(8)
+            .enumerate()
+            .fold(0u64, |mask, (i, word)| {
+                let w = u64::from_le_bytes(word.try_into().expect("8 bytes"));
+                let tops = (((w & LOW7) + LOW7) | w) & !LOW7;
+                mask | (((tops >> 7).wrapping_mul(GATHER) >> 56) << (8 * i))
+            })
+    }
+}
+
+impl CellCount for u32 {
+    #[inline(always)]
+    fn occupied(chunk: &[u32]) -> u64 {
+        chunk
+            .iter()
+            .enumerate()
+            .fold(0u64, |mask, (j, &n)| mask | (u64::from(n != 0) << j))
+    }
+}
 
 /// Buffers of [`HistogramModel::accumulate_runs_fixed`].
 #[derive(Default)]
 struct SumScratch {
-    dense: Vec<(u32, u32)>,
-    sparse: Vec<(Row, u32)>,
+    coded: Vec<(u32, u32)>,
+    uncoded: Vec<(u32, u32)>,
     total: Vec<u64>,
+    kernel: KernelScratch,
+}
+
+/// Buffers of [`HistogramModel::dense_sums`]: the row groups and per-line partial sums.
+#[derive(Default)]
+struct KernelScratch {
+    groups: Vec<Group>,
+    partial: Vec<[i32; 16]>,
 }
 
 thread_local! {
@@ -1365,6 +1535,9 @@ impl HistogramModel {
         }
     }
 
+    /// Dims are binned a block of [`DIM_BLOCK`] at a time over all samples, so the block's
+    /// cell table (`DIM_BLOCK` × bins rounded up to 64) stays in L1; a dim's occupied bins are
+    /// then found 64 cells at a time (a mask of the non-zero cells) and their cells cleared.
     #[inline(always)]
     fn count_runs<C: CellCount>(
         &self,
@@ -1374,82 +1547,85 @@ impl HistogramModel {
         runs: &mut Vec<(u32, u32)>,
     ) {
         let (n_d, nb) = (tap.n_dims(), self.config.n_bins);
-        let RowBins {
-            bins,
-            near,
-            first,
-            last,
-        } = rows;
-        if cells.len() < n_d * nb {
-            cells.resize(n_d * nb, C::default());
+        let stride = nb.div_ceil(64) * 64;
+        let RowBins { bins, near } = rows;
+        if cells.len() < DIM_BLOCK * stride {
+            cells.resize(DIM_BLOCK * stride, C::default());
         }
-        let cells = &mut cells[..n_d * nb];
-        bins.resize(n_d, 0);
-        near.resize(n_d, 0);
-        first.clear();
-        first.resize(n_d, u32::MAX);
-        last.clear();
-        last.resize(n_d, 0);
-        let plan = &self.bin_plan[..n_d];
         let top = (nb - 1) as i64;
         let nbf = nb as f64;
         let tol = (nbf + 1.0) * 1e-14;
         let binner = Binner::new(&self.mins, &self.maxs, nb);
-        for row in tap.values().chunks_exact(n_d) {
-            let mut any = 0u32;
-            for (((b, f), &v), &(lo, scale)) in
-                bins.iter_mut().zip(near.iter_mut()).zip(row).zip(plan)
-            {
-                let x = (f64::from(v) - lo) * scale;
-                // max/min give 0 for NaN, as the definition's `x >= 0` test does
-                let xm = x.max(0.0).min(nbf);
-                // SAFETY: `xm` is finite and in [0, n_bins].
-                let i = unsafe { xm.to_int_unchecked::<i64>() };
-                let frac = xm - i as f64;
-                let edge = (frac < tol && i >= 1 && i <= top) || (frac > 1.0 - tol && i < top);
-                *b = i.min(top) as u32;
-                *f = u32::from(edge);
-                any |= *f;
-            }
-            if any != 0 {
-                for (k, (b, &f)) in bins.iter_mut().zip(near.iter()).enumerate() {
-                    if f != 0 {
-                        *b = binner.bin(k, row[k]) as u32;
+        // A local vector (its length stays in a register while pushing), handed back at the end.
+        let mut found = std::mem::take(runs);
+        // The blocks read the tap in strides of a sample row; one sequential pass of prefetches
+        // brings all of it towards L2 first (a tap that just arrived is there already).
+        prefetch_slice(tap.values());
+        found.clear();
+        for block in (0..n_d).step_by(DIM_BLOCK) {
+            let width = DIM_BLOCK.min(n_d - block);
+            let lows = &self.bin_lo[block..block + width];
+            let scales = &self.bin_scale[block..block + width];
+            let cells = &mut cells[..width * stride];
+            bins.resize(width, 0);
+            near.resize(width, 0);
+            for sample in tap.values().chunks_exact(n_d) {
+                let row = &sample[block..block + width];
+                let mut any = 0u32;
+                for ((((b, f), &v), &lo), &scale) in bins
+                    .iter_mut()
+                    .zip(near.iter_mut())
+                    .zip(row)
+                    .zip(lows)
+                    .zip(scales)
+                {
+                    let x = (f64::from(v) - lo) * scale;
+                    // max/min give 0 for NaN, as the definition's `x >= 0` test does
+                    let xm = x.max(0.0).min(nbf);
+                    // SAFETY: `xm` is finite and in [0, n_bins].
+                    let i = unsafe { xm.to_int_unchecked::<i64>() };
+                    let frac = xm - i as f64;
+                    let edge = (frac < tol && i >= 1 && i <= top) || (frac > 1.0 - tol && i < top);
+                    *b = i.min(top) as u32;
+                    *f = u32::from(edge);
+                    any |= *f;
+                }
+                if any != 0 {
+                    for (i, (b, &f)) in bins.iter_mut().zip(near.iter()).enumerate() {
+                        if f != 0 {
+                            *b = binner.bin(block + i, row[i]) as u32;
+                        }
                     }
                 }
+                for (dim_cells, &b) in cells.chunks_exact_mut(stride).zip(bins.iter()) {
+                    dim_cells[b as usize] += C::from(1);
+                }
             }
-            for ((lo, hi), &b) in first.iter_mut().zip(last.iter_mut()).zip(bins.iter()) {
-                *lo = (*lo).min(b);
-                *hi = (*hi).max(b);
-            }
-            for (dim_cells, &b) in cells.chunks_exact_mut(nb).zip(bins.iter()) {
-                dim_cells[b as usize] += C::from(1);
+            for (i, dim_cells) in cells.chunks_exact_mut(stride).enumerate() {
+                let col0 = (block + i) * nb;
+                for (chunk_index, chunk) in dim_cells.chunks_exact_mut(64).enumerate() {
+                    let mut occupied = C::occupied(chunk);
+                    if occupied == 0 {
+                        continue;
+                    }
+                    let col = (col0 + chunk_index * 64) as u32;
+                    found.reserve(occupied.count_ones() as usize);
+                    while occupied != 0 {
+                        let j = occupied.trailing_zeros();
+                        occupied &= occupied - 1;
+                        found.push((col + j, chunk[j as usize].into()));
+                    }
+                    chunk.fill(C::default());
+                }
             }
         }
-        runs.clear();
-        for (k, ((dim_cells, &lo), &hi)) in cells
-            .chunks_exact_mut(nb)
-            .zip(first.iter())
-            .zip(last.iter())
-            .enumerate()
-        {
-            if lo > hi {
-                continue;
-            }
-            let (lo, hi) = (lo as usize, hi as usize);
-            // Branch-free: write every bin of the span, keep the occupied ones.
-            let start = runs.len();
-            runs.resize(start + hi - lo + 1, (0, 0));
-            let mut kept = start;
-            for (b, n) in (lo..=hi).zip(&mut dim_cells[lo..=hi]) {
-                runs[kept] = ((k * nb + b) as u32, (*n).into());
-                kept += usize::from(*n != C::default());
-                *n = C::default();
-            }
-            runs.truncate(kept);
-        }
+        *runs = found;
     }
 }
+
+/// Dims binned together by [`HistogramModel::count_runs`] (their cells: 8 KiB of bytes for
+/// 100 bins).
+const DIM_BLOCK: usize = 64;
 
 /// Bin arithmetic shared by training and evaluation.
 struct Binner<'a> {
@@ -1665,52 +1841,103 @@ mod tests {
         let m =
             HistogramModel::train(&synthetic_dataset(&grid, &spec(1, 3)).unwrap(), &cfg).unwrap();
         assert!(!m.dense_code.is_empty() && m.n_dense_rows() > 8);
-        // the stored dense deltas are exactly q · 2^−s, within the tolerance of the definition
+        assert_eq!(m.n_uncoded_columns, 0);
+        check_coded_rows_and_sums(&m, &synthetic_dataset(&grid, &spec(2, 1)).unwrap());
+    }
+
+    /// The stored deltas of every coded column (dense and sparse rows alike) are exactly
+    /// `q · 2^−s` of its codes, within the tolerance of the definition; the kernel's integer
+    /// sums equal the scalar loop's (odd group sizes, and a weight above the kernel's byte range
+    /// for the scalar fallback) and the f64 sums of the stored deltas.
+    fn check_coded_rows_and_sums(m: &HistogramModel, test: &Dataset) {
         let n_classes = m.n_classes();
-        for (r, row) in m.dense.chunks_exact(n_classes).enumerate() {
-            for (c, &v) in row.iter().enumerate() {
-                let n = m.dense_code[r * m.code_lines + c / 64].0[c % 64];
-                assert_eq!(
-                    f64::from(v),
-                    f64::from(m.code_q[usize::from(n)]) * m.fixed_unit
-                );
+        let eps = m.epsilon();
+        let stored = |col: usize| {
+            let mut row = vec![0.0; n_classes];
+            m.add_row(&mut row, col, 1.0);
+            row
+        };
+        for col in 0..m.rows.len() {
+            if m.is_uncoded_column(col as u32) {
+                continue;
+            }
+            for (c, v) in stored(col).into_iter().enumerate() {
+                let n = m.dense_code[col * m.code_lines + c / 64].0[c % 64];
+                assert_eq!(v, f64::from(m.code_q[usize::from(n)]) * m.fixed_unit);
                 let exact = if n > 0 {
-                    (f64::from(n) + 0.01).ln() - 0.01f64.ln()
+                    (f64::from(n) + eps).ln() - eps.ln()
                 } else {
                     0.0
                 };
-                assert!((f64::from(v) - exact).abs() <= m.tolerance());
+                assert!((v - exact).abs() <= m.tolerance());
             }
         }
-        let test = synthetic_dataset(&grid, &spec(2, 1)).unwrap();
         let mut scratch = BinScratch::default();
+        let mut kernel = KernelScratch::default();
         for tap in test.taps().iter().step_by(11) {
             m.tap_runs(tap, &mut scratch);
-            let runs = scratch.runs.clone();
-            let mut dense: Vec<(u32, u32)> = runs
+            let mut coded: Vec<(u32, u32)> = scratch
+                .runs
                 .iter()
-                .filter(|&&(col, _)| m.rows[col as usize].is_dense)
-                .map(|&(col, w)| (m.rows[col as usize].len, w))
+                .filter(|&&(col, _)| !m.is_uncoded_column(col))
+                .copied()
                 .collect();
-            // odd group sizes and a weight above the kernel's byte range (scalar fallback)
             for extra in [None, Some(200)] {
                 if let Some(w) = extra {
-                    dense.push((0, w));
+                    coded.push((coded[0].0, w));
                 }
                 let (mut fast, mut scalar) = (vec![0u64; n_classes], vec![0u64; n_classes]);
-                m.dense_sums(&dense, &mut fast);
-                m.dense_sums_generic(&dense, &mut scalar);
+                m.dense_sums(&coded, &mut fast, &mut kernel);
+                m.dense_sums_generic(&coded, &mut scalar);
                 assert_eq!(fast, scalar);
                 let mut f64_sum = vec![0.0; n_classes];
-                for &(r, w) in &dense {
-                    let row = &m.dense[r as usize * n_classes..(r as usize + 1) * n_classes];
-                    for (o, &v) in f64_sum.iter_mut().zip(row) {
-                        *o += f64::from(w) * f64::from(v);
-                    }
+                for &(col, w) in &coded {
+                    m.add_row(&mut f64_sum, col as usize, f64::from(w));
                 }
                 for (&t, &f) in fast.iter().zip(&f64_sum) {
                     assert!((t as f64 * m.fixed_unit - f).abs() <= 1e-9 * f.abs().max(1.0));
                 }
+            }
+        }
+    }
+
+    /// Counts from 64 to 127 are coded with the two-register lookup; a column with a larger
+    /// count is added from its f32 row, with the same result as the definition.
+    #[test]
+    fn wide_codes_and_uncoded_dense_rows_match_the_definition() {
+        use crate::synthetic::{synthetic_dataset, SyntheticSpec};
+        let grid = ClassGrid::locations_only((0..130).map(f64::from).collect()).unwrap();
+        // 150 samples per tap and narrow noise: training counts above 127 in some bins
+        let spec = |seed, taps_per_class| SyntheticSpec {
+            n_samples: 150,
+            n_dims: 6,
+            taps_per_class,
+            noise: 0.05,
+            seed,
+        };
+        let cfg = HistogramConfig {
+            n_bins: 12,
+            epsilon: 1e-9,
+        };
+        let m =
+            HistogramModel::train(&synthetic_dataset(&grid, &spec(1, 1)).unwrap(), &cfg).unwrap();
+        let max_coded = m
+            .dense_code
+            .iter()
+            .flat_map(|l| l.0.iter())
+            .copied()
+            .max()
+            .unwrap();
+        assert!(max_coded >= 64 && !m.code_narrow, "{max_coded}");
+        assert!(m.n_uncoded_columns > 0 && !m.dense_code.is_empty());
+        let test = synthetic_dataset(&grid, &spec(2, 1)).unwrap();
+        check_coded_rows_and_sums(&m, &test);
+        // the taps have 150 samples: weights above 127 take the scalar path, same integers
+        for tap in test.taps().iter().step_by(17) {
+            let got = m.log_likelihood(tap).unwrap();
+            let want = reference_loglik(&m, tap);
+            for (g, w) in got.iter().zip(&want) {
+                assert!((g - w).abs() <= m.tolerance(), "{g} vs {w}");
             }
         }
     }
