@@ -653,9 +653,9 @@ impl HistogramModel {
         let n_classes = self.grid.n_classes();
         let mut out = vec![0.0; taps.len() * n_classes];
         if kernel == BatchKernel::Auto && self.prefers_single_tap_kernel() {
-            // The byte-coded single-tap kernel reads a quarter of the bytes of the f32 table and
-            // adds 64 entries per instruction: faster per tap than the blocked f64 kernel, and
-            // equal to `log_likelihood` by construction.
+            // The byte-coded kernel reads a quarter of the bytes of the f32 table and adds 64
+            // entries per instruction: faster than the blocked f64 kernel, and equal to
+            // `log_likelihood` by construction (its integer sums do not depend on order).
             out.par_chunks_mut(n_classes)
                 .zip(taps.par_iter())
                 .for_each(|(row, tap)| self.evaluate_into(tap, row));
@@ -981,11 +981,7 @@ impl HistogramModel {
         let KernelScratch { groups, partial } = buffers;
         #[cfg(target_arch = "x86_64")]
         {
-            let weight_sum: u64 = coded.iter().map(|&(_, w)| u64::from(w)).sum();
-            if coded.iter().all(|&(_, w)| w <= 127)
-                && weight_sum * 255 < i32::MAX as u64
-                && fixed::available()
-            {
+            if kernel_fits(coded) && fixed::available() {
                 fixed::group_rows(coded, self.code_lines, groups);
                 // SAFETY: the CPU has the kernel's features (checked by `available`), the
                 // weights fit its signed bytes and i32 lanes (checked just above), and every
@@ -1291,6 +1287,92 @@ mod fixed {
         }));
     }
 
+    /// The two 64-byte halves of each plane's lookup table.
+    type Luts = ([__m512i; 3], [__m512i; 3]);
+
+    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
+    fn luts(planes: &[[u8; CODE_LUT]; 3]) -> Luts {
+        // SAFETY: each plane is 128 bytes.
+        (
+            planes.map(|p| unsafe { _mm512_loadu_si512(p.as_ptr().cast()) }),
+            planes.map(|p| unsafe { _mm512_loadu_si512(p[64..].as_ptr().cast()) }),
+        )
+    }
+
+    /// Asserts that every group's rows lie inside `code` (`lines` lines each).
+    fn check_groups(code: &[CodeLine], lines: usize, groups: &[Group]) {
+        for g in groups {
+            for a in g.at {
+                assert!(a + lines <= code.len());
+            }
+        }
+    }
+
+    /// `Σ_rows count · byte p of q(code)` of one 64-class line over `groups`: `acc[p][q]`,
+    /// 128-bit lane `l`, dword `i` holds class `16 l + 4 q + i` of the line.
+    ///
+    /// # Safety
+    /// As [`dense_sums`]; `line < lines` and the groups were checked by [`check_groups`].
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
+    unsafe fn line_sums<const WIDE: bool>(
+        base: *const CodeLine,
+        line: usize,
+        groups: &[Group],
+        (lut_lo, lut_hi): &Luts,
+    ) -> [[__m512i; 4]; 3] {
+        let zero = _mm512_setzero_si512();
+        let mut acc = [[zero; 4]; 3];
+        for g in groups {
+            let wv = _mm512_set1_epi32(g.weights);
+            // SAFETY: every row of a checked group has `lines` lines inside `code`.
+            let r =
+                g.at.map(|a| unsafe { _mm512_load_si512(base.add(a + line).cast()) });
+            let (lo01, hi01) = (
+                _mm512_unpacklo_epi8(r[0], r[1]),
+                _mm512_unpackhi_epi8(r[0], r[1]),
+            );
+            let (lo23, hi23) = (
+                _mm512_unpacklo_epi8(r[2], r[3]),
+                _mm512_unpackhi_epi8(r[2], r[3]),
+            );
+            let y = [
+                _mm512_unpacklo_epi16(lo01, lo23),
+                _mm512_unpackhi_epi16(lo01, lo23),
+                _mm512_unpacklo_epi16(hi01, hi23),
+                _mm512_unpackhi_epi16(hi01, hi23),
+            ];
+            for ((acc_p, lo), hi) in acc.iter_mut().zip(lut_lo).zip(lut_hi) {
+                for (a, &yq) in acc_p.iter_mut().zip(&y) {
+                    let q = if WIDE {
+                        _mm512_permutex2var_epi8(*lo, yq, *hi)
+                    } else {
+                        _mm512_permutexvar_epi8(yq, *lo)
+                    };
+                    *a = _mm512_dpbusd_epi32(*a, q, wv);
+                }
+            }
+        }
+        acc
+    }
+
+    /// The 64 class sums `Σ count · q` of one line from its per-plane lane sums (`sums[4 p + q]`:
+    /// plane `p`, vector `q` of [`line_sums`]).
+    fn line_totals(sums: &[[i32; 16]]) -> [u64; 64] {
+        let mut totals = [0u64; 64];
+        for q in 0..4 {
+            for l in 0..4 {
+                for i in 0..4 {
+                    let d = 4 * l + i;
+                    totals[16 * l + 4 * q + i] = sums[q][d] as u64
+                        + ((sums[4 + q][d] as u64) << 8)
+                        + ((sums[8 + q][d] as u64) << 16);
+                }
+            }
+        }
+        totals
+    }
+
     /// `WIDE`: codes up to 127 (two lookup registers per plane), else up to 63.
     ///
     /// The groups are taken [`CHUNK`] at a time (their rows fit L2 together): line by line
@@ -1300,8 +1382,7 @@ mod fixed {
     ///
     /// # Safety
     /// The CPU must have AVX-512 F/BW/VBMI/VNNI; every weight must be ≤ 127 and
-    /// `255 · Σ weights < 2³¹`; every group's rows must lie inside `code` (`lines` lines each);
-    /// `total.len() ≤ 64 · lines`.
+    /// `255 · Σ weights < 2³¹`; `total.len() ≤ 64 · lines`.
     #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
     pub(super) unsafe fn dense_sums<const WIDE: bool>(
         code: &[CodeLine],
@@ -1313,15 +1394,8 @@ mod fixed {
     ) {
         let n = total.len();
         debug_assert!(n <= 64 * lines);
-        for g in groups {
-            for a in g.at {
-                assert!(a + lines <= code.len());
-            }
-        }
-        // SAFETY (all loads below): `planes` rows are 128 bytes; every row offset indexes a
-        // whole coded row of `lines` lines inside `code` (asserted above).
-        let lut_lo = planes.map(|p| unsafe { _mm512_loadu_si512(p.as_ptr().cast()) });
-        let lut_hi = planes.map(|p| unsafe { _mm512_loadu_si512(p[64..].as_ptr().cast()) });
+        check_groups(code, lines, groups);
+        let luts = luts(planes);
         let base = code.as_ptr();
         partial.clear();
         partial.resize(12 * lines, [0; 16]);
@@ -1336,38 +1410,8 @@ mod fixed {
                         unsafe { _mm_prefetch::<_MM_HINT_T1>(base.add(a + line).cast()) };
                     }
                 }
-                let zero = _mm512_setzero_si512();
-                let mut acc = [[zero; 4]; 3];
-                for g in chunk.iter() {
-                    let wv = _mm512_set1_epi32(g.weights);
-                    let r =
-                        g.at.map(|a| unsafe { _mm512_load_si512(base.add(a + line).cast()) });
-                    let (lo01, hi01) = (
-                        _mm512_unpacklo_epi8(r[0], r[1]),
-                        _mm512_unpackhi_epi8(r[0], r[1]),
-                    );
-                    let (lo23, hi23) = (
-                        _mm512_unpacklo_epi8(r[2], r[3]),
-                        _mm512_unpackhi_epi8(r[2], r[3]),
-                    );
-                    // y[q], 128-bit lane l, dword i: class 16 l + 4 q + i, bytes = rows 0..3
-                    let y = [
-                        _mm512_unpacklo_epi16(lo01, lo23),
-                        _mm512_unpackhi_epi16(lo01, lo23),
-                        _mm512_unpacklo_epi16(hi01, hi23),
-                        _mm512_unpackhi_epi16(hi01, hi23),
-                    ];
-                    for ((acc_p, lo), hi) in acc.iter_mut().zip(&lut_lo).zip(&lut_hi) {
-                        for (a, &yq) in acc_p.iter_mut().zip(&y) {
-                            let q = if WIDE {
-                                _mm512_permutex2var_epi8(*lo, yq, *hi)
-                            } else {
-                                _mm512_permutexvar_epi8(yq, *lo)
-                            };
-                            *a = _mm512_dpbusd_epi32(*a, q, wv);
-                        }
-                    }
-                }
+                // SAFETY: the groups were checked; `line < lines`.
+                let acc = unsafe { line_sums::<WIDE>(base, line, chunk, &luts) };
                 let sums = &mut partial[12 * line..12 * (line + 1)];
                 for (slot, a) in sums.iter_mut().zip(acc.iter().flatten()) {
                     // SAFETY: 16 i32 to and from a 16-element array.
@@ -1379,25 +1423,24 @@ mod fixed {
             }
         }
         for (line, sums) in partial.chunks_exact(12).enumerate() {
-            // sums[4 p + q]: plane p, y vector q
-            for q in 0..4 {
-                for l in 0..4 {
-                    for i in 0..4 {
-                        let class = 64 * line + 16 * l + 4 * q + i;
-                        if class < n {
-                            let d = 4 * l + i;
-                            total[class] += sums[q][d] as u64
-                                + ((sums[4 + q][d] as u64) << 8)
-                                + ((sums[8 + q][d] as u64) << 16);
-                        }
-                    }
-                }
+            let totals = line_totals(sums);
+            let classes = (64 * line..n.min(64 * (line + 1))).zip(totals);
+            for (class, t) in classes {
+                total[class] += t;
             }
         }
     }
 
     /// Row groups per chunk of [`dense_sums`] (64 rows).
     const CHUNK: usize = 16;
+}
+
+/// Whether `(row, count)` runs fit the AVX-512 kernel: counts in its signed-byte weights, and
+/// the sums in its i32 lanes.
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+fn kernel_fits(runs: &[(u32, u32)]) -> bool {
+    let weight_sum: u64 = runs.iter().map(|&(_, w)| u64::from(w)).sum();
+    runs.iter().all(|&(_, w)| w <= 127) && weight_sum * 255 < i32::MAX as u64
 }
 
 /// Reused per-thread buffers of the single-tap path (no allocation per tap once warm).
