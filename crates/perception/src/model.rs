@@ -218,8 +218,13 @@ pub struct HistogramModel {
     /// Per dim: `f64(min_k)` and `n_bins / (max_k − min_k)` (0 for a constant dim), the fast
     /// form of the bin definition used by [`HistogramModel::tap_runs`] (two arrays, so a block
     /// of dims loads each with contiguous vector loads).
+    /// When the dims fit one block of [`DIM_BLOCK`], both are tiled `rows_per_pass` times, so
+    /// that many sample rows are binned in one vectorised pass.
     bin_lo: Vec<f64>,
     bin_scale: Vec<f64>,
+    rows_per_pass: usize,
+    /// Per value of a binning pass: where its dim's cells start (`dim in block · stride`).
+    cell_offset: Vec<u32>,
 }
 
 /// One class block of one dense row, in f64 (the batch kernel then needs no conversions): a cache
@@ -412,8 +417,22 @@ impl HistogramModel {
                 }
             }
         }
-        let bin_lo = mins.iter().map(|&lo| f64::from(lo)).collect();
-        let bin_scale = mins
+        let rows_per_pass = if n_dims <= DIM_BLOCK {
+            (PASS_VALUES / n_dims).max(1)
+        } else {
+            1
+        };
+        let cell_stride = n_bins.div_ceil(64) * 64;
+        let pass_dims = if n_dims <= DIM_BLOCK {
+            n_dims
+        } else {
+            DIM_BLOCK
+        };
+        let cell_offset = (0..pass_dims * rows_per_pass)
+            .map(|i| ((i % pass_dims) * cell_stride) as u32)
+            .collect();
+        let bin_lo: Vec<f64> = mins.iter().map(|&lo| f64::from(lo)).collect();
+        let bin_scale: Vec<f64> = mins
             .iter()
             .zip(&maxs)
             .map(|(&lo, &hi)| {
@@ -457,8 +476,10 @@ impl HistogramModel {
             fixed_unit,
             max_delta,
             blocked: std::sync::OnceLock::new(),
-            bin_lo,
-            bin_scale,
+            bin_lo: bin_lo.repeat(rows_per_pass),
+            bin_scale: bin_scale.repeat(rows_per_pass),
+            rows_per_pass,
+            cell_offset,
         }
     }
 
@@ -1605,15 +1626,37 @@ impl HistogramModel {
         // brings all of it towards L2 first (a tap that just arrived is there already).
         prefetch_slice(tap.values());
         found.clear();
+        // When a whole sample row fits a block, `rows_per_pass` rows are binned per pass over
+        // the plan (tiled to that length): short rows vectorise poorly one at a time.
+        let rows_per_pass = if n_d <= DIM_BLOCK {
+            self.rows_per_pass
+        } else {
+            1
+        };
         for block in (0..n_d).step_by(DIM_BLOCK) {
             let width = DIM_BLOCK.min(n_d - block);
-            let lows = &self.bin_lo[block..block + width];
-            let scales = &self.bin_scale[block..block + width];
+            let pass = width * rows_per_pass;
+            let plan = if rows_per_pass > 1 {
+                0..pass
+            } else {
+                block..block + width
+            };
+            let (all_lows, all_scales) = (&self.bin_lo[plan.clone()], &self.bin_scale[plan]);
+            let all_offsets = &self.cell_offset[..pass];
             let cells = &mut cells[..width * stride];
-            bins.resize(width, 0);
-            near.resize(width, 0);
-            for sample in tap.values().chunks_exact(n_d) {
-                let row = &sample[block..block + width];
+            let values = tap.values();
+            let passes = (0..values.len()).step_by(n_d * rows_per_pass).map(|start| {
+                if rows_per_pass > 1 {
+                    &values[start..(start + pass).min(values.len())]
+                } else {
+                    &values[start + block..start + block + width]
+                }
+            });
+            for row in passes {
+                let len = row.len();
+                let (lows, scales) = (&all_lows[..len], &all_scales[..len]);
+                bins.resize(len, 0);
+                near.resize(len, 0);
                 let mut any = 0u32;
                 for ((((b, f), &v), &lo), &scale) in bins
                     .iter_mut()
@@ -1636,12 +1679,12 @@ impl HistogramModel {
                 if any != 0 {
                     for (i, (b, &f)) in bins.iter_mut().zip(near.iter()).enumerate() {
                         if f != 0 {
-                            *b = binner.bin(block + i, row[i]) as u32;
+                            *b = binner.bin(block + i % width, row[i]) as u32;
                         }
                     }
                 }
-                for (dim_cells, &b) in cells.chunks_exact_mut(stride).zip(bins.iter()) {
-                    dim_cells[b as usize] += C::from(1);
+                for (&b, &offset) in bins.iter().zip(all_offsets) {
+                    cells[offset as usize + b as usize] += C::from(1);
                 }
             }
             for (i, dim_cells) in cells.chunks_exact_mut(stride).enumerate() {
@@ -1669,6 +1712,9 @@ impl HistogramModel {
 /// Dims binned together by [`HistogramModel::count_runs`] (their cells: 8 KiB of bytes for
 /// 100 bins).
 const DIM_BLOCK: usize = 64;
+
+/// Values per binning pass when whole sample rows are binned together.
+const PASS_VALUES: usize = 128;
 
 /// Bin arithmetic shared by training and evaluation.
 struct Binner<'a> {
