@@ -677,9 +677,21 @@ impl HistogramModel {
             // The byte-coded kernel reads a quarter of the bytes of the f32 table and adds 64
             // entries per instruction: faster than the blocked f64 kernel, and equal to
             // `log_likelihood` by construction (its integer sums do not depend on order).
-            out.par_chunks_mut(n_classes)
-                .zip(taps.par_iter())
-                .for_each(|(row, tap)| self.evaluate_into(tap, row));
+            // Blocks of taps, each tap's values prefetched while the one before it is evaluated.
+            out.par_chunks_mut(BATCH_BLOCK * n_classes)
+                .zip(taps.par_chunks(BATCH_BLOCK))
+                .for_each(|(out_block, tap_block)| {
+                    for (i, (row, tap)) in out_block
+                        .chunks_exact_mut(n_classes)
+                        .zip(tap_block)
+                        .enumerate()
+                    {
+                        if let Some(next) = tap_block.get(i + 1) {
+                            prefetch_slice(next.values());
+                        }
+                        self.evaluate_into(tap, row);
+                    }
+                });
             return Ok(out);
         }
         out.par_chunks_mut(BATCH_BLOCK * n_classes)
