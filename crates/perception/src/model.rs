@@ -1876,28 +1876,36 @@ mod tests {
         }
     }
 
-    #[test]
-    fn batch_tiles_padding_and_blocks_agree_with_single_taps() {
+    /// A model trained on synthetic taps over `n_classes` locations and a test set of one tap
+    /// per class (`n_samples × n_dims` taps, `noise` wide, `n_bins` bins, ε).
+    fn synthetic_model(
+        n_classes: usize,
+        (n_samples, n_dims, noise): (usize, usize, f64),
+        (n_bins, epsilon): (usize, f64),
+        taps_per_class: usize,
+    ) -> (HistogramModel, Dataset) {
         use crate::synthetic::{synthetic_dataset, SyntheticSpec};
-        // 599 classes (a padded last class block), 40 dims × 20 bins with wide noise: several row
-        // tiles of dense rows plus sparse rows; 599 taps: three tap blocks
-        let grid = ClassGrid::locations_only((0..599).map(f64::from).collect()).unwrap();
+        let grid = ClassGrid::locations_only((0..n_classes).map(|c| c as f64).collect()).unwrap();
         let spec = |seed, taps_per_class| SyntheticSpec {
-            n_samples: 8,
-            n_dims: 40,
+            n_samples,
+            n_dims,
             taps_per_class,
-            noise: 0.6,
+            noise,
             seed,
         };
-        let cfg = HistogramConfig {
-            n_bins: 20,
-            epsilon: 0.01,
-        };
-        let m =
-            HistogramModel::train(&synthetic_dataset(&grid, &spec(1, 4)).unwrap(), &cfg).unwrap();
+        let cfg = HistogramConfig { n_bins, epsilon };
+        let train = synthetic_dataset(&grid, &spec(1, taps_per_class)).unwrap();
+        let m = HistogramModel::train(&train, &cfg).unwrap();
+        (m, synthetic_dataset(&grid, &spec(2, 1)).unwrap())
+    }
+
+    #[test]
+    fn batch_tiles_padding_and_blocks_agree_with_single_taps() {
+        // 599 classes (a padded last class block), 40 dims × 20 bins with wide noise: several row
+        // tiles of dense rows plus sparse rows; 599 taps: three tap blocks
+        let (m, test) = synthetic_model(599, (8, 40, 0.6), (20, 0.01), 4);
         assert!(m.n_dense_rows() > 2 * ROW_TILE, "{}", m.n_dense_rows());
         assert!(!m.sparse_class.is_empty());
-        let test = synthetic_dataset(&grid, &spec(2, 1)).unwrap();
         assert!(!m.dense_code.is_empty());
         let auto = m.log_likelihood_batch(test.taps()).unwrap();
         let batch = m.batch(test.taps(), BatchKernel::Blocked).unwrap();
@@ -1925,25 +1933,11 @@ mod tests {
 
     #[test]
     fn fixed_point_dense_kernel_is_exact_and_matches_the_scalar_sums() {
-        use crate::synthetic::{synthetic_dataset, SyntheticSpec};
         // 150 classes: two full 64-class lines and a padded one
-        let grid = ClassGrid::locations_only((0..150).map(f64::from).collect()).unwrap();
-        let spec = |seed, taps_per_class| SyntheticSpec {
-            n_samples: 10,
-            n_dims: 30,
-            taps_per_class,
-            noise: 0.5,
-            seed,
-        };
-        let cfg = HistogramConfig {
-            n_bins: 16,
-            epsilon: 0.01,
-        };
-        let m =
-            HistogramModel::train(&synthetic_dataset(&grid, &spec(1, 3)).unwrap(), &cfg).unwrap();
+        let (m, test) = synthetic_model(150, (10, 30, 0.5), (16, 0.01), 3);
         assert!(!m.dense_code.is_empty() && m.n_dense_rows() > 8);
         assert_eq!(m.n_uncoded_columns, 0);
-        check_coded_rows_and_sums(&m, &synthetic_dataset(&grid, &spec(2, 1)).unwrap());
+        check_coded_rows_and_sums(&m, &test);
     }
 
     /// The stored deltas of every coded column (dense and sparse rows alike) are exactly
@@ -2005,23 +1999,9 @@ mod tests {
     /// Counts from 64 to 127 are coded with the two-register lookup; a column with a larger
     /// count is added from its f32 row, with the same result as the definition.
     #[test]
-    fn wide_codes_and_uncoded_dense_rows_match_the_definition() {
-        use crate::synthetic::{synthetic_dataset, SyntheticSpec};
-        let grid = ClassGrid::locations_only((0..130).map(f64::from).collect()).unwrap();
+    fn wide_codes_and_uncoded_columns_match_the_definition() {
         // 150 samples per tap and narrow noise: training counts above 127 in some bins
-        let spec = |seed, taps_per_class| SyntheticSpec {
-            n_samples: 150,
-            n_dims: 6,
-            taps_per_class,
-            noise: 0.05,
-            seed,
-        };
-        let cfg = HistogramConfig {
-            n_bins: 12,
-            epsilon: 1e-9,
-        };
-        let m =
-            HistogramModel::train(&synthetic_dataset(&grid, &spec(1, 1)).unwrap(), &cfg).unwrap();
+        let (m, test) = synthetic_model(130, (150, 6, 0.05), (12, 1e-9), 1);
         let max_coded = m
             .dense_code
             .iter()
@@ -2031,7 +2011,6 @@ mod tests {
             .unwrap();
         assert!(max_coded >= 64 && !m.code_narrow, "{max_coded}");
         assert!(m.n_uncoded_columns > 0 && !m.dense_code.is_empty());
-        let test = synthetic_dataset(&grid, &spec(2, 1)).unwrap();
         check_coded_rows_and_sums(&m, &test);
         // the taps have 150 samples: weights above 127 take the scalar path, same integers
         for tap in test.taps().iter().step_by(17) {
