@@ -1,7 +1,7 @@
 //! [`BayesPerceiver`]: the histogram likelihood model and belief of `activetouch-perception`
 //! behind the [`Perceiver`] interface of the loops.
 
-use crate::perceiver::{Fill, Perceiver};
+use crate::perceiver::{shifted, Fill, Perceiver};
 use crate::ControlError;
 use activetouch_perception::{Belief, HistogramModel, ShiftFill, Tap};
 
@@ -61,6 +61,22 @@ impl Perceiver for BayesPerceiver {
         let fill = match fill {
             Fill::Uniform => ShiftFill::Uniform,
             Fill::Replicate => ShiftFill::Replicate,
+            Fill::UniformLocation => {
+                if delta == 0 {
+                    return;
+                }
+                let p = shifted(
+                    self.belief.probabilities(),
+                    self.model.grid().n_identities(),
+                    delta,
+                    fill,
+                );
+                // `shifted` returns a normalised, finite, non-negative vector of the grid's size.
+                if let Ok(b) = Belief::from_weights(self.model.grid(), p) {
+                    self.belief = b;
+                }
+                return;
+            }
         };
         self.belief.shift_locations(delta, fill);
     }
@@ -70,5 +86,55 @@ impl Perceiver for BayesPerceiver {
     }
     fn location_step_mm(&self) -> f64 {
         self.model.grid().location_step_mm()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::perceiver::shifted;
+    use activetouch_perception::{ClassGrid, Dataset, DatasetMetadata, HistogramConfig};
+
+    fn perceiver() -> BayesPerceiver {
+        let grid = ClassGrid::regular(0.0, 1.0, 5, 0.0, 90.0, 4).unwrap();
+        let mut taps = Vec::new();
+        let (mut li, mut ii) = (Vec::new(), Vec::new());
+        for c in 0..grid.n_classes() {
+            let (l, i) = grid.class_labels(c);
+            for k in 0..3 {
+                let v = [l as f32 + 0.1 * k as f32, i as f32 - 0.1 * k as f32];
+                taps.push(Tap::new(1, 2, v.to_vec()).unwrap());
+                li.push(l);
+                ii.push(i);
+            }
+        }
+        let meta = DatasetMetadata {
+            sensor: "test".into(),
+            seed: None,
+            units: "au".into(),
+            generator: "bayes tests".into(),
+            extra: serde_json::Value::Null,
+        };
+        let data = Dataset::new(grid, taps, li, ii, meta).unwrap();
+        BayesPerceiver::new(HistogramModel::train(&data, &HistogramConfig::default()).unwrap())
+    }
+
+    #[test]
+    fn every_fill_matches_the_reference_shift() {
+        for fill in [Fill::Uniform, Fill::Replicate, Fill::UniformLocation] {
+            for delta in [-7, -2, 0, 1, 3, 6] {
+                let mut p = perceiver();
+                p.observe(&Tap::new(1, 2, vec![1.0, 2.0]).unwrap()).unwrap();
+                let expected = if delta == 0 {
+                    p.probabilities().to_vec()
+                } else {
+                    shifted(p.probabilities(), 4, delta, fill)
+                };
+                p.shift_locations(delta, fill);
+                for (a, b) in p.probabilities().iter().zip(&expected) {
+                    assert!((a - b).abs() < 1e-12, "{fill:?} by {delta}");
+                }
+            }
+        }
     }
 }

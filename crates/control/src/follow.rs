@@ -63,8 +63,12 @@ pub struct FollowConfig {
     /// papers' algorithms).
     pub backtrack_after: Option<usize>,
     /// Largest radial excursion (mm) of the corrections within one decision episode; `None` is
-    /// half the location range. Keeps a confused belief from walking the sensor away.
+    /// half the location range. Keeps a confused belief from walking the sensor away (not in the
+    /// papers; `Some(f64::INFINITY)` disables it, as the exploration runners do).
     pub max_episode_excursion_mm: Option<f64>,
+    /// How the belief is filled when a radial correction shifts it (eq. 6 of the exploration
+    /// paper): beliefs shifted in from outside the location range.
+    pub shift_fill: Fill,
     /// Turning (deg) the decided angles must accumulate before the contour can close.
     pub closure_min_turning_deg: f64,
     /// Distance (mm) from the first decision that counts as "back at the start"; `None` is the
@@ -90,6 +94,7 @@ impl Default for FollowConfig {
             max_saturated_taps: 6,
             backtrack_after: None,
             max_episode_excursion_mm: None,
+            shift_fill: Fill::Uniform,
             closure_min_turning_deg: 300.0,
             closure_radius_mm: None,
         }
@@ -441,7 +446,7 @@ where
             episode_excursion += radial_move;
             let k = config.radial.shift_classes(radial_move, step_mm);
             if k != 0 {
-                perceiver.shift_locations(k, Fill::Uniform);
+                perceiver.shift_locations(k, config.shift_fill);
             }
         }
     };

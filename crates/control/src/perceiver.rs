@@ -14,10 +14,51 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Fill {
-    /// Uniform mass (exploration paper eq. 6).
+    /// Uniform mass: every class shifted in gets `1 / (N_loc · N_id)`, so the angle evidence of
+    /// the belief is diluted by the shift.
     Uniform,
     /// Replicate the probability at the range's extremity (manipulation paper eq. 10).
     Replicate,
+    /// Uniform over the location axis only (the exploration runners' reading of eq. 6: "the
+    /// undetermined beliefs shifted from outside the location range are assumed uniformly
+    /// distributed"): class `(l, i)` shifted in gets `P(θ_i) / N_loc` with `P(θ_i)` the identity
+    /// marginal before the shift. A radial move says nothing about the edge angle, so the angle
+    /// belief accumulated so far (and a prior's angle information) survives a large shift.
+    UniformLocation,
+}
+
+/// `probabilities` (class order, `n_identities` per location row) shifted by `delta` location
+/// classes, `P(l) ← P(l − delta)`, with the rows shifted in from outside the range filled as
+/// `fill` says, normalised. Reference implementation of [`Perceiver::shift_locations`].
+pub fn shifted(probabilities: &[f64], n_identities: usize, delta: i64, fill: Fill) -> Vec<f64> {
+    let n_id = n_identities.max(1);
+    let n_loc = (probabilities.len() / n_id) as i64;
+    let mut marginal = vec![0.0; n_id];
+    for row in probabilities.chunks(n_id) {
+        marginal.iter_mut().zip(row).for_each(|(m, v)| *m += v);
+    }
+    let mut out = vec![0.0; probabilities.len()];
+    for l in 0..n_loc {
+        let src = l - delta;
+        for i in 0..n_id {
+            out[l as usize * n_id + i] = if (0..n_loc).contains(&src) {
+                probabilities[src as usize * n_id + i]
+            } else {
+                match fill {
+                    Fill::Uniform => 1.0 / probabilities.len() as f64,
+                    Fill::Replicate => probabilities[src.clamp(0, n_loc - 1) as usize * n_id + i],
+                    Fill::UniformLocation => marginal[i] / n_loc as f64,
+                }
+            };
+        }
+    }
+    let sum: f64 = out.iter().sum();
+    if sum > 0.0 && sum.is_finite() {
+        out.iter_mut().for_each(|v| *v /= sum);
+    } else {
+        out.fill(1.0 / probabilities.len().max(1) as f64);
+    }
+    out
 }
 
 /// A Bayesian belief over `n_locations × n_identities` classes together with the likelihood model
@@ -136,4 +177,85 @@ pub fn decide(p: &(impl Perceiver + ?Sized), threshold: f64) -> Option<Decision>
         identity: e.identity,
         probability: e.confidence,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn identity_marginal_of(p: &[f64], n_id: usize) -> Vec<f64> {
+        let mut m = vec![0.0; n_id];
+        for row in p.chunks(n_id) {
+            m.iter_mut().zip(row).for_each(|(m, v)| *m += v);
+        }
+        m
+    }
+
+    #[test]
+    fn uniform_location_fill_keeps_the_angle_belief_through_a_full_shift() {
+        // 4 locations × 3 angles, all evidence on angle 1.
+        let mut p = vec![0.01; 12];
+        for l in 0..4 {
+            p[l * 3 + 1] = 0.2;
+        }
+        let s: f64 = p.iter().sum();
+        p.iter_mut().for_each(|v| *v /= s);
+        let before = identity_marginal_of(&p, 3);
+        let kept = shifted(&p, 3, 5, Fill::UniformLocation);
+        let after = identity_marginal_of(&kept, 3);
+        for (a, b) in before.iter().zip(&after) {
+            assert!((a - b).abs() < 1e-12, "{before:?} vs {after:?}");
+        }
+        // Every row is the same: nothing is known about the location any more.
+        for row in kept.chunks(3) {
+            assert!((row[1] - kept[1]).abs() < 1e-12);
+        }
+        // The uniform fill forgets the angle as well.
+        let flat = shifted(&p, 3, 5, Fill::Uniform);
+        assert!(flat.iter().all(|v| (v - 1.0 / 12.0).abs() < 1e-12));
+    }
+
+    #[test]
+    fn uniform_location_fill_shifts_the_kept_rows() {
+        let p: Vec<f64> = (1..=6).map(|v| v as f64 / 21.0).collect(); // 3 locations × 2 angles
+        let out = shifted(&p, 2, 1, Fill::UniformLocation);
+        // Row 0 is new: marginal / 3 = ((1+3+5)/21/3, (2+4+6)/21/3); rows 1, 2 are old rows 0, 1.
+        let raw = [
+            9.0 / 63.0,
+            12.0 / 63.0,
+            1.0 / 21.0,
+            2.0 / 21.0,
+            3.0 / 21.0,
+            4.0 / 21.0,
+        ];
+        let sum: f64 = raw.iter().sum();
+        for (o, r) in out.iter().zip(raw) {
+            assert!((o - r / sum).abs() < 1e-12, "{out:?}");
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn shifted_beliefs_are_normalised_and_keep_ratios_of_kept_rows(
+            w in proptest::collection::vec(0.001f64..1.0, 20),
+            delta in -6i64..6,
+            fill in 0usize..3,
+        ) {
+            let fill = [Fill::Uniform, Fill::Replicate, Fill::UniformLocation][fill];
+            let s: f64 = w.iter().sum();
+            let p: Vec<f64> = w.iter().map(|v| v / s).collect();
+            let out = shifted(&p, 4, delta, fill); // 5 locations × 4 angles
+            prop_assert!((out.iter().sum::<f64>() - 1.0).abs() < 1e-9);
+            prop_assert!(out.iter().all(|v| *v >= 0.0));
+            for l in 0..5i64 {
+                let src = l - delta;
+                if (0..5).contains(&src) && (0..5).contains(&(src + 1)) && (0..5).contains(&(l + 1)) {
+                    let r_new = out[l as usize * 4] / out[(l as usize + 1) * 4];
+                    let r_old = p[src as usize * 4] / p[(src as usize + 1) * 4];
+                    prop_assert!((r_new - r_old).abs() < 1e-9 * r_old.max(1.0));
+                }
+            }
+        }
+    }
 }

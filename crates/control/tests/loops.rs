@@ -182,6 +182,9 @@ impl Perceiver for FakePerceiver {
                     match fill {
                         Fill::Uniform => 1.0 / (n as f64 * n_id as f64),
                         Fill::Replicate => old[src.clamp(0, n - 1) as usize * n_id + i],
+                        Fill::UniformLocation => {
+                            (0..n as usize).map(|r| old[r * n_id + i]).sum::<f64>() / n as f64
+                        }
                     }
                 };
             }
@@ -226,6 +229,15 @@ fn star() -> Vec<[f64; 2]> {
 }
 
 fn run(poly: Vec<[f64; 2]>, start: [f64; 2], gain: f64) -> FollowRun {
+    let config = FollowConfig {
+        threshold: 0.8,
+        start_angle_deg: Some(90.0),
+        ..FollowConfig::default()
+    };
+    run_with(poly, start, gain, &config)
+}
+
+fn run_with(poly: Vec<[f64; 2]>, start: [f64; 2], gain: f64, config: &FollowConfig) -> FollowRun {
     let truth_poly = poly.clone();
     let truth = move |p: [f64; 2]| Some(truth_of(&truth_poly, p));
     let mut t = tapper(EdgeSensor {
@@ -233,16 +245,11 @@ fn run(poly: Vec<[f64; 2]>, start: [f64; 2], gain: f64) -> FollowRun {
         noise: Noise(0x9e3779b97f4a7c15),
     });
     let mut perceiver = FakePerceiver::edge();
-    let config = FollowConfig {
-        threshold: 0.8,
-        start_angle_deg: Some(90.0),
-        ..FollowConfig::default()
-    };
     follow_edge(
         &mut t,
         &mut perceiver,
         &EdgeServo::paper(gain),
-        &config,
+        config,
         start,
         FollowHooks {
             truth: Some(&truth),
@@ -272,6 +279,27 @@ fn follows_a_disk_closed_with_small_error() {
     let json = serde_json::to_string(&r).unwrap();
     let back: FollowRun = serde_json::from_str(&json).unwrap();
     assert_eq!(back.status, RunStatus::Closed);
+}
+
+#[test]
+fn the_exploration_settings_close_a_disk_too() {
+    // Eq. 6 fill uniform over location only, and no bound on the radial excursion.
+    let config = FollowConfig {
+        threshold: 0.8,
+        start_angle_deg: Some(90.0),
+        shift_fill: Fill::UniformLocation,
+        max_episode_excursion_mm: Some(f64::INFINITY),
+        ..FollowConfig::default()
+    };
+    for gain in [0.5, 1.0, 1.5] {
+        let r = run_with(circle(20.0, 360), [20.0, 0.0], gain, &config);
+        assert_eq!(r.status, RunStatus::Closed, "g = {gain}: {}", r.reason);
+        assert!(
+            r.summary.mean_position_error_mm.unwrap() < 2.0,
+            "{:?}",
+            r.summary
+        );
+    }
 }
 
 #[test]
@@ -463,4 +491,12 @@ fn sharp_corners_are_passed_with_backtracking() {
         "{:?}",
         r.summary
     );
+}
+
+#[test]
+fn follow_config_files_without_a_shift_fill_keep_the_uniform_fill() {
+    let old: FollowConfig = serde_json::from_str(r#"{"threshold": 0.5}"#).unwrap();
+    assert_eq!(old.shift_fill, Fill::Uniform);
+    let new: FollowConfig = serde_json::from_str(r#"{"shift_fill": "uniform_location"}"#).unwrap();
+    assert_eq!(new.shift_fill, Fill::UniformLocation);
 }

@@ -1,7 +1,9 @@
 //! Exploration paper (TacTip edge + Kinect V2 depth vision): exploratory edge servoing around a
 //! disk (18 angles × 20 radial classes, p_dec = 2/N_θ, r_fix = 0, exploratory step 3g mm), with
 //! every decision episode starting from the visual prior of eq. 9 (precision σ) computed from the
-//! contour that `activetouch-vision` extracts from a simulated oblique Kinect V2 frame.
+//! contour that `activetouch-vision` extracts from a simulated oblique Kinect V2 frame; the
+//! eq. 6 shift keeps the angle belief and eq. 5 corrections are applied in full
+//! ([`paper_config`]).
 //! Fig. 9 (trajectories), Fig. 10 (errors vs σ), Fig. 11 + Table II (gain sweep, touch alone vs
 //! touch + vision at σ = 0.3), Table I (vision only, best fused, touch only).
 
@@ -10,7 +12,7 @@ use crate::output::{csv, json, Cell};
 use crate::plot::{self, Chart, Series, PALETTE};
 use crate::report::{Claim, PaperSection};
 use crate::ExperimentError;
-use activetouch_control::{EdgeServo, FollowConfig, FollowRun, RunStatus};
+use activetouch_control::{EdgeServo, Fill, FollowConfig, FollowRun, RunStatus};
 use activetouch_perception::HistogramModel;
 use activetouch_sim::kinect::{ExtrudedObject, KinectNoise, SimKinect};
 use activetouch_sim::{EdgeSetup, Object, SensorKind};
@@ -25,11 +27,27 @@ pub fn threshold(setup: &EdgeSetup) -> f64 {
     2.0 / setup.grid().n_identities() as f64
 }
 
+/// The loop settings of the exploration paper shared by the runners and `activetouch follow`:
+/// threshold 2/N_θ (eq. 3), the setup's radial axis, and eq. 6's belief shift with the beliefs
+/// shifted in from outside the location range uniform over location, keeping the angle belief
+/// ([`Fill::UniformLocation`]).
 pub fn follow_config(setup: &EdgeSetup) -> FollowConfig {
     FollowConfig {
         threshold: threshold(setup),
         radial: common::radial_axis(setup),
+        shift_fill: Fill::UniformLocation,
         ..FollowConfig::default()
+    }
+}
+
+/// The paper's algorithm as the runners use it: [`follow_config`] without the follower's bound on
+/// the radial excursion of one decision episode (`max_episode_excursion_mm`, not in the paper;
+/// `activetouch follow` keeps it). Every eq. 5 correction `[g (r_fix − r_est)]_l` is applied in
+/// full, which at g = 2 is what loses touch alone (docs/reproduction.md).
+pub fn paper_config(setup: &EdgeSetup) -> FollowConfig {
+    FollowConfig {
+        max_episode_excursion_mm: Some(f64::INFINITY),
+        ..follow_config(setup)
     }
 }
 
@@ -173,7 +191,7 @@ pub fn run_one(
         model,
         object,
         &EdgeServo::paper(gain),
-        &follow_config(setup),
+        &paper_config(setup),
         None,
         0.0,
         seed,
