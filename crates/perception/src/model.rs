@@ -672,7 +672,7 @@ impl HistogramModel {
                 .map_err(|e| PerceptionError::InvalidTap(format!("tap {i}: {e}")))?;
         }
         let n_classes = self.grid.n_classes();
-        let mut out = vec![0.0; taps.len() * n_classes];
+        let mut out = zeroed(taps.len() * n_classes);
         if kernel == BatchKernel::Auto && self.prefers_single_tap_kernel() {
             // The byte-coded kernel reads a quarter of the bytes of the f32 table and adds 64
             // entries per instruction: faster than the blocked f64 kernel, and equal to
@@ -1466,6 +1466,32 @@ mod fixed {
 
     /// Row groups per chunk of [`dense_sums`] (64 rows).
     const CHUNK: usize = 16;
+}
+
+/// `len` zeros. A large buffer (≥ 4 MiB) is asked to be backed by transparent huge pages on
+/// Linux, as numpy does for its arrays: a batch output of tens of MB otherwise costs one page
+/// fault per 4 KiB when it is first written, a sizeable part of a batch evaluation.
+fn zeroed(len: usize) -> Vec<f64> {
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 1 << 21;
+        let bytes = len.saturating_mul(std::mem::size_of::<f64>());
+        if bytes >= 4 << 20 {
+            let mut v: Vec<f64> = Vec::with_capacity(len);
+            let p = v.as_mut_ptr() as usize;
+            let (start, end) = ((p + HUGE - 1) & !(HUGE - 1), (p + bytes) & !(HUGE - 1));
+            if end > start {
+                // SAFETY: the range lies inside the allocation just made; madvise only advises
+                // the kernel (a failure leaves ordinary pages, so its result is not needed).
+                unsafe {
+                    libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE)
+                };
+            }
+            v.resize(len, 0.0);
+            return v;
+        }
+    }
+    vec![0.0; len]
 }
 
 /// Whether `(row, count)` runs fit the AVX-512 kernel: counts in its signed-byte weights, and
