@@ -631,19 +631,23 @@ impl HistogramModel {
 
     /// [`HistogramModel::log_likelihood_into`] after its checks.
     fn evaluate_into(&self, tap: &Tap, out: &mut [f64]) {
-        out.fill(0.0);
+        let scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
         SCRATCH.with(|scratch| {
             let mut scratch = scratch.borrow_mut();
             let scratch = &mut *scratch;
             self.tap_runs(tap, &mut scratch.bins);
             let runs = std::mem::take(&mut scratch.bins.runs);
-            self.accumulate_runs(out, &runs, &mut scratch.sums);
+            if self.dense_code.is_empty() {
+                out.fill(0.0);
+                self.accumulate_f32_rows(out, &runs);
+                out.iter_mut()
+                    .zip(&self.base)
+                    .for_each(|(o, b)| *o = b + *o * scale);
+            } else {
+                self.evaluate_fixed(out, &runs, &mut scratch.sums, scale);
+            }
             scratch.bins.runs = runs;
         });
-        let scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
-        out.iter_mut()
-            .zip(&self.base)
-            .for_each(|(o, b)| *o = b + *o * scale);
     }
 
     /// Log-likelihoods of many taps, flat `n_taps × n_classes` (tap-major, class order), in
@@ -892,14 +896,6 @@ impl HistogramModel {
     /// `out += count · deltas[col]` for every run. Dispatches once to an AVX-512 or AVX2 build
     /// of the same code when the CPU has it (no FMA, and every class's sum is formed in the same
     /// order in every build, so the results are identical).
-    fn accumulate_runs(&self, out: &mut [f64], runs: &[(u32, u32)], sums: &mut SumScratch) {
-        if !self.dense_code.is_empty() {
-            self.accumulate_runs_fixed(out, runs, sums);
-            return;
-        }
-        self.accumulate_f32_rows(out, runs);
-    }
-
     /// `out += count · deltas[col]` for every run, from the f32 rows.
     fn accumulate_f32_rows(&self, out: &mut [f64], runs: &[(u32, u32)]) {
         #[cfg(target_arch = "x86_64")]
@@ -971,12 +967,18 @@ impl HistogramModel {
 }
 
 impl HistogramModel {
-    /// `out += count · deltas[col]` for every run, reading the byte-coded columns: their sum
-    /// `Σ count · q` is formed exactly in integers by [`HistogramModel::dense_sums`] and added
-    /// once, scaled by `2^−fixed_shift`; the few columns with a count too large for a byte code
-    /// are added from their f32 rows first, in run order. Integer sums do not depend on order,
-    /// so every build and kernel gives the same result bit for bit.
-    fn accumulate_runs_fixed(&self, out: &mut [f64], runs: &[(u32, u32)], sums: &mut SumScratch) {
+    /// The log-likelihoods of a tap's runs from the byte-coded columns: `Σ count · q` is formed
+    /// exactly in integers by [`HistogramModel::dense_sums`]; the few columns with a count too
+    /// large for a byte code are added from their f32 rows first, in run order; one pass writes
+    /// `base + (f32 part + Σ count · q · 2^−s) · scale`. Integer sums do not depend on order, so
+    /// every build and kernel gives the same result bit for bit.
+    fn evaluate_fixed(
+        &self,
+        out: &mut [f64],
+        runs: &[(u32, u32)],
+        sums: &mut SumScratch,
+        scale: f64,
+    ) {
         let SumScratch {
             coded,
             uncoded,
@@ -995,6 +997,7 @@ impl HistogramModel {
                     coded.push((col, count));
                 }
             }
+            out.fill(0.0);
             self.accumulate_f32_rows(out, uncoded);
             &coded[..]
         };
@@ -1002,9 +1005,12 @@ impl HistogramModel {
         total.resize(out.len(), 0);
         self.dense_sums(coded_runs, total, kernel);
         let unit = self.fixed_unit;
-        out.iter_mut()
-            .zip(total.iter())
-            .for_each(|(o, &t)| *o += t as f64 * unit);
+        let rows = out.iter_mut().zip(total.iter()).zip(&self.base);
+        if self.n_uncoded_columns == 0 {
+            rows.for_each(|((o, &t), b)| *o = b + (t as f64 * unit) * scale);
+        } else {
+            rows.for_each(|((o, &t), b)| *o = b + (*o + t as f64 * unit) * scale);
+        }
     }
 
     /// `total[c] += Σ count · q(code of class c in column r)` over `(r, count)`: the
@@ -1098,7 +1104,7 @@ impl HistogramModel {
 }
 
 /// `out[t] += Σ w · dense row` over each tap's dense runs, class block by class block (see
-/// [`HistogramModel::batch_block_blocked`]); dispatched like [`HistogramModel::accumulate_runs`].
+/// [`HistogramModel::batch_block_blocked`]); dispatched like [`HistogramModel::accumulate_f32_rows`].
 fn add_blocked(
     blocked: &[Line],
     n_dense: usize,
@@ -1562,7 +1568,7 @@ impl CellCount for u32 {
     }
 }
 
-/// Buffers of [`HistogramModel::accumulate_runs_fixed`].
+/// Buffers of [`HistogramModel::evaluate_fixed`].
 #[derive(Default)]
 struct SumScratch {
     coded: Vec<(u32, u32)>,
