@@ -893,10 +893,9 @@ impl HistogramModel {
         }
     }
 
-    /// `out += count · deltas[col]` for every run. Dispatches once to an AVX-512 or AVX2 build
-    /// of the same code when the CPU has it (no FMA, and every class's sum is formed in the same
-    /// order in every build, so the results are identical).
-    /// `out += count · deltas[col]` for every run, from the f32 rows.
+    /// `out += count · deltas[col]` for every run, from the f32 rows. Dispatches once to an
+    /// AVX-512 or AVX2 build of the same code when the CPU has it (no FMA, and every class's sum
+    /// is formed in the same order in every build, so the results are identical).
     fn accumulate_f32_rows(&self, out: &mut [f64], runs: &[(u32, u32)]) {
         #[cfg(target_arch = "x86_64")]
         {
