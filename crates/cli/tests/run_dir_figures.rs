@@ -4,24 +4,10 @@
 
 use activetouch_experiments::run_figures::decoded_png_size;
 use std::path::Path;
-use std::process::Command;
 
-fn activetouch(dir: &Path, args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_activetouch"))
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .unwrap()
-}
+mod common;
 
-fn ok(dir: &Path, args: &[&str]) {
-    let out = activetouch(dir, args);
-    assert!(
-        out.status.success(),
-        "{args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
+use common::{activetouch, ok, simulate_icub_datasets};
 
 fn manifest(run: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(run.join("manifest.json")).unwrap()).unwrap()
@@ -112,25 +98,7 @@ fn follow_and_manipulate_run_directories_hold_their_figures() {
 fn train_and_validate_run_directories_hold_their_figures() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    for (split, seed) in [("train", "1"), ("test", "2")] {
-        ok(
-            d,
-            &[
-                "simulate",
-                "dataset",
-                "--sensor",
-                "icub-edge",
-                "--split",
-                split,
-                "--seed",
-                seed,
-                "--angles",
-                "12",
-                "--out",
-                &format!("{split}.npz"),
-            ],
-        );
-    }
+    simulate_icub_datasets(d);
     ok(
         d,
         &[

@@ -1,26 +1,9 @@
 //! `--setup FILE` supplies a command's flags from the setup's `[<command>]` table (the command
 //! line wins), and `--run-dir DIR` writes a self-describing run directory.
 
-use std::path::Path;
-use std::process::Command;
+mod common;
 
-fn activetouch(dir: &Path, args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_activetouch"))
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn ok(dir: &Path, args: &[&str]) -> std::process::Output {
-    let out = activetouch(dir, args);
-    assert!(
-        out.status.success(),
-        "{args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
+use common::{activetouch, ok, simulate_icub_datasets};
 
 const SETUP: &str = r#"
 seed = 5
@@ -44,25 +27,7 @@ fn setup_tables_supply_flags_and_run_dirs_describe_the_run() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     std::fs::write(d.join("rig.toml"), SETUP).unwrap();
-    for (split, seed) in [("train", "1"), ("test", "2")] {
-        ok(
-            d,
-            &[
-                "simulate",
-                "dataset",
-                "--sensor",
-                "icub-edge",
-                "--split",
-                split,
-                "--seed",
-                seed,
-                "--angles",
-                "12",
-                "--out",
-                &format!("{split}.npz"),
-            ],
-        );
-    }
+    simulate_icub_datasets(d);
     ok(
         d,
         &[

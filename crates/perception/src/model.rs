@@ -95,7 +95,7 @@ const MAX_TABLE_ENTRIES: usize = 1 << 31;
 
 /// [`Row::len`] of a dense row.
 const DENSE: u32 = u32::MAX;
-/// 64 bytes of byte-coded dense rows, aligned so that one load touches one cache line.
+/// 64 bytes of byte-coded columns, aligned so that one load touches one cache line.
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(64))]
 struct CodeLine([u8; 64]);
@@ -123,7 +123,7 @@ fn fixed_shift(max_delta: f64) -> i32 {
 /// test and compare them).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum BatchKernel {
-    /// Per tap when the dense rows are byte-coded, else `Blocked`.
+    /// Per tap when the columns are byte-coded, else `Blocked`.
     Auto,
     #[cfg_attr(not(test), allow(dead_code))]
     Blocked,
@@ -483,12 +483,6 @@ impl HistogramModel {
         }
     }
 
-    /// Whether the columns are byte-coded: then the single-tap kernel is the faster batch
-    /// kernel too.
-    fn prefers_single_tap_kernel(&self) -> bool {
-        !self.dense_code.is_empty()
-    }
-
     /// Whether column `col` of a byte-coded model is evaluated from its f32 row instead.
     #[inline(always)]
     fn is_uncoded_column(&self, col: u32) -> bool {
@@ -651,9 +645,9 @@ impl HistogramModel {
     }
 
     /// Log-likelihoods of many taps, flat `n_taps × n_classes` (tap-major, class order), in
-    /// parallel (rayon). When the model has byte-coded dense rows (every dense count below 64,
-    /// see the module docs) each tap is evaluated by the single-tap kernel, which is the faster
-    /// one then. Otherwise in blocks of 256 taps: each block scatters its taps' sparse
+    /// parallel (rayon). When the model's columns are byte-coded (see the module docs) each tap
+    /// is evaluated by the single-tap kernel, which is the faster one then, the next tap's values
+    /// prefetched. Otherwise in blocks of 256 taps: each block scatters its taps' sparse
     /// rows, then adds the dense rows tile by tile (256 rows × 8 classes of a class-blocked f64
     /// copy of the dense table, built on the first call, which stays in L1 while every tap of
     /// the block uses it) into register accumulators: the table streams from memory once per
@@ -677,7 +671,7 @@ impl HistogramModel {
         }
         let n_classes = self.grid.n_classes();
         let mut out = zeroed(taps.len() * n_classes);
-        if kernel == BatchKernel::Auto && self.prefers_single_tap_kernel() {
+        if kernel == BatchKernel::Auto && !self.dense_code.is_empty() {
             // The byte-coded kernel reads a quarter of the bytes of the f32 table and adds 64
             // entries per instruction: faster than the blocked f64 kernel, and equal to
             // `log_likelihood` by construction (its integer sums do not depend on order).
@@ -1591,11 +1585,11 @@ impl HistogramModel {
     /// The tap's distinct (dim, bin) columns (`k * n_bins + b`) with their counts, dims
     /// ascending, bins ascending within a dim, into `scratch.runs` — exactly the bins of
     /// [`HistogramModel::bin`]. Fast form: `x = (v − min_k) · (n_bins / range_k)` (a multiply
-    /// instead of the definition's divide, vectorised over a sample row) differs from the
+    /// instead of the definition's divide, vectorised over a block of dims) differs from the
     /// definition's `x` by at most 4 units in the last place, so it can give a different floor
     /// only within `(n_bins + 1) · 10⁻¹⁴` of an interior bin edge; such values (rare) are
-    /// re-binned by the definition itself. Samples are counted in a per-column table (no sort),
-    /// read back over each dim's span of bins, which also clears it.
+    /// re-binned by the definition itself. Samples are counted in a per-cell table (no sort)
+    /// whose occupied cells are read back 64 at a time and cleared (see `count_runs`).
     fn tap_runs(&self, tap: &Tap, scratch: &mut BinScratch) {
         #[cfg(target_arch = "x86_64")]
         {
