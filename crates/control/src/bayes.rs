@@ -1,7 +1,7 @@
 //! [`BayesPerceiver`]: the histogram likelihood model and belief of `activetouch-perception`
 //! behind the [`Perceiver`] interface of the loops.
 
-use crate::perceiver::{shifted, Fill, Perceiver};
+use crate::perceiver::{Fill, Perceiver};
 use crate::ControlError;
 use activetouch_perception::{Belief, HistogramModel, ShiftFill, Tap};
 
@@ -61,22 +61,7 @@ impl Perceiver for BayesPerceiver {
         let fill = match fill {
             Fill::Uniform => ShiftFill::Uniform,
             Fill::Replicate => ShiftFill::Replicate,
-            Fill::UniformLocation => {
-                if delta == 0 {
-                    return;
-                }
-                let p = shifted(
-                    self.belief.probabilities(),
-                    self.model.grid().n_identities(),
-                    delta,
-                    fill,
-                );
-                // `shifted` returns a normalised, finite, non-negative vector of the grid's size.
-                if let Ok(b) = Belief::from_weights(self.model.grid(), p) {
-                    self.belief = b;
-                }
-                return;
-            }
+            Fill::UniformLocation => ShiftFill::UniformLocation,
         };
         self.belief.shift_locations(delta, fill);
     }

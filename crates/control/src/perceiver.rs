@@ -29,8 +29,15 @@ pub enum Fill {
 
 /// `probabilities` (class order, `n_identities` per location row) shifted by `delta` location
 /// classes, `P(l) ← P(l − delta)`, with the rows shifted in from outside the range filled as
-/// `fill` says, normalised. Reference implementation of [`Perceiver::shift_locations`].
-pub fn shifted(probabilities: &[f64], n_identities: usize, delta: i64, fill: Fill) -> Vec<f64> {
+/// `fill` says, normalised. Reference implementation of [`Perceiver::shift_locations`] that the
+/// tests check `BayesPerceiver` (and so `Belief::shift_locations`) against.
+#[cfg(test)]
+pub(crate) fn shifted(
+    probabilities: &[f64],
+    n_identities: usize,
+    delta: i64,
+    fill: Fill,
+) -> Vec<f64> {
     let n_id = n_identities.max(1);
     let n_loc = (probabilities.len() / n_id) as i64;
     let mut marginal = vec![0.0; n_id];

@@ -20,6 +20,11 @@ pub enum ShiftFill {
     /// Manipulation paper eq. 10: each entering class takes the (pre-shift) probability at that
     /// extremity of the range (same identity), then the belief is renormalised.
     Replicate,
+    /// Exploration paper eq. 6 read as uniform over location only: entering class `(l, i)` gets
+    /// `P(θ_i) / N_loc`, `P(θ_i)` the identity marginal before the shift, then the belief is
+    /// renormalised. A move along the location axis says nothing about the identity, so the
+    /// identity belief (and a prior's identity information) survives a large shift.
+    UniformLocation,
 }
 
 /// A threshold decision (exploration eq. 3).
@@ -305,6 +310,16 @@ impl Belief {
         let old = std::mem::take(&mut self.p);
         let mut new = vec![0.0; old.len()];
         let uniform = 1.0 / old.len() as f64;
+        let spread_identities: Vec<f64> = match fill {
+            ShiftFill::UniformLocation => {
+                let mut marginal = vec![0.0; n_id];
+                for row in old.chunks_exact(n_id) {
+                    marginal.iter_mut().zip(row).for_each(|(m, v)| *m += v);
+                }
+                marginal.iter().map(|m| m / n_loc as f64).collect()
+            }
+            _ => Vec::new(),
+        };
         let mut kept = 0.0;
         for l in 0..n_loc {
             let src = l - delta;
@@ -320,6 +335,7 @@ impl Belief {
                         let edge = src.clamp(0, n_loc - 1) as usize;
                         dst.copy_from_slice(&old[edge * n_id..(edge + 1) * n_id]);
                     }
+                    ShiftFill::UniformLocation => dst.copy_from_slice(&spread_identities),
                 }
             }
         }
@@ -329,6 +345,7 @@ impl Belief {
             self.p = new;
         } else {
             // Only possible with Replicate when all mass left: nothing is known any more.
+            // (UniformLocation always enters mass: the old belief sums to 1.)
             self.p = vec![uniform; old.len()];
         }
         (1.0 - kept).max(0.0)

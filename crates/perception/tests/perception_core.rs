@@ -241,6 +241,16 @@ fn shifts_follow_equation_6_and_10() {
     for (p, w) in b.probabilities().iter().zip(want) {
         assert!((p - w / 1.2).abs() < 1e-12, "{:?}", b.probabilities());
     }
+    // uniform over location, identity marginal kept: 2 locations × 2 identities
+    let grid = ClassGrid::new(vec![0.0, 1.0], vec![0.0, 90.0]).unwrap();
+    let mut b = Belief::from_weights(&grid, vec![0.6, 0.1, 0.2, 0.1]).unwrap();
+    let lost = b.shift_locations(1, ShiftFill::UniformLocation);
+    assert!((lost - 0.3).abs() < 1e-12);
+    // entering row = marginal (0.8, 0.2) / 2; kept row = (0.6, 0.1); total 1.2
+    let want = [0.4, 0.1, 0.6, 0.1];
+    for (p, w) in b.probabilities().iter().zip(want) {
+        assert!((p - w / 1.2).abs() < 1e-12, "{:?}", b.probabilities());
+    }
 }
 
 #[test]

@@ -36,9 +36,9 @@ fn extreme_loglik(n: usize) -> impl Strategy<Value = Vec<f64>> {
 fn op(n: usize) -> impl Strategy<Value = Op> {
     prop_oneof![
         3 => extreme_loglik(n).prop_map(Op::Update),
-        1 => (-8i64..8, prop::bool::ANY).prop_map(|(d, r)| Op::Shift(
+        1 => (-8i64..8, 0..3usize).prop_map(|(d, f)| Op::Shift(
             d,
-            if r { ShiftFill::Replicate } else { ShiftFill::Uniform }
+            [ShiftFill::Replicate, ShiftFill::Uniform, ShiftFill::UniformLocation][f]
         )),
         1 => (0.0..3.0f64).prop_map(Op::Temper),
         1 => (-5.0..10.0f64, -720.0..720.0f64, 1e-6..10.0f64).prop_map(|(r, t, s)| Op::Prior(r, t, s)),
