@@ -223,7 +223,9 @@ pub struct HistogramModel {
     bin_lo: Vec<f64>,
     bin_scale: Vec<f64>,
     rows_per_pass: usize,
-    /// Per value of a binning pass: where its dim's cells start (`dim in block · stride`).
+    /// Cells per dim in the binning table: `n_bins` rounded up to whole 64-cell chunks.
+    cell_stride: usize,
+    /// Per value of a binning pass: where its dim's cells start (`dim in block · cell_stride`).
     cell_offset: Vec<u32>,
 }
 
@@ -479,6 +481,7 @@ impl HistogramModel {
             bin_lo: bin_lo.repeat(rows_per_pass),
             bin_scale: bin_scale.repeat(rows_per_pass),
             rows_per_pass,
+            cell_stride,
             cell_offset,
         }
     }
@@ -1648,7 +1651,7 @@ impl HistogramModel {
         runs: &mut Vec<(u32, u32)>,
     ) {
         let (n_d, nb) = (tap.n_dims(), self.config.n_bins);
-        let stride = nb.div_ceil(64) * 64;
+        let stride = self.cell_stride;
         let RowBins { bins, near } = rows;
         if cells.len() < DIM_BLOCK * stride {
             cells.resize(DIM_BLOCK * stride, C::default());
