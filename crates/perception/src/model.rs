@@ -93,6 +93,31 @@ const MAX_CODE_BYTES: usize = 1 << 28;
 /// and row offsets are 32-bit.
 const MAX_TABLE_ENTRIES: usize = 1 << 31;
 
+/// How the single-tap kernel reads a column of a byte-coded model, by its largest count.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+enum ColumnCode {
+    /// Below 16: from `nibble_code`, one register per lookup plane.
+    Nibble,
+    /// Below 64: from `dense_code`, one register per lookup plane.
+    Narrow,
+    /// Below 128 ([`CODE_LUT`]): from `dense_code`, two registers per lookup plane.
+    Wide,
+    /// Too large for a byte code: added from its f32 row.
+    Uncoded,
+}
+
+impl ColumnCode {
+    fn of_max_count(max: u32) -> Self {
+        match max {
+            0..16 => Self::Nibble,
+            16..64 => Self::Narrow,
+            64..128 => Self::Wide,
+            _ => Self::Uncoded,
+        }
+    }
+}
+
 /// [`Row::len`] of a dense row.
 const DENSE: u32 = u32::MAX;
 /// 64 bytes of byte-coded columns, aligned so that one load touches one cache line.
@@ -187,7 +212,7 @@ pub struct HistogramModel {
     /// Every (dim, bin) column again as its training counts `n_kc(b)`, one byte per class,
     /// padded to whole 64-class lines (column `k · n_bins + b` at lines `col · code_lines ..`),
     /// when the table is at most [`MAX_CODE_BYTES`] and at most an eighth of the columns have a
-    /// count ≥ [`CODE_LUT`] (those stay zero here and are marked in `uncoded_columns`); empty
+    /// count ≥ [`CODE_LUT`] (those stay zero here and are marked [`ColumnCode::Uncoded`] in `column_code`); empty
     /// otherwise. Every stored delta is a function of its count only, so
     /// [`HistogramModel::code_q`] recovers it exactly from a quarter of the bytes of an f32 row:
     /// the single-tap kernel reads these (see [`HistogramModel::dense_sums`]) and needs no
@@ -195,12 +220,16 @@ pub struct HistogramModel {
     dense_code: Vec<CodeLine>,
     /// 64-byte lines per coded column.
     code_lines: usize,
-    /// Every coded count is below 64 (the kernel's lookup then needs one register per plane).
-    code_narrow: bool,
-    /// Bit per column: its counts do not fit a byte code (evaluated from its f32 row instead).
-    uncoded_columns: Vec<u64>,
-    /// How many bits of `uncoded_columns` are set.
-    n_uncoded_columns: usize,
+    /// The columns whose counts are all below 16 again, two per byte (half the bytes the
+    /// single-tap kernel reads for them): column `col` at lines `col · nibble_lines ..`; line
+    /// `L`, byte `j` holds class `128 L + j` in its low nibble and class `128 L + 64 + j` in its
+    /// high nibble (so its two nibble halves are lines `2 L` and `2 L + 1` of `dense_code`).
+    /// Zero for the other columns; empty when `dense_code` is.
+    nibble_code: Vec<CodeLine>,
+    /// 64-byte lines per column of `nibble_code`.
+    nibble_lines: usize,
+    /// Per column of a coded model: how its counts are coded (empty when `dense_code` is).
+    column_code: Vec<ColumnCode>,
     /// `q(n) = round(δ(n) · 2^fixed_shift)` for `n < CODE_LUT` (`q(0)` = 0): the dense deltas
     /// are exactly `q · 2^−fixed_shift` (below 2²⁴, so also exact in f32).
     code_q: [u32; CODE_LUT],
@@ -368,12 +397,13 @@ impl HistogramModel {
             .checked_mul(code_lines * 64)
             .is_some_and(|bytes| bytes <= MAX_CODE_BYTES)
             && uncodable * 8 <= n_columns;
-        let mut dense_code: Vec<CodeLine> = Vec::new();
-        let mut uncoded_columns = Vec::new();
-        let mut max_coded_count = 0u32;
+        let nibble_lines = n_classes.div_ceil(128);
+        let (mut dense_code, mut nibble_code, mut column_code) =
+            (Vec::new(), Vec::new(), Vec::new());
         if coded {
             dense_code = vec![CodeLine([0; 64]); n_columns * code_lines];
-            uncoded_columns = vec![0u64; n_columns.div_ceil(64)];
+            nibble_code = vec![CodeLine([0; 64]); n_columns * nibble_lines];
+            column_code = Vec::with_capacity(n_columns);
         }
         let wide = |nnz: usize| nnz > 0 && (nnz * DENSE_FRACTION > n_classes || !sparse_allowed);
         for k in 0..n_dims {
@@ -385,14 +415,20 @@ impl HistogramModel {
                 let nnz = column.iter().filter(|&&n| n > 0).count();
                 let max = column.iter().copied().max().unwrap_or(0);
                 if coded {
-                    if (max as usize) < CODE_LUT {
+                    let code = ColumnCode::of_max_count(max);
+                    column_code.push(code);
+                    if code != ColumnCode::Uncoded {
                         let lines = &mut dense_code[col * code_lines..(col + 1) * code_lines];
                         for (c, &n) in column.iter().enumerate() {
                             lines[c / 64].0[c % 64] = n as u8;
                         }
-                        max_coded_count = max_coded_count.max(max);
-                    } else {
-                        uncoded_columns[col / 64] |= 1 << (col % 64);
+                    }
+                    if code == ColumnCode::Nibble {
+                        let lines = &mut nibble_code[col * nibble_lines..(col + 1) * nibble_lines];
+                        for (c, &n) in column.iter().enumerate() {
+                            let (line, half, j) = (c / 128, (c / 64) % 2, c % 64);
+                            lines[line].0[j] |= (n as u8) << (4 * half);
+                        }
                     }
                 }
                 // Dense rows add with contiguous SIMD; sparse rows touch only occupied classes.
@@ -470,9 +506,9 @@ impl HistogramModel {
             sparse_delta,
             dense_code,
             code_lines,
-            code_narrow: max_coded_count < 64,
-            n_uncoded_columns: uncodable,
-            uncoded_columns,
+            nibble_code,
+            nibble_lines,
+            column_code,
             code_q,
             code_planes,
             fixed_unit,
@@ -489,7 +525,15 @@ impl HistogramModel {
     /// Whether column `col` of a byte-coded model is evaluated from its f32 row instead.
     #[inline(always)]
     fn is_uncoded_column(&self, col: u32) -> bool {
-        self.uncoded_columns[col as usize / 64] & (1 << (col % 64)) != 0
+        self.column_code[col as usize] == ColumnCode::Uncoded
+    }
+
+    #[cfg(test)]
+    fn n_uncoded_columns(&self) -> usize {
+        self.column_code
+            .iter()
+            .filter(|&&c| c == ColumnCode::Uncoded)
+            .count()
     }
 
     fn n_dense_rows(&self) -> usize {
@@ -632,6 +676,14 @@ impl HistogramModel {
         SCRATCH.with(|scratch| {
             let mut scratch = scratch.borrow_mut();
             let scratch = &mut *scratch;
+            #[cfg(target_arch = "x86_64")]
+            if self.sorts_while_binning(tap) {
+                let mut coded = std::mem::take(&mut scratch.sums.coded);
+                self.tap_runs_sorted(tap, &mut scratch.bins, &mut coded);
+                self.evaluate_coded(out, &coded, &mut scratch.sums, scale);
+                scratch.sums.coded = coded;
+                return;
+            }
             self.tap_runs(tap, &mut scratch.bins);
             let runs = std::mem::take(&mut scratch.bins.runs);
             if self.dense_code.is_empty() {
@@ -963,11 +1015,10 @@ impl HistogramModel {
 }
 
 impl HistogramModel {
-    /// The log-likelihoods of a tap's runs from the byte-coded columns: `Σ count · q` is formed
-    /// exactly in integers by [`HistogramModel::dense_sums`]; the few columns with a count too
-    /// large for a byte code are added from their f32 rows first, in run order; one pass writes
-    /// `base + (f32 part + Σ count · q · 2^−s) · scale`. Integer sums do not depend on order, so
-    /// every build and kernel gives the same result bit for bit.
+    /// The log-likelihoods of a tap's runs from the byte-coded columns: the runs are sorted by
+    /// how their columns are coded ([`HistogramModel::sort_runs`]) and handed to
+    /// [`HistogramModel::evaluate_coded`] when the AVX-512 kernel can take them, else summed by
+    /// the scalar loop (the same integers).
     fn evaluate_fixed(
         &self,
         out: &mut [f64],
@@ -975,80 +1026,118 @@ impl HistogramModel {
         sums: &mut SumScratch,
         scale: f64,
     ) {
+        if kernel_fits(runs) && coded_kernel_available() {
+            self.sort_runs(runs, &mut sums.coded);
+            let coded = std::mem::take(&mut sums.coded);
+            self.evaluate_coded(out, &coded, sums, scale);
+            sums.coded = coded;
+            return;
+        }
         let SumScratch {
-            coded,
+            coded_list,
             uncoded,
             total,
-            kernel,
+            ..
         } = sums;
-        let coded_runs = if self.n_uncoded_columns == 0 {
-            runs
-        } else {
-            coded.clear();
-            uncoded.clear();
-            for &(col, count) in runs {
-                if self.is_uncoded_column(col) {
-                    uncoded.push((col, count));
-                } else {
-                    coded.push((col, count));
-                }
+        coded_list.clear();
+        uncoded.clear();
+        for &(col, count) in runs {
+            if self.is_uncoded_column(col) {
+                uncoded.push((col, count));
+            } else {
+                coded_list.push((col, count));
             }
-            out.fill(0.0);
-            self.accumulate_f32_rows(out, uncoded);
-            &coded[..]
-        };
+        }
+        out.fill(0.0);
+        self.accumulate_f32_rows(out, uncoded);
         total.clear();
         total.resize(out.len(), 0);
-        self.dense_sums(coded_runs, total, kernel);
-        let unit = self.fixed_unit;
-        let rows = out.iter_mut().zip(total.iter()).zip(&self.base);
-        if self.n_uncoded_columns == 0 {
-            rows.for_each(|((o, &t), b)| *o = b + (t as f64 * unit) * scale);
-        } else {
-            rows.for_each(|((o, &t), b)| *o = b + (*o + t as f64 * unit) * scale);
-        }
+        self.dense_sums_generic(coded_list, total);
+        self.finish_fixed(out, total, !uncoded.is_empty(), scale);
     }
 
-    /// `total[c] += Σ count · q(code of class c in column r)` over `(r, count)`: the
-    /// AVX-512 VBMI/VNNI kernel ([`fixed::dense_sums`]) when the CPU has it and the counts fit
-    /// its byte weights, else the scalar loop; both exact.
-    fn dense_sums(&self, coded: &[(u32, u32)], total: &mut [u64], buffers: &mut KernelScratch) {
-        let KernelScratch { groups, partial } = buffers;
+    /// The log-likelihoods from a tap's sorted runs: `Σ count · q` is formed exactly in integers
+    /// by the AVX-512 kernel ([`fixed::dense_sums`]); the few uncoded columns are added from
+    /// their f32 rows first, in run order; one pass writes `base + (f32 part + Σ count · q ·
+    /// 2^−s) · scale`. Integer sums do not depend on order, so every build and kernel gives the
+    /// same result bit for bit.
+    ///
+    /// Only called when [`coded_kernel_available`] and the runs' counts fit the kernel.
+    fn evaluate_coded(
+        &self,
+        out: &mut [f64],
+        coded: &CodedRuns,
+        sums: &mut SumScratch,
+        scale: f64,
+    ) {
+        let has_uncoded = !coded.uncoded.is_empty();
+        if has_uncoded {
+            out.fill(0.0);
+            self.accumulate_f32_rows(out, &coded.uncoded);
+        }
+        let SumScratch { total, partial, .. } = sums;
+        total.clear();
+        total.resize(out.len(), 0);
         #[cfg(target_arch = "x86_64")]
         {
-            if kernel_fits(coded) && fixed::available() {
-                fixed::group_rows(coded, self.code_lines, groups);
-                // SAFETY: the CPU has the kernel's features (checked by `available`), the
-                // weights fit its signed bytes and i32 lanes (checked just above), and every
-                // group addresses whole coded rows of `dense_code`.
-                unsafe {
-                    if self.code_narrow {
-                        fixed::dense_sums::<false>(
-                            &self.dense_code,
-                            self.code_lines,
-                            &self.code_planes,
-                            groups,
-                            total,
-                            partial,
-                        )
-                    } else {
-                        fixed::dense_sums::<true>(
-                            &self.dense_code,
-                            self.code_lines,
-                            &self.code_planes,
-                            groups,
-                            total,
-                            partial,
-                        )
-                    }
-                };
-                return;
-            }
+            let tables = fixed::Tables {
+                bytes: &self.dense_code,
+                lines: self.code_lines,
+                nibbles: &self.nibble_code,
+                nibble_lines: self.nibble_lines,
+            };
+            // SAFETY: the caller checked that the CPU has the kernel and the counts fit it;
+            // `dense_sums` checks that every row lies inside its table.
+            unsafe { fixed::dense_sums(&tables, &self.code_planes, coded, total, partial) };
         }
-        let _ = (groups, partial);
-        self.dense_sums_generic(coded, total);
+        self.finish_fixed(out, total, has_uncoded, scale);
     }
 
+    /// `out = base + (out + total · 2^−s) · scale` (`out` ignored unless `has_f32_part`).
+    fn finish_fixed(&self, out: &mut [f64], total: &[u64], has_f32_part: bool, scale: f64) {
+        let unit = self.fixed_unit;
+        let rows = out.iter_mut().zip(total.iter()).zip(&self.base);
+        if has_f32_part {
+            rows.for_each(|((o, &t), b)| *o = b + (*o + t as f64 * unit) * scale);
+        } else {
+            rows.for_each(|((o, &t), b)| *o = b + (t as f64 * unit) * scale);
+        }
+    }
+
+    /// Sorts a tap's runs by how their columns are coded, into `coded` (counts ≤ 127: the
+    /// caller checks). Branch-free in the code, whose sequence over a tap's runs is
+    /// unpredictable: each row is written to all three lists and only its own list's length
+    /// advances.
+    fn sort_runs(&self, runs: &[(u32, u32)], coded: &mut CodedRuns) {
+        coded.start(runs.len());
+        let (lines, nibble_lines) = (self.code_lines, self.nibble_lines);
+        let mut len = [0usize; 3];
+        let [nibble_at, narrow_at, wide_at] = &mut coded.at;
+        let [nibble_w, narrow_w, wide_w] = &mut coded.weight;
+        for &(col, count) in runs {
+            let code = self.column_code[col as usize];
+            let w = u8::try_from(count).expect("counts are checked to fit a byte");
+            // lines of a coded table fit u32 (it is at most MAX_CODE_BYTES)
+            let (at_byte, at_nibble) = (
+                (col as usize * lines) as u32,
+                (col as usize * nibble_lines) as u32,
+            );
+            (nibble_at[len[0]], nibble_w[len[0]]) = (at_nibble, w);
+            (narrow_at[len[1]], narrow_w[len[1]]) = (at_byte, w);
+            (wide_at[len[2]], wide_w[len[2]]) = (at_byte, w);
+            len[0] += usize::from(code == ColumnCode::Nibble);
+            len[1] += usize::from(code == ColumnCode::Narrow);
+            len[2] += usize::from(code == ColumnCode::Wide);
+            if code == ColumnCode::Uncoded {
+                coded.uncoded.push((col, count));
+            }
+        }
+        coded.len = len;
+        coded.finish();
+    }
+
+    /// `total[c] += Σ count · q(code of class c in column r)` over `(r, count)` of coded
+    /// columns: the scalar loop, the reference of the AVX-512 kernel.
     fn dense_sums_generic(&self, coded: &[(u32, u32)], total: &mut [u64]) {
         let n = total.len();
         for &(r, w) in coded {
@@ -1278,23 +1367,66 @@ fn prefetch_row(row: &[f32]) {
     let _ = row;
 }
 
-#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
-/// Four coded rows for [`fixed::dense_sums`]: their first lines in `dense_code` and their
-/// counts as the four bytes of one weight (a short last group repeats a row with weight 0).
-#[derive(Debug, Clone, Copy, Default)]
-struct Group {
-    at: [usize; 4],
-    weights: i32,
+/// A tap's coded runs as the AVX-512 kernel reads them: per [`ColumnCode`] the kernel reads
+/// (nibble, narrow, wide: lists 0, 1, 2), each row's first line in its table and its count,
+/// padded to whole groups of four (a pad repeats the list's first row with count 0); and the
+/// uncoded runs `(column, count)`, added from their f32 rows. The lists are longer than `len`
+/// (slack for whole-vector stores).
+#[derive(Default)]
+struct CodedRuns {
+    at: [Vec<u32>; 3],
+    weight: [Vec<u8>; 3],
+    len: [usize; 3],
+    uncoded: Vec<(u32, u32)>,
 }
 
-/// The AVX-512 kernel of [`HistogramModel::dense_sums`]. Per 64-class line and four coded rows:
-/// the rows' count bytes are interleaved (unpacks: one dword per class holding its four rows'
-/// counts), each byte is mapped to one byte of its fixed-point delta by an in-register lookup
-/// (`vpermb` over 64 entries, or `vpermt2b` over 128, one per delta byte), and `vpdpbusd` adds
-/// `Σ_rows count · byte` into i32 lanes — 64 table entries per instruction, exact.
+impl CodedRuns {
+    /// Empties the lists, with room for `n` rows in each and 64 entries of slack.
+    fn start(&mut self, n: usize) {
+        self.len = [0; 3];
+        self.uncoded.clear();
+        for (at, weight) in self.at.iter_mut().zip(&mut self.weight) {
+            if at.len() < n + 64 {
+                at.resize(n + 64, 0);
+                weight.resize(n + 64, 0);
+            }
+        }
+    }
+
+    /// Pads every list to whole groups of four.
+    fn finish(&mut self) {
+        for ((at, weight), len) in self.at.iter_mut().zip(&mut self.weight).zip(&mut self.len) {
+            while *len % 4 != 0 {
+                (at[*len], weight[*len]) = (at[0], 0);
+                *len += 1;
+            }
+        }
+    }
+
+    /// List `v`: rows' first lines and counts.
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    fn rows(&self, v: usize) -> (&[u32], &[u8]) {
+        (&self.at[v][..self.len[v]], &self.weight[v][..self.len[v]])
+    }
+}
+
+/// Whether this CPU has the AVX-512 byte-code kernel.
+fn coded_kernel_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return fixed::available();
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// The AVX-512 kernel of [`HistogramModel::evaluate_coded`]. Per 64-class line and four coded
+/// rows: the rows' counts (bytes, or one nibble half of a nibble line) are interleaved
+/// (unpacks: one dword per class holding its four rows' counts), each byte is mapped to one
+/// byte of its fixed-point delta by an in-register lookup (`vpermb` over 64 entries, or
+/// `vpermt2b` over 128, one per delta byte), and `vpdpbusd` adds `Σ_rows count · byte` into
+/// i32 lanes — 64 table entries per instruction, exact.
 #[cfg(target_arch = "x86_64")]
 mod fixed {
-    use super::{CodeLine, Group, CODE_LUT};
+    use super::{CodeLine, CodedRuns, ColumnCode, CODE_LUT};
     use std::arch::x86_64::*;
 
     pub(super) fn available() -> bool {
@@ -1304,22 +1436,95 @@ mod fixed {
             && std::arch::is_x86_feature_detected!("avx512vnni")
     }
 
-    /// Groups `rows` (coded row, count ≤ 127) in fours; panics if a count does not fit a byte
-    /// (the caller checks).
-    pub(super) fn group_rows(rows: &[(u32, u32)], lines: usize, groups: &mut Vec<Group>) {
-        groups.clear();
-        groups.extend(rows.chunks(4).map(|g| {
-            let mut at = [g[0].0 as usize * lines; 4];
-            let mut w = [0u8; 4];
-            for (i, &(r, c)) in g.iter().enumerate() {
-                at[i] = r as usize * lines;
-                w[i] = u8::try_from(c).expect("weights are checked to fit a byte");
+    /// Whether the CPU can also sort runs while binning ([`sort_chunk`]).
+    pub(super) fn sorting_available() -> bool {
+        available()
+            && std::arch::is_x86_feature_detected!("avx512dq")
+            && std::arch::is_x86_feature_detected!("avx512vbmi2")
+    }
+
+    /// The occupied cells of one 64-cell chunk of a dim (`occupied`: bit `j` set where
+    /// `cells[j] > 0`; cell `j` is column `col0 + j`), sorted into `runs` by their columns'
+    /// codes (`codes`, one per column) without a branch per cell: per code, a compare mask
+    /// compresses the cells' indices and counts (VBMI2), the indices become first lines
+    /// (`(col0 + j) · lines[v]`, 16 per instruction) and both are stored whole.
+    ///
+    /// # Safety
+    /// The CPU must have what [`sorting_available`] checks; `cells` has 64 entries; `col0` is
+    /// a column of `codes`; every list of `runs` has room for 64 more entries.
+    #[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vbmi,avx512vbmi2")]
+    pub(super) unsafe fn sort_chunk(
+        runs: &mut CodedRuns,
+        codes: &[ColumnCode],
+        lines: &[u32; 3],
+        col0: u32,
+        cells: &[u8],
+        occupied: u64,
+    ) {
+        assert!(cells.len() == 64 && (col0 as usize) < codes.len());
+        const IOTA: [u8; 64] = {
+            let mut iota = [0u8; 64];
+            let mut i = 0;
+            while i < 64 {
+                iota[i] = i as u8;
+                i += 1;
             }
-            Group {
-                at,
-                weights: i32::from_le_bytes(w),
+            iota
+        };
+        let start = col0 as usize;
+        let valid = (codes.len() - start).min(64);
+        let valid_mask = if valid == 64 {
+            u64::MAX
+        } else {
+            (1u64 << valid) - 1
+        };
+        let occupied = occupied & valid_mask;
+        // SAFETY: 64 cells; the masked load reads only the `valid` codes from `start`
+        // (ColumnCode is one byte).
+        let (counts, kinds, iota) = unsafe {
+            (
+                _mm512_loadu_si512(cells.as_ptr().cast()),
+                _mm512_maskz_loadu_epi8(valid_mask, codes.as_ptr().add(start).cast()),
+                _mm512_loadu_si512(IOTA.as_ptr().cast()),
+            )
+        };
+        let base = _mm512_set1_epi32(col0 as i32);
+        for v in 0..3 {
+            let m = occupied & _mm512_cmpeq_epi8_mask(kinds, _mm512_set1_epi8(v as i8));
+            if m == 0 {
+                continue;
             }
-        }));
+            let (n, len) = (m.count_ones() as usize, runs.len[v]);
+            let (at, weight) = (&mut runs.at[v], &mut runs.weight[v]);
+            assert!(len + 64 <= at.len() && len + 64 <= weight.len());
+            let mut index = [0u8; 64];
+            let per_line = _mm512_set1_epi32(lines[v] as i32);
+            // SAFETY: 64 bytes into `weight` and `index`, 16 dwords per step into `at`, all
+            // inside (asserted just above).
+            unsafe {
+                _mm512_storeu_si512(
+                    weight.as_mut_ptr().add(len).cast(),
+                    _mm512_maskz_compress_epi8(m, counts),
+                );
+                _mm512_storeu_si512(
+                    index.as_mut_ptr().cast(),
+                    _mm512_maskz_compress_epi8(m, iota),
+                );
+                for b in 0..n.div_ceil(16) {
+                    let j =
+                        _mm512_cvtepu8_epi32(_mm_loadu_si128(index.as_ptr().add(16 * b).cast()));
+                    let first = _mm512_mullo_epi32(_mm512_add_epi32(base, j), per_line);
+                    _mm512_storeu_si512(at.as_mut_ptr().add(len + 16 * b).cast(), first);
+                }
+            }
+            runs.len[v] = len + n;
+        }
+        let mut uncoded = occupied & _mm512_cmpeq_epi8_mask(kinds, _mm512_set1_epi8(3));
+        while uncoded != 0 {
+            let j = uncoded.trailing_zeros();
+            uncoded &= uncoded - 1;
+            runs.uncoded.push((col0 + j, u32::from(cells[j as usize])));
+        }
     }
 
     /// The two 64-byte halves of each plane's lookup table.
@@ -1334,35 +1539,59 @@ mod fixed {
         )
     }
 
-    /// Asserts that every group's rows lie inside `code` (`lines` lines each).
-    fn check_groups(code: &[CodeLine], lines: usize, groups: &[Group]) {
-        for g in groups {
-            for a in g.at {
-                assert!(a + lines <= code.len());
-            }
-        }
+    /// Each plane's first 16 entries repeated four times: a nibble looked up with the bits
+    /// above it still in place (any value in bits 4–5) finds its own entry, so nibble codes
+    /// need no masking.
+    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
+    fn nibble_luts(planes: &[[u8; CODE_LUT]; 3]) -> Luts {
+        // SAFETY: each plane has at least 16 bytes.
+        let l =
+            planes.map(|p| unsafe { _mm512_broadcast_i32x4(_mm_loadu_si128(p.as_ptr().cast())) });
+        (l, l)
     }
 
-    /// `Σ_rows count · byte p of q(code)` of one 64-class line over `groups`: `acc[p][q]`,
-    /// 128-bit lane `l`, dword `i` holds class `16 l + 4 q + i` of the line.
+    /// Asserts that every row of `at` lies inside `code` (`lines` lines each).
+    fn check_rows(code: &[CodeLine], lines: usize, at: &[u32]) {
+        let last = at.iter().copied().max().unwrap_or(0) as usize;
+        assert!(at.is_empty() || last + lines <= code.len());
+    }
+
+    /// How [`line_sums`] reads its rows' codes.
+    const NIBBLE_LOW: u8 = 0;
+    const NIBBLE_HIGH: u8 = 1;
+    const NARROW: u8 = 2;
+    const WIDE: u8 = 3;
+
+    /// `Σ_rows count · byte p of q(code)` of one 64-class line over the groups of four rows
+    /// (`at`, `weight`): `acc[p][q]`, 128-bit lane `l`, dword `i` holds class `16 l + 4 q + i`
+    /// of the line. `MODE`: byte rows (`NARROW`, `WIDE`: codes below 64 or 128) or the low or
+    /// high nibbles of nibble line `line / 2` (with the nibble lookup tables).
     ///
     /// # Safety
-    /// As [`dense_sums`]; `line < lines` and the groups were checked by [`check_groups`].
+    /// As [`dense_sums`]; `line` is inside the rows, which were checked by [`check_rows`].
     #[inline]
     #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
-    unsafe fn line_sums<const WIDE: bool>(
+    unsafe fn line_sums<const MODE: u8>(
         base: *const CodeLine,
         line: usize,
-        groups: &[Group],
+        (at, weight): (&[u32], &[u8]),
         (lut_lo, lut_hi): &Luts,
     ) -> [[__m512i; 4]; 3] {
         let zero = _mm512_setzero_si512();
         let mut acc = [[zero; 4]; 3];
-        for g in groups {
-            let wv = _mm512_set1_epi32(g.weights);
-            // SAFETY: every row of a checked group has `lines` lines inside `code`.
-            let r =
-                g.at.map(|a| unsafe { _mm512_load_si512(base.add(a + line).cast()) });
+        for (g, w) in at.chunks_exact(4).zip(weight.chunks_exact(4)) {
+            let wv = _mm512_set1_epi32(i32::from_le_bytes([w[0], w[1], w[2], w[3]]));
+            // SAFETY: every checked row has its lines inside its table.
+            let r: [__m512i; 4] = std::array::from_fn(|i| unsafe {
+                let a = g[i] as usize;
+                match MODE {
+                    NIBBLE_LOW => _mm512_load_si512(base.add(a + line / 2).cast()),
+                    NIBBLE_HIGH => {
+                        _mm512_srli_epi16::<4>(_mm512_load_si512(base.add(a + line / 2).cast()))
+                    }
+                    _ => _mm512_load_si512(base.add(a + line).cast()),
+                }
+            });
             let (lo01, hi01) = (
                 _mm512_unpacklo_epi8(r[0], r[1]),
                 _mm512_unpackhi_epi8(r[0], r[1]),
@@ -1379,7 +1608,7 @@ mod fixed {
             ];
             for ((acc_p, lo), hi) in acc.iter_mut().zip(lut_lo).zip(lut_hi) {
                 for (a, &yq) in acc_p.iter_mut().zip(&y) {
-                    let q = if WIDE {
+                    let q = if MODE == WIDE {
                         _mm512_permutex2var_epi8(*lo, yq, *hi)
                     } else {
                         _mm512_permutexvar_epi8(yq, *lo)
@@ -1408,45 +1637,58 @@ mod fixed {
         totals
     }
 
-    /// `WIDE`: codes up to 127 (two lookup registers per plane), else up to 63.
+    /// The byte-coded table and its nibble-coded copy, with their lines per column.
+    pub(super) struct Tables<'a> {
+        pub(super) bytes: &'a [CodeLine],
+        pub(super) lines: usize,
+        pub(super) nibbles: &'a [CodeLine],
+        pub(super) nibble_lines: usize,
+    }
+
+    /// Adds the rows (`at`, `weight`; all of one `MODE`: `NIBBLE_LOW` for nibble rows, `NARROW`
+    /// or `WIDE`) into `partial` (12 lane sums per 64-class line).
     ///
-    /// The groups are taken [`CHUNK`] at a time (their rows fit L2 together): line by line
-    /// within a chunk (12 register accumulators per line, added to `partial` at the end of the
-    /// line), while the next chunk's rows are prefetched into L2 — the rows are scattered over
-    /// a table larger than L2, and this keeps many loads in flight.
+    /// The rows are taken [`CHUNK`] at a time (they fit L2 together): line by line within a
+    /// chunk (12 register accumulators per line, added to `partial` at the end of the line),
+    /// while the next chunk's rows are prefetched into L2 — the rows are scattered over a table
+    /// larger than L2, and this keeps many loads in flight.
     ///
     /// # Safety
-    /// The CPU must have AVX-512 F/BW/VBMI/VNNI; every weight must be ≤ 127 and
-    /// `255 · Σ weights < 2³¹`; `total.len() ≤ 64 · lines`.
+    /// As [`dense_sums`]; the rows were checked against the table at `base`, whose rows have
+    /// `lines` 64-class lines (in half as many nibble lines for the nibble mode).
     #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
-    pub(super) unsafe fn dense_sums<const WIDE: bool>(
-        code: &[CodeLine],
+    unsafe fn add_chunks<const MODE: u8>(
+        base: *const CodeLine,
         lines: usize,
-        planes: &[[u8; CODE_LUT]; 3],
-        groups: &[Group],
-        total: &mut [u64],
-        partial: &mut Vec<[i32; 16]>,
+        (at, weight): (&[u32], &[u8]),
+        luts: &Luts,
+        partial: &mut [[i32; 16]],
     ) {
-        let n = total.len();
-        debug_assert!(n <= 64 * lines);
-        check_groups(code, lines, groups);
-        let luts = luts(planes);
-        let base = code.as_ptr();
-        partial.clear();
-        partial.resize(12 * lines, [0; 16]);
-        let chunk_at =
-            |start: usize| &groups[start.min(groups.len())..(start + CHUNK).min(groups.len())];
-        for start in (0..groups.len()).step_by(CHUNK) {
+        let chunk_at = |start: usize| {
+            let range = start.min(at.len())..(start + CHUNK).min(at.len());
+            (&at[range.clone()], &weight[range])
+        };
+        let nibbles = MODE == NIBBLE_LOW;
+        for start in (0..at.len()).step_by(CHUNK) {
             let (chunk, next) = (chunk_at(start), chunk_at(start + CHUNK));
             for line in 0..lines {
-                for g in next {
-                    for a in g.at {
-                        // SAFETY: prefetch never faults; the address is inside `code` anyway.
-                        unsafe { _mm_prefetch::<_MM_HINT_T1>(base.add(a + line).cast()) };
+                if !nibbles || line % 2 == 0 {
+                    let stored = if nibbles { line / 2 } else { line };
+                    for &a in next.0 {
+                        // SAFETY: prefetch never faults; the address is inside the table.
+                        unsafe {
+                            _mm_prefetch::<_MM_HINT_T1>(base.add(a as usize + stored).cast())
+                        };
                     }
                 }
-                // SAFETY: the groups were checked; `line < lines`.
-                let acc = unsafe { line_sums::<WIDE>(base, line, chunk, &luts) };
+                // SAFETY: the rows were checked; `line < lines`.
+                let acc = unsafe {
+                    match (nibbles, line % 2) {
+                        (true, 0) => line_sums::<NIBBLE_LOW>(base, line, chunk, luts),
+                        (true, _) => line_sums::<NIBBLE_HIGH>(base, line, chunk, luts),
+                        (false, _) => line_sums::<MODE>(base, line, chunk, luts),
+                    }
+                };
                 let sums = &mut partial[12 * line..12 * (line + 1)];
                 for (slot, a) in sums.iter_mut().zip(acc.iter().flatten()) {
                     // SAFETY: 16 i32 to and from a 16-element array.
@@ -1457,6 +1699,37 @@ mod fixed {
                 }
             }
         }
+    }
+
+    /// `total[c] += Σ count · q(code of class c)` over every row of `runs` (nibble, narrow and
+    /// wide rows; not its uncoded runs).
+    ///
+    /// # Safety
+    /// The CPU must have what [`available`] checks; every count must be ≤ 127 and
+    /// `255 · Σ counts < 2³¹`; `total.len() ≤ 64 · lines`. Rows outside their table panic.
+    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
+    pub(super) unsafe fn dense_sums(
+        tables: &Tables,
+        planes: &[[u8; CODE_LUT]; 3],
+        runs: &CodedRuns,
+        total: &mut [u64],
+        partial: &mut Vec<[i32; 16]>,
+    ) {
+        let (n, lines) = (total.len(), tables.lines);
+        assert!(n <= 64 * lines && tables.nibble_lines * 2 >= lines);
+        check_rows(tables.nibbles, tables.nibble_lines, runs.rows(0).0);
+        check_rows(tables.bytes, lines, runs.rows(1).0);
+        check_rows(tables.bytes, lines, runs.rows(2).0);
+        partial.clear();
+        partial.resize(12 * lines, [0; 16]);
+        let (byte_luts, nibble_luts) = (luts(planes), nibble_luts(planes));
+        let (bytes, nibbles) = (tables.bytes.as_ptr(), tables.nibbles.as_ptr());
+        // SAFETY: the rows were checked against their tables just above.
+        unsafe {
+            add_chunks::<NIBBLE_LOW>(nibbles, lines, runs.rows(0), &nibble_luts, partial);
+            add_chunks::<NARROW>(bytes, lines, runs.rows(1), &byte_luts, partial);
+            add_chunks::<WIDE>(bytes, lines, runs.rows(2), &byte_luts, partial);
+        }
         for (line, sums) in partial.chunks_exact(12).enumerate() {
             let totals = line_totals(sums);
             let classes = (64 * line..n.min(64 * (line + 1))).zip(totals);
@@ -1466,8 +1739,8 @@ mod fixed {
         }
     }
 
-    /// Row groups per chunk of [`dense_sums`] (64 rows).
-    const CHUNK: usize = 16;
+    /// Rows per chunk of [`add_chunks`].
+    const CHUNK: usize = 64;
 }
 
 /// `len` zeros. A large buffer (≥ 4 MiB) is asked to be backed by transparent huge pages on
@@ -1564,19 +1837,14 @@ impl CellCount for u32 {
     }
 }
 
-/// Buffers of [`HistogramModel::evaluate_fixed`].
+/// Buffers of [`HistogramModel::evaluate_fixed`] and [`HistogramModel::evaluate_coded`].
 #[derive(Default)]
 struct SumScratch {
-    coded: Vec<(u32, u32)>,
+    coded: CodedRuns,
+    coded_list: Vec<(u32, u32)>,
     uncoded: Vec<(u32, u32)>,
     total: Vec<u64>,
-    kernel: KernelScratch,
-}
-
-/// Buffers of [`HistogramModel::dense_sums`]: the row groups and per-line partial sums.
-#[derive(Default)]
-struct KernelScratch {
-    groups: Vec<Group>,
+    /// The kernel's per-line lane sums.
     partial: Vec<[i32; 16]>,
 }
 
@@ -1632,23 +1900,74 @@ impl HistogramModel {
             rows,
             runs,
         } = scratch;
+        let mut sink = PlainRuns(std::mem::take(runs));
+        sink.0.clear();
         if tap.n_samples() <= usize::from(u8::MAX) {
-            self.count_runs(tap, cells, rows, runs);
+            self.count_runs(tap, cells, rows, &mut sink);
         } else {
-            self.count_runs(tap, wide_cells, rows, runs);
+            self.count_runs(tap, wide_cells, rows, &mut sink);
         }
+        *runs = sink.0;
+    }
+
+    /// Whether [`HistogramModel::tap_runs_sorted`] can take `tap`: a coded model on a CPU with
+    /// the kernel and the sorting instructions, and counts that fit the kernel (at most 127
+    /// samples, and `255 · samples · dims < 2³¹`).
+    fn sorts_while_binning(&self, tap: &Tap) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            !self.dense_code.is_empty()
+                && tap.n_samples() <= 127
+                && 255 * (tap.n_samples() as u64) * (tap.n_dims() as u64) < i32::MAX as u64
+                && fixed::sorting_available()
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = tap;
+            false
+        }
+    }
+
+    /// The tap's runs as [`HistogramModel::tap_runs`] finds them, sorted by their columns'
+    /// codes into `coded` as they are found — the same lists as
+    /// [`HistogramModel::sort_runs`] of the runs. Only when
+    /// [`HistogramModel::sorts_while_binning`] holds.
+    #[cfg(target_arch = "x86_64")]
+    fn tap_runs_sorted(&self, tap: &Tap, scratch: &mut BinScratch, coded: &mut CodedRuns) {
+        assert!(self.sorts_while_binning(tap));
+        // SAFETY: the CPU has the features (checked by `sorts_while_binning`).
+        unsafe { self.tap_runs_sorted_avx512(tap, scratch, coded) }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vbmi,avx512vbmi2")]
+    unsafe fn tap_runs_sorted_avx512(
+        &self,
+        tap: &Tap,
+        scratch: &mut BinScratch,
+        coded: &mut CodedRuns,
+    ) {
+        coded.start(tap.n_dims() * tap.n_samples().min(self.config.n_bins));
+        let lines = [self.nibble_lines, self.code_lines, self.code_lines].map(|l| l as u32);
+        let mut sink = SortedRuns {
+            runs: coded,
+            codes: &self.column_code,
+            lines,
+        };
+        self.count_runs(tap, &mut scratch.cells, &mut scratch.rows, &mut sink);
+        coded.finish();
     }
 
     /// Dims are binned a block of [`DIM_BLOCK`] at a time over all samples, so the block's
     /// cell table (`DIM_BLOCK` × bins rounded up to 64) stays in L1; a dim's occupied bins are
     /// then found 64 cells at a time (a mask of the non-zero cells) and their cells cleared.
     #[inline(always)]
-    fn count_runs<C: CellCount>(
+    fn count_runs<C: CellCount, S: RunSink<C>>(
         &self,
         tap: &Tap,
         cells: &mut Vec<C>,
         rows: &mut RowBins,
-        runs: &mut Vec<(u32, u32)>,
+        sink: &mut S,
     ) {
         let (n_d, nb) = (tap.n_dims(), self.config.n_bins);
         let stride = self.cell_stride;
@@ -1660,12 +1979,9 @@ impl HistogramModel {
         let nbf = nb as f64;
         let tol = (nbf + 1.0) * 1e-14;
         let binner = Binner::new(&self.mins, &self.maxs, nb);
-        // A local vector (its length stays in a register while pushing), handed back at the end.
-        let mut found = std::mem::take(runs);
         // The blocks read the tap in strides of a sample row; one sequential pass of prefetches
         // brings all of it towards L2 first (a tap that just arrived is there already).
         prefetch_slice(tap.values());
-        found.clear();
         // When a whole sample row fits a block, `rows_per_pass` rows are binned per pass over
         // the plan (tiled to that length): short rows vectorise poorly one at a time.
         let rows_per_pass = if n_d <= DIM_BLOCK {
@@ -1730,22 +2046,57 @@ impl HistogramModel {
             for (i, dim_cells) in cells.chunks_exact_mut(stride).enumerate() {
                 let col0 = (block + i) * nb;
                 for (chunk_index, chunk) in dim_cells.chunks_exact_mut(64).enumerate() {
-                    let mut occupied = C::occupied(chunk);
+                    let occupied = C::occupied(chunk);
                     if occupied == 0 {
                         continue;
                     }
-                    let col = (col0 + chunk_index * 64) as u32;
-                    found.reserve(occupied.count_ones() as usize);
-                    while occupied != 0 {
-                        let j = occupied.trailing_zeros();
-                        occupied &= occupied - 1;
-                        found.push((col + j, chunk[j as usize].into()));
-                    }
+                    sink.chunk((col0 + chunk_index * 64) as u32, chunk, occupied);
                     chunk.fill(C::default());
                 }
             }
         }
-        *runs = found;
+    }
+}
+
+/// Where [`HistogramModel::count_runs`] puts the occupied cells of each 64-cell chunk.
+trait RunSink<C> {
+    /// `chunk[j]` (set in `occupied`) counts the samples of column `col0 + j`.
+    fn chunk(&mut self, col0: u32, chunk: &[C], occupied: u64);
+}
+
+/// Runs `(column, count)` in column order, into a vector owned while binning (its length
+/// stays in a register while pushing).
+struct PlainRuns(Vec<(u32, u32)>);
+
+impl<C: CellCount> RunSink<C> for PlainRuns {
+    #[inline(always)]
+    fn chunk(&mut self, col0: u32, chunk: &[C], mut occupied: u64) {
+        self.0.reserve(occupied.count_ones() as usize);
+        while occupied != 0 {
+            let j = occupied.trailing_zeros();
+            occupied &= occupied - 1;
+            self.0.push((col0 + j, chunk[j as usize].into()));
+        }
+    }
+}
+
+/// Runs sorted by their columns' codes while binning ([`fixed::sort_chunk`]); only made when
+/// the CPU has it ([`HistogramModel::tap_runs_sorted`]).
+#[cfg(target_arch = "x86_64")]
+struct SortedRuns<'a> {
+    runs: &'a mut CodedRuns,
+    codes: &'a [ColumnCode],
+    lines: [u32; 3],
+}
+
+#[cfg(target_arch = "x86_64")]
+impl RunSink<u8> for SortedRuns<'_> {
+    #[inline(always)]
+    fn chunk(&mut self, col0: u32, chunk: &[u8], occupied: u64) {
+        // SAFETY: a `SortedRuns` exists only where `fixed::sorting_available()` holds, its
+        // lists were started with room for every run of the tap (plus the slack), and
+        // `count_runs` passes whole 64-cell chunks of real columns.
+        unsafe { fixed::sort_chunk(self.runs, self.codes, &self.lines, col0, chunk, occupied) };
     }
 }
 
@@ -1961,18 +2312,26 @@ mod tests {
 
     #[test]
     fn fixed_point_dense_kernel_is_exact_and_matches_the_scalar_sums() {
-        // 150 classes: two full 64-class lines and a padded one
-        let (m, test) = synthetic_model(150, (10, 30, 0.5), (16, 0.01), 3);
+        // 150 classes: two full 64-class lines and a padded one (three nibble lines, two of
+        // them half full); 80 training samples per class and dim in 16 bins: counts below
+        // and above 16
+        let (m, test) = synthetic_model(150, (20, 30, 0.5), (16, 0.01), 4);
         assert!(!m.dense_code.is_empty() && m.n_dense_rows() > 8);
-        assert_eq!(m.n_uncoded_columns, 0);
-        check_coded_rows_and_sums(&m, &test);
+        assert_eq!(m.n_uncoded_columns(), 0);
+        let used = check_coded_rows_and_sums(&m, &test);
+        assert!(
+            used[0] > 0 && used[1] > 0,
+            "nibble and narrow runs: {used:?}"
+        );
     }
 
     /// The stored deltas of every coded column (dense and sparse rows alike) are exactly
     /// `q · 2^−s` of its codes, within the tolerance of the definition; the kernel's integer
-    /// sums equal the scalar loop's (odd group sizes, and a weight above the kernel's byte range
-    /// for the scalar fallback) and the f64 sums of the stored deltas.
-    fn check_coded_rows_and_sums(m: &HistogramModel, test: &Dataset) {
+    /// sums equal the scalar loop's and the f64 sums of the stored deltas; the nibble table
+    /// holds the same counts; the runs are sorted by code the same way while binning as after.
+    ///
+    /// Returns how many runs of the checked taps were nibble, narrow, wide and uncoded.
+    fn check_coded_rows_and_sums(m: &HistogramModel, test: &Dataset) -> [usize; 4] {
         let n_classes = m.n_classes();
         let eps = m.epsilon();
         let stored = |col: usize| {
@@ -1995,33 +2354,93 @@ mod tests {
                 assert!((v - exact).abs() <= m.tolerance());
             }
         }
+        for col in 0..m.rows.len() {
+            if m.column_code[col] == ColumnCode::Nibble {
+                for c in 0..n_classes {
+                    let byte = m.nibble_code[col * m.nibble_lines + c / 128].0[c % 64];
+                    let nibble = (byte >> (4 * ((c / 64) % 2))) & 15;
+                    assert_eq!(nibble, m.dense_code[col * m.code_lines + c / 64].0[c % 64]);
+                }
+            }
+        }
         let mut scratch = BinScratch::default();
-        let mut kernel = KernelScratch::default();
+        let (mut sorted, mut while_binning) = (CodedRuns::default(), CodedRuns::default());
+        let mut partial = Vec::new();
+        let mut used = [0usize; 4];
         for tap in test.taps().iter().step_by(11) {
             m.tap_runs(tap, &mut scratch);
-            let mut coded: Vec<(u32, u32)> = scratch
-                .runs
+            let runs = &scratch.runs;
+            let coded: Vec<(u32, u32)> = runs
                 .iter()
                 .filter(|&&(col, _)| !m.is_uncoded_column(col))
                 .copied()
                 .collect();
-            for extra in [None, Some(200)] {
-                if let Some(w) = extra {
-                    coded.push((coded[0].0, w));
+            let uncoded: Vec<(u32, u32)> = runs
+                .iter()
+                .filter(|&&(col, _)| m.is_uncoded_column(col))
+                .copied()
+                .collect();
+            if runs.iter().any(|&(_, w)| w > 127) {
+                continue;
+            }
+            m.sort_runs(runs, &mut sorted);
+            assert_eq!(sorted.uncoded, uncoded);
+            used[3] += uncoded.len();
+            // each list holds its code's runs in run order, then pads of count 0
+            for (v, code) in [ColumnCode::Nibble, ColumnCode::Narrow, ColumnCode::Wide]
+                .into_iter()
+                .enumerate()
+            {
+                let lines = if v == 0 { m.nibble_lines } else { m.code_lines };
+                let want: Vec<(u32, u8)> = runs
+                    .iter()
+                    .filter(|&&(col, _)| m.column_code[col as usize] == code)
+                    .map(|&(col, w)| ((col as usize * lines) as u32, w as u8))
+                    .collect();
+                let (at, weight) = sorted.rows(v);
+                assert_eq!(at.len(), want.len().div_ceil(4) * 4);
+                let got: Vec<(u32, u8)> = at.iter().copied().zip(weight.iter().copied()).collect();
+                assert_eq!(&got[..want.len()], &want[..]);
+                assert!(got[want.len()..]
+                    .iter()
+                    .all(|&(a, w)| a == got[0].0 && w == 0));
+                used[v] += want.len();
+            }
+            #[cfg(target_arch = "x86_64")]
+            if m.sorts_while_binning(tap) {
+                m.tap_runs_sorted(tap, &mut scratch, &mut while_binning);
+                for v in 0..3 {
+                    assert_eq!(while_binning.rows(v), sorted.rows(v));
                 }
-                let (mut fast, mut scalar) = (vec![0u64; n_classes], vec![0u64; n_classes]);
-                m.dense_sums(&coded, &mut fast, &mut kernel);
-                m.dense_sums_generic(&coded, &mut scalar);
+                assert_eq!(while_binning.uncoded, sorted.uncoded);
+            }
+            let mut scalar = vec![0u64; n_classes];
+            m.dense_sums_generic(&coded, &mut scalar);
+            let mut f64_sum = vec![0.0; n_classes];
+            for &(col, w) in &coded {
+                m.add_row(&mut f64_sum, col as usize, f64::from(w));
+            }
+            for (&t, &f) in scalar.iter().zip(&f64_sum) {
+                assert!((t as f64 * m.fixed_unit - f).abs() <= 1e-9 * f.abs().max(1.0));
+            }
+            #[cfg(target_arch = "x86_64")]
+            if fixed::available() {
+                let tables = fixed::Tables {
+                    bytes: &m.dense_code,
+                    lines: m.code_lines,
+                    nibbles: &m.nibble_code,
+                    nibble_lines: m.nibble_lines,
+                };
+                let mut fast = vec![0u64; n_classes];
+                // SAFETY: the CPU has the kernel; the counts are at most 127 (checked above)
+                // and their sum is the tap's sample count, far below 2³¹ / 255.
+                unsafe {
+                    fixed::dense_sums(&tables, &m.code_planes, &sorted, &mut fast, &mut partial)
+                };
                 assert_eq!(fast, scalar);
-                let mut f64_sum = vec![0.0; n_classes];
-                for &(col, w) in &coded {
-                    m.add_row(&mut f64_sum, col as usize, f64::from(w));
-                }
-                for (&t, &f) in fast.iter().zip(&f64_sum) {
-                    assert!((t as f64 * m.fixed_unit - f).abs() <= 1e-9 * f.abs().max(1.0));
-                }
             }
         }
+        used
     }
 
     /// Counts from 64 to 127 are coded with the two-register lookup; a column with a larger
@@ -2037,9 +2456,16 @@ mod tests {
             .copied()
             .max()
             .unwrap();
-        assert!(max_coded >= 64 && !m.code_narrow, "{max_coded}");
-        assert!(m.n_uncoded_columns > 0 && !m.dense_code.is_empty());
-        check_coded_rows_and_sums(&m, &test);
+        assert!(
+            max_coded >= 64 && m.column_code.contains(&ColumnCode::Wide),
+            "{max_coded}"
+        );
+        assert!(m.n_uncoded_columns() > 0 && !m.dense_code.is_empty());
+        let used = check_coded_rows_and_sums(&m, &test);
+        assert!(
+            used[2] > 0 && used[3] > 0,
+            "wide and uncoded runs: {used:?}"
+        );
         // the taps have 150 samples: weights above 127 take the scalar path, same integers
         for tap in test.taps().iter().step_by(17) {
             let got = m.log_likelihood(tap).unwrap();
@@ -2163,8 +2589,9 @@ mod tests {
         let values: Vec<f32> = (0..40 * 3).map(|i| (i as f32 * 0.37).sin() * 1.6).collect();
         let tap = Tap::new(40, 3, values).unwrap();
         // the four-byte cell table of long taps, forced on a short one
-        let mut runs = Vec::new();
-        m.count_runs::<u32>(&tap, &mut Vec::new(), &mut RowBins::default(), &mut runs);
+        let mut sink = PlainRuns(Vec::new());
+        m.count_runs::<u32, _>(&tap, &mut Vec::new(), &mut RowBins::default(), &mut sink);
+        let runs = sink.0;
         let mut want = std::collections::BTreeMap::new();
         for row in tap.values().chunks_exact(3) {
             for (k, &v) in row.iter().enumerate() {
