@@ -1489,7 +1489,7 @@ mod fixed {
             )
         };
         let base = _mm512_set1_epi32(col0 as i32);
-        for v in 0..3 {
+        for (v, &per_line) in lines.iter().enumerate() {
             let m = occupied & _mm512_cmpeq_epi8_mask(kinds, _mm512_set1_epi8(v as i8));
             if m == 0 {
                 continue;
@@ -1498,7 +1498,7 @@ mod fixed {
             let (at, weight) = (&mut runs.at[v], &mut runs.weight[v]);
             assert!(len + 64 <= at.len() && len + 64 <= weight.len());
             let mut index = [0u8; 64];
-            let per_line = _mm512_set1_epi32(lines[v] as i32);
+            let per_line = _mm512_set1_epi32(per_line as i32);
             // SAFETY: 64 bytes into `weight` and `index`, 16 dwords per step into `at`, all
             // inside (asserted just above).
             unsafe {
