@@ -1452,6 +1452,7 @@ mod fixed {
     /// # Safety
     /// The CPU must have what [`sorting_available`] checks; `cells` has 64 entries; `col0` is
     /// a column of `codes`; every list of `runs` has room for 64 more entries.
+    #[inline]
     #[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vbmi,avx512vbmi2")]
     pub(super) unsafe fn sort_chunk(
         runs: &mut CodedRuns,
@@ -1525,6 +1526,19 @@ mod fixed {
             uncoded &= uncoded - 1;
             runs.uncoded.push((col0 + j, u32::from(cells[j as usize])));
         }
+    }
+
+    /// Bit `j` set where `cells[j]` is not zero (64 cells).
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512BW.
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512bw")]
+    pub(super) unsafe fn occupied(cells: &[u8]) -> u64 {
+        assert!(cells.len() == 64);
+        // SAFETY: 64 bytes.
+        let v = unsafe { _mm512_loadu_si512(cells.as_ptr().cast()) };
+        _mm512_test_epi8_mask(v, v)
     }
 
     /// The two 64-byte halves of each plane's lookup table.
@@ -1796,11 +1810,11 @@ struct BinScratch {
     runs: Vec<(u32, u32)>,
 }
 
-/// One sample row's bins and near-edge flags (for a block of dims).
+/// One binning pass's cells (for a block of dims).
 #[derive(Default)]
 struct RowBins {
+    /// Per value: its cell in the block's table.
     bins: Vec<u32>,
-    near: Vec<u32>,
 }
 
 /// A per-column sample counter of [`HistogramModel::count_runs`].
@@ -1971,7 +1985,7 @@ impl HistogramModel {
     ) {
         let (n_d, nb) = (tap.n_dims(), self.config.n_bins);
         let stride = self.cell_stride;
-        let RowBins { bins, near } = rows;
+        let RowBins { bins } = rows;
         if cells.len() < DIM_BLOCK * stride {
             cells.resize(DIM_BLOCK * stride, C::default());
         }
@@ -2011,15 +2025,13 @@ impl HistogramModel {
             for row in passes {
                 let len = row.len();
                 let (lows, scales) = (&all_lows[..len], &all_scales[..len]);
+                let offsets = &all_offsets[..len];
                 bins.resize(len, 0);
-                near.resize(len, 0);
-                let mut any = 0u32;
-                for ((((b, f), &v), &lo), &scale) in bins
-                    .iter_mut()
-                    .zip(near.iter_mut())
-                    .zip(row)
-                    .zip(lows)
-                    .zip(scales)
+                let mut any = false;
+                // Each value's cell (its dim's offset + bin), and whether any value lies near
+                // an interior bin edge (those are re-binned by the definition below).
+                for ((((cell, &v), &lo), &scale), &offset) in
+                    bins.iter_mut().zip(row).zip(lows).zip(scales).zip(offsets)
                 {
                     let x = (f64::from(v) - lo) * scale;
                     // max/min give 0 for NaN, as the definition's `x >= 0` test does
@@ -2027,26 +2039,27 @@ impl HistogramModel {
                     // SAFETY: `xm` is finite and in [0, n_bins].
                     let i = unsafe { xm.to_int_unchecked::<i64>() };
                     let frac = xm - i as f64;
-                    let edge = (frac < tol && i >= 1 && i <= top) || (frac > 1.0 - tol && i < top);
-                    *b = i.min(top) as u32;
-                    *f = u32::from(edge);
-                    any |= *f;
+                    any |= (frac < tol && i >= 1 && i <= top) || (frac > 1.0 - tol && i < top);
+                    *cell = offset + i.min(top) as u32;
                 }
-                if any != 0 {
-                    for (i, (b, &f)) in bins.iter_mut().zip(near.iter()).enumerate() {
-                        if f != 0 {
-                            *b = binner.bin(block + i % width, row[i]) as u32;
+                if any {
+                    for (i, (cell, &v)) in bins.iter_mut().zip(row).enumerate() {
+                        let x = ((f64::from(v) - lows[i]) * scales[i]).max(0.0).min(nbf);
+                        let j = x as i64;
+                        let frac = x - j as f64;
+                        if (frac < tol && j >= 1 && j <= top) || (frac > 1.0 - tol && j < top) {
+                            *cell = offsets[i] + binner.bin(block + i % width, v) as u32;
                         }
                     }
                 }
-                for (&b, &offset) in bins.iter().zip(all_offsets) {
-                    cells[offset as usize + b as usize] += C::from(1);
+                for &cell in bins.iter() {
+                    cells[cell as usize] += C::from(1);
                 }
             }
             for (i, dim_cells) in cells.chunks_exact_mut(stride).enumerate() {
                 let col0 = (block + i) * nb;
                 for (chunk_index, chunk) in dim_cells.chunks_exact_mut(64).enumerate() {
-                    let occupied = C::occupied(chunk);
+                    let occupied = sink.occupied(chunk);
                     if occupied == 0 {
                         continue;
                     }
@@ -2059,9 +2072,15 @@ impl HistogramModel {
 }
 
 /// Where [`HistogramModel::count_runs`] puts the occupied cells of each 64-cell chunk.
-trait RunSink<C> {
+trait RunSink<C: CellCount> {
     /// `chunk[j]` (set in `occupied`) counts the samples of column `col0 + j`.
     fn chunk(&mut self, col0: u32, chunk: &[C], occupied: u64);
+
+    /// Bit `j` set where `chunk[j]` is not zero (`chunk` has 64 cells).
+    #[inline(always)]
+    fn occupied(&self, chunk: &[C]) -> u64 {
+        C::occupied(chunk)
+    }
 }
 
 /// Runs `(column, count)` in column order, into a vector owned while binning (its length
@@ -2097,6 +2116,12 @@ impl RunSink<u8> for SortedRuns<'_> {
         // lists were started with room for every run of the tap (plus the slack), and
         // `count_runs` passes whole 64-cell chunks of real columns.
         unsafe { fixed::sort_chunk(self.runs, self.codes, &self.lines, col0, chunk, occupied) };
+    }
+
+    #[inline(always)]
+    fn occupied(&self, chunk: &[u8]) -> u64 {
+        // SAFETY: as above (the CPU has AVX-512BW).
+        unsafe { fixed::occupied(chunk) }
     }
 }
 
