@@ -1076,7 +1076,7 @@ impl HistogramModel {
             self.accumulate_f32_rows(out, &coded.uncoded);
         }
         let SumScratch { total, partial, .. } = sums;
-        total.clear();
+        // every entry is assigned by the kernel
         total.resize(out.len(), 0);
         #[cfg(target_arch = "x86_64")]
         {
@@ -1715,7 +1715,7 @@ mod fixed {
         }
     }
 
-    /// `total[c] += Σ count · q(code of class c)` over every row of `runs` (nibble, narrow and
+    /// `total[c] = Σ count · q(code of class c)` over every row of `runs` (nibble, narrow and
     /// wide rows; not its uncoded runs).
     ///
     /// # Safety
@@ -1738,17 +1738,18 @@ mod fixed {
         partial.resize(12 * lines, [0; 16]);
         let (byte_luts, nibble_luts) = (luts(planes), nibble_luts(planes));
         let (bytes, nibbles) = (tables.bytes.as_ptr(), tables.nibbles.as_ptr());
+        let (nibble_rows, narrow_rows, wide_rows) = (runs.rows(0), runs.rows(1), runs.rows(2));
         // SAFETY: the rows were checked against their tables just above.
         unsafe {
-            add_chunks::<NIBBLE_LOW>(nibbles, lines, runs.rows(0), &nibble_luts, partial);
-            add_chunks::<NARROW>(bytes, lines, runs.rows(1), &byte_luts, partial);
-            add_chunks::<WIDE>(bytes, lines, runs.rows(2), &byte_luts, partial);
+            add_chunks::<NIBBLE_LOW>(nibbles, lines, nibble_rows, &nibble_luts, partial);
+            add_chunks::<NARROW>(bytes, lines, narrow_rows, &byte_luts, partial);
+            add_chunks::<WIDE>(bytes, lines, wide_rows, &byte_luts, partial);
         }
         for (line, sums) in partial.chunks_exact(12).enumerate() {
             let totals = line_totals(sums);
             let classes = (64 * line..n.min(64 * (line + 1))).zip(totals);
             for (class, t) in classes {
-                total[class] += t;
+                total[class] = t;
             }
         }
     }
