@@ -35,11 +35,14 @@
 //! u16); the f32 paths sum in f64. A delta is a function of its training count only, so the
 //! table is stored a second time as the counts themselves, one byte per class for every
 //! (dim, bin) column (when at most an eighth of the columns have a count of 128 or more; those
-//! few are added from their f32 rows): the single-tap kernel reads those bytes (a quarter of an
-//! f32 row, no per-column lookup, no sparse scatter), maps them to their fixed-point deltas with
-//! in-register lookups and sums `count · q` exactly in integers (AVX-512 VBMI + VNNI, 64
-//! entries per instruction; a scalar loop elsewhere gives the same integers), so results are
-//! identical on every CPU. The evaluated log-likelihoods are within
+//! few are added from their f32 rows), and a third time, two classes per byte, for the columns
+//! whose counts are all below 16: the single-tap kernel reads those codes (a quarter or an
+//! eighth of an f32 row, no per-column lookup, no sparse scatter), maps them to their
+//! fixed-point deltas with in-register lookups and sums `count · q` exactly in integers
+//! (AVX-512 VBMI + VNNI, 64 entries per instruction; a scalar loop elsewhere gives the same
+//! integers), so results are identical on every CPU. With AVX-512 VBMI2 the tap's runs are
+//! sorted by how their columns are coded (nibbles, bytes below 64, bytes below 128, uncoded)
+//! while they are binned, 64 cells per compress instruction. The evaluated log-likelihoods are within
 //! [`HistogramModel::tolerance`] (`max δ · 2⁻²⁴ + 1e-10`, below 1e-6 in practice) of the f64
 //! definition (tested against a direct f64 evaluation).
 //! [`HistogramModel::log_likelihood_batch_matmul`] forms the same sum as a matrix product (faer):
