@@ -22,11 +22,10 @@
 //! — tactile data are sparse: a bin far from a pin's rest value is seen by few classes. A tap's
 //! samples are binned and, per dim, repeated bins are counted, so each distinct (dim, bin) row is
 //! added once, weighted by its count: `loglik_c = base_c + Σ count · δ / (n_samples · n_dims)`.
-//! Evaluation bins with one multiply per value (`(v − min_k) · n_bins / range_k`, precomputed
-//! per dim, vectorised over a block of 64 dims), which can differ from the written divide only
-//! within `(n_bins + 1) · 10⁻¹⁴` of an interior bin edge; such values are re-binned by the
-//! definition, so the bins are exactly the defined ones (tested, including values where the
-//! multiply alone rounds across an edge). Samples are counted per block of dims in a per-thread
+//! Evaluation bins with the definition's own f64 operations (`(v − min_k) / range_k · n_bins`,
+//! vectorised over a block of 64 dims, eight divides per instruction), so the bins are exactly
+//! the defined ones (tested, including values where a multiply by `n_bins / range_k` would round
+//! across an edge). Samples are counted per block of dims in a per-thread
 //! table of one byte per (dim, bin) that stays in L1, reused with the other buffers, so a warm
 //! single-tap call does not allocate.
 //!
@@ -247,13 +246,13 @@ pub struct HistogramModel {
     /// first batch call. One class block of every dense
     /// row is small enough to stay in L2 while a whole block of taps is evaluated against it.
     blocked: std::sync::OnceLock<Vec<Line>>,
-    /// Per dim: `f64(min_k)` and `n_bins / (max_k − min_k)` (0 for a constant dim), the fast
-    /// form of the bin definition used by [`HistogramModel::tap_runs`] (two arrays, so a block
-    /// of dims loads each with contiguous vector loads).
+    /// Per dim: `f64(min_k)` and `max_k − min_k` (+∞ for a constant dim, so that its values
+    /// divide to 0: bin 0), for the vectorised bin definition of [`HistogramModel::tap_runs`]
+    /// (two arrays, so a block of dims loads each with contiguous vector loads).
     /// When the dims fit one block of [`DIM_BLOCK`], both are tiled `rows_per_pass` times, so
     /// that many sample rows are binned in one vectorised pass.
     bin_lo: Vec<f64>,
-    bin_scale: Vec<f64>,
+    bin_range: Vec<f64>,
     rows_per_pass: usize,
     /// Cells per dim in the binning table: `n_bins` rounded up to whole 64-cell chunks.
     cell_stride: usize,
@@ -473,15 +472,15 @@ impl HistogramModel {
             .map(|i| ((i % pass_dims) * cell_stride) as u32)
             .collect();
         let bin_lo: Vec<f64> = mins.iter().map(|&lo| f64::from(lo)).collect();
-        let bin_scale: Vec<f64> = mins
+        let bin_range: Vec<f64> = mins
             .iter()
             .zip(&maxs)
             .map(|(&lo, &hi)| {
                 let range = f64::from(hi) - f64::from(lo);
                 if range > 0.0 {
-                    n_bins as f64 / range
+                    range
                 } else {
-                    0.0
+                    f64::INFINITY
                 }
             })
             .collect();
@@ -518,7 +517,7 @@ impl HistogramModel {
             max_delta,
             blocked: std::sync::OnceLock::new(),
             bin_lo: bin_lo.repeat(rows_per_pass),
-            bin_scale: bin_scale.repeat(rows_per_pass),
+            bin_range: bin_range.repeat(rows_per_pass),
             rows_per_pass,
             cell_stride,
             cell_offset,
@@ -1873,11 +1872,8 @@ thread_local! {
 impl HistogramModel {
     /// The tap's distinct (dim, bin) columns (`k * n_bins + b`) with their counts, dims
     /// ascending, bins ascending within a dim, into `scratch.runs` — exactly the bins of
-    /// [`HistogramModel::bin`]. Fast form: `x = (v − min_k) · (n_bins / range_k)` (a multiply
-    /// instead of the definition's divide, vectorised over a block of dims) differs from the
-    /// definition's `x` by at most 4 units in the last place, so it can give a different floor
-    /// only within `(n_bins + 1) · 10⁻¹⁴` of an interior bin edge; such values (rare) are
-    /// re-binned by the definition itself. Samples are counted in a per-cell table (no sort)
+    /// [`HistogramModel::bin`], by the same f64 operations vectorised over a block of dims.
+    /// Samples are counted in a per-cell table (no sort)
     /// whose occupied cells are read back 64 at a time and cleared (see `count_runs`).
     fn tap_runs(&self, tap: &Tap, scratch: &mut BinScratch) {
         #[cfg(target_arch = "x86_64")]
@@ -1995,8 +1991,6 @@ impl HistogramModel {
         }
         let top = (nb - 1) as i64;
         let nbf = nb as f64;
-        let tol = (nbf + 1.0) * 1e-14;
-        let binner = Binner::new(&self.mins, &self.maxs, nb);
         // The blocks read the tap in strides of a sample row; one sequential pass of prefetches
         // brings all of it towards L2 first (a tap that just arrived is there already).
         prefetch_slice(tap.values());
@@ -2015,7 +2009,7 @@ impl HistogramModel {
             } else {
                 block..block + width
             };
-            let (all_lows, all_scales) = (&self.bin_lo[plan.clone()], &self.bin_scale[plan]);
+            let (all_lows, all_ranges) = (&self.bin_lo[plan.clone()], &self.bin_range[plan]);
             let all_offsets = &self.cell_offset[..pass];
             let cells = &mut cells[..width * stride];
             let values = tap.values();
@@ -2028,33 +2022,20 @@ impl HistogramModel {
             });
             for row in passes {
                 let len = row.len();
-                let (lows, scales) = (&all_lows[..len], &all_scales[..len]);
+                let (lows, ranges) = (&all_lows[..len], &all_ranges[..len]);
                 let offsets = &all_offsets[..len];
                 bins.resize(len, 0);
-                let mut any = false;
-                // Each value's cell (its dim's offset + bin), and whether any value lies near
-                // an interior bin edge (those are re-binned by the definition below).
-                for ((((cell, &v), &lo), &scale), &offset) in
-                    bins.iter_mut().zip(row).zip(lows).zip(scales).zip(offsets)
+                // Each value's cell: its dim's offset + its bin, computed exactly as the
+                // definition (`Binner::bin`) does, eight values per vector divide.
+                for ((((cell, &v), &lo), &range), &offset) in
+                    bins.iter_mut().zip(row).zip(lows).zip(ranges).zip(offsets)
                 {
-                    let x = (f64::from(v) - lo) * scale;
-                    // max/min give 0 for NaN, as the definition's `x >= 0` test does
+                    let x = (f64::from(v) - lo) / range * nbf;
+                    // max gives 0 for NaN, as the definition's `x >= 0` test does
                     let xm = x.max(0.0).min(nbf);
                     // SAFETY: `xm` is finite and in [0, n_bins].
                     let i = unsafe { xm.to_int_unchecked::<i64>() };
-                    let frac = xm - i as f64;
-                    any |= (frac < tol && i >= 1 && i <= top) || (frac > 1.0 - tol && i < top);
                     *cell = offset + i.min(top) as u32;
-                }
-                if any {
-                    for (i, (cell, &v)) in bins.iter_mut().zip(row).enumerate() {
-                        let x = ((f64::from(v) - lows[i]) * scales[i]).max(0.0).min(nbf);
-                        let j = x as i64;
-                        let frac = x - j as f64;
-                        if (frac < tol && j >= 1 && j <= top) || (frac > 1.0 - tol && j < top) {
-                            *cell = offsets[i] + binner.bin(block + i % width, v) as u32;
-                        }
-                    }
                 }
                 for &cell in bins.iter() {
                     cells[cell as usize] += C::from(1);
@@ -2572,8 +2553,8 @@ mod tests {
             let total: u32 = scratch.runs.iter().map(|&(_, n)| n).sum();
             assert_eq!(total as usize, values.len());
         }
-        // Ranges and values (found by search) where the multiply form alone rounds across the
-        // edge: x is 57.99999999999999 by the definition and 58 by the multiply, and so on.
+        // Ranges and values (found by search) where a multiply by `n_bins / range` would round
+        // across the edge: x is 57.99999999999999 by the definition and 58 by the multiply.
         let lo = [-4.475_570_7f32, -4.882_157, 3.881_877, -4.6722];
         let hi = [-0.345_266_82f32, 1.094_761_5, 5.384_190_6, 2.999_120_2];
         let v = [-2.079_994_4f32, 0.616_608, 4.032_108_3, -0.222_834_35];
