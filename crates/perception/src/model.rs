@@ -232,6 +232,13 @@ pub struct HistogramModel {
     nibble_lines: usize,
     /// Per column of a coded model: how its counts are coded (empty when `dense_code` is).
     column_code: Vec<ColumnCode>,
+    /// The uncoded columns' fixed-point deltas `q` (below 2²⁴) as three byte planes, one
+    /// per class (`raw_planes[(3 s + p) · code_lines ..]`: byte `p` of the `s`-th uncoded
+    /// column), so that the kernel adds them exactly with the byte-coded columns, without a
+    /// lookup.
+    raw_planes: Vec<CodeLine>,
+    /// Per column: the first line of its planes in `raw_planes` (uncoded columns only).
+    raw_first_line: Vec<u32>,
     /// `q(n) = round(δ(n) · 2^fixed_shift)` for `n < CODE_LUT` (`q(0)` = 0): the dense deltas
     /// are exactly `q · 2^−fixed_shift` (below 2²⁴, so also exact in f32).
     code_q: [u32; CODE_LUT],
@@ -407,6 +414,12 @@ impl HistogramModel {
             nibble_code = vec![CodeLine([0; 64]); n_columns * nibble_lines];
             column_code = Vec::with_capacity(n_columns);
         }
+        let (mut raw_planes, mut raw_first_line) = (Vec::new(), Vec::new());
+        if coded {
+            raw_planes = vec![CodeLine([0; 64]); uncodable * 3 * code_lines];
+            raw_first_line = vec![u32::MAX; n_columns];
+        }
+        let mut n_raw = 0;
         let wide = |nnz: usize| nnz > 0 && (nnz * DENSE_FRACTION > n_classes || !sparse_allowed);
         for k in 0..n_dims {
             for b in 0..n_bins {
@@ -431,6 +444,18 @@ impl HistogramModel {
                             let (line, half, j) = (c / 128, (c / 64) % 2, c % 64);
                             lines[line].0[j] |= (n as u8) << (4 * half);
                         }
+                    }
+                    if code == ColumnCode::Uncoded {
+                        let first = 3 * n_raw * code_lines;
+                        raw_first_line[col] = first as u32;
+                        let planes = &mut raw_planes[first..first + 3 * code_lines];
+                        for (c, &n) in column.iter().enumerate() {
+                            let q = quant(n);
+                            for p in 0..3 {
+                                planes[p * code_lines + c / 64].0[c % 64] = (q >> (8 * p)) as u8;
+                            }
+                        }
+                        n_raw += 1;
                     }
                 }
                 // Dense rows add with contiguous SIMD; sparse rows touch only occupied classes.
@@ -511,6 +536,8 @@ impl HistogramModel {
             nibble_code,
             nibble_lines,
             column_code,
+            raw_planes,
+            raw_first_line,
             code_q,
             code_planes,
             fixed_unit,
@@ -1059,10 +1086,10 @@ impl HistogramModel {
     }
 
     /// The log-likelihoods from a tap's sorted runs: `Σ count · q` is formed exactly in integers
-    /// by the AVX-512 kernel ([`fixed::dense_sums`]); the few uncoded columns are added from
-    /// their f32 rows first, in run order; one pass writes `base + (f32 part + Σ count · q ·
-    /// 2^−s) · scale`. Integer sums do not depend on order, so every build and kernel gives the
-    /// same result bit for bit.
+    /// by the AVX-512 kernel ([`fixed::dense_sums`]; the few uncoded columns through their
+    /// byte planes), and one pass writes `base + Σ count · q · 2^−s · scale`. Integer sums do
+    /// not depend on order, and the scalar path's f64 sums of the same multiples of `2^−s`
+    /// are exact too, so every build and kernel gives the same result bit for bit.
     ///
     /// Only called when [`coded_kernel_available`] and the runs' counts fit the kernel.
     fn evaluate_coded(
@@ -1072,11 +1099,6 @@ impl HistogramModel {
         sums: &mut SumScratch,
         scale: f64,
     ) {
-        let has_uncoded = !coded.uncoded.is_empty();
-        if has_uncoded {
-            out.fill(0.0);
-            self.accumulate_f32_rows(out, &coded.uncoded);
-        }
         let SumScratch { total, partial, .. } = sums;
         // every entry is assigned by the kernel
         total.resize(out.len(), 0);
@@ -1087,12 +1109,13 @@ impl HistogramModel {
                 lines: self.code_lines,
                 nibbles: &self.nibble_code,
                 nibble_lines: self.nibble_lines,
+                raw: &self.raw_planes,
             };
             // SAFETY: the caller checked that the CPU has the kernel and the counts fit it;
             // `dense_sums` checks that every row lies inside its table.
             unsafe { fixed::dense_sums(&tables, &self.code_planes, coded, total, partial) };
         }
-        self.finish_fixed(out, total, has_uncoded, scale);
+        self.finish_fixed(out, total, false, scale);
     }
 
     /// `out = base + (out + total · 2^−s) · scale` (`out` ignored unless `has_f32_part`).
@@ -1114,8 +1137,8 @@ impl HistogramModel {
         coded.start(runs.len());
         let (lines, nibble_lines) = (self.code_lines, self.nibble_lines);
         let mut len = [0usize; 3];
-        let [nibble_at, narrow_at, wide_at] = &mut coded.at;
-        let [nibble_w, narrow_w, wide_w] = &mut coded.weight;
+        let [nibble_at, narrow_at, wide_at, ..] = &mut coded.at;
+        let [nibble_w, narrow_w, wide_w, ..] = &mut coded.weight;
         for &(col, count) in runs {
             let code = self.column_code[col as usize];
             let w = u8::try_from(count).expect("counts are checked to fit a byte");
@@ -1134,8 +1157,8 @@ impl HistogramModel {
                 coded.uncoded.push((col, count));
             }
         }
-        coded.len = len;
-        coded.finish();
+        coded.len[..3].copy_from_slice(&len);
+        coded.finish(&self.raw_first_line, self.code_lines);
     }
 
     /// `total[c] += Σ count · q(code of class c in column r)` over `(r, count)` of coded
@@ -1369,23 +1392,24 @@ fn prefetch_row(row: &[f32]) {
     let _ = row;
 }
 
-/// A tap's coded runs as the AVX-512 kernel reads them: per [`ColumnCode`] the kernel reads
-/// (nibble, narrow, wide: lists 0, 1, 2), each row's first line in its table and its count,
-/// padded to whole groups of four (a pad repeats the list's first row with count 0); and the
-/// uncoded runs `(column, count)`, added from their f32 rows. The lists are longer than `len`
-/// (slack for whole-vector stores).
+/// A tap's coded runs as the AVX-512 kernel reads them: per list, each row's first line in
+/// its table and its count, padded to whole groups of four (a pad repeats the list's first row
+/// with count 0). Lists 0, 1, 2: the nibble, narrow and wide columns ([`ColumnCode`]); lists
+/// 3, 4, 5: byte planes 0, 1, 2 of the uncoded columns (`raw_planes`), made from `uncoded`
+/// (`(column, count)`) by [`CodedRuns::finish`]. The lists are longer than `len` (slack for
+/// whole-vector stores).
 #[derive(Default)]
 struct CodedRuns {
-    at: [Vec<u32>; 3],
-    weight: [Vec<u8>; 3],
-    len: [usize; 3],
+    at: [Vec<u32>; 6],
+    weight: [Vec<u8>; 6],
+    len: [usize; 6],
     uncoded: Vec<(u32, u32)>,
 }
 
 impl CodedRuns {
     /// Empties the lists, with room for `n` rows in each and 64 entries of slack.
     fn start(&mut self, n: usize) {
-        self.len = [0; 3];
+        self.len = [0; 6];
         self.uncoded.clear();
         for (at, weight) in self.at.iter_mut().zip(&mut self.weight) {
             if at.len() < n + 64 {
@@ -1395,8 +1419,19 @@ impl CodedRuns {
         }
     }
 
-    /// Pads every list to whole groups of four.
-    fn finish(&mut self) {
+    /// Adds the uncoded runs' plane rows (`raw_first_line`: per column, the first line of its
+    /// planes, each `lines` long) and pads every list to whole groups of four.
+    fn finish(&mut self, raw_first_line: &[u32], lines: usize) {
+        for &(col, count) in &self.uncoded {
+            let first = raw_first_line[col as usize] as usize;
+            let w = u8::try_from(count).expect("counts are checked to fit a byte");
+            for p in 0..3 {
+                let len = self.len[3 + p];
+                // lines of a coded table fit u32 (it is at most MAX_CODE_BYTES)
+                (self.at[3 + p][len], self.weight[3 + p][len]) = ((first + p * lines) as u32, w);
+                self.len[3 + p] = len + 1;
+            }
+        }
         for ((at, weight), len) in self.at.iter_mut().zip(&mut self.weight).zip(&mut self.len) {
             while *len % 4 != 0 {
                 (at[*len], weight[*len]) = (at[0], 0);
@@ -1636,6 +1671,72 @@ mod fixed {
         acc
     }
 
+    /// `Σ_rows count · byte` of one 64-class line of byte-plane rows (no lookup: the bytes are
+    /// the plane itself), laid out as one plane of [`line_sums`].
+    ///
+    /// # Safety
+    /// As [`line_sums`].
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
+    unsafe fn raw_line_sums(
+        base: *const CodeLine,
+        line: usize,
+        (at, weight): (&[u32], &[u8]),
+    ) -> [__m512i; 4] {
+        let mut acc = [_mm512_setzero_si512(); 4];
+        for (g, w) in at.chunks_exact(4).zip(weight.chunks_exact(4)) {
+            let wv = _mm512_set1_epi32(i32::from_le_bytes([w[0], w[1], w[2], w[3]]));
+            // SAFETY: every checked row has its lines inside its table.
+            let r: [__m512i; 4] = std::array::from_fn(|i| unsafe {
+                _mm512_load_si512(base.add(g[i] as usize + line).cast())
+            });
+            let (lo01, hi01) = (
+                _mm512_unpacklo_epi8(r[0], r[1]),
+                _mm512_unpackhi_epi8(r[0], r[1]),
+            );
+            let (lo23, hi23) = (
+                _mm512_unpacklo_epi8(r[2], r[3]),
+                _mm512_unpackhi_epi8(r[2], r[3]),
+            );
+            let y = [
+                _mm512_unpacklo_epi16(lo01, lo23),
+                _mm512_unpackhi_epi16(lo01, lo23),
+                _mm512_unpacklo_epi16(hi01, hi23),
+                _mm512_unpackhi_epi16(hi01, hi23),
+            ];
+            for (a, &yq) in acc.iter_mut().zip(&y) {
+                *a = _mm512_dpbusd_epi32(*a, yq, wv);
+            }
+        }
+        acc
+    }
+
+    /// Adds byte-plane rows of plane `p` into `partial` (its four lane sums per line).
+    ///
+    /// # Safety
+    /// As [`add_chunks`].
+    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
+    unsafe fn add_raw(
+        base: *const CodeLine,
+        lines: usize,
+        rows: (&[u32], &[u8]),
+        p: usize,
+        partial: &mut [[i32; 16]],
+    ) {
+        for line in 0..lines {
+            // SAFETY: the rows were checked; `line < lines`.
+            let acc = unsafe { raw_line_sums(base, line, rows) };
+            let sums = &mut partial[12 * line + 4 * p..12 * line + 4 * p + 4];
+            for (slot, a) in sums.iter_mut().zip(&acc) {
+                // SAFETY: 16 i32 to and from a 16-element array.
+                unsafe {
+                    let s = _mm512_loadu_si512(slot.as_ptr().cast());
+                    _mm512_storeu_si512(slot.as_mut_ptr().cast(), _mm512_add_epi32(s, *a));
+                }
+            }
+        }
+    }
+
     /// The 64 class sums `Σ count · q` of one line from its per-plane lane sums (`sums[4 p + q]`:
     /// plane `p`, vector `q` of [`line_sums`]).
     fn line_totals(sums: &[[i32; 16]]) -> [u64; 64] {
@@ -1653,12 +1754,14 @@ mod fixed {
         totals
     }
 
-    /// The byte-coded table and its nibble-coded copy, with their lines per column.
+    /// The byte-coded table and its nibble-coded copy, with their lines per column, and the
+    /// uncoded columns' byte planes (`lines` per plane).
     pub(super) struct Tables<'a> {
         pub(super) bytes: &'a [CodeLine],
         pub(super) lines: usize,
         pub(super) nibbles: &'a [CodeLine],
         pub(super) nibble_lines: usize,
+        pub(super) raw: &'a [CodeLine],
     }
 
     /// Adds the rows (`at`, `weight`; all of one `MODE`: `NIBBLE_LOW` for nibble rows, `NARROW`
@@ -1718,7 +1821,7 @@ mod fixed {
     }
 
     /// `total[c] = Σ count · q(code of class c)` over every row of `runs` (nibble, narrow and
-    /// wide rows; not its uncoded runs).
+    /// wide rows, and the uncoded columns' plane rows).
     ///
     /// # Safety
     /// The CPU must have what [`available`] checks; every count must be ≤ 127 and
@@ -1736,6 +1839,9 @@ mod fixed {
         check_rows(tables.nibbles, tables.nibble_lines, runs.rows(0).0);
         check_rows(tables.bytes, lines, runs.rows(1).0);
         check_rows(tables.bytes, lines, runs.rows(2).0);
+        for p in 0..3 {
+            check_rows(tables.raw, lines, runs.rows(3 + p).0);
+        }
         partial.clear();
         partial.resize(12 * lines, [0; 16]);
         let (byte_luts, nibble_luts) = (luts(planes), nibble_luts(planes));
@@ -1746,6 +1852,9 @@ mod fixed {
             add_chunks::<NIBBLE_LOW>(nibbles, lines, nibble_rows, &nibble_luts, partial);
             add_chunks::<NARROW>(bytes, lines, narrow_rows, &byte_luts, partial);
             add_chunks::<WIDE>(bytes, lines, wide_rows, &byte_luts, partial);
+            for p in 0..3 {
+                add_raw(tables.raw.as_ptr(), lines, runs.rows(3 + p), p, partial);
+            }
         }
         for (line, sums) in partial.chunks_exact(12).enumerate() {
             let totals = line_totals(sums);
@@ -1969,7 +2078,7 @@ impl HistogramModel {
             lines,
         };
         self.count_runs(tap, &mut scratch.cells, &mut scratch.rows, &mut sink);
-        coded.finish();
+        coded.finish(&self.raw_first_line, self.code_lines);
     }
 
     /// Dims are binned a block of [`DIM_BLOCK`] at a time over all samples, so the block's
@@ -2365,6 +2474,19 @@ mod tests {
             }
         }
         for col in 0..m.rows.len() {
+            if m.column_code[col] == ColumnCode::Uncoded {
+                // its byte planes hold the fixed-point deltas of its f32 row
+                let first = m.raw_first_line[col] as usize;
+                for (c, v) in stored(col).into_iter().enumerate() {
+                    let q: u32 = (0..3)
+                        .map(|p| {
+                            let byte = m.raw_planes[first + p * m.code_lines + c / 64].0[c % 64];
+                            u32::from(byte) << (8 * p)
+                        })
+                        .sum();
+                    assert_eq!(f64::from(q) * m.fixed_unit, v);
+                }
+            }
             if m.column_code[col] == ColumnCode::Nibble {
                 for c in 0..n_classes {
                     let byte = m.nibble_code[col * m.nibble_lines + c / 128].0[c % 64];
@@ -2379,7 +2501,7 @@ mod tests {
         let mut used = [0usize; 4];
         for tap in test.taps().iter().step_by(11) {
             m.tap_runs(tap, &mut scratch);
-            let runs = &scratch.runs;
+            let runs = &scratch.runs.clone();
             let coded: Vec<(u32, u32)> = runs
                 .iter()
                 .filter(|&&(col, _)| !m.is_uncoded_column(col))
@@ -2430,6 +2552,13 @@ mod tests {
             for &(col, w) in &coded {
                 m.add_row(&mut f64_sum, col as usize, f64::from(w));
             }
+            // the kernel adds the uncoded columns too: their stored deltas are whole units
+            let mut with_uncoded = scalar.clone();
+            for &(col, w) in &uncoded {
+                for (t, v) in with_uncoded.iter_mut().zip(stored(col as usize)) {
+                    *t += u64::from(w) * (v / m.fixed_unit) as u64;
+                }
+            }
             for (&t, &f) in scalar.iter().zip(&f64_sum) {
                 assert!((t as f64 * m.fixed_unit - f).abs() <= 1e-9 * f.abs().max(1.0));
             }
@@ -2440,6 +2569,7 @@ mod tests {
                     lines: m.code_lines,
                     nibbles: &m.nibble_code,
                     nibble_lines: m.nibble_lines,
+                    raw: &m.raw_planes,
                 };
                 let mut fast = vec![0u64; n_classes];
                 // SAFETY: the CPU has the kernel; the counts are at most 127 (checked above)
@@ -2447,8 +2577,17 @@ mod tests {
                 unsafe {
                     fixed::dense_sums(&tables, &m.code_planes, &sorted, &mut fast, &mut partial)
                 };
-                assert_eq!(fast, scalar);
+                assert_eq!(fast, with_uncoded);
             }
+            // the kernel path (uncoded columns through their planes) and the scalar path
+            // (uncoded columns from f32 rows, summed in f64) agree bit for bit
+            let scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
+            let mut via_kernel = vec![0.0; n_classes];
+            m.evaluate_fixed(&mut via_kernel, runs, &mut SumScratch::default(), scale);
+            let mut via_f32 = vec![0.0; n_classes];
+            m.accumulate_f32_rows(&mut via_f32, &uncoded);
+            m.finish_fixed(&mut via_f32, &scalar, !uncoded.is_empty(), scale);
+            assert_eq!(via_kernel, via_f32);
         }
         used
     }
