@@ -182,9 +182,10 @@ fn likelihood(c: &mut Criterion) {
     }
 }
 
-/// Times this crate's batch likelihood (median of 3) and `scripts/numpy_likelihood.py`
-/// (`OPENBLAS_NUM_THREADS=1`, its own evaluation timer) on the same files; `None` without
-/// python3 + numpy.
+/// Times this crate's batch likelihood (median of 3, every core rayon has) and
+/// `scripts/numpy_likelihood.py` (its own evaluation timer) on the same files, numpy once with
+/// OpenBLAS on one thread and once on as many threads as this crate uses (the fair comparison
+/// on a machine of that many cores); `None` without python3 + numpy.
 fn numpy_side_by_side(kind: SensorKind, train: &Dataset, test: &Dataset) -> Option<String> {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let dir = std::env::temp_dir().join(format!("activetouch-numpy-bench-{}", std::process::id()));
@@ -196,26 +197,31 @@ fn numpy_side_by_side(kind: SensorKind, train: &Dataset, test: &Dataset) -> Opti
     );
     train.save_npz(&tr).ok()?;
     test.save_npz(&te).ok()?;
-    let run = std::process::Command::new("python3")
-        .arg(root.join("scripts/numpy_likelihood.py"))
-        .arg("--train")
-        .arg(&tr)
-        .arg("--test")
-        .arg(&te)
-        .arg("--out")
-        .arg(&out)
-        .env("OPENBLAS_NUM_THREADS", "1")
-        .output();
+    let threads = rayon::current_num_threads();
+    let numpy_us = |blas_threads: usize| -> Option<f64> {
+        let run = std::process::Command::new("python3")
+            .arg(root.join("scripts/numpy_likelihood.py"))
+            .arg("--train")
+            .arg(&tr)
+            .arg("--test")
+            .arg(&te)
+            .arg("--out")
+            .arg(&out)
+            .env("OPENBLAS_NUM_THREADS", blas_threads.to_string())
+            .output()
+            .ok()
+            .filter(|r| r.status.success())?;
+        String::from_utf8_lossy(&run.stdout)
+            .split(" = ")
+            .nth(1)?
+            .split_whitespace()
+            .next()?
+            .parse()
+            .ok()
+    };
+    let (numpy_one, numpy_all) = (numpy_us(1), numpy_us(threads));
     let _ = std::fs::remove_dir_all(&dir);
-    let run = run.ok().filter(|r| r.status.success())?;
-    let text = String::from_utf8_lossy(&run.stdout);
-    let numpy_us: f64 = text
-        .split(" = ")
-        .nth(1)?
-        .split_whitespace()
-        .next()?
-        .parse()
-        .ok()?;
+    let (numpy_one, numpy_all) = (numpy_one?, numpy_all?);
     let model = HistogramModel::train(train, &HistogramConfig::default()).ok()?;
     let mut times: Vec<f64> = (0..3)
         .map(|_| {
@@ -227,11 +233,11 @@ fn numpy_side_by_side(kind: SensorKind, train: &Dataset, test: &Dataset) -> Opti
     times.sort_by(f64::total_cmp);
     let ours = times[1];
     Some(format!(
-        "perception batch vs numpy ({kind:?}, simulated, {} taps x {} classes): {ours:.1} us/tap ({} threads) vs numpy {numpy_us:.1} us/tap = {:.1}x",
+        "perception batch vs numpy ({kind:?}, simulated, {} taps x {} classes): {ours:.1} us/tap ({threads} threads) vs numpy {numpy_all:.1} us/tap (OpenBLAS {threads} threads) = {:.1}x; vs numpy {numpy_one:.1} us/tap (OpenBLAS 1 thread) = {:.1}x",
         test.len(),
         model.n_classes(),
-        rayon::current_num_threads(),
-        numpy_us / ours
+        numpy_all / ours,
+        numpy_one / ours
     ))
 }
 
