@@ -76,6 +76,13 @@ pub const MODEL_FORMAT_VERSION: u32 = 1;
 /// Taps per batch block of [`HistogramModel::log_likelihood_batch`].
 const BATCH_BLOCK: usize = 256;
 
+/// Taps evaluated together by [`HistogramModel::evaluate_by_line`].
+const LINE_TAPS: usize = 16;
+
+/// Largest one-line slice of a model's columns (64 bytes each) for which batches are
+/// evaluated line by line (see [`HistogramModel::batches_by_line`]).
+const LINE_SLICE_BYTES: usize = 256 * 1024;
+
 /// Classes per block of the class-blocked batch table (8 f64 = one cache line).
 const CLASS_BLOCK: usize = 8;
 
@@ -763,6 +770,15 @@ impl HistogramModel {
             out.par_chunks_mut(BATCH_BLOCK * n_classes)
                 .zip(taps.par_chunks(BATCH_BLOCK))
                 .for_each(|(out_block, tap_block)| {
+                    if self.batches_by_line() {
+                        for (rows, taps) in out_block
+                            .chunks_mut(LINE_TAPS * n_classes)
+                            .zip(tap_block.chunks(LINE_TAPS))
+                        {
+                            self.evaluate_by_line(taps, rows);
+                        }
+                        return;
+                    }
                     for (i, (row, tap)) in out_block
                         .chunks_exact_mut(n_classes)
                         .zip(tap_block)
@@ -782,6 +798,63 @@ impl HistogramModel {
                 self.batch_block(tap_block, out_block, kernel == BatchKernel::Matmul)
             });
         Ok(out)
+    }
+
+    /// Whether [`HistogramModel::log_likelihood_batch`] evaluates taps line by line
+    /// ([`HistogramModel::evaluate_by_line`]): when one 64-class line of every column fits
+    /// L2 with room to spare ([`LINE_SLICE_BYTES`]), so that the lines the taps of a block use
+    /// stay there while each tap adds them (iCub, roller: about 20% faster than tap by tap);
+    /// a model with many columns (TacTip) gains nothing from it.
+    fn batches_by_line(&self) -> bool {
+        self.column_code.len() * 64 <= LINE_SLICE_BYTES
+    }
+
+    /// The log-likelihoods of a few taps (`out`: one row per tap) from the byte-coded columns,
+    /// line by line over all of them ([`fixed::dense_sums_by_line`]); tap by tap when a tap
+    /// cannot be sorted while binning. Equal to [`HistogramModel::evaluate_into`] bit for bit.
+    fn evaluate_by_line(&self, taps: &[Tap], out: &mut [f64]) {
+        let n_classes = self.grid.n_classes();
+        #[cfg(target_arch = "x86_64")]
+        if taps.iter().all(|t| self.sorts_while_binning(t)) {
+            SCRATCH.with(|scratch| {
+                let mut scratch = scratch.borrow_mut();
+                let Scratch { bins, by_line, .. } = &mut *scratch;
+                let (runs, totals) = by_line;
+                runs.resize_with(taps.len(), CodedRuns::default);
+                totals.resize_with(taps.len(), Vec::new);
+                for (tap, r) in taps.iter().zip(runs.iter_mut()) {
+                    self.tap_runs_sorted(tap, bins, r);
+                }
+                let tables = fixed::Tables {
+                    bytes: &self.dense_code,
+                    lines: self.code_lines,
+                    nibbles: &self.nibble_code,
+                    nibble_lines: self.nibble_lines,
+                    raw: &self.raw_planes,
+                };
+                // SAFETY: every tap sorts while binning, so the CPU has the kernel and the
+                // counts fit it; the kernel checks the rows against their tables.
+                unsafe {
+                    fixed::dense_sums_by_line(
+                        &tables,
+                        &self.code_planes,
+                        &runs[..taps.len()],
+                        totals,
+                        n_classes,
+                    )
+                };
+                for ((row, tap), total) in
+                    out.chunks_exact_mut(n_classes).zip(taps).zip(totals.iter())
+                {
+                    let scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
+                    self.finish_fixed(row, total, false, scale);
+                }
+            });
+            return;
+        }
+        for (row, tap) in out.chunks_exact_mut(n_classes).zip(taps) {
+            self.evaluate_into(tap, row);
+        }
     }
 
     fn batch_block(&self, taps: &[Tap], out: &mut [f64], force_matmul: bool) {
@@ -1865,6 +1938,77 @@ mod fixed {
         }
     }
 
+    /// The class sums of several taps at once, line by line (`total[t]` for `runs[t]`, as
+    /// [`dense_sums`] gives them): each line of every row the taps use is read from memory
+    /// once per call, not once per tap — for models with few rows per tap and many classes,
+    /// whose taps' rows, all lines together, overflow L2.
+    ///
+    /// # Safety
+    /// As [`dense_sums`], for every tap.
+    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
+    pub(super) unsafe fn dense_sums_by_line(
+        tables: &Tables,
+        planes: &[[u8; CODE_LUT]; 3],
+        runs: &[CodedRuns],
+        totals: &mut [Vec<u64>],
+        n: usize,
+    ) {
+        let lines = tables.lines;
+        assert!(n <= 64 * lines && tables.nibble_lines * 2 >= lines);
+        assert!(totals.len() >= runs.len());
+        for r in runs {
+            check_rows(tables.nibbles, tables.nibble_lines, r.rows(0).0);
+            check_rows(tables.bytes, lines, r.rows(1).0);
+            check_rows(tables.bytes, lines, r.rows(2).0);
+            for p in 0..3 {
+                check_rows(tables.raw, lines, r.rows(3 + p).0);
+            }
+        }
+        let (byte_luts, nibble_luts) = (luts(planes), nibble_luts(planes));
+        let (bytes, nibbles, raw) = (
+            tables.bytes.as_ptr(),
+            tables.nibbles.as_ptr(),
+            tables.raw.as_ptr(),
+        );
+        for total in totals.iter_mut() {
+            total.resize(n, 0);
+        }
+        let mut sums = [[0i32; 16]; 12];
+        for line in 0..lines {
+            for (r, total) in runs.iter().zip(totals.iter_mut()) {
+                // SAFETY: the rows were checked against their tables just above.
+                let parts = unsafe {
+                    [
+                        if line % 2 == 0 {
+                            line_sums::<NIBBLE_LOW>(nibbles, line, r.rows(0), &nibble_luts)
+                        } else {
+                            line_sums::<NIBBLE_HIGH>(nibbles, line, r.rows(0), &nibble_luts)
+                        },
+                        line_sums::<NARROW>(bytes, line, r.rows(1), &byte_luts),
+                        line_sums::<WIDE>(bytes, line, r.rows(2), &byte_luts),
+                    ]
+                };
+                let planes_raw: [[__m512i; 4]; 3] =
+                    // SAFETY: as above.
+                    std::array::from_fn(|p| unsafe { raw_line_sums(raw, line, r.rows(3 + p)) });
+                for (p, slots) in sums.chunks_exact_mut(4).enumerate() {
+                    for (q, slot) in slots.iter_mut().enumerate() {
+                        let v = _mm512_add_epi32(
+                            _mm512_add_epi32(parts[0][p][q], parts[1][p][q]),
+                            _mm512_add_epi32(parts[2][p][q], planes_raw[p][q]),
+                        );
+                        // SAFETY: 16 i32 into a 16-element array.
+                        unsafe { _mm512_storeu_si512(slot.as_mut_ptr().cast(), v) };
+                    }
+                }
+                let classes = 64 * line..n.min(64 * (line + 1));
+                for (class, t) in classes.clone().zip(line_totals(&sums)) {
+                    total[class] = t;
+                }
+            }
+        }
+    }
+
     /// Rows per chunk of [`add_chunks`].
     const CHUNK: usize = 64;
 }
@@ -1908,6 +2052,8 @@ fn kernel_fits(runs: &[(u32, u32)]) -> bool {
 struct Scratch {
     bins: BinScratch,
     sums: SumScratch,
+    /// Per tap of [`HistogramModel::evaluate_by_line`]: its sorted runs and class sums.
+    by_line: (Vec<CodedRuns>, Vec<Vec<u64>>),
 }
 
 /// Buffers of [`HistogramModel::tap_runs`]; the cell tables are all zero between calls.
@@ -2588,6 +2734,24 @@ mod tests {
             m.accumulate_f32_rows(&mut via_f32, &uncoded);
             m.finish_fixed(&mut via_f32, &scalar, !uncoded.is_empty(), scale);
             assert_eq!(via_kernel, via_f32);
+        }
+        // several taps line by line: the same bits as one by one
+        let taps: Vec<Tap> = test
+            .taps()
+            .iter()
+            .step_by(7)
+            .take(LINE_TAPS + 3)
+            .cloned()
+            .collect();
+        let mut by_line = vec![0.0; taps.len() * n_classes];
+        for (rows, chunk) in by_line
+            .chunks_mut(LINE_TAPS * n_classes)
+            .zip(taps.chunks(LINE_TAPS))
+        {
+            m.evaluate_by_line(chunk, rows);
+        }
+        for (tap, row) in taps.iter().zip(by_line.chunks_exact(n_classes)) {
+            assert_eq!(m.log_likelihood(tap).unwrap(), row);
         }
         used
     }
