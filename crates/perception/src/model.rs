@@ -34,7 +34,8 @@
 //! u16); the f32 paths sum in f64. A delta is a function of its training count only, so the
 //! table is stored a second time as the counts themselves, one byte per class for every
 //! (dim, bin) column (when at most an eighth of the columns have a count of 128 or more; those
-//! few are added from their f32 rows), and a third time, two classes per byte, for the columns
+//! few are stored as three byte planes of their fixed-point deltas instead), and a third time,
+//! two classes per byte, for the columns
 //! whose counts are all below 16: the single-tap kernel reads those codes (a quarter or an
 //! eighth of an f32 row, no per-column lookup, no sparse scatter), maps them to their
 //! fixed-point deltas with in-register lookups and sums `count · q` exactly in integers
@@ -112,7 +113,8 @@ enum ColumnCode {
     Narrow,
     /// Below 128 ([`CODE_LUT`]): from `dense_code`, two registers per lookup plane.
     Wide,
-    /// Too large for a byte code: added from its f32 row.
+    /// Too large for a byte code: added from the byte planes of its deltas (`raw_planes`) by
+    /// the kernel, from its f32 row by the scalar path.
     Uncoded,
 }
 
@@ -558,7 +560,7 @@ impl HistogramModel {
         }
     }
 
-    /// Whether column `col` of a byte-coded model is evaluated from its f32 row instead.
+    /// Whether column `col` of a byte-coded model is [`ColumnCode::Uncoded`].
     #[inline(always)]
     fn is_uncoded_column(&self, col: u32) -> bool {
         self.column_code[col as usize] == ColumnCode::Uncoded
@@ -738,7 +740,9 @@ impl HistogramModel {
     /// Log-likelihoods of many taps, flat `n_taps × n_classes` (tap-major, class order), in
     /// parallel (rayon). When the model's columns are byte-coded (see the module docs) each tap
     /// is evaluated by the single-tap kernel, which is the faster one then, the next tap's values
-    /// prefetched. Otherwise in blocks of 256 taps: each block scatters its taps' sparse
+    /// prefetched — or, for models with few columns (iCub, roller), 16 taps at a time line by
+    /// line ([`HistogramModel::batches_by_line`]); both equal the single-tap result bit for
+    /// bit. Otherwise in blocks of 256 taps: each block scatters its taps' sparse
     /// rows, then adds the dense rows tile by tile (256 rows × 8 classes of a class-blocked f64
     /// copy of the dense table, built on the first call, which stays in L1 while every tap of
     /// the block uses it) into register accumulators: the table streams from memory once per
