@@ -560,6 +560,18 @@ impl HistogramModel {
         }
     }
 
+    /// The coded tables as the AVX-512 kernel reads them.
+    #[cfg(target_arch = "x86_64")]
+    fn code_tables(&self) -> fixed::Tables<'_> {
+        fixed::Tables {
+            bytes: &self.dense_code,
+            lines: self.code_lines,
+            nibbles: &self.nibble_code,
+            nibble_lines: self.nibble_lines,
+            raw: &self.raw_planes,
+        }
+    }
+
     /// Whether column `col` of a byte-coded model is [`ColumnCode::Uncoded`].
     #[inline(always)]
     fn is_uncoded_column(&self, col: u32) -> bool {
@@ -829,13 +841,7 @@ impl HistogramModel {
                 for (tap, r) in taps.iter().zip(runs.iter_mut()) {
                     self.tap_runs_sorted(tap, bins, r);
                 }
-                let tables = fixed::Tables {
-                    bytes: &self.dense_code,
-                    lines: self.code_lines,
-                    nibbles: &self.nibble_code,
-                    nibble_lines: self.nibble_lines,
-                    raw: &self.raw_planes,
-                };
+                let tables = self.code_tables();
                 // SAFETY: every tap sorts while binning, so the CPU has the kernel and the
                 // counts fit it; the kernel checks the rows against their tables.
                 unsafe {
@@ -1181,13 +1187,7 @@ impl HistogramModel {
         total.resize(out.len(), 0);
         #[cfg(target_arch = "x86_64")]
         {
-            let tables = fixed::Tables {
-                bytes: &self.dense_code,
-                lines: self.code_lines,
-                nibbles: &self.nibble_code,
-                nibble_lines: self.nibble_lines,
-                raw: &self.raw_planes,
-            };
+            let tables = self.code_tables();
             // SAFETY: the caller checked that the CPU has the kernel and the counts fit it;
             // `dense_sums` checks that every row lies inside its table.
             unsafe { fixed::dense_sums(&tables, &self.code_planes, coded, total, partial) };
@@ -1684,6 +1684,28 @@ mod fixed {
         assert!(at.is_empty() || last + lines <= code.len());
     }
 
+    /// Four rows' 64 bytes as 64 dwords of four bytes, one per row (`vpdpbusd` then weights
+    /// each row by its byte of the weight dword): vector `q`, 128-bit lane `l`, dword `i` holds
+    /// byte `16 l + 4 q + i` of every row — 8 unpacks.
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512bw")]
+    fn interleave(r: [__m512i; 4]) -> [__m512i; 4] {
+        let (lo01, hi01) = (
+            _mm512_unpacklo_epi8(r[0], r[1]),
+            _mm512_unpackhi_epi8(r[0], r[1]),
+        );
+        let (lo23, hi23) = (
+            _mm512_unpacklo_epi8(r[2], r[3]),
+            _mm512_unpackhi_epi8(r[2], r[3]),
+        );
+        [
+            _mm512_unpacklo_epi16(lo01, lo23),
+            _mm512_unpackhi_epi16(lo01, lo23),
+            _mm512_unpacklo_epi16(hi01, hi23),
+            _mm512_unpackhi_epi16(hi01, hi23),
+        ]
+    }
+
     /// How [`line_sums`] reads its rows' codes.
     const NIBBLE_LOW: u8 = 0;
     const NIBBLE_HIGH: u8 = 1;
@@ -1720,20 +1742,7 @@ mod fixed {
                     _ => _mm512_load_si512(base.add(a + line).cast()),
                 }
             });
-            let (lo01, hi01) = (
-                _mm512_unpacklo_epi8(r[0], r[1]),
-                _mm512_unpackhi_epi8(r[0], r[1]),
-            );
-            let (lo23, hi23) = (
-                _mm512_unpacklo_epi8(r[2], r[3]),
-                _mm512_unpackhi_epi8(r[2], r[3]),
-            );
-            let y = [
-                _mm512_unpacklo_epi16(lo01, lo23),
-                _mm512_unpackhi_epi16(lo01, lo23),
-                _mm512_unpacklo_epi16(hi01, hi23),
-                _mm512_unpackhi_epi16(hi01, hi23),
-            ];
+            let y = interleave(r);
             for ((acc_p, lo), hi) in acc.iter_mut().zip(lut_lo).zip(lut_hi) {
                 for (a, &yq) in acc_p.iter_mut().zip(&y) {
                     let q = if MODE == WIDE {
@@ -1767,20 +1776,7 @@ mod fixed {
             let r: [__m512i; 4] = std::array::from_fn(|i| unsafe {
                 _mm512_load_si512(base.add(g[i] as usize + line).cast())
             });
-            let (lo01, hi01) = (
-                _mm512_unpacklo_epi8(r[0], r[1]),
-                _mm512_unpackhi_epi8(r[0], r[1]),
-            );
-            let (lo23, hi23) = (
-                _mm512_unpacklo_epi8(r[2], r[3]),
-                _mm512_unpackhi_epi8(r[2], r[3]),
-            );
-            let y = [
-                _mm512_unpacklo_epi16(lo01, lo23),
-                _mm512_unpackhi_epi16(lo01, lo23),
-                _mm512_unpacklo_epi16(hi01, hi23),
-                _mm512_unpackhi_epi16(hi01, hi23),
-            ];
+            let y = interleave(r);
             for (a, &yq) in acc.iter_mut().zip(&y) {
                 *a = _mm512_dpbusd_epi32(*a, yq, wv);
             }
@@ -2714,13 +2710,7 @@ mod tests {
             }
             #[cfg(target_arch = "x86_64")]
             if fixed::available() {
-                let tables = fixed::Tables {
-                    bytes: &m.dense_code,
-                    lines: m.code_lines,
-                    nibbles: &m.nibble_code,
-                    nibble_lines: m.nibble_lines,
-                    raw: &m.raw_planes,
-                };
+                let tables = m.code_tables();
                 let mut fast = vec![0u64; n_classes];
                 // SAFETY: the CPU has the kernel; the counts are at most 127 (checked above)
                 // and their sum is the tap's sample count, far below 2³¹ / 255.
