@@ -836,8 +836,11 @@ impl HistogramModel {
                 let mut scratch = scratch.borrow_mut();
                 let Scratch { bins, by_line, .. } = &mut *scratch;
                 let (runs, totals) = by_line;
-                runs.resize_with(taps.len(), CodedRuns::default);
-                totals.resize_with(taps.len(), Vec::new);
+                // grown only, so a short last block keeps the others' buffers
+                if runs.len() < taps.len() {
+                    runs.resize_with(taps.len(), CodedRuns::default);
+                    totals.resize_with(taps.len(), Vec::new);
+                }
                 for (tap, r) in taps.iter().zip(runs.iter_mut()) {
                     self.tap_runs_sorted(tap, bins, r);
                 }
@@ -849,7 +852,7 @@ impl HistogramModel {
                         &tables,
                         &self.code_planes,
                         &runs[..taps.len()],
-                        totals,
+                        &mut totals[..taps.len()],
                         n_classes,
                     )
                 };
