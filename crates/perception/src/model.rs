@@ -860,7 +860,7 @@ impl HistogramModel {
                     out.chunks_exact_mut(n_classes).zip(taps).zip(totals.iter())
                 {
                     let scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
-                    self.finish_fixed(row, total, false, scale);
+                    self.finish_coded(row, total, scale);
                 }
             });
             return;
@@ -1195,6 +1195,19 @@ impl HistogramModel {
             // `dense_sums` checks that every row lies inside its table.
             unsafe { fixed::dense_sums(&tables, &self.code_planes, coded, total, partial) };
         }
+        self.finish_coded(out, total, scale);
+    }
+
+    /// [`HistogramModel::finish_fixed`] without an f32 part, vectorised (the same bits). Only
+    /// where the coded kernel runs ([`coded_kernel_available`]).
+    fn finish_coded(&self, out: &mut [f64], total: &[u64], scale: f64) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            // SAFETY: the kernel's CPU has AVX-512 F/DQ (`fixed::available`); `total` has one
+            // entry per class, as `out` and `base` do.
+            unsafe { fixed::finish(out, total, &self.base, self.fixed_unit, scale) };
+        }
+        #[cfg(not(target_arch = "x86_64"))]
         self.finish_fixed(out, total, false, scale);
     }
 
@@ -1549,6 +1562,7 @@ mod fixed {
     pub(super) fn available() -> bool {
         std::arch::is_x86_feature_detected!("avx512f")
             && std::arch::is_x86_feature_detected!("avx512bw")
+            && std::arch::is_x86_feature_detected!("avx512dq")
             && std::arch::is_x86_feature_detected!("avx512vbmi")
             && std::arch::is_x86_feature_detected!("avx512vnni")
     }
@@ -1814,20 +1828,89 @@ mod fixed {
     }
 
     /// The 64 class sums `Σ count · q` of one line from its per-plane lane sums (`sums[4 p + q]`:
-    /// plane `p`, vector `q` of [`line_sums`]).
+    /// plane `p`, vector `q` of [`line_sums`]; class `16 l + 4 q + i` is lane `4 l + i`): per
+    /// plane, a transpose of 128-bit blocks puts the classes in order, then
+    /// `plane 0 + plane 1 · 2⁸ + plane 2 · 2¹⁶` in 64-bit lanes (the sums are non-negative).
+    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
     fn line_totals(sums: &[[i32; 16]]) -> [u64; 64] {
+        assert!(sums.len() >= 12);
+        // SAFETY: 12 arrays of 16 i32.
+        let v: [__m512i; 12] =
+            std::array::from_fn(|i| unsafe { _mm512_loadu_si512(sums[i].as_ptr().cast()) });
+        // in class order: ordered[p][l] holds classes 16 l .. 16 l + 16 of plane p
+        let ordered: [[__m512i; 4]; 3] = std::array::from_fn(|p| {
+            let q = &v[4 * p..4 * p + 4];
+            let a = _mm512_shuffle_i32x4::<0x44>(q[0], q[1]);
+            let b = _mm512_shuffle_i32x4::<0xEE>(q[0], q[1]);
+            let c = _mm512_shuffle_i32x4::<0x44>(q[2], q[3]);
+            let d = _mm512_shuffle_i32x4::<0xEE>(q[2], q[3]);
+            [
+                _mm512_shuffle_i32x4::<0x88>(a, c),
+                _mm512_shuffle_i32x4::<0xDD>(a, c),
+                _mm512_shuffle_i32x4::<0x88>(b, d),
+                _mm512_shuffle_i32x4::<0xDD>(b, d),
+            ]
+        });
         let mut totals = [0u64; 64];
-        for q in 0..4 {
-            for l in 0..4 {
-                for i in 0..4 {
-                    let d = 4 * l + i;
-                    totals[16 * l + 4 * q + i] = sums[q][d] as u64
-                        + ((sums[4 + q][d] as u64) << 8)
-                        + ((sums[8 + q][d] as u64) << 16);
-                }
+        for l in 0..4 {
+            let halves = |x: __m512i| {
+                [
+                    _mm512_cvtepi32_epi64(_mm512_castsi512_si256(x)),
+                    _mm512_cvtepi32_epi64(_mm512_extracti64x4_epi64::<1>(x)),
+                ]
+            };
+            let planes = [0, 1, 2].map(|p| halves(ordered[p][l]));
+            for h in 0..2 {
+                let t = _mm512_add_epi64(
+                    planes[0][h],
+                    _mm512_add_epi64(
+                        _mm512_slli_epi64::<8>(planes[1][h]),
+                        _mm512_slli_epi64::<16>(planes[2][h]),
+                    ),
+                );
+                // SAFETY: 8 u64 into the 64-entry array.
+                unsafe { _mm512_storeu_si512(totals[16 * l + 8 * h..].as_mut_ptr().cast(), t) };
             }
         }
         totals
+    }
+
+    /// `out = base + (total · unit) · scale` per class, eight at a time — the same operations,
+    /// so the same bits, as the scalar `HistogramModel::finish_fixed` (the totals are below
+    /// 2⁵³, so converting them is exact).
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512 F/DQ; the three slices have the same length.
+    #[target_feature(enable = "avx512f,avx512dq")]
+    pub(super) unsafe fn finish(
+        out: &mut [f64],
+        total: &[u64],
+        base: &[f64],
+        unit: f64,
+        scale: f64,
+    ) {
+        assert!(total.len() == out.len() && base.len() == out.len());
+        let (u, s) = (_mm512_set1_pd(unit), _mm512_set1_pd(scale));
+        let mut chunks = out.chunks_exact_mut(8);
+        let mut done = 0;
+        for o in chunks.by_ref() {
+            // SAFETY: 8 entries of each slice from `done`.
+            unsafe {
+                let t = _mm512_cvtepu64_pd(_mm512_loadu_si512(total[done..].as_ptr().cast()));
+                let b = _mm512_loadu_pd(base[done..].as_ptr());
+                let x = _mm512_add_pd(b, _mm512_mul_pd(_mm512_mul_pd(t, u), s));
+                _mm512_storeu_pd(o.as_mut_ptr(), x);
+            }
+            done += 8;
+        }
+        for ((o, &t), &b) in chunks
+            .into_remainder()
+            .iter_mut()
+            .zip(&total[done..])
+            .zip(&base[done..])
+        {
+            *o = b + (t as f64 * unit) * scale;
+        }
     }
 
     /// The byte-coded table and its nibble-coded copy, with their lines per column, and the
