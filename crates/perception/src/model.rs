@@ -2837,7 +2837,8 @@ mod tests {
     }
 
     /// Counts from 64 to 127 are coded with the two-register lookup; a column with a larger
-    /// count is added from its f32 row, with the same result as the definition.
+    /// count is added from its byte planes (kernel) or its f32 row (scalar path, taken here by
+    /// the taps' counts above 127), with the same result as the definition.
     #[test]
     fn wide_codes_and_uncoded_columns_match_the_definition() {
         // 150 samples per tap and narrow noise: training counts above 127 in some bins
