@@ -1235,10 +1235,10 @@ impl HistogramModel {
         for &(col, count) in runs {
             let code = self.column_code[col as usize];
             let w = u8::try_from(count).expect("counts are checked to fit a byte");
-            // lines of a coded table fit u32 (it is at most MAX_CODE_BYTES)
+            // byte offsets in a coded table fit u32 (it is at most MAX_CODE_BYTES)
             let (at_byte, at_nibble) = (
-                (col as usize * lines) as u32,
-                (col as usize * nibble_lines) as u32,
+                (64 * col as usize * lines) as u32,
+                (64 * col as usize * nibble_lines) as u32,
             );
             (nibble_at[len[0]], nibble_w[len[0]]) = (at_nibble, w);
             (narrow_at[len[1]], narrow_w[len[1]]) = (at_byte, w);
@@ -1485,8 +1485,8 @@ fn prefetch_row(row: &[f32]) {
     let _ = row;
 }
 
-/// A tap's coded runs as the AVX-512 kernel reads them: per list, each row's first line in
-/// its table and its count, padded to whole groups of four (a pad repeats the list's first row
+/// A tap's coded runs as the AVX-512 kernel reads them: per list, the byte offset of each
+/// row's first line in its table and its count, padded to whole groups of four (a pad repeats the list's first row
 /// with count 0). Lists 0, 1, 2: the nibble, narrow and wide columns ([`ColumnCode`]); lists
 /// 3, 4, 5: byte planes 0, 1, 2 of the uncoded columns (`raw_planes`), made from `uncoded`
 /// (`(column, count)`) by [`CodedRuns::finish`]. The lists are longer than `len` (slack for
@@ -1520,8 +1520,9 @@ impl CodedRuns {
             let w = u8::try_from(count).expect("counts are checked to fit a byte");
             for p in 0..3 {
                 let len = self.len[3 + p];
-                // lines of a coded table fit u32 (it is at most MAX_CODE_BYTES)
-                (self.at[3 + p][len], self.weight[3 + p][len]) = ((first + p * lines) as u32, w);
+                // byte offsets in a coded table fit u32 (it is at most MAX_CODE_BYTES)
+                (self.at[3 + p][len], self.weight[3 + p][len]) =
+                    ((64 * (first + p * lines)) as u32, w);
                 self.len[3 + p] = len + 1;
             }
         }
@@ -1533,7 +1534,7 @@ impl CodedRuns {
         }
     }
 
-    /// List `v`: rows' first lines and counts.
+    /// List `v`: the rows' byte offsets and counts.
     #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     fn rows(&self, v: usize) -> (&[u32], &[u8]) {
         (&self.at[v][..self.len[v]], &self.weight[v][..self.len[v]])
@@ -1577,8 +1578,8 @@ mod fixed {
     /// The occupied cells of one 64-cell chunk of a dim (`occupied`: bit `j` set where
     /// `cells[j] > 0`; cell `j` is column `col0 + j`), sorted into `runs` by their columns'
     /// codes (`codes`, one per column) without a branch per cell: per code, a compare mask
-    /// compresses the cells' indices and counts (VBMI2), the indices become first lines
-    /// (`(col0 + j) · lines[v]`, 16 per instruction) and both are stored whole.
+    /// compresses the cells' indices and counts (VBMI2), the indices become the byte offsets
+    /// of the rows (`(col0 + j) · row_bytes[v]`, 16 per instruction) and both are stored whole.
     ///
     /// # Safety
     /// The CPU must have what [`sorting_available`] checks; `cells` has 64 entries; `col0` is
@@ -1588,7 +1589,7 @@ mod fixed {
     pub(super) unsafe fn sort_chunk(
         runs: &mut CodedRuns,
         codes: &[ColumnCode],
-        lines: &[u32; 3],
+        row_bytes: &[u32; 3],
         col0: u32,
         cells: &[u8],
         occupied: u64,
@@ -1621,7 +1622,7 @@ mod fixed {
             )
         };
         let base = _mm512_set1_epi32(col0 as i32);
-        for (v, &per_line) in lines.iter().enumerate() {
+        for (v, &per_row) in row_bytes.iter().enumerate() {
             let m = occupied & _mm512_cmpeq_epi8_mask(kinds, _mm512_set1_epi8(v as i8));
             if m == 0 {
                 continue;
@@ -1630,7 +1631,7 @@ mod fixed {
             let (at, weight) = (&mut runs.at[v], &mut runs.weight[v]);
             assert!(len + 64 <= at.len() && len + 64 <= weight.len());
             let mut index = [0u8; 64];
-            let per_line = _mm512_set1_epi32(per_line as i32);
+            let per_row = _mm512_set1_epi32(per_row as i32);
             // SAFETY: 64 bytes into `weight` and `index`, 16 dwords per step into `at`, all
             // inside (asserted just above).
             unsafe {
@@ -1645,7 +1646,7 @@ mod fixed {
                 for b in 0..n.div_ceil(16) {
                     let j =
                         _mm512_cvtepu8_epi32(_mm_loadu_si128(index.as_ptr().add(16 * b).cast()));
-                    let first = _mm512_mullo_epi32(_mm512_add_epi32(base, j), per_line);
+                    let first = _mm512_mullo_epi32(_mm512_add_epi32(base, j), per_row);
                     _mm512_storeu_si512(at.as_mut_ptr().add(len + 16 * b).cast(), first);
                 }
             }
@@ -1695,10 +1696,14 @@ mod fixed {
         (l, l)
     }
 
-    /// Asserts that every row of `at` lies inside `code` (`lines` lines each).
+    /// Asserts that every row of `at` (byte offsets of first lines) starts on a line and lies
+    /// inside `code` (`lines` lines each).
     fn check_rows(code: &[CodeLine], lines: usize, at: &[u32]) {
-        let last = at.iter().copied().max().unwrap_or(0) as usize;
-        assert!(at.is_empty() || last + lines <= code.len());
+        let (last, bits) = at
+            .iter()
+            .fold((0, 0), |(last, bits), &a| (last.max(a), bits | a));
+        assert!(bits % 64 == 0);
+        assert!(at.is_empty() || last as usize / 64 + lines <= code.len());
     }
 
     /// Four rows' 64 bytes as 64 dwords of four bytes, one per row (`vpdpbusd` then weights
@@ -1746,17 +1751,20 @@ mod fixed {
     ) -> [[__m512i; 4]; 3] {
         let zero = _mm512_setzero_si512();
         let mut acc = [[zero; 4]; 3];
+        let stored = match MODE {
+            NIBBLE_LOW | NIBBLE_HIGH => line / 2,
+            _ => line,
+        };
+        // SAFETY: `stored` is a line of every checked row.
+        let line_base = unsafe { base.add(stored).cast::<u8>() };
         for (g, w) in at.chunks_exact(4).zip(weight.chunks_exact(4)) {
             let wv = _mm512_set1_epi32(i32::from_le_bytes([w[0], w[1], w[2], w[3]]));
             // SAFETY: every checked row has its lines inside its table.
             let r: [__m512i; 4] = std::array::from_fn(|i| unsafe {
-                let a = g[i] as usize;
+                let row = line_base.add(g[i] as usize);
                 match MODE {
-                    NIBBLE_LOW => _mm512_load_si512(base.add(a + line / 2).cast()),
-                    NIBBLE_HIGH => {
-                        _mm512_srli_epi16::<4>(_mm512_load_si512(base.add(a + line / 2).cast()))
-                    }
-                    _ => _mm512_load_si512(base.add(a + line).cast()),
+                    NIBBLE_HIGH => _mm512_srli_epi16::<4>(_mm512_load_si512(row.cast())),
+                    _ => _mm512_load_si512(row.cast()),
                 }
             });
             let y = interleave(r);
@@ -1787,11 +1795,13 @@ mod fixed {
         (at, weight): (&[u32], &[u8]),
     ) -> [__m512i; 4] {
         let mut acc = [_mm512_setzero_si512(); 4];
+        // SAFETY: `line` is a line of every checked row.
+        let line_base = unsafe { base.add(line).cast::<u8>() };
         for (g, w) in at.chunks_exact(4).zip(weight.chunks_exact(4)) {
             let wv = _mm512_set1_epi32(i32::from_le_bytes([w[0], w[1], w[2], w[3]]));
             // SAFETY: every checked row has its lines inside its table.
             let r: [__m512i; 4] = std::array::from_fn(|i| unsafe {
-                _mm512_load_si512(base.add(g[i] as usize + line).cast())
+                _mm512_load_si512(line_base.add(g[i] as usize).cast())
             });
             let y = interleave(r);
             for (a, &yq) in acc.iter_mut().zip(&y) {
@@ -1952,11 +1962,11 @@ mod fixed {
             for line in 0..lines {
                 if !nibbles || line % 2 == 0 {
                     let stored = if nibbles { line / 2 } else { line };
+                    // SAFETY: prefetch never faults; the addresses are inside the table.
+                    let line_base = unsafe { base.add(stored).cast::<i8>() };
                     for &a in next.0 {
-                        // SAFETY: prefetch never faults; the address is inside the table.
-                        unsafe {
-                            _mm_prefetch::<_MM_HINT_T1>(base.add(a as usize + stored).cast())
-                        };
+                        // SAFETY: as above.
+                        unsafe { _mm_prefetch::<_MM_HINT_T1>(line_base.add(a as usize)) };
                     }
                 }
                 // SAFETY: the rows were checked; `line < lines`.
@@ -2303,11 +2313,12 @@ impl HistogramModel {
         coded: &mut CodedRuns,
     ) {
         coded.start(tap.n_dims() * tap.n_samples().min(self.config.n_bins));
-        let lines = [self.nibble_lines, self.code_lines, self.code_lines].map(|l| l as u32);
+        let row_bytes =
+            [self.nibble_lines, self.code_lines, self.code_lines].map(|l| 64 * l as u32);
         let mut sink = SortedRuns {
             runs: coded,
             codes: &self.column_code,
-            lines,
+            row_bytes,
         };
         self.count_runs(tap, &mut scratch.cells, &mut scratch.rows, &mut sink);
         coded.finish(&self.raw_first_line, self.code_lines);
@@ -2431,7 +2442,8 @@ impl<C: CellCount> RunSink<C> for PlainRuns {
 struct SortedRuns<'a> {
     runs: &'a mut CodedRuns,
     codes: &'a [ColumnCode],
-    lines: [u32; 3],
+    /// Bytes per row of each list's table.
+    row_bytes: [u32; 3],
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -2441,7 +2453,16 @@ impl RunSink<u8> for SortedRuns<'_> {
         // SAFETY: a `SortedRuns` exists only where `fixed::sorting_available()` holds, its
         // lists were started with room for every run of the tap (plus the slack), and
         // `count_runs` passes whole 64-cell chunks of real columns.
-        unsafe { fixed::sort_chunk(self.runs, self.codes, &self.lines, col0, chunk, occupied) };
+        unsafe {
+            fixed::sort_chunk(
+                self.runs,
+                self.codes,
+                &self.row_bytes,
+                col0,
+                chunk,
+                occupied,
+            )
+        };
     }
 
     #[inline(always)]
@@ -2759,7 +2780,7 @@ mod tests {
                 let want: Vec<(u32, u8)> = runs
                     .iter()
                     .filter(|&&(col, _)| m.column_code[col as usize] == code)
-                    .map(|&(col, w)| ((col as usize * lines) as u32, w as u8))
+                    .map(|&(col, w)| ((64 * col as usize * lines) as u32, w as u8))
                     .collect();
                 let (at, weight) = sorted.rows(v);
                 assert_eq!(at.len(), want.len().div_ceil(4) * 4);
