@@ -226,7 +226,7 @@ pub struct HistogramModel {
     /// count ≥ [`CODE_LUT`] (those stay zero here and are marked [`ColumnCode::Uncoded`] in `column_code`); empty
     /// otherwise. Every stored delta is a function of its count only, so
     /// [`HistogramModel::code_q`] recovers it exactly from a quarter of the bytes of an f32 row:
-    /// the single-tap kernel reads these (see [`HistogramModel::dense_sums`]) and needs no
+    /// the single-tap kernel reads these (see [`HistogramModel::evaluate_coded`]) and needs no
     /// per-column lookup.
     dense_code: Vec<CodeLine>,
     /// 64-byte lines per coded column.
@@ -752,9 +752,9 @@ impl HistogramModel {
     /// Log-likelihoods of many taps, flat `n_taps × n_classes` (tap-major, class order), in
     /// parallel (rayon). When the model's columns are byte-coded (see the module docs) each tap
     /// is evaluated by the single-tap kernel, which is the faster one then, the next tap's values
-    /// prefetched — or, for models with few columns (iCub, roller), 16 taps at a time line by
-    /// line ([`HistogramModel::batches_by_line`]); both equal the single-tap result bit for
-    /// bit. Otherwise in blocks of 256 taps: each block scatters its taps' sparse
+    /// prefetched — or, for models with few columns (iCub, roller: one 64-byte line of every
+    /// column fits in 256 KiB), 16 taps at a time line by line; both equal the single-tap
+    /// result bit for bit. Otherwise in blocks of 256 taps: each block scatters its taps' sparse
     /// rows, then adds the dense rows tile by tile (256 rows × 8 classes of a class-blocked f64
     /// copy of the dense table, built on the first call, which stays in L1 while every tap of
     /// the block uses it) into register accumulators: the table streams from memory once per
