@@ -80,10 +80,11 @@ impl Dump {
             .collect()
     }
 
-    /// Arrays for an `.npz`: `raw` u8 [n, 12], `pressure` f32 [n, 12], `timestamp_s` f64 [n]
-    /// (NaN when unknown), `board`, `triangle`, `out_of_range_mask`, `error_flags` i32 [n]
-    /// (−1 without diagnostics), `baseline` f32 [n, 12]; with `samples_per_tap`, also `taps` f32
-    /// [n_taps, samples_per_tap, 12] of consecutive readings (a trailing partial tap is left out).
+    /// Arrays for an `.npz`: `raw` u8 `[n, 12]`, `pressure` f32 `[n, 12]`, `timestamp_s` f64
+    /// `[n]` (NaN when unknown), `board`, `triangle`, `out_of_range_mask`, `error_flags` i32
+    /// `[n]` (−1 without diagnostics), `baseline` f32 `[n, 12]`; with `samples_per_tap`, also
+    /// `taps` f32 `[n_taps, samples_per_tap, 12]` of consecutive readings (a trailing partial tap
+    /// is left out).
     pub fn npz_arrays(&self, samples_per_tap: Option<usize>) -> Vec<(&'static str, NpyArray)> {
         let n = self.readings.len();
         let pressure = self.pressures();
