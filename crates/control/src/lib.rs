@@ -7,7 +7,7 @@
 //!   class grid that taps update and moves shift; [`BayesPerceiver`] is the
 //!   histogram model and belief of `activetouch-perception` behind it.
 //! - Loops: [`follow_edge`] (contour following / edge servoing, until the contour closes, the
-//!   edge is lost, or the budget ends) and [`manipulate`] (trajectory following with a power-law
+//!   edge is lost, or the budget ends) and [`manipulate`](mod@manipulate) (trajectory following with a power-law
 //!   prior α), both logging every tap as serde-serialisable records.
 //! - Geometry ([`geometry`]): the edge frame (angle, radial displacement) and
 //!   [`ClosureTracker`], which recognises one full turn around any closed outline.

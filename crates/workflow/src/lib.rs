@@ -1,5 +1,5 @@
 //! The researcher's workflow on hardware and in simulation: TOML [`setup`] files that describe a
-//! rig, resumable data [`collect`]ion through an append-and-sync [`journal`], and self-describing
+//! rig, resumable data [`collect`](mod@collect)ion through an append-and-sync [`journal`], and self-describing
 //! [`run_dir`]ectories for every training, validation and experiment run.
 //!
 //! The device side is whatever implements the `activetouch-devices` traits — the simulated world

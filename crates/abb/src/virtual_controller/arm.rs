@@ -8,7 +8,7 @@ use nalgebra::Vector3;
 use std::time::{Duration, Instant};
 
 /// The RAPID server's controller-side world zones (on the TCP, base frame): the robot stops
-/// outside the box [-600,-500,30]..[600,500,500] mm, inside a ±115 mm cube at the base and
+/// outside the box `[-600,-500,30]..[600,500,500]` mm, inside a ±115 mm cube at the base and
 /// inside a 200 mm radius, 500 mm high cylinder at the base.
 pub fn violates_world_zones(p: &Vector3<f64>) -> Option<&'static str> {
     if !(p.x >= -600.0
