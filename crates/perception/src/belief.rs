@@ -307,19 +307,17 @@ impl Belief {
             return 0.0;
         }
         let (n_loc, n_id) = (self.n_locations as i64, self.n_identities);
+        let spread_identities: Vec<f64> = match fill {
+            ShiftFill::UniformLocation => self
+                .identity_marginal()
+                .iter()
+                .map(|m| m / n_loc as f64)
+                .collect(),
+            _ => Vec::new(),
+        };
         let old = std::mem::take(&mut self.p);
         let mut new = vec![0.0; old.len()];
         let uniform = 1.0 / old.len() as f64;
-        let spread_identities: Vec<f64> = match fill {
-            ShiftFill::UniformLocation => {
-                let mut marginal = vec![0.0; n_id];
-                for row in old.chunks_exact(n_id) {
-                    marginal.iter_mut().zip(row).for_each(|(m, v)| *m += v);
-                }
-                marginal.iter().map(|m| m / n_loc as f64).collect()
-            }
-            _ => Vec::new(),
-        };
         let mut kept = 0.0;
         for l in 0..n_loc {
             let src = l - delta;
