@@ -103,19 +103,21 @@ const MAX_CODE_BYTES: usize = 1 << 28;
 /// and row offsets are 32-bit.
 const MAX_TABLE_ENTRIES: usize = 1 << 31;
 
-/// How the single-tap kernel reads a column of a byte-coded model, by its largest count.
+/// How the single-tap kernel reads a column of a byte-coded model, by its largest count. The
+/// values are the indices of the kernel's row lists ([`CodedRuns`]), which `fixed::sort_chunk`
+/// compares the codes of a chunk against as bytes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u8)]
 enum ColumnCode {
     /// Below 16: from `nibble_code`, one register per lookup plane.
-    Nibble,
+    Nibble = 0,
     /// Below 64: from `dense_code`, one register per lookup plane.
-    Narrow,
+    Narrow = 1,
     /// Below 128 ([`CODE_LUT`]): from `dense_code`, two registers per lookup plane.
-    Wide,
+    Wide = 2,
     /// Too large for a byte code: added from the byte planes of its deltas (`raw_planes`) by
     /// the kernel, from its f32 row by the scalar path.
-    Uncoded,
+    Uncoded = 3,
 }
 
 impl ColumnCode {
@@ -418,13 +420,11 @@ impl HistogramModel {
         let nibble_lines = n_classes.div_ceil(128);
         let (mut dense_code, mut nibble_code, mut column_code) =
             (Vec::new(), Vec::new(), Vec::new());
+        let (mut raw_planes, mut raw_first_line) = (Vec::new(), Vec::new());
         if coded {
             dense_code = vec![CodeLine([0; 64]); n_columns * code_lines];
             nibble_code = vec![CodeLine([0; 64]); n_columns * nibble_lines];
             column_code = Vec::with_capacity(n_columns);
-        }
-        let (mut raw_planes, mut raw_first_line) = (Vec::new(), Vec::new());
-        if coded {
             raw_planes = vec![CodeLine([0; 64]); uncodable * 3 * code_lines];
             raw_first_line = vec![u32::MAX; n_columns];
         }
@@ -783,10 +783,11 @@ impl HistogramModel {
             // entries per instruction: faster than the blocked f64 kernel, and equal to
             // `log_likelihood` by construction (its integer sums do not depend on order).
             // Blocks of taps, each tap's values prefetched while the one before it is evaluated.
+            let by_line = self.batches_by_line();
             out.par_chunks_mut(BATCH_BLOCK * n_classes)
                 .zip(taps.par_chunks(BATCH_BLOCK))
                 .for_each(|(out_block, tap_block)| {
-                    if self.batches_by_line() {
+                    if by_line {
                         for (rows, taps) in out_block
                             .chunks_mut(LINE_TAPS * n_classes)
                             .zip(tap_block.chunks(LINE_TAPS))
@@ -1486,11 +1487,11 @@ fn prefetch_row(row: &[f32]) {
 }
 
 /// A tap's coded runs as the AVX-512 kernel reads them: per list, the byte offset of each
-/// row's first line in its table and its count, padded to whole groups of four (a pad repeats the list's first row
-/// with count 0). Lists 0, 1, 2: the nibble, narrow and wide columns ([`ColumnCode`]); lists
-/// 3, 4, 5: byte planes 0, 1, 2 of the uncoded columns (`raw_planes`), made from `uncoded`
-/// (`(column, count)`) by [`CodedRuns::finish`]. The lists are longer than `len` (slack for
-/// whole-vector stores).
+/// row's first line in its table and its count, padded to whole groups of four (a pad repeats
+/// the list's first row with count 0). Lists 0, 1, 2: the nibble, narrow and wide columns
+/// ([`ColumnCode`]); lists 3, 4, 5: byte planes 0, 1, 2 of the uncoded columns (`raw_planes`),
+/// made from `uncoded` (`(column, count)`) by [`CodedRuns::finish`]. The lists are longer than
+/// `len` (slack for whole-vector stores).
 #[derive(Default)]
 struct CodedRuns {
     at: [Vec<u32>; 6],
@@ -1570,9 +1571,7 @@ mod fixed {
 
     /// Whether the CPU can also sort runs while binning ([`sort_chunk`]).
     pub(super) fn sorting_available() -> bool {
-        available()
-            && std::arch::is_x86_feature_detected!("avx512dq")
-            && std::arch::is_x86_feature_detected!("avx512vbmi2")
+        available() && std::arch::is_x86_feature_detected!("avx512vbmi2")
     }
 
     /// The occupied cells of one 64-cell chunk of a dim (`occupied`: bit `j` set where
@@ -1622,6 +1621,7 @@ mod fixed {
             )
         };
         let base = _mm512_set1_epi32(col0 as i32);
+        // list v holds the columns of code v (Nibble, Narrow, Wide are 0, 1, 2)
         for (v, &per_row) in row_bytes.iter().enumerate() {
             let m = occupied & _mm512_cmpeq_epi8_mask(kinds, _mm512_set1_epi8(v as i8));
             if m == 0 {
@@ -1652,7 +1652,8 @@ mod fixed {
             }
             runs.len[v] = len + n;
         }
-        let mut uncoded = occupied & _mm512_cmpeq_epi8_mask(kinds, _mm512_set1_epi8(3));
+        let uncoded_kind = _mm512_set1_epi8(ColumnCode::Uncoded as i8);
+        let mut uncoded = occupied & _mm512_cmpeq_epi8_mask(kinds, uncoded_kind);
         while uncoded != 0 {
             let j = uncoded.trailing_zeros();
             uncoded &= uncoded - 1;
@@ -1694,6 +1695,19 @@ mod fixed {
         let l =
             planes.map(|p| unsafe { _mm512_broadcast_i32x4(_mm_loadu_si128(p.as_ptr().cast())) });
         (l, l)
+    }
+
+    /// Asserts that every row of every list of `runs` lies inside its table, and that the
+    /// nibble table has half as many lines per row (rounded up) as the byte tables.
+    fn check_runs(tables: &Tables, runs: &CodedRuns) {
+        let lines = tables.lines;
+        assert!(tables.nibble_lines * 2 >= lines);
+        check_rows(tables.nibbles, tables.nibble_lines, runs.rows(0).0);
+        check_rows(tables.bytes, lines, runs.rows(1).0);
+        check_rows(tables.bytes, lines, runs.rows(2).0);
+        for p in 0..3 {
+            check_rows(tables.raw, lines, runs.rows(3 + p).0);
+        }
     }
 
     /// Asserts that every row of `at` (byte offsets of first lines) starts on a line and lies
@@ -2004,13 +2018,8 @@ mod fixed {
         partial: &mut Vec<[i32; 16]>,
     ) {
         let (n, lines) = (total.len(), tables.lines);
-        assert!(n <= 64 * lines && tables.nibble_lines * 2 >= lines);
-        check_rows(tables.nibbles, tables.nibble_lines, runs.rows(0).0);
-        check_rows(tables.bytes, lines, runs.rows(1).0);
-        check_rows(tables.bytes, lines, runs.rows(2).0);
-        for p in 0..3 {
-            check_rows(tables.raw, lines, runs.rows(3 + p).0);
-        }
+        assert!(n <= 64 * lines);
+        check_runs(tables, runs);
         partial.clear();
         partial.resize(12 * lines, [0; 16]);
         let (byte_luts, nibble_luts) = (luts(planes), nibble_luts(planes));
@@ -2050,15 +2059,9 @@ mod fixed {
         n: usize,
     ) {
         let lines = tables.lines;
-        assert!(n <= 64 * lines && tables.nibble_lines * 2 >= lines);
-        assert!(totals.len() >= runs.len());
+        assert!(n <= 64 * lines && totals.len() >= runs.len());
         for r in runs {
-            check_rows(tables.nibbles, tables.nibble_lines, r.rows(0).0);
-            check_rows(tables.bytes, lines, r.rows(1).0);
-            check_rows(tables.bytes, lines, r.rows(2).0);
-            for p in 0..3 {
-                check_rows(tables.raw, lines, r.rows(3 + p).0);
-            }
+            check_runs(tables, r);
         }
         let (byte_luts, nibble_luts) = (luts(planes), nibble_luts(planes));
         let (bytes, nibbles, raw) = (
