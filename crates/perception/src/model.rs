@@ -2162,16 +2162,10 @@ struct BinScratch {
     /// while a tap has at most 255 samples, four bytes for longer taps.
     cells: Vec<u8>,
     wide_cells: Vec<u32>,
-    rows: RowBins,
+    /// Per value of one binning pass: its cell in the block's table.
+    pass_cells: Vec<u32>,
     /// The result: `(column, count)`.
     runs: Vec<(u32, u32)>,
-}
-
-/// One binning pass's cells (for a block of dims).
-#[derive(Default)]
-struct RowBins {
-    /// Per value: its cell in the block's table.
-    bins: Vec<u32>,
 }
 
 /// A per-column sample counter of [`HistogramModel::count_runs`].
@@ -2265,15 +2259,15 @@ impl HistogramModel {
         let BinScratch {
             cells,
             wide_cells,
-            rows,
+            pass_cells,
             runs,
         } = scratch;
         let mut sink = PlainRuns(std::mem::take(runs));
         sink.0.clear();
         if tap.n_samples() <= usize::from(u8::MAX) {
-            self.count_runs(tap, cells, rows, &mut sink);
+            self.count_runs(tap, cells, pass_cells, &mut sink);
         } else {
-            self.count_runs(tap, wide_cells, rows, &mut sink);
+            self.count_runs(tap, wide_cells, pass_cells, &mut sink);
         }
         *runs = sink.0;
     }
@@ -2323,7 +2317,7 @@ impl HistogramModel {
             codes: &self.column_code,
             row_bytes,
         };
-        self.count_runs(tap, &mut scratch.cells, &mut scratch.rows, &mut sink);
+        self.count_runs(tap, &mut scratch.cells, &mut scratch.pass_cells, &mut sink);
         coded.finish(&self.raw_first_line, self.code_lines);
     }
 
@@ -2335,12 +2329,11 @@ impl HistogramModel {
         &self,
         tap: &Tap,
         cells: &mut Vec<C>,
-        rows: &mut RowBins,
+        pass_cells: &mut Vec<u32>,
         sink: &mut S,
     ) {
         let (n_d, nb) = (tap.n_dims(), self.config.n_bins);
         let stride = self.cell_stride;
-        let RowBins { bins } = rows;
         if cells.len() < DIM_BLOCK * stride {
             cells.resize(DIM_BLOCK * stride, C::default());
         }
@@ -2379,11 +2372,15 @@ impl HistogramModel {
                 let len = row.len();
                 let (lows, ranges) = (&all_lows[..len], &all_ranges[..len]);
                 let offsets = &all_offsets[..len];
-                bins.resize(len, 0);
+                pass_cells.resize(len, 0);
                 // Each value's cell: its dim's offset + its bin, computed exactly as the
                 // definition (`Binner::bin`) does, eight values per vector divide.
-                for ((((cell, &v), &lo), &range), &offset) in
-                    bins.iter_mut().zip(row).zip(lows).zip(ranges).zip(offsets)
+                for ((((cell, &v), &lo), &range), &offset) in pass_cells
+                    .iter_mut()
+                    .zip(row)
+                    .zip(lows)
+                    .zip(ranges)
+                    .zip(offsets)
                 {
                     let x = (f64::from(v) - lo) / range * nbf;
                     // max gives 0 for NaN, as the definition's `x >= 0` test does
@@ -2392,7 +2389,7 @@ impl HistogramModel {
                     let i = unsafe { xm.to_int_unchecked::<i64>() };
                     *cell = offset + i.min(top) as u32;
                 }
-                for &cell in bins.iter() {
+                for &cell in pass_cells.iter() {
                     cells[cell as usize] += C::from(1);
                 }
             }
@@ -3008,7 +3005,7 @@ mod tests {
         let tap = Tap::new(40, 3, values).unwrap();
         // the four-byte cell table of long taps, forced on a short one
         let mut sink = PlainRuns(Vec::new());
-        m.count_runs::<u32, _>(&tap, &mut Vec::new(), &mut RowBins::default(), &mut sink);
+        m.count_runs::<u32, _>(&tap, &mut Vec::new(), &mut Vec::new(), &mut sink);
         let runs = sink.0;
         let mut want = std::collections::BTreeMap::new();
         for row in tap.values().chunks_exact(3) {
