@@ -777,43 +777,44 @@ impl HistogramModel {
                 .map_err(|e| PerceptionError::InvalidTap(format!("tap {i}: {e}")))?;
         }
         let n_classes = self.grid.n_classes();
-        let mut out = zeroed(taps.len() * n_classes);
+        let len = taps.len() * n_classes;
+        let mut out = output_buffer(len);
+        let blocks = out.spare_capacity_mut()[..len]
+            .par_chunks_mut(BATCH_BLOCK * n_classes)
+            .zip(taps.par_chunks(BATCH_BLOCK));
         if kernel == BatchKernel::Auto && !self.dense_code.is_empty() {
             // The byte-coded kernel reads a quarter of the bytes of the f32 table and adds 64
             // entries per instruction: faster than the blocked f64 kernel, and equal to
             // `log_likelihood` by construction (its integer sums do not depend on order).
             // Blocks of taps, each tap's values prefetched while the one before it is evaluated.
             let by_line = self.batches_by_line();
-            out.par_chunks_mut(BATCH_BLOCK * n_classes)
-                .zip(taps.par_chunks(BATCH_BLOCK))
-                .for_each(|(out_block, tap_block)| {
-                    if by_line {
-                        for (rows, taps) in out_block
-                            .chunks_mut(LINE_TAPS * n_classes)
-                            .zip(tap_block.chunks(LINE_TAPS))
-                        {
-                            self.evaluate_by_line(taps, rows);
-                        }
-                        return;
+            blocks.for_each(|(out_block, tap_block)| {
+                if by_line {
+                    let pieces = out_block.chunks_mut(LINE_TAPS * n_classes);
+                    for (rows, taps) in pieces.zip(tap_block.chunks(LINE_TAPS)) {
+                        self.evaluate_by_line(taps, zero_filled(rows));
                     }
-                    for (i, (row, tap)) in out_block
-                        .chunks_exact_mut(n_classes)
-                        .zip(tap_block)
-                        .enumerate()
-                    {
-                        if let Some(next) = tap_block.get(i + 1) {
-                            prefetch_slice(next.values());
-                        }
-                        self.evaluate_into(tap, row);
+                    return;
+                }
+                for (i, (row, tap)) in out_block
+                    .chunks_exact_mut(n_classes)
+                    .zip(tap_block)
+                    .enumerate()
+                {
+                    if let Some(next) = tap_block.get(i + 1) {
+                        prefetch_slice(next.values());
                     }
-                });
-            return Ok(out);
-        }
-        out.par_chunks_mut(BATCH_BLOCK * n_classes)
-            .zip(taps.par_chunks(BATCH_BLOCK))
-            .for_each(|(out_block, tap_block)| {
-                self.batch_block(tap_block, out_block, kernel == BatchKernel::Matmul)
+                    self.evaluate_into(tap, zero_filled(row));
+                }
             });
+        } else {
+            blocks.for_each(|(out_block, tap_block)| {
+                let force_matmul = kernel == BatchKernel::Matmul;
+                self.batch_block(tap_block, zero_filled(out_block), force_matmul)
+            });
+        }
+        // SAFETY: the blocks cover `out[..len]` and each was filled before it was evaluated.
+        unsafe { out.set_len(len) };
         Ok(out)
     }
 
@@ -2112,17 +2113,19 @@ mod fixed {
     const CHUNK: usize = 64;
 }
 
-/// `len` zeros. A large buffer (≥ 4 MiB) is asked to be backed by transparent huge pages on
-/// Linux, as numpy does for its arrays: a batch output of tens of MB otherwise costs one page
-/// fault per 4 KiB when it is first written, a sizeable part of a batch evaluation.
-fn zeroed(len: usize) -> Vec<f64> {
+/// An empty vector with room for `len` values. A large buffer (≥ 4 MiB) is asked to be backed
+/// by transparent huge pages on Linux, as numpy does for its arrays: a batch output of tens of
+/// MB otherwise costs one page fault per 4 KiB when it is first written, a sizeable part of a
+/// batch evaluation. Nothing is written here, so the pages are faulted in by the parallel
+/// workers that fill them ([`zero_filled`]), not by a serial fill before they start.
+fn output_buffer(len: usize) -> Vec<f64> {
+    let v: Vec<f64> = Vec::with_capacity(len);
     #[cfg(target_os = "linux")]
     {
         const HUGE: usize = 1 << 21;
         let bytes = len.saturating_mul(std::mem::size_of::<f64>());
         if bytes >= 4 << 20 {
-            let mut v: Vec<f64> = Vec::with_capacity(len);
-            let p = v.as_mut_ptr() as usize;
+            let p = v.as_ptr() as usize;
             let (start, end) = ((p + HUGE - 1) & !(HUGE - 1), (p + bytes) & !(HUGE - 1));
             if end > start {
                 // SAFETY: the range lies inside the allocation just made; madvise only advises
@@ -2131,11 +2134,19 @@ fn zeroed(len: usize) -> Vec<f64> {
                     libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE)
                 };
             }
-            v.resize(len, 0.0);
-            return v;
         }
     }
-    vec![0.0; len]
+    v
+}
+
+/// `piece` filled with zeros, as initialised values: filled just before it is evaluated, so it
+/// is in cache when the evaluation writes it.
+fn zero_filled(piece: &mut [std::mem::MaybeUninit<f64>]) -> &mut [f64] {
+    for x in piece.iter_mut() {
+        x.write(0.0);
+    }
+    // SAFETY: every element was just initialised, and `MaybeUninit<f64>` has the layout of f64.
+    unsafe { &mut *(piece as *mut [std::mem::MaybeUninit<f64>] as *mut [f64]) }
 }
 
 /// Whether `(row, count)` runs fit the AVX-512 kernel: counts in its signed-byte weights, and
