@@ -13,8 +13,9 @@ Definition (crates/perception/src/model.rs, issue 2):
 
 Usage:
   OPENBLAS_NUM_THREADS=1 python3 scripts/numpy_likelihood.py --train train.npz --test test.npz \
-      [--bins 100] [--epsilon 0.01] --out loglik.npz [--compare rust.npz]
-Prints the evaluation time per test tap (training excluded). With --compare, also checks the
+      [--bins 100] [--epsilon 0.01] --out loglik.npz [--compare rust.npz] [--repeat N]
+Prints the evaluation time per test tap (training excluded; with --repeat N, the fastest of N
+evaluations, as timeit reports). With --compare, also checks the
 `loglik` of `activetouch likelihood --model M.bin --data test.npz --out rust.npz` (M.bin trained on
 the same train.npz with the same --bins/--epsilon) with numpy.allclose (default tolerances) and
 exits non-zero if it fails. activetouch stores the deltas ln(n+eps) - ln(eps) as float32, so it
@@ -82,13 +83,19 @@ def main():
     ap.add_argument("--epsilon", type=float, default=0.01)
     ap.add_argument("--out", required=True)
     ap.add_argument("--compare", help="activetouch likelihood output to check with numpy.allclose")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="evaluate this many times and report the fastest (default 1)")
     a = ap.parse_args()
+    if a.repeat < 1:
+        ap.error("--repeat must be at least 1")
     tr, te = np.load(a.train), np.load(a.test)
     mins, maxs, table, (n_loc, n_id) = train(tr, a.bins, a.epsilon)
     taps = te["taps"]
-    t0 = time.perf_counter()
-    ll = loglik(taps, mins, maxs, table, a.bins)
-    dt = time.perf_counter() - t0
+    dt = float("inf")
+    for _ in range(a.repeat):
+        t0 = time.perf_counter()
+        ll = loglik(taps, mins, maxs, table, a.bins)
+        dt = min(dt, time.perf_counter() - t0)
     np.savez(a.out, loglik=ll.reshape(len(taps), n_loc, n_id),
              location_index=te["location_index"], identity_index=te["identity_index"])
     print(f"numpy: {len(taps)} taps x {n_loc * n_id} classes in {dt:.3f} s = {dt / len(taps) * 1e6:.1f} us per tap")

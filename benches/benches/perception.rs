@@ -182,10 +182,15 @@ fn likelihood(c: &mut Criterion) {
     }
 }
 
-/// Times this crate's batch likelihood (median of 3, every core rayon has) and
-/// `scripts/numpy_likelihood.py` (its own evaluation timer) on the same files, numpy once with
-/// OpenBLAS on one thread and once on as many threads as this crate uses (the fair comparison
-/// on a machine of that many cores); `None` without python3 + numpy.
+/// Times this crate's batch likelihood (every core rayon has) and
+/// `scripts/numpy_likelihood.py` (its own evaluation timer) on the same files, each the fastest
+/// of [`REPEATS`] evaluations (as timeit reports: the least disturbed by the other work of a
+/// shared machine), numpy once with OpenBLAS on one thread and once on as many threads as this
+/// crate uses (the fair comparison on a machine of that many cores); `None` without python3 +
+/// numpy.
+/// Evaluations per side in [`numpy_side_by_side`] (after one untimed warm-up of ours).
+const REPEATS: usize = 5;
+
 fn numpy_side_by_side(kind: SensorKind, train: &Dataset, test: &Dataset) -> Option<String> {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let dir = std::env::temp_dir().join(format!("activetouch-numpy-bench-{}", std::process::id()));
@@ -207,6 +212,7 @@ fn numpy_side_by_side(kind: SensorKind, train: &Dataset, test: &Dataset) -> Opti
             .arg(&te)
             .arg("--out")
             .arg(&out)
+            .args(["--repeat", &REPEATS.to_string()])
             .env("OPENBLAS_NUM_THREADS", blas_threads.to_string())
             .output()
             .ok()
@@ -223,15 +229,14 @@ fn numpy_side_by_side(kind: SensorKind, train: &Dataset, test: &Dataset) -> Opti
     let _ = std::fs::remove_dir_all(&dir);
     let (numpy_one, numpy_all) = (numpy_one?, numpy_all?);
     let model = HistogramModel::train(train, &HistogramConfig::default()).ok()?;
-    let mut times: Vec<f64> = (0..3)
+    black_box(model.log_likelihood_batch(test.taps()).unwrap());
+    let ours = (0..REPEATS)
         .map(|_| {
             let t = Instant::now();
             black_box(model.log_likelihood_batch(test.taps()).unwrap());
             t.elapsed().as_secs_f64() * 1e6 / test.len() as f64
         })
-        .collect();
-    times.sort_by(f64::total_cmp);
-    let ours = times[1];
+        .fold(f64::INFINITY, f64::min);
     Some(format!(
         "perception batch vs numpy ({kind:?}, simulated, {} taps x {} classes): {ours:.1} us/tap ({threads} threads) vs numpy {numpy_all:.1} us/tap (OpenBLAS {threads} threads) = {:.1}x; vs numpy {numpy_one:.1} us/tap (OpenBLAS 1 thread) = {:.1}x",
         test.len(),
