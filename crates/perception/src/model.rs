@@ -74,8 +74,14 @@ pub const MODEL_MAGIC: &[u8; 8] = b"ATHISTM\0";
 /// Format version of the saved model; bump on any change of `ModelFile` layout.
 pub const MODEL_FORMAT_VERSION: u32 = 1;
 
-/// Taps per batch block of [`HistogramModel::log_likelihood_batch`].
+/// Taps per batch block of [`HistogramModel::log_likelihood_batch`] (the blocked f64 and the
+/// matrix-product kernels: the table rows a block uses are gathered once per block).
 const BATCH_BLOCK: usize = 256;
+
+/// Taps per batch block of the byte-coded kernel, which evaluates each tap (or each
+/// [`LINE_TAPS`]) on its own: blocks only share the work out between threads, and small ones
+/// leave less idle time at the end of a batch.
+const CODED_BATCH_BLOCK: usize = 64;
 
 /// Taps evaluated together by [`HistogramModel::evaluate_by_line`].
 const LINE_TAPS: usize = 16;
@@ -779,10 +785,16 @@ impl HistogramModel {
         let n_classes = self.grid.n_classes();
         let len = taps.len() * n_classes;
         let mut out = output_buffer(len);
+        let coded = kernel == BatchKernel::Auto && !self.dense_code.is_empty();
+        let block = if coded {
+            CODED_BATCH_BLOCK
+        } else {
+            BATCH_BLOCK
+        };
         let blocks = out.spare_capacity_mut()[..len]
-            .par_chunks_mut(BATCH_BLOCK * n_classes)
-            .zip(taps.par_chunks(BATCH_BLOCK));
-        if kernel == BatchKernel::Auto && !self.dense_code.is_empty() {
+            .par_chunks_mut(block * n_classes)
+            .zip(taps.par_chunks(block));
+        if coded {
             // The byte-coded kernel reads a quarter of the bytes of the f32 table and adds 64
             // entries per instruction: faster than the blocked f64 kernel, and equal to
             // `log_likelihood` by construction (its integer sums do not depend on order).
