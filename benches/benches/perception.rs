@@ -172,7 +172,7 @@ fn likelihood(c: &mut Criterion) {
     group.finish();
 
     // Side by side with the vectorised numpy implementation on the same simulated data.
-    for kind in [SensorKind::TactipEdge, SensorKind::IcubEdge] {
+    for kind in SensorKind::ALL {
         let train = sim(kind, Split::Train, 1, None);
         let test = sim(kind, Split::Test, 2, None);
         if let Some(line) = numpy_side_by_side(kind, &train, &test) {
@@ -182,15 +182,19 @@ fn likelihood(c: &mut Criterion) {
     }
 }
 
+/// Rounds of [`numpy_side_by_side`]; each round evaluates numpy [`PER_ROUND`] times on one
+/// thread and on all of ours, then ours as often, so that a busy spell of the shared machine
+/// does not fall on one side only.
+const ROUNDS: usize = 3;
+/// Evaluations per side and round in [`numpy_side_by_side`].
+const PER_ROUND: usize = 2;
+
 /// Times this crate's batch likelihood (every core rayon has) and
 /// `scripts/numpy_likelihood.py` (its own evaluation timer) on the same files, each the fastest
-/// of [`REPEATS`] evaluations (as timeit reports: the least disturbed by the other work of a
-/// shared machine), numpy once with OpenBLAS on one thread and once on as many threads as this
-/// crate uses (the fair comparison on a machine of that many cores); `None` without python3 +
-/// numpy.
-/// Evaluations per side in [`numpy_side_by_side`] (after one untimed warm-up of ours).
-const REPEATS: usize = 5;
-
+/// of its evaluations over [`ROUNDS`] interleaved rounds (as timeit reports: the run least
+/// disturbed by the other work of a shared machine), numpy with OpenBLAS on one thread and on
+/// as many threads as this crate uses (the fair comparison on a machine of that many cores);
+/// `None` without python3 + numpy.
 fn numpy_side_by_side(kind: SensorKind, train: &Dataset, test: &Dataset) -> Option<String> {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let dir = std::env::temp_dir().join(format!("activetouch-numpy-bench-{}", std::process::id()));
@@ -212,7 +216,7 @@ fn numpy_side_by_side(kind: SensorKind, train: &Dataset, test: &Dataset) -> Opti
             .arg(&te)
             .arg("--out")
             .arg(&out)
-            .args(["--repeat", &REPEATS.to_string()])
+            .args(["--repeat", &PER_ROUND.to_string()])
             .env("OPENBLAS_NUM_THREADS", blas_threads.to_string())
             .output()
             .ok()
@@ -225,18 +229,25 @@ fn numpy_side_by_side(kind: SensorKind, train: &Dataset, test: &Dataset) -> Opti
             .parse()
             .ok()
     };
-    let (numpy_one, numpy_all) = (numpy_us(1), numpy_us(threads));
-    let _ = std::fs::remove_dir_all(&dir);
-    let (numpy_one, numpy_all) = (numpy_one?, numpy_all?);
     let model = HistogramModel::train(train, &HistogramConfig::default()).ok()?;
     black_box(model.log_likelihood_batch(test.taps()).unwrap());
-    let ours = (0..REPEATS)
-        .map(|_| {
-            let t = Instant::now();
-            black_box(model.log_likelihood_batch(test.taps()).unwrap());
-            t.elapsed().as_secs_f64() * 1e6 / test.len() as f64
-        })
-        .fold(f64::INFINITY, f64::min);
+    let ours_us = || {
+        let t = Instant::now();
+        black_box(model.log_likelihood_batch(test.taps()).unwrap());
+        t.elapsed().as_secs_f64() * 1e6 / test.len() as f64
+    };
+    let (mut numpy_one, mut numpy_all, mut ours) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    for _ in 0..ROUNDS {
+        let (Some(one), Some(all)) = (numpy_us(1), numpy_us(threads)) else {
+            let _ = std::fs::remove_dir_all(&dir);
+            return None;
+        };
+        (numpy_one, numpy_all) = (numpy_one.min(one), numpy_all.min(all));
+        for _ in 0..PER_ROUND {
+            ours = ours.min(ours_us());
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
     Some(format!(
         "perception batch vs numpy ({kind:?}, simulated, {} taps x {} classes): {ours:.1} us/tap ({threads} threads) vs numpy {numpy_all:.1} us/tap (OpenBLAS {threads} threads) = {:.1}x; vs numpy {numpy_one:.1} us/tap (OpenBLAS 1 thread) = {:.1}x",
         test.len(),
