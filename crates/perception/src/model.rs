@@ -839,43 +839,42 @@ impl HistogramModel {
         self.column_code.len() * 64 <= LINE_SLICE_BYTES
     }
 
-    /// The log-likelihoods of a few taps (`out`: one row per tap) from the byte-coded columns,
-    /// line by line over all of them ([`fixed::dense_sums_by_line`]); tap by tap when a tap
-    /// cannot be sorted while binning. Equal to [`HistogramModel::evaluate_into`] bit for bit.
+    /// The log-likelihoods of at most [`LINE_TAPS`] taps (`out`: one row per tap) from the
+    /// byte-coded columns, line by line over all of them ([`fixed::dense_sums_by_line`]); tap
+    /// by tap when a tap cannot be sorted while binning. Equal to
+    /// [`HistogramModel::evaluate_into`] bit for bit.
     fn evaluate_by_line(&self, taps: &[Tap], out: &mut [f64]) {
+        assert!(taps.len() <= LINE_TAPS);
         let n_classes = self.grid.n_classes();
         #[cfg(target_arch = "x86_64")]
         if taps.iter().all(|t| self.sorts_while_binning(t)) {
             SCRATCH.with(|scratch| {
                 let mut scratch = scratch.borrow_mut();
                 let Scratch { bins, by_line, .. } = &mut *scratch;
-                let (runs, totals) = by_line;
                 // grown only, so a short last block keeps the others' buffers
-                if runs.len() < taps.len() {
-                    runs.resize_with(taps.len(), CodedRuns::default);
-                    totals.resize_with(taps.len(), Vec::new);
+                if by_line.len() < taps.len() {
+                    by_line.resize_with(taps.len(), CodedRuns::default);
                 }
+                let runs = &mut by_line[..taps.len()];
                 for (tap, r) in taps.iter().zip(runs.iter_mut()) {
                     self.tap_runs_sorted(tap, bins, r);
                 }
                 let tables = self.code_tables();
+                let mut scales = [0.0; LINE_TAPS];
+                for (scale, t) in scales.iter_mut().zip(taps) {
+                    *scale = 1.0 / (t.n_samples() * t.n_dims()) as f64;
+                }
                 // SAFETY: every tap sorts while binning, so the CPU has the kernel and the
                 // counts fit it; the kernel checks the rows against their tables.
                 unsafe {
                     fixed::dense_sums_by_line(
                         &tables,
                         &self.code_planes,
-                        &runs[..taps.len()],
-                        &mut totals[..taps.len()],
-                        n_classes,
+                        runs,
+                        out,
+                        (&self.base, self.fixed_unit, &scales[..taps.len()]),
                     )
                 };
-                for ((row, tap), total) in
-                    out.chunks_exact_mut(n_classes).zip(taps).zip(totals.iter())
-                {
-                    let scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
-                    self.finish_coded(row, total, scale);
-                }
             });
             return;
         }
@@ -2056,23 +2055,25 @@ mod fixed {
         }
     }
 
-    /// The class sums of several taps at once, line by line (`total[t]` for `runs[t]`, as
-    /// [`dense_sums`] gives them): each line of every row the taps use is read from memory
-    /// once per call, not once per tap — for models with few rows per tap and many classes,
-    /// whose taps' rows, all lines together, overflow L2.
+    /// The log-likelihoods of several taps at once, line by line (`out`: one row of
+    /// `base.len()` classes per tap of `runs`; `finish`: `base`, the fixed-point unit and per
+    /// tap its scale, as [`finish`] takes them), from the class sums [`dense_sums`] gives:
+    /// each line of every row the taps use is read from memory once per call, not once per
+    /// tap — for models with few rows per tap and many classes, whose taps' rows, all lines
+    /// together, overflow L2. Each line's sums are finished as soon as they are made.
     ///
     /// # Safety
     /// As [`dense_sums`], for every tap.
-    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
+    #[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vbmi,avx512vnni")]
     pub(super) unsafe fn dense_sums_by_line(
         tables: &Tables,
         planes: &[[u8; CODE_LUT]; 3],
         runs: &[CodedRuns],
-        totals: &mut [Vec<u64>],
-        n: usize,
+        out: &mut [f64],
+        (base, unit, scales): (&[f64], f64, &[f64]),
     ) {
-        let lines = tables.lines;
-        assert!(n <= 64 * lines && totals.len() >= runs.len());
+        let (lines, n) = (tables.lines, base.len());
+        assert!(n <= 64 * lines && out.len() == runs.len() * n && scales.len() == runs.len());
         for r in runs {
             check_runs(tables, r);
         }
@@ -2082,12 +2083,10 @@ mod fixed {
             tables.nibbles.as_ptr(),
             tables.raw.as_ptr(),
         );
-        for total in totals.iter_mut() {
-            total.resize(n, 0);
-        }
         let mut sums = [[0i32; 16]; 12];
         for line in 0..lines {
-            for (r, total) in runs.iter().zip(totals.iter_mut()) {
+            let rows = out.chunks_exact_mut(n).zip(scales);
+            for (r, (row, &scale)) in runs.iter().zip(rows) {
                 // SAFETY: the rows were checked against their tables just above.
                 let parts = unsafe {
                     [
@@ -2114,9 +2113,17 @@ mod fixed {
                     }
                 }
                 let classes = 64 * line..n.min(64 * (line + 1));
-                for (class, t) in classes.clone().zip(line_totals(&sums)) {
-                    total[class] = t;
-                }
+                let totals = line_totals(&sums);
+                // SAFETY: the CPU has AVX-512 F/DQ; the three slices have the line's length.
+                unsafe {
+                    finish(
+                        &mut row[classes.clone()],
+                        &totals[..classes.len()],
+                        &base[classes],
+                        unit,
+                        scale,
+                    )
+                };
             }
         }
     }
@@ -2174,8 +2181,8 @@ fn kernel_fits(runs: &[(u32, u32)]) -> bool {
 struct Scratch {
     bins: BinScratch,
     sums: SumScratch,
-    /// Per tap of [`HistogramModel::evaluate_by_line`]: its sorted runs and class sums.
-    by_line: (Vec<CodedRuns>, Vec<Vec<u64>>),
+    /// Per tap of [`HistogramModel::evaluate_by_line`]: its sorted runs.
+    by_line: Vec<CodedRuns>,
 }
 
 /// Buffers of [`HistogramModel::tap_runs`]; the cell tables are all zero between calls.
