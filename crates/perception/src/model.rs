@@ -2691,6 +2691,14 @@ mod tests {
         let auto = m.log_likelihood_batch(test.taps()).unwrap();
         let batch = m.batch(test.taps(), BatchKernel::Blocked).unwrap();
         let matmul = m.log_likelihood_batch_matmul(test.taps()).unwrap();
+        // every output entry is written (the output starts uninitialised), by every kernel
+        for out in [&auto, &batch, &matmul] {
+            assert_eq!(out.len(), test.len() * m.n_classes());
+            assert!(out.iter().all(|v| v.is_finite()));
+        }
+        for kernel in [BatchKernel::Auto, BatchKernel::Blocked, BatchKernel::Matmul] {
+            assert!(m.batch(&[], kernel).unwrap().is_empty());
+        }
         for (i, tap) in test.taps().iter().enumerate().step_by(7) {
             let single = m.log_likelihood(tap).unwrap();
             let want = reference_loglik(&m, tap);
