@@ -137,6 +137,16 @@ impl ColumnCode {
     }
 }
 
+/// Where class `c` (< 64) of a 64-class line is stored in its line of the code tables. The
+/// kernel interleaves four rows into dwords (`fixed::interleave`), which brings byte
+/// `16 l + 4 q + i` of each row to vector `q`, lane `l`, dword `i`; storing class
+/// `16 q + 4 l + i` there puts each vector's 16 classes in order, so the last classes of a
+/// model (a line only partly used) need only the line's first vectors. Its own inverse.
+#[inline(always)]
+fn code_pos(c: usize) -> usize {
+    16 * ((c / 4) % 4) + 4 * (c / 16) + c % 4
+}
+
 /// [`Row::len`] of a dense row.
 const DENSE: u32 = u32::MAX;
 /// 64 bytes of byte-coded columns, aligned so that one load touches one cache line.
@@ -450,14 +460,14 @@ impl HistogramModel {
                     if code != ColumnCode::Uncoded {
                         let lines = &mut dense_code[col * code_lines..(col + 1) * code_lines];
                         for (c, &n) in column.iter().enumerate() {
-                            lines[c / 64].0[c % 64] = n as u8;
+                            lines[c / 64].0[code_pos(c % 64)] = n as u8;
                         }
                     }
                     if code == ColumnCode::Nibble {
                         let lines = &mut nibble_code[col * nibble_lines..(col + 1) * nibble_lines];
                         for (c, &n) in column.iter().enumerate() {
                             let (line, half, j) = (c / 128, (c / 64) % 2, c % 64);
-                            lines[line].0[j] |= (n as u8) << (4 * half);
+                            lines[line].0[code_pos(j)] |= (n as u8) << (4 * half);
                         }
                     }
                     if code == ColumnCode::Uncoded {
@@ -467,7 +477,8 @@ impl HistogramModel {
                         for (c, &n) in column.iter().enumerate() {
                             let q = quant(n);
                             for p in 0..3 {
-                                planes[p * code_lines + c / 64].0[c % 64] = (q >> (8 * p)) as u8;
+                                let at = code_pos(c % 64);
+                                planes[p * code_lines + c / 64].0[at] = (q >> (8 * p)) as u8;
                             }
                         }
                         n_raw += 1;
@@ -1270,12 +1281,11 @@ impl HistogramModel {
     /// `total[c] += Σ count · q(code of class c in column r)` over `(r, count)` of coded
     /// columns: the scalar loop, the reference of the AVX-512 kernel.
     fn dense_sums_generic(&self, coded: &[(u32, u32)], total: &mut [u64]) {
-        let n = total.len();
         for &(r, w) in coded {
             let start = r as usize * self.code_lines;
             let lines = &self.dense_code[start..start + self.code_lines];
-            let codes = lines.iter().flat_map(|l| l.0.iter()).take(n);
-            for (t, &code) in total.iter_mut().zip(codes) {
+            for (c, t) in total.iter_mut().enumerate() {
+                let code = lines[c / 64].0[code_pos(c % 64)];
                 *t += u64::from(w) * u64::from(self.code_q[usize::from(code) & (CODE_LUT - 1)]);
             }
         }
@@ -1761,15 +1771,17 @@ mod fixed {
     const WIDE: u8 = 3;
 
     /// `Σ_rows count · byte p of q(code)` of one 64-class line over the groups of four rows
-    /// (`at`, `weight`): `acc[p][q]`, 128-bit lane `l`, dword `i` holds class `16 l + 4 q + i`
-    /// of the line. `MODE`: byte rows (`NARROW`, `WIDE`: codes below 64 or 128) or the low or
-    /// high nibbles of nibble line `line / 2` (with the nibble lookup tables).
+    /// (`at`, `weight`): `acc[p][q]` holds classes `16 q .. 16 q + 16` of the line, in order
+    /// ([`super::code_pos`]), for the first `V` vectors `q` (the others stay zero: a line
+    /// whose classes end before `16 V` needs no more). `MODE`: byte rows (`NARROW`, `WIDE`:
+    /// codes below 64 or 128) or the low or high nibbles of nibble line `line / 2` (with the
+    /// nibble lookup tables).
     ///
     /// # Safety
     /// As [`dense_sums`]; `line` is inside the rows, which were checked by [`check_rows`].
     #[inline]
     #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
-    unsafe fn line_sums<const MODE: u8>(
+    unsafe fn line_sums<const MODE: u8, const V: usize>(
         base: *const CodeLine,
         line: usize,
         (at, weight): (&[u32], &[u8]),
@@ -1795,7 +1807,7 @@ mod fixed {
             });
             let y = interleave(r);
             for ((acc_p, lo), hi) in acc.iter_mut().zip(lut_lo).zip(lut_hi) {
-                for (a, &yq) in acc_p.iter_mut().zip(&y) {
+                for (a, &yq) in acc_p.iter_mut().zip(&y).take(V) {
                     let q = if MODE == WIDE {
                         _mm512_permutex2var_epi8(*lo, yq, *hi)
                     } else {
@@ -1815,7 +1827,7 @@ mod fixed {
     /// As [`line_sums`].
     #[inline]
     #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
-    unsafe fn raw_line_sums(
+    unsafe fn raw_line_sums<const V: usize>(
         base: *const CodeLine,
         line: usize,
         (at, weight): (&[u32], &[u8]),
@@ -1830,7 +1842,7 @@ mod fixed {
                 _mm512_load_si512(line_base.add(g[i] as usize).cast())
             });
             let y = interleave(r);
-            for (a, &yq) in acc.iter_mut().zip(&y) {
+            for (a, &yq) in acc.iter_mut().zip(&y).take(V) {
                 *a = _mm512_dpbusd_epi32(*a, yq, wv);
             }
         }
@@ -1844,14 +1856,14 @@ mod fixed {
     #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
     unsafe fn add_raw(
         base: *const CodeLine,
-        lines: usize,
+        (lines, n): (usize, usize),
         rows: (&[u32], &[u8]),
         p: usize,
         partial: &mut [[i32; 16]],
     ) {
         for line in 0..lines {
             // SAFETY: the rows were checked; `line < lines`.
-            let acc = unsafe { raw_line_sums(base, line, rows) };
+            let acc = unsafe { raw_line_sums_of(vectors(line, lines, n), base, line, rows) };
             let sums = &mut partial[12 * line + 4 * p..12 * line + 4 * p + 4];
             for (slot, a) in sums.iter_mut().zip(&acc) {
                 // SAFETY: 16 i32 to and from a 16-element array.
@@ -1863,39 +1875,83 @@ mod fixed {
         }
     }
 
+    /// The vectors of [`line_sums`] that line `line` of `lines` needs for `n` classes: all four
+    /// but on a last line that is only partly used.
+    fn vectors(line: usize, lines: usize, n: usize) -> usize {
+        if line + 1 < lines {
+            4
+        } else {
+            (n - 64 * line).div_ceil(16).clamp(1, 4)
+        }
+    }
+
+    /// [`line_sums`] with its vector count (1 to 4) chosen at run time.
+    ///
+    /// # Safety
+    /// As [`line_sums`].
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
+    unsafe fn line_sums_of<const MODE: u8>(
+        vectors: usize,
+        base: *const CodeLine,
+        line: usize,
+        rows: (&[u32], &[u8]),
+        luts: &Luts,
+    ) -> [[__m512i; 4]; 3] {
+        // SAFETY: as the caller promises.
+        unsafe {
+            match vectors {
+                1 => line_sums::<MODE, 1>(base, line, rows, luts),
+                2 => line_sums::<MODE, 2>(base, line, rows, luts),
+                3 => line_sums::<MODE, 3>(base, line, rows, luts),
+                _ => line_sums::<MODE, 4>(base, line, rows, luts),
+            }
+        }
+    }
+
+    /// [`raw_line_sums`] with its vector count (1 to 4) chosen at run time.
+    ///
+    /// # Safety
+    /// As [`raw_line_sums`].
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
+    unsafe fn raw_line_sums_of(
+        vectors: usize,
+        base: *const CodeLine,
+        line: usize,
+        rows: (&[u32], &[u8]),
+    ) -> [__m512i; 4] {
+        // SAFETY: as the caller promises.
+        unsafe {
+            match vectors {
+                1 => raw_line_sums::<1>(base, line, rows),
+                2 => raw_line_sums::<2>(base, line, rows),
+                3 => raw_line_sums::<3>(base, line, rows),
+                _ => raw_line_sums::<4>(base, line, rows),
+            }
+        }
+    }
+
     /// The 64 class sums `Σ count · q` of one line from its per-plane lane sums (`sums[4 p + q]`:
-    /// plane `p`, vector `q` of [`line_sums`]; class `16 l + 4 q + i` is lane `4 l + i`): per
-    /// plane, a transpose of 128-bit blocks puts the classes in order, then
-    /// `plane 0 + plane 1 · 2⁸ + plane 2 · 2¹⁶` in 64-bit lanes (the sums are non-negative).
+    /// plane `p`, vector `q` of [`line_sums`], classes `16 q .. 16 q + 16` in order, as
+    /// [`super::code_pos`] stores them): `plane 0 + plane 1 · 2⁸ + plane 2 · 2¹⁶` in 64-bit lanes
+    /// (the sums are non-negative).
     #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
     fn line_totals(sums: &[[i32; 16]]) -> [u64; 64] {
         assert!(sums.len() >= 12);
-        // SAFETY: 12 arrays of 16 i32.
-        let v: [__m512i; 12] =
-            std::array::from_fn(|i| unsafe { _mm512_loadu_si512(sums[i].as_ptr().cast()) });
-        // in class order: ordered[p][l] holds classes 16 l .. 16 l + 16 of plane p
-        let ordered: [[__m512i; 4]; 3] = std::array::from_fn(|p| {
-            let q = &v[4 * p..4 * p + 4];
-            let a = _mm512_shuffle_i32x4::<0x44>(q[0], q[1]);
-            let b = _mm512_shuffle_i32x4::<0xEE>(q[0], q[1]);
-            let c = _mm512_shuffle_i32x4::<0x44>(q[2], q[3]);
-            let d = _mm512_shuffle_i32x4::<0xEE>(q[2], q[3]);
-            [
-                _mm512_shuffle_i32x4::<0x88>(a, c),
-                _mm512_shuffle_i32x4::<0xDD>(a, c),
-                _mm512_shuffle_i32x4::<0x88>(b, d),
-                _mm512_shuffle_i32x4::<0xDD>(b, d),
-            ]
-        });
         let mut totals = [0u64; 64];
-        for l in 0..4 {
+        for q in 0..4 {
+            // SAFETY: 16 i32 per array.
+            let v: [__m512i; 3] = std::array::from_fn(|p| unsafe {
+                _mm512_loadu_si512(sums[4 * p + q].as_ptr().cast())
+            });
             let halves = |x: __m512i| {
                 [
                     _mm512_cvtepi32_epi64(_mm512_castsi512_si256(x)),
                     _mm512_cvtepi32_epi64(_mm512_extracti64x4_epi64::<1>(x)),
                 ]
             };
-            let planes = [0, 1, 2].map(|p| halves(ordered[p][l]));
+            let planes = v.map(halves);
             for h in 0..2 {
                 let t = _mm512_add_epi64(
                     planes[0][h],
@@ -1905,7 +1961,7 @@ mod fixed {
                     ),
                 );
                 // SAFETY: 8 u64 into the 64-entry array.
-                unsafe { _mm512_storeu_si512(totals[16 * l + 8 * h..].as_mut_ptr().cast(), t) };
+                unsafe { _mm512_storeu_si512(totals[16 * q + 8 * h..].as_mut_ptr().cast(), t) };
             }
         }
         totals
@@ -1973,7 +2029,7 @@ mod fixed {
     #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
     unsafe fn add_chunks<const MODE: u8>(
         base: *const CodeLine,
-        lines: usize,
+        (lines, n): (usize, usize),
         (at, weight): (&[u32], &[u8]),
         luts: &Luts,
         partial: &mut [[i32; 16]],
@@ -1996,11 +2052,12 @@ mod fixed {
                     }
                 }
                 // SAFETY: the rows were checked; `line < lines`.
+                let v = vectors(line, lines, n);
                 let acc = unsafe {
                     match (nibbles, line % 2) {
-                        (true, 0) => line_sums::<NIBBLE_LOW>(base, line, chunk, luts),
-                        (true, _) => line_sums::<NIBBLE_HIGH>(base, line, chunk, luts),
-                        (false, _) => line_sums::<MODE>(base, line, chunk, luts),
+                        (true, 0) => line_sums_of::<NIBBLE_LOW>(v, base, line, chunk, luts),
+                        (true, _) => line_sums_of::<NIBBLE_HIGH>(v, base, line, chunk, luts),
+                        (false, _) => line_sums_of::<MODE>(v, base, line, chunk, luts),
                     }
                 };
                 let sums = &mut partial[12 * line..12 * (line + 1)];
@@ -2039,11 +2096,12 @@ mod fixed {
         let (nibble_rows, narrow_rows, wide_rows) = (runs.rows(0), runs.rows(1), runs.rows(2));
         // SAFETY: the rows were checked against their tables just above.
         unsafe {
-            add_chunks::<NIBBLE_LOW>(nibbles, lines, nibble_rows, &nibble_luts, partial);
-            add_chunks::<NARROW>(bytes, lines, narrow_rows, &byte_luts, partial);
-            add_chunks::<WIDE>(bytes, lines, wide_rows, &byte_luts, partial);
+            let shape = (lines, n);
+            add_chunks::<NIBBLE_LOW>(nibbles, shape, nibble_rows, &nibble_luts, partial);
+            add_chunks::<NARROW>(bytes, shape, narrow_rows, &byte_luts, partial);
+            add_chunks::<WIDE>(bytes, shape, wide_rows, &byte_luts, partial);
             for p in 0..3 {
-                add_raw(tables.raw.as_ptr(), lines, runs.rows(3 + p), p, partial);
+                add_raw(tables.raw.as_ptr(), shape, runs.rows(3 + p), p, partial);
             }
         }
         for (line, sums) in partial.chunks_exact(12).enumerate() {
@@ -2077,43 +2135,22 @@ mod fixed {
         for r in runs {
             check_runs(tables, r);
         }
-        let (byte_luts, nibble_luts) = (luts(planes), nibble_luts(planes));
-        let (bytes, nibbles, raw) = (
-            tables.bytes.as_ptr(),
-            tables.nibbles.as_ptr(),
-            tables.raw.as_ptr(),
-        );
-        let mut sums = [[0i32; 16]; 12];
+        let luts = (luts(planes), nibble_luts(planes));
         for line in 0..lines {
             let rows = out.chunks_exact_mut(n).zip(scales);
             for (r, (row, &scale)) in runs.iter().zip(rows) {
+                let sums = &mut [[0i32; 16]; 12];
                 // SAFETY: the rows were checked against their tables just above.
-                let parts = unsafe {
-                    [
-                        if line % 2 == 0 {
-                            line_sums::<NIBBLE_LOW>(nibbles, line, r.rows(0), &nibble_luts)
-                        } else {
-                            line_sums::<NIBBLE_HIGH>(nibbles, line, r.rows(0), &nibble_luts)
-                        },
-                        line_sums::<NARROW>(bytes, line, r.rows(1), &byte_luts),
-                        line_sums::<WIDE>(bytes, line, r.rows(2), &byte_luts),
-                    ]
-                };
-                let planes_raw: [[__m512i; 4]; 3] =
-                    // SAFETY: as above.
-                    std::array::from_fn(|p| unsafe { raw_line_sums(raw, line, r.rows(3 + p)) });
-                for (p, slots) in sums.chunks_exact_mut(4).enumerate() {
-                    for (q, slot) in slots.iter_mut().enumerate() {
-                        let v = _mm512_add_epi32(
-                            _mm512_add_epi32(parts[0][p][q], parts[1][p][q]),
-                            _mm512_add_epi32(parts[2][p][q], planes_raw[p][q]),
-                        );
-                        // SAFETY: 16 i32 into a 16-element array.
-                        unsafe { _mm512_storeu_si512(slot.as_mut_ptr().cast(), v) };
+                unsafe {
+                    match vectors(line, lines, n) {
+                        1 => tap_line_sums::<1>(tables, &luts, r, line, sums),
+                        2 => tap_line_sums::<2>(tables, &luts, r, line, sums),
+                        3 => tap_line_sums::<3>(tables, &luts, r, line, sums),
+                        _ => tap_line_sums::<4>(tables, &luts, r, line, sums),
                     }
-                }
+                };
                 let classes = 64 * line..n.min(64 * (line + 1));
-                let totals = line_totals(&sums);
+                let totals = line_totals(sums);
                 // SAFETY: the CPU has AVX-512 F/DQ; the three slices have the line's length.
                 unsafe {
                     finish(
@@ -2124,6 +2161,55 @@ mod fixed {
                         scale,
                     )
                 };
+            }
+        }
+    }
+
+    /// One tap's lane sums on one line (`sums`, as [`line_totals`] reads them) from all its
+    /// rows, with the first `V` vectors of each ([`line_sums`]).
+    ///
+    /// # Safety
+    /// As [`dense_sums`]; the tap's rows were checked against `tables`; `line < tables.lines`.
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
+    unsafe fn tap_line_sums<const V: usize>(
+        tables: &Tables,
+        (byte_luts, nibble_luts): &(Luts, Luts),
+        r: &CodedRuns,
+        line: usize,
+        sums: &mut [[i32; 16]; 12],
+    ) {
+        let (bytes, nibbles, raw) = (
+            tables.bytes.as_ptr(),
+            tables.nibbles.as_ptr(),
+            tables.raw.as_ptr(),
+        );
+        // SAFETY: as the caller promises.
+        let (parts, planes_raw) = unsafe {
+            let parts = [
+                if line.is_multiple_of(2) {
+                    line_sums::<NIBBLE_LOW, V>(nibbles, line, r.rows(0), nibble_luts)
+                } else {
+                    line_sums::<NIBBLE_HIGH, V>(nibbles, line, r.rows(0), nibble_luts)
+                },
+                line_sums::<NARROW, V>(bytes, line, r.rows(1), byte_luts),
+                line_sums::<WIDE, V>(bytes, line, r.rows(2), byte_luts),
+            ];
+            let planes_raw = [
+                raw_line_sums::<V>(raw, line, r.rows(3)),
+                raw_line_sums::<V>(raw, line, r.rows(4)),
+                raw_line_sums::<V>(raw, line, r.rows(5)),
+            ];
+            (parts, planes_raw)
+        };
+        for (p, slots) in sums.chunks_exact_mut(4).enumerate() {
+            for (q, slot) in slots.iter_mut().enumerate() {
+                let v = _mm512_add_epi32(
+                    _mm512_add_epi32(parts[0][p][q], parts[1][p][q]),
+                    _mm512_add_epi32(parts[2][p][q], planes_raw[p][q]),
+                );
+                // SAFETY: 16 i32 into a 16-element array.
+                unsafe { _mm512_storeu_si512(slot.as_mut_ptr().cast(), v) };
             }
         }
     }
@@ -2735,6 +2821,18 @@ mod tests {
         );
     }
 
+    #[test]
+    fn partly_used_last_lines_need_only_their_first_vectors() {
+        // the last 64-class line holding 64, 48, 36, 20 and 1 classes: the kernel adds 4, 3, 3,
+        // 2 and 1 of its vectors there, and still equals the scalar sums
+        for n_classes in [128, 112, 100, 84, 65] {
+            let (m, test) = synthetic_model(n_classes, (20, 30, 0.5), (16, 0.01), 2);
+            assert!(!m.dense_code.is_empty());
+            let used = check_coded_rows_and_sums(&m, &test);
+            assert!(used[0] + used[1] > 0, "{n_classes} classes: {used:?}");
+        }
+    }
+
     /// The stored deltas of every coded column (dense and sparse rows alike) are exactly
     /// `q · 2^−s` of its codes, within the tolerance of the definition; the kernel's integer
     /// sums equal the scalar loop's and the f64 sums of the stored deltas; the nibble table
@@ -2754,7 +2852,7 @@ mod tests {
                 continue;
             }
             for (c, v) in stored(col).into_iter().enumerate() {
-                let n = m.dense_code[col * m.code_lines + c / 64].0[c % 64];
+                let n = m.dense_code[col * m.code_lines + c / 64].0[code_pos(c % 64)];
                 assert_eq!(v, f64::from(m.code_q[usize::from(n)]) * m.fixed_unit);
                 let exact = if n > 0 {
                     (f64::from(n) + eps).ln() - eps.ln()
@@ -2771,7 +2869,8 @@ mod tests {
                 for (c, v) in stored(col).into_iter().enumerate() {
                     let q: u32 = (0..3)
                         .map(|p| {
-                            let byte = m.raw_planes[first + p * m.code_lines + c / 64].0[c % 64];
+                            let line = first + p * m.code_lines + c / 64;
+                            let byte = m.raw_planes[line].0[code_pos(c % 64)];
                             u32::from(byte) << (8 * p)
                         })
                         .sum();
@@ -2780,9 +2879,10 @@ mod tests {
             }
             if m.column_code[col] == ColumnCode::Nibble {
                 for c in 0..n_classes {
-                    let byte = m.nibble_code[col * m.nibble_lines + c / 128].0[c % 64];
+                    let at = code_pos(c % 64);
+                    let byte = m.nibble_code[col * m.nibble_lines + c / 128].0[at];
                     let nibble = (byte >> (4 * ((c / 64) % 2))) & 15;
-                    assert_eq!(nibble, m.dense_code[col * m.code_lines + c / 64].0[c % 64]);
+                    assert_eq!(nibble, m.dense_code[col * m.code_lines + c / 64].0[at]);
                 }
             }
         }
