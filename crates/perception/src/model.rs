@@ -239,8 +239,9 @@ pub struct HistogramModel {
     sparse_class: Vec<u16>,
     sparse_delta: Vec<f32>,
     /// Every (dim, bin) column again as its training counts `n_kc(b)`, one byte per class,
-    /// padded to whole 64-class lines (column `k · n_bins + b` at lines `col · code_lines ..`),
-    /// when the table is at most [`MAX_CODE_BYTES`] and at most an eighth of the columns have a
+    /// padded to whole 64-class lines (column `k · n_bins + b` at lines `col · code_lines ..`;
+    /// class `64 L + c` at byte [`code_pos`]`(c)` of line `L`, as in the nibble and plane
+    /// tables), when the table is at most [`MAX_CODE_BYTES`] and at most an eighth of the columns have a
     /// count ≥ [`CODE_LUT`] (those stay zero here and are marked [`ColumnCode::Uncoded`] in `column_code`); empty
     /// otherwise. Every stored delta is a function of its count only, so
     /// [`HistogramModel::code_q`] recovers it exactly from a quarter of the bytes of an f32 row:
@@ -251,8 +252,8 @@ pub struct HistogramModel {
     code_lines: usize,
     /// The columns whose counts are all below 16 again, two per byte (half the bytes the
     /// single-tap kernel reads for them): column `col` at lines `col · nibble_lines ..`; line
-    /// `L`, byte `j` holds class `128 L + j` in its low nibble and class `128 L + 64 + j` in its
-    /// high nibble (so its two nibble halves are lines `2 L` and `2 L + 1` of `dense_code`).
+    /// `L`, byte `code_pos(j)` holds class `128 L + j` in its low nibble and class
+    /// `128 L + 64 + j` in its high nibble (so its two nibble halves are lines `2 L` and `2 L + 1` of `dense_code`).
     /// Zero for the other columns; empty when `dense_code` is.
     nibble_code: Vec<CodeLine>,
     /// 64-byte lines per column of `nibble_code`.
