@@ -65,13 +65,15 @@ def loglik(taps, mins, maxs, table, n_bins, block=256):
     n_taps, n_samples, n_dims = taps.shape
     out = np.empty((n_taps, table.shape[1]))
     cols_of_dim = np.arange(n_dims) * n_bins
+    width = n_dims * n_bins
     for start in range(0, n_taps, block):
         t = taps[start:start + block]
         b = bin_index(t, mins, maxs, n_bins)  # [T, S, D]
-        cols = (b + cols_of_dim).reshape(len(t), -1)
-        h = np.zeros((len(t), n_dims * n_bins))
-        np.add.at(h, (np.repeat(np.arange(len(t)), n_samples * n_dims), cols.ravel()), 1.0)
-        out[start:start + len(t)] = h @ table / (n_samples * n_dims)
+        # per tap, the sample count of every (dim, bin) column: one bincount over the block
+        # (each tap's columns offset by its row), faster than np.add.at
+        cols = (b + cols_of_dim).reshape(len(t), -1) + (np.arange(len(t)) * width)[:, None]
+        h = np.bincount(cols.ravel(), minlength=len(t) * width).reshape(len(t), width)
+        out[start:start + len(t)] = h.astype(np.float64) @ table / (n_samples * n_dims)
     return out
 
 
