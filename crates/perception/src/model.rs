@@ -2141,6 +2141,9 @@ mod fixed {
             let rows = out.chunks_exact_mut(n).zip(scales);
             for (r, (row, &scale)) in runs.iter().zip(rows) {
                 let sums = &mut [[0i32; 16]; 12];
+                // One dispatch per tap and line, so that each variant inlines its six row loops
+                // with `V` fixed (a per-loop dispatch, as `line_sums_of` does for the tap-by-tap
+                // path, was measured to leave the plane loops out of line here).
                 // SAFETY: the rows were checked against their tables just above.
                 unsafe {
                     match vectors(line, lines, n) {
