@@ -5,7 +5,7 @@ Trains the histogram model on a training dataset .npz (as written by `activetouc
 `Dataset::save_npz`) and evaluates a test dataset, writing `loglik` float64
 [n_taps, n_locations, n_identities] like `activetouch likelihood`, so both can be compared.
 
-Definition (crates/perception/src/model.rs, issue 2):
+Definition (crates/perception/src/model/mod.rs, issue 2):
   per dim k: min_k, max_k over all training values; bin = floor((v - min_k) / (max_k - min_k) * n_bins)
   clamped to [0, n_bins - 1] (constant dim -> bin 0), in float64 from the float32 values;
   P_k(b|c) = (n_kc(b) + eps) / sum_b n_kc(b)   (manipulation paper eq. 3);
@@ -20,7 +20,7 @@ evaluations, as timeit reports). With --compare, also checks the
 the same train.npz with the same --bins/--epsilon) with numpy.allclose (default tolerances) and
 exits non-zero if it fails. activetouch stores the deltas ln(n+eps) - ln(eps) as float32, so it
 differs from this float64 implementation by at most max_delta * 2**-24 (+1e-10), well inside
-allclose for any realistic tap (crates/perception/src/model.rs, HistogramModel::tolerance).
+allclose for any realistic tap (crates/perception/src/model/mod.rs, HistogramModel::tolerance).
 """
 import sys
 import argparse

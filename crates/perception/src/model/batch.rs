@@ -1,0 +1,448 @@
+//! Batch evaluation: many taps in parallel (rayon), per tap or line by line with the
+//! byte-coded kernel, or as class-blocked f64 sums / a faer matrix product per block of taps.
+
+use rayon::prelude::*;
+
+use super::binning::BinScratch;
+use super::evaluate::prefetch_slice;
+#[cfg(target_arch = "x86_64")]
+use super::{
+    evaluate::{CodedRuns, Scratch, SCRATCH},
+    fixed,
+};
+use super::{HistogramModel, Line, CLASS_BLOCK};
+use crate::{PerceptionError, Tap};
+
+/// Taps per batch block of [`HistogramModel::log_likelihood_batch`] (the blocked f64 and the
+/// matrix-product kernels: the table rows a block uses are gathered once per block).
+pub(super) const BATCH_BLOCK: usize = 256;
+
+/// Taps per batch block of the byte-coded kernel, which evaluates each tap (or each
+/// [`LINE_TAPS`]) on its own: blocks only share the work out between threads, and small ones
+/// leave less idle time at the end of a batch.
+pub(super) const CODED_BATCH_BLOCK: usize = 64;
+
+/// Taps evaluated together by [`HistogramModel::evaluate_by_line`].
+pub(super) const LINE_TAPS: usize = 16;
+
+/// Largest one-line slice of a model's columns (64 bytes each) for which batches are
+/// evaluated line by line (see [`HistogramModel::batches_by_line`]).
+pub(super) const LINE_SLICE_BYTES: usize = 256 * 1024;
+
+/// Which kernel [`HistogramModel::log_likelihood_batch`] uses (`Blocked` and `Matmul` only to
+/// test and compare them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum BatchKernel {
+    /// Per tap when the columns are byte-coded, else `Blocked`.
+    Auto,
+    #[cfg_attr(not(test), allow(dead_code))]
+    Blocked,
+    Matmul,
+}
+
+impl HistogramModel {
+    /// Log-likelihoods of many taps, flat `n_taps × n_classes` (tap-major, class order), in
+    /// parallel (rayon). When the model's columns are byte-coded (see the module docs) each tap
+    /// is evaluated by the single-tap kernel, which is the faster one then, the next tap's values
+    /// prefetched — or, for models with few columns (iCub, roller: one 64-byte line of every
+    /// column fits in 256 KiB), 16 taps at a time line by line; both equal the single-tap
+    /// result bit for bit. Otherwise in blocks of 256 taps: each block scatters its taps' sparse
+    /// rows, then adds the dense rows tile by tile (256 rows × 8 classes of a class-blocked f64
+    /// copy of the dense table, built on the first call, which stays in L1 while every tap of
+    /// the block uses it) into register accumulators: the table streams from memory once per
+    /// block instead of once per tap. Faster than the faer product
+    /// ([`HistogramModel::log_likelihood_batch_matmul`]) on every paper setup, since it skips
+    /// the zero counts. Equals [`HistogramModel::log_likelihood`] within [`BATCH_TOLERANCE`](super::BATCH_TOLERANCE);
+    /// deterministic (the block split does not depend on the thread count).
+    pub fn log_likelihood_batch(&self, taps: &[Tap]) -> Result<Vec<f64>, PerceptionError> {
+        self.batch(taps, BatchKernel::Auto)
+    }
+
+    /// As [`HistogramModel::log_likelihood_batch`], always as a faer matrix product per block.
+    pub fn log_likelihood_batch_matmul(&self, taps: &[Tap]) -> Result<Vec<f64>, PerceptionError> {
+        self.batch(taps, BatchKernel::Matmul)
+    }
+
+    pub(super) fn batch(
+        &self,
+        taps: &[Tap],
+        kernel: BatchKernel,
+    ) -> Result<Vec<f64>, PerceptionError> {
+        for (i, tap) in taps.iter().enumerate() {
+            self.check_tap(tap)
+                .map_err(|e| PerceptionError::InvalidTap(format!("tap {i}: {e}")))?;
+        }
+        let n_classes = self.grid.n_classes();
+        let len = taps.len() * n_classes;
+        let mut out = output_buffer(len);
+        let coded = kernel == BatchKernel::Auto && !self.dense_code.is_empty();
+        let block = if coded {
+            CODED_BATCH_BLOCK
+        } else {
+            BATCH_BLOCK
+        };
+        let blocks = out.spare_capacity_mut()[..len]
+            .par_chunks_mut(block * n_classes)
+            .zip(taps.par_chunks(block));
+        if coded {
+            // The byte-coded kernel reads a quarter of the bytes of the f32 table and adds 64
+            // entries per instruction: faster than the blocked f64 kernel, and equal to
+            // `log_likelihood` by construction (its integer sums do not depend on order).
+            // Blocks of taps, each tap's values prefetched while the one before it is evaluated.
+            let by_line = self.batches_by_line();
+            blocks.for_each(|(out_block, tap_block)| {
+                if by_line {
+                    let pieces = out_block.chunks_mut(LINE_TAPS * n_classes);
+                    for (rows, taps) in pieces.zip(tap_block.chunks(LINE_TAPS)) {
+                        self.evaluate_by_line(taps, zero_filled(rows));
+                    }
+                    return;
+                }
+                for (i, (row, tap)) in out_block
+                    .chunks_exact_mut(n_classes)
+                    .zip(tap_block)
+                    .enumerate()
+                {
+                    if let Some(next) = tap_block.get(i + 1) {
+                        prefetch_slice(next.values());
+                    }
+                    self.evaluate_into(tap, zero_filled(row));
+                }
+            });
+        } else {
+            blocks.for_each(|(out_block, tap_block)| {
+                let force_matmul = kernel == BatchKernel::Matmul;
+                self.batch_block(tap_block, zero_filled(out_block), force_matmul)
+            });
+        }
+        // SAFETY: the blocks cover `out[..len]` and each was filled before it was evaluated.
+        unsafe { out.set_len(len) };
+        Ok(out)
+    }
+
+    /// Whether [`HistogramModel::log_likelihood_batch`] evaluates taps line by line
+    /// ([`HistogramModel::evaluate_by_line`]): when one 64-class line of every column fits
+    /// L2 with room to spare ([`LINE_SLICE_BYTES`]), so that the lines the taps of a block use
+    /// stay there while each tap adds them (iCub, roller: about 20% faster than tap by tap);
+    /// a model with many columns (TacTip) gains nothing from it.
+    pub(super) fn batches_by_line(&self) -> bool {
+        self.column_code.len() * 64 <= LINE_SLICE_BYTES
+    }
+
+    /// The log-likelihoods of at most [`LINE_TAPS`] taps (`out`: one row per tap) from the
+    /// byte-coded columns, line by line over all of them ([`fixed::dense_sums_by_line`]); tap
+    /// by tap when a tap cannot be sorted while binning. Equal to
+    /// [`HistogramModel::evaluate_into`] bit for bit.
+    pub(super) fn evaluate_by_line(&self, taps: &[Tap], out: &mut [f64]) {
+        assert!(taps.len() <= LINE_TAPS);
+        let n_classes = self.grid.n_classes();
+        #[cfg(target_arch = "x86_64")]
+        if taps.iter().all(|t| self.sorts_while_binning(t)) {
+            SCRATCH.with(|scratch| {
+                let mut scratch = scratch.borrow_mut();
+                let Scratch { bins, by_line, .. } = &mut *scratch;
+                // grown only, so a short last block keeps the others' buffers
+                if by_line.len() < taps.len() {
+                    by_line.resize_with(taps.len(), CodedRuns::default);
+                }
+                let runs = &mut by_line[..taps.len()];
+                for (tap, r) in taps.iter().zip(runs.iter_mut()) {
+                    self.tap_runs_sorted(tap, bins, r);
+                }
+                let tables = self.code_tables();
+                let mut scales = [0.0; LINE_TAPS];
+                for (scale, t) in scales.iter_mut().zip(taps) {
+                    *scale = 1.0 / (t.n_samples() * t.n_dims()) as f64;
+                }
+                // SAFETY: every tap sorts while binning, so the CPU has the kernel and the
+                // counts fit it; the kernel checks the rows against their tables.
+                unsafe {
+                    fixed::dense_sums_by_line(
+                        &tables,
+                        &self.code_planes,
+                        runs,
+                        out,
+                        (&self.base, self.fixed_unit, &scales[..taps.len()]),
+                    )
+                };
+            });
+            return;
+        }
+        for (row, tap) in out.chunks_exact_mut(n_classes).zip(taps) {
+            self.evaluate_into(tap, row);
+        }
+    }
+
+    pub(super) fn batch_block(&self, taps: &[Tap], out: &mut [f64], force_matmul: bool) {
+        let n_classes = self.grid.n_classes();
+        let nb = self.config.n_bins;
+        // Compact the (dim, bin) columns used by this block.
+        let mut column_of = vec![u32::MAX; self.n_dims * nb];
+        let mut used: Vec<u32> = Vec::new();
+        let mut tap_runs = Vec::with_capacity(taps.len());
+        let mut scratch = BinScratch::default();
+        for tap in taps {
+            self.tap_runs(tap, &mut scratch);
+            let runs = scratch.runs.clone();
+            for &(col, _) in &runs {
+                if column_of[col as usize] == u32::MAX {
+                    column_of[col as usize] = used.len() as u32;
+                    used.push(col);
+                }
+            }
+            tap_runs.push(runs);
+        }
+        let n_used = used.len();
+        if !force_matmul {
+            self.batch_block_blocked(taps, &tap_runs, out);
+            return;
+        }
+        let mut lhs = faer::Mat::<f64>::zeros(taps.len(), n_used);
+        for (t, runs) in tap_runs.iter().enumerate() {
+            let scale = 1.0 / (taps[t].n_samples() * taps[t].n_dims()) as f64;
+            for &(col, count) in runs {
+                lhs[(t, column_of[col as usize] as usize)] = f64::from(count) * scale;
+            }
+        }
+        let mut rhs = vec![0.0; n_used * n_classes];
+        for (u, &col) in used.iter().enumerate() {
+            self.add_row(
+                &mut rhs[u * n_classes..(u + 1) * n_classes],
+                col as usize,
+                1.0,
+            );
+        }
+        let rhs = faer::MatRef::from_row_major_slice(&rhs, n_used, n_classes);
+        for row in out.chunks_exact_mut(n_classes) {
+            row.copy_from_slice(&self.base);
+        }
+        let dst = faer::MatMut::from_row_major_slice_mut(out, taps.len(), n_classes);
+        // out = base + counts/(S·D) · deltas
+        faer::linalg::matmul::matmul(
+            dst,
+            faer::Accum::Add,
+            lhs.as_ref(),
+            rhs,
+            1.0,
+            faer::Par::Seq,
+        );
+    }
+
+    /// The default batch kernel for one block of taps: sparse rows are scattered into each tap's
+    /// output; dense rows are summed one class block at a time, for every tap of the block, into
+    /// register accumulators, from the class-blocked table whose block slice stays in L2 — each
+    /// table byte is fetched from memory once per block of taps instead of once per tap.
+    pub(super) fn batch_block_blocked(
+        &self,
+        taps: &[Tap],
+        tap_runs: &[Vec<(u32, u32)>],
+        out: &mut [f64],
+    ) {
+        let n_classes = self.grid.n_classes();
+        let n_dense = self.n_dense_rows();
+        let blocked = self.blocked_table();
+        // Per tap: the dense rows seen once (added without a multiply), then the others.
+        let mut dense_runs: Vec<DenseRuns> = Vec::with_capacity(taps.len());
+        for (runs, row) in tap_runs.iter().zip(out.chunks_exact_mut(n_classes)) {
+            row.fill(0.0);
+            let mut d = DenseRuns::default();
+            for &(col, count) in runs {
+                let r = self.rows[col as usize];
+                if r.is_dense() {
+                    let dense_row = r.start;
+                    if count == 1 {
+                        d.ones.push(dense_row);
+                    } else {
+                        d.weighted.push((dense_row, f64::from(count)));
+                    }
+                } else if r.len > 0 {
+                    self.add_sparse_row(row, r, f64::from(count));
+                }
+            }
+            dense_runs.push(d);
+        }
+        add_blocked(blocked, n_dense, n_classes, &dense_runs, out);
+        for (tap, row) in taps.iter().zip(out.chunks_exact_mut(n_classes)) {
+            let scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
+            row.iter_mut()
+                .zip(&self.base)
+                .for_each(|(o, b)| *o = b + *o * scale);
+        }
+    }
+}
+
+/// `out[t] += Σ w · dense row` over each tap's dense runs, class block by class block (see
+/// [`HistogramModel::batch_block_blocked`]); dispatched like [`HistogramModel::accumulate_f32_rows`].
+pub(super) fn add_blocked(
+    blocked: &[Line],
+    n_dense: usize,
+    n_classes: usize,
+    runs: &[DenseRuns],
+    out: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F (checked just above).
+            unsafe { add_blocked_avx512(blocked, n_dense, n_classes, runs, out) };
+            return;
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { add_blocked_avx2(blocked, n_dense, n_classes, runs, out) };
+            return;
+        }
+    }
+    add_blocked_generic(blocked, n_dense, n_classes, runs, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+pub(super) unsafe fn add_blocked_avx512(
+    blocked: &[Line],
+    n_dense: usize,
+    n_classes: usize,
+    runs: &[DenseRuns],
+    out: &mut [f64],
+) {
+    add_blocked_generic(blocked, n_dense, n_classes, runs, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub(super) unsafe fn add_blocked_avx2(
+    blocked: &[Line],
+    n_dense: usize,
+    n_classes: usize,
+    runs: &[DenseRuns],
+    out: &mut [f64],
+) {
+    add_blocked_generic(blocked, n_dense, n_classes, runs, out);
+}
+
+#[inline(always)]
+pub(super) fn add_blocked_generic(
+    blocked: &[Line],
+    n_dense: usize,
+    n_classes: usize,
+    runs: &[DenseRuns],
+    out: &mut [f64],
+) {
+    const B: usize = CLASS_BLOCK;
+    if n_dense == 0 {
+        return;
+    }
+    // Row tiles × class blocks: the table tile (`ROW_TILE` lines of one class block) stays in L1
+    // while every tap of the block adds its runs that fall inside the tile. Each tap's runs are
+    // sorted by dense row (dims ascending, bins ascending), so its runs of a tile are one
+    // contiguous range; the per-tap cursors `ones_at` / `weighted_at` mark where the current
+    // tile starts. (Taps outside class blocks, with a whole row tile in L2, measured slower.)
+    let (mut ones_at, mut weighted_at) = (vec![0usize; runs.len()], vec![0usize; runs.len()]);
+    let (mut ones_end, mut weighted_end) = (vec![0usize; runs.len()], vec![0usize; runs.len()]);
+    for tile_start in (0..n_dense).step_by(ROW_TILE) {
+        let tile_end = (tile_start + ROW_TILE).min(n_dense) as u32;
+        for (t, r) in runs.iter().enumerate() {
+            ones_end[t] = ones_at[t] + r.ones[ones_at[t]..].partition_point(|&x| x < tile_end);
+            weighted_end[t] = weighted_at[t]
+                + r.weighted[weighted_at[t]..].partition_point(|&(x, _)| x < tile_end);
+        }
+        for (cb, slice) in blocked.chunks_exact(n_dense).enumerate() {
+            let c0 = cb * B;
+            let width = B.min(n_classes - c0);
+            for (t, tap_runs) in runs.iter().enumerate() {
+                // four accumulators hide the add latency
+                let mut acc = [[0.0f64; B]; 4];
+                let ones = &tap_runs.ones[ones_at[t]..ones_end[t]];
+                let mut quads = ones.chunks_exact(4);
+                for q in quads.by_ref() {
+                    for (a, &r) in acc.iter_mut().zip(q) {
+                        let x = &slice[r as usize].0;
+                        for i in 0..B {
+                            a[i] += x[i];
+                        }
+                    }
+                }
+                for &r in quads.remainder() {
+                    let x = &slice[r as usize].0;
+                    for i in 0..B {
+                        acc[0][i] += x[i];
+                    }
+                }
+                let weighted = &tap_runs.weighted[weighted_at[t]..weighted_end[t]];
+                let mut quads = weighted.chunks_exact(4);
+                for q in quads.by_ref() {
+                    for (a, &(r, w)) in acc.iter_mut().zip(q) {
+                        let x = &slice[r as usize].0;
+                        for i in 0..B {
+                            a[i] += w * x[i];
+                        }
+                    }
+                }
+                for &(r, w) in quads.remainder() {
+                    let x = &slice[r as usize].0;
+                    for i in 0..B {
+                        acc[1][i] += w * x[i];
+                    }
+                }
+                let o = &mut out[t * n_classes + c0..t * n_classes + c0 + width];
+                if let Ok(o) = <&mut [f64; B]>::try_from(&mut *o) {
+                    for i in 0..B {
+                        o[i] += (acc[0][i] + acc[1][i]) + (acc[2][i] + acc[3][i]);
+                    }
+                } else {
+                    for (i, o) in o.iter_mut().enumerate() {
+                        *o += (acc[0][i] + acc[1][i]) + (acc[2][i] + acc[3][i]);
+                    }
+                }
+            }
+        }
+        ones_at.copy_from_slice(&ones_end);
+        weighted_at.copy_from_slice(&weighted_end);
+    }
+}
+
+/// Dense rows per tile of [`add_blocked`] (256 lines = 16 KiB, half an L1 data cache).
+pub(super) const ROW_TILE: usize = 256;
+
+/// One tap's dense runs for [`add_blocked`]: rows with count 1, and rows with their counts.
+#[derive(Default)]
+pub(super) struct DenseRuns {
+    pub(super) ones: Vec<u32>,
+    pub(super) weighted: Vec<(u32, f64)>,
+}
+
+/// An empty vector with room for `len` values. A large buffer (≥ 4 MiB) is asked to be backed
+/// by transparent huge pages on Linux, as numpy does for its arrays: a batch output of tens of
+/// MB otherwise costs one page fault per 4 KiB when it is first written, a sizeable part of a
+/// batch evaluation. Nothing is written here, so the pages are faulted in by the parallel
+/// workers that fill them ([`zero_filled`]), not by a serial fill before they start.
+pub(super) fn output_buffer(len: usize) -> Vec<f64> {
+    let v: Vec<f64> = Vec::with_capacity(len);
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 1 << 21;
+        let bytes = len.saturating_mul(std::mem::size_of::<f64>());
+        if bytes >= 4 << 20 {
+            let p = v.as_ptr() as usize;
+            let (start, end) = ((p + HUGE - 1) & !(HUGE - 1), (p + bytes) & !(HUGE - 1));
+            if end > start {
+                // SAFETY: the range lies inside the allocation just made; madvise only advises
+                // the kernel (a failure leaves ordinary pages, so its result is not needed).
+                unsafe {
+                    libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE)
+                };
+            }
+        }
+    }
+    v
+}
+
+/// `piece` filled with zeros, as initialised values: filled just before it is evaluated, so it
+/// is in cache when the evaluation writes it.
+pub(super) fn zero_filled(piece: &mut [std::mem::MaybeUninit<f64>]) -> &mut [f64] {
+    for x in piece.iter_mut() {
+        x.write(0.0);
+    }
+    // SAFETY: every element was just initialised, and `MaybeUninit<f64>` has the layout of f64.
+    unsafe { &mut *(piece as *mut [std::mem::MaybeUninit<f64>] as *mut [f64]) }
+}

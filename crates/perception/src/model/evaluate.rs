@@ -1,0 +1,372 @@
+//! Single-tap evaluation: the f32-row paths, the fixed-point sums of the byte-coded columns
+//! (the scalar reference of the AVX-512 kernel) and the per-thread buffers they reuse.
+
+use super::binning::BinScratch;
+#[cfg(target_arch = "x86_64")]
+use super::fixed;
+use super::{code_pos, ColumnCode, HistogramModel, Row, CODE_LUT};
+
+impl HistogramModel {
+    /// `out += w · deltas` of one sparse row.
+    #[inline(always)]
+    pub(super) fn add_sparse_row(&self, out: &mut [f64], row: Row, w: f64) {
+        let range = row.start as usize..row.start as usize + row.len as usize;
+        for (&c, &v) in self.sparse_class[range.clone()]
+            .iter()
+            .zip(&self.sparse_delta[range])
+        {
+            out[usize::from(c)] += w * f64::from(v);
+        }
+    }
+
+    /// `out += count · deltas[col]` for every run, from the f32 rows. Dispatches once to an
+    /// AVX-512 or AVX2 build of the same code when the CPU has it (no FMA, and every class's sum
+    /// is formed in the same order in every build, so the results are identical).
+    pub(super) fn accumulate_f32_rows(&self, out: &mut [f64], runs: &[(u32, u32)]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU supports AVX-512F (checked just above).
+                unsafe { self.accumulate_runs_avx512(out, runs) };
+                return;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                unsafe { self.accumulate_runs_avx2(out, runs) };
+                return;
+            }
+        }
+        self.accumulate_runs_generic(out, runs);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn accumulate_runs_avx512(&self, out: &mut [f64], runs: &[(u32, u32)]) {
+        self.accumulate_runs_generic(out, runs);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn accumulate_runs_avx2(&self, out: &mut [f64], runs: &[(u32, u32)]) {
+        self.accumulate_runs_generic(out, runs);
+    }
+
+    /// Sparse rows are scattered as they come; dense rows are added four at a time
+    /// (`out += (w0·r0 + w1·r1) + (w2·r2 + w3·r3)`, one pass over `out` per four rows), with the
+    /// rows a few groups ahead prefetched: the runs are known up front and the rows are scattered
+    /// over a table far larger than the caches.
+    #[inline(always)]
+    pub(super) fn accumulate_runs_generic(&self, out: &mut [f64], runs: &[(u32, u32)]) {
+        let n = out.len();
+        let mut dense: Vec<(usize, f64)> = Vec::with_capacity(runs.len());
+        for &(col, count) in runs {
+            let row = self.rows[col as usize];
+            if row.is_dense() {
+                dense.push((row.start as usize * n, f64::from(count)));
+            } else if row.len > 0 {
+                self.add_sparse_row(out, row, f64::from(count));
+            }
+        }
+        let row = |offset: usize| &self.dense[offset..offset + n];
+        let mut groups = dense.chunks_exact(4);
+        let mut ahead = dense.get(4 * PREFETCH_GROUPS..).unwrap_or(&[]).iter();
+        for g in groups.by_ref() {
+            for _ in 0..4 {
+                if let Some(&(offset, _)) = ahead.next() {
+                    prefetch_row(row(offset));
+                }
+            }
+            let (r0, r1, r2, r3) = (row(g[0].0), row(g[1].0), row(g[2].0), row(g[3].0));
+            let (w0, w1, w2, w3) = (g[0].1, g[1].1, g[2].1, g[3].1);
+            for ((((o, &a), &b), &c), &d) in out.iter_mut().zip(r0).zip(r1).zip(r2).zip(r3) {
+                *o += (w0 * f64::from(a) + w1 * f64::from(b))
+                    + (w2 * f64::from(c) + w3 * f64::from(d));
+            }
+        }
+        for &(offset, w) in groups.remainder() {
+            out.iter_mut()
+                .zip(row(offset))
+                .for_each(|(o, &v)| *o += w * f64::from(v));
+        }
+    }
+}
+
+impl HistogramModel {
+    /// The log-likelihoods of a tap's runs from the byte-coded columns: the runs are sorted by
+    /// how their columns are coded ([`HistogramModel::sort_runs`]) and handed to
+    /// [`HistogramModel::evaluate_coded`] when the AVX-512 kernel can take them, else summed by
+    /// the scalar loop (the same integers).
+    pub(super) fn evaluate_fixed(
+        &self,
+        out: &mut [f64],
+        runs: &[(u32, u32)],
+        sums: &mut SumScratch,
+        scale: f64,
+    ) {
+        if kernel_fits(runs) && coded_kernel_available() {
+            self.sort_runs(runs, &mut sums.coded);
+            let coded = std::mem::take(&mut sums.coded);
+            self.evaluate_coded(out, &coded, sums, scale);
+            sums.coded = coded;
+            return;
+        }
+        let SumScratch {
+            coded_list,
+            uncoded,
+            total,
+            ..
+        } = sums;
+        coded_list.clear();
+        uncoded.clear();
+        for &(col, count) in runs {
+            if self.is_uncoded_column(col) {
+                uncoded.push((col, count));
+            } else {
+                coded_list.push((col, count));
+            }
+        }
+        out.fill(0.0);
+        self.accumulate_f32_rows(out, uncoded);
+        total.clear();
+        total.resize(out.len(), 0);
+        self.dense_sums_generic(coded_list, total);
+        self.finish_fixed(out, total, !uncoded.is_empty(), scale);
+    }
+
+    /// The log-likelihoods from a tap's sorted runs: `Σ count · q` is formed exactly in integers
+    /// by the AVX-512 kernel ([`fixed::dense_sums`]; the few uncoded columns through their
+    /// byte planes), and one pass writes `base + Σ count · q · 2^−s · scale`. Integer sums do
+    /// not depend on order, and the scalar path's f64 sums of the same multiples of `2^−s`
+    /// are exact too, so every build and kernel gives the same result bit for bit.
+    ///
+    /// Only called when [`coded_kernel_available`] and the runs' counts fit the kernel.
+    pub(super) fn evaluate_coded(
+        &self,
+        out: &mut [f64],
+        coded: &CodedRuns,
+        sums: &mut SumScratch,
+        scale: f64,
+    ) {
+        let SumScratch { total, partial, .. } = sums;
+        // every entry is assigned by the kernel
+        total.resize(out.len(), 0);
+        #[cfg(target_arch = "x86_64")]
+        {
+            let tables = self.code_tables();
+            // SAFETY: the caller checked that the CPU has the kernel and the counts fit it;
+            // `dense_sums` checks that every row lies inside its table.
+            unsafe { fixed::dense_sums(&tables, &self.code_planes, coded, total, partial) };
+        }
+        self.finish_coded(out, total, scale);
+    }
+
+    /// [`HistogramModel::finish_fixed`] without an f32 part, vectorised (the same bits). Only
+    /// where the coded kernel runs ([`coded_kernel_available`]).
+    pub(super) fn finish_coded(&self, out: &mut [f64], total: &[u64], scale: f64) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            // SAFETY: the kernel's CPU has AVX-512 F/DQ (`fixed::available`); `total` has one
+            // entry per class, as `out` and `base` do.
+            unsafe { fixed::finish(out, total, &self.base, self.fixed_unit, scale) };
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.finish_fixed(out, total, false, scale);
+    }
+
+    /// `out = base + (out + total · 2^−s) · scale` (`out` ignored unless `has_f32_part`).
+    pub(super) fn finish_fixed(
+        &self,
+        out: &mut [f64],
+        total: &[u64],
+        has_f32_part: bool,
+        scale: f64,
+    ) {
+        let unit = self.fixed_unit;
+        let rows = out.iter_mut().zip(total.iter()).zip(&self.base);
+        if has_f32_part {
+            rows.for_each(|((o, &t), b)| *o = b + (*o + t as f64 * unit) * scale);
+        } else {
+            rows.for_each(|((o, &t), b)| *o = b + (t as f64 * unit) * scale);
+        }
+    }
+
+    /// Sorts a tap's runs by how their columns are coded, into `coded` (counts ≤ 127: the
+    /// caller checks). Branch-free in the code, whose sequence over a tap's runs is
+    /// unpredictable: each row is written to all three lists and only its own list's length
+    /// advances.
+    pub(super) fn sort_runs(&self, runs: &[(u32, u32)], coded: &mut CodedRuns) {
+        coded.start(runs.len());
+        let (lines, nibble_lines) = (self.code_lines, self.nibble_lines);
+        let mut len = [0usize; 3];
+        let [nibble_at, narrow_at, wide_at, ..] = &mut coded.at;
+        let [nibble_w, narrow_w, wide_w, ..] = &mut coded.weight;
+        for &(col, count) in runs {
+            let code = self.column_code[col as usize];
+            let w = u8::try_from(count).expect("counts are checked to fit a byte");
+            // byte offsets in a coded table fit u32 (it is at most MAX_CODE_BYTES)
+            let (at_byte, at_nibble) = (
+                (64 * col as usize * lines) as u32,
+                (64 * col as usize * nibble_lines) as u32,
+            );
+            (nibble_at[len[0]], nibble_w[len[0]]) = (at_nibble, w);
+            (narrow_at[len[1]], narrow_w[len[1]]) = (at_byte, w);
+            (wide_at[len[2]], wide_w[len[2]]) = (at_byte, w);
+            len[0] += usize::from(code == ColumnCode::Nibble);
+            len[1] += usize::from(code == ColumnCode::Narrow);
+            len[2] += usize::from(code == ColumnCode::Wide);
+            if code == ColumnCode::Uncoded {
+                coded.uncoded.push((col, count));
+            }
+        }
+        coded.len[..3].copy_from_slice(&len);
+        coded.finish(&self.raw_first_line, self.code_lines);
+    }
+
+    /// `total[c] += Σ count · q(code of class c in column r)` over `(r, count)` of coded
+    /// columns: the scalar loop, the reference of the AVX-512 kernel.
+    pub(super) fn dense_sums_generic(&self, coded: &[(u32, u32)], total: &mut [u64]) {
+        for &(r, w) in coded {
+            let start = r as usize * self.code_lines;
+            let lines = &self.dense_code[start..start + self.code_lines];
+            for (c, t) in total.iter_mut().enumerate() {
+                let code = lines[c / 64].0[code_pos(c % 64)];
+                *t += u64::from(w) * u64::from(self.code_q[usize::from(code) & (CODE_LUT - 1)]);
+            }
+        }
+    }
+}
+
+/// Dense-row groups (of four rows) prefetched ahead of the one being added.
+pub(super) const PREFETCH_GROUPS: usize = 2;
+/// Leading cache lines of a row prefetched (the hardware prefetcher continues the stream).
+pub(super) const PREFETCH_LINES: usize = 4;
+
+/// Asks the CPU to bring every cache line of `values` into L2 (a hint; no effect on results).
+#[inline(always)]
+pub(super) fn prefetch_slice(values: &[f32]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T1};
+        let base = values.as_ptr().cast::<i8>();
+        for offset in (0..std::mem::size_of_val(values)).step_by(64) {
+            // SAFETY: prefetch never faults; the address is inside `values` anyway.
+            unsafe { _mm_prefetch::<_MM_HINT_T1>(base.add(offset)) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = values;
+}
+
+/// Asks the CPU to bring the first cache lines of `row` towards L1 (a hint; no effect on
+/// results).
+#[inline(always)]
+pub(super) fn prefetch_row(row: &[f32]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let bytes = std::mem::size_of_val(row).min(PREFETCH_LINES * 64);
+        let base = row.as_ptr().cast::<i8>();
+        for offset in (0..bytes).step_by(64) {
+            // SAFETY: prefetch never faults; the address is inside `row` anyway.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(base.add(offset)) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = row;
+}
+
+/// A tap's coded runs as the AVX-512 kernel reads them: per list, the byte offset of each
+/// row's first line in its table and its count, padded to whole groups of four (a pad repeats
+/// the list's first row with count 0). Lists 0, 1, 2: the nibble, narrow and wide columns
+/// ([`ColumnCode`]); lists 3, 4, 5: byte planes 0, 1, 2 of the uncoded columns (`raw_planes`),
+/// made from `uncoded` (`(column, count)`) by [`CodedRuns::finish`]. The lists are longer than
+/// `len` (slack for whole-vector stores).
+#[derive(Default)]
+pub(super) struct CodedRuns {
+    pub(super) at: [Vec<u32>; 6],
+    pub(super) weight: [Vec<u8>; 6],
+    pub(super) len: [usize; 6],
+    pub(super) uncoded: Vec<(u32, u32)>,
+}
+
+impl CodedRuns {
+    /// Empties the lists, with room for `n` rows in each and 64 entries of slack.
+    pub(super) fn start(&mut self, n: usize) {
+        self.len = [0; 6];
+        self.uncoded.clear();
+        for (at, weight) in self.at.iter_mut().zip(&mut self.weight) {
+            if at.len() < n + 64 {
+                at.resize(n + 64, 0);
+                weight.resize(n + 64, 0);
+            }
+        }
+    }
+
+    /// Adds the uncoded runs' plane rows (`raw_first_line`: per column, the first line of its
+    /// planes, each `lines` long) and pads every list to whole groups of four.
+    pub(super) fn finish(&mut self, raw_first_line: &[u32], lines: usize) {
+        for &(col, count) in &self.uncoded {
+            let first = raw_first_line[col as usize] as usize;
+            let w = u8::try_from(count).expect("counts are checked to fit a byte");
+            for p in 0..3 {
+                let len = self.len[3 + p];
+                // byte offsets in a coded table fit u32 (it is at most MAX_CODE_BYTES)
+                (self.at[3 + p][len], self.weight[3 + p][len]) =
+                    ((64 * (first + p * lines)) as u32, w);
+                self.len[3 + p] = len + 1;
+            }
+        }
+        for ((at, weight), len) in self.at.iter_mut().zip(&mut self.weight).zip(&mut self.len) {
+            while *len % 4 != 0 {
+                (at[*len], weight[*len]) = (at[0], 0);
+                *len += 1;
+            }
+        }
+    }
+
+    /// List `v`: the rows' byte offsets and counts.
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    pub(super) fn rows(&self, v: usize) -> (&[u32], &[u8]) {
+        (&self.at[v][..self.len[v]], &self.weight[v][..self.len[v]])
+    }
+}
+
+/// Whether this CPU has the AVX-512 byte-code kernel.
+pub(super) fn coded_kernel_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return fixed::available();
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// Whether `(row, count)` runs fit the AVX-512 kernel: counts in its signed-byte weights, and
+/// the sums in its i32 lanes.
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+pub(super) fn kernel_fits(runs: &[(u32, u32)]) -> bool {
+    let weight_sum: u64 = runs.iter().map(|&(_, w)| u64::from(w)).sum();
+    runs.iter().all(|&(_, w)| w <= 127) && weight_sum * 255 < i32::MAX as u64
+}
+
+/// Reused per-thread buffers of the single-tap path (no allocation per tap once warm).
+#[derive(Default)]
+pub(super) struct Scratch {
+    pub(super) bins: BinScratch,
+    pub(super) sums: SumScratch,
+    /// Per tap of [`HistogramModel::evaluate_by_line`]: its sorted runs.
+    pub(super) by_line: Vec<CodedRuns>,
+}
+
+/// Buffers of [`HistogramModel::evaluate_fixed`] and [`HistogramModel::evaluate_coded`].
+#[derive(Default)]
+pub(super) struct SumScratch {
+    pub(super) coded: CodedRuns,
+    pub(super) coded_list: Vec<(u32, u32)>,
+    pub(super) uncoded: Vec<(u32, u32)>,
+    pub(super) total: Vec<u64>,
+    /// The kernel's per-line lane sums.
+    pub(super) partial: Vec<[i32; 16]>,
+}
+
+thread_local! {
+    pub(super) static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Scratch::default());
+}

@@ -1,0 +1,735 @@
+//! The histogram measurement model (manipulation paper eqs. 2–3, exploration paper eq. 7,
+//! angle/position paper eqs. 1–2), defined exactly so that other tools can reproduce it:
+//!
+//! * per data dimension `k`, the range `[min_k, max_k]` of all training values (all taps, all
+//!   samples, all classes);
+//! * `n_bins` equal bins (default 100); bin index
+//!   `b = floor((v − min_k) / (max_k − min_k) · n_bins)` clamped to `[0, n_bins − 1]`, computed in
+//!   f64 from the f32 values (a constant dimension, `max_k == min_k`, maps every value to bin 0);
+//! * per class `c`: `P_k(b|c) = (n_kc(b) + ε) / Σ_b n_kc(b)` (eq. 3; the denominator is the
+//!   class's sample count `n_taps_c · n_samples`, as the paper writes it, without `n_bins · ε`);
+//! * the log-likelihood of a tap is the mean over its samples `j` and dims `k` of
+//!   `log P_k(b_k(j)|c)` (eq. 7).
+//!
+//! Default `ε` = [`DEFAULT_EPSILON`] = 0.01 counts: "ε ≪ 1" (eq. 3), so an empty bin is about 100×
+//! less likely than a bin seen once in training, while a single out-of-distribution pin still
+//! costs a bounded `log(ε / n)` instead of vetoing the class.
+//!
+//! Evaluation writes `log P_k(b|c) = base_c + δ_kc(b)` with `base_c = ln ε − ln Σ_b n_kc(b)` (an
+//! empty bin) and `δ_kc(b) = ln(n_kc(b) + ε) − ln ε`, zero for empty bins. The δ table is laid out
+//! `[dim][bin][class]`: a (dim, bin) row over classes is stored densely (contiguous, SIMD) when
+//! more than a quarter of the classes occupy that bin, else sparsely (only the occupied classes)
+//! — tactile data are sparse: a bin far from a pin's rest value is seen by few classes. A tap's
+//! samples are binned and, per dim, repeated bins are counted, so each distinct (dim, bin) row is
+//! added once, weighted by its count: `loglik_c = base_c + Σ count · δ / (n_samples · n_dims)`.
+//! Evaluation bins with the definition's own f64 operations (`(v − min_k) / range_k · n_bins`,
+//! vectorised over a block of 64 dims, eight divides per instruction), so the bins are exactly
+//! the defined ones (tested, including values where a multiply by `n_bins / range_k` would round
+//! across an edge). Samples are counted per block of dims in a per-thread
+//! table of one byte per (dim, bin) that stays in L1, reused with the other buffers, so a warm
+//! single-tap call does not allocate.
+//!
+//! Every delta is rounded to a fixed-point grid, multiples of `2^−s` below 2²⁴ units (`s` the
+//! largest that fits `max δ`; exact in f32), and stored as **f32** (sparse rows' classes as
+//! u16); the f32 paths sum in f64. A delta is a function of its training count only, so the
+//! table is stored a second time as the counts themselves, one byte per class for every
+//! (dim, bin) column (when at most an eighth of the columns have a count of 128 or more; those
+//! few are stored as three byte planes of their fixed-point deltas instead), and a third time,
+//! two classes per byte, for the columns
+//! whose counts are all below 16: the single-tap kernel reads those codes (a quarter or an
+//! eighth of an f32 row, no per-column lookup, no sparse scatter), maps them to their
+//! fixed-point deltas with in-register lookups and sums `count · q` exactly in integers
+//! (AVX-512 VBMI + VNNI, 64 entries per instruction; a scalar loop elsewhere gives the same
+//! integers), so results are identical on every CPU. With AVX-512 VBMI2 the tap's runs are
+//! sorted by how their columns are coded (nibbles, bytes below 64, bytes below 128, uncoded)
+//! while they are binned, 64 cells per compress instruction. The evaluated log-likelihoods are within
+//! [`HistogramModel::tolerance`] (`max δ · 2⁻²⁴ + 1e-10`, below 1e-6 in practice) of the f64
+//! definition (tested against a direct f64 evaluation).
+//! [`HistogramModel::log_likelihood_batch_matmul`] forms the same sum as a matrix product (faer):
+//! `counts [taps × used (dim, bin) columns] · δ [used columns × classes]`;
+//! [`HistogramModel::log_likelihood_batch`] forms it as a sparse × dense product blocked over
+//! taps, table rows and classes (cache-resident tiles), which is faster. All paths agree to within [`BATCH_TOLERANCE`] (they use the same
+//! stored deltas; only the f64 summation order differs), and with the f64 numpy implementation
+//! `scripts/numpy_likelihood.py` within the model's tolerance and `numpy.allclose` (tested).
+
+use serde::{Deserialize, Serialize};
+
+use crate::{ClassGrid, Dataset, PerceptionError, Tap};
+
+mod batch;
+mod binning;
+mod evaluate;
+mod file;
+#[cfg(target_arch = "x86_64")]
+mod fixed;
+#[cfg(test)]
+mod tests;
+
+use binning::{Binner, DIM_BLOCK, PASS_VALUES};
+use evaluate::SCRATCH;
+
+/// Default regularising count ε of eq. 3 (see the module docs for the reasoning).
+pub const DEFAULT_EPSILON: f64 = 0.01;
+/// Default number of bins (the papers use 100).
+pub const DEFAULT_N_BINS: usize = 100;
+/// Maximum absolute difference between single-tap and batch log-likelihoods.
+pub const BATCH_TOLERANCE: f64 = 1e-9;
+/// Relative rounding error of a stored delta (f32, round to nearest: 2⁻²⁴); see
+/// [`HistogramModel::tolerance`].
+pub const DELTA_RELATIVE_ERROR: f64 = 1.0 / 16_777_216.0;
+
+/// File magic of a saved [`HistogramModel`].
+pub const MODEL_MAGIC: &[u8; 8] = b"ATHISTM\0";
+/// Format version of the saved model; bump on any change of `ModelFile` layout.
+pub const MODEL_FORMAT_VERSION: u32 = 1;
+
+/// Classes per block of the class-blocked batch table (8 f64 = one cache line).
+const CLASS_BLOCK: usize = 8;
+
+/// A (dim, bin) row is stored densely when more than `1 / DENSE_FRACTION` of the classes occupy
+/// it.
+const DENSE_FRACTION: usize = 4;
+
+/// Counts a byte-coded column may hold (see `HistogramModel::dense_code`): a count is its own
+/// code, looked up in a 128-entry table (two registers of the AVX-512 kernel; one when every
+/// coded count is below 64).
+const CODE_LUT: usize = 128;
+
+/// Largest byte-code table (bytes) a model builds; larger models evaluate from the f32 rows.
+const MAX_CODE_BYTES: usize = 1 << 28;
+
+/// Table entries (classes × dims × bins) a model may have: its file is limited to 2³¹ bytes,
+/// and row offsets are 32-bit.
+const MAX_TABLE_ENTRIES: usize = 1 << 31;
+
+/// How the single-tap kernel reads a column of a byte-coded model, by its largest count. The
+/// values are the indices of the kernel's row lists ([`CodedRuns`](evaluate::CodedRuns)), which `fixed::sort_chunk`
+/// compares the codes of a chunk against as bytes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+enum ColumnCode {
+    /// Below 16: from `nibble_code`, one register per lookup plane.
+    Nibble = 0,
+    /// Below 64: from `dense_code`, one register per lookup plane.
+    Narrow = 1,
+    /// Below 128 ([`CODE_LUT`]): from `dense_code`, two registers per lookup plane.
+    Wide = 2,
+    /// Too large for a byte code: added from the byte planes of its deltas (`raw_planes`) by
+    /// the kernel, from its f32 row by the scalar path.
+    Uncoded = 3,
+}
+
+impl ColumnCode {
+    fn of_max_count(max: u32) -> Self {
+        match max {
+            0..16 => Self::Nibble,
+            16..64 => Self::Narrow,
+            64..128 => Self::Wide,
+            _ => Self::Uncoded,
+        }
+    }
+}
+
+/// Where class `c` (< 64) of a 64-class line is stored in its line of the code tables. The
+/// kernel interleaves four rows into dwords (`fixed::interleave`), which brings byte
+/// `16 l + 4 q + i` of each row to vector `q`, lane `l`, dword `i`; storing class
+/// `16 q + 4 l + i` there puts each vector's 16 classes in order, so the last classes of a
+/// model (a line only partly used) need only the line's first vectors. Its own inverse.
+#[inline(always)]
+fn code_pos(c: usize) -> usize {
+    16 * ((c / 4) % 4) + 4 * (c / 16) + c % 4
+}
+
+/// [`Row::len`] of a dense row.
+const DENSE: u32 = u32::MAX;
+/// 64 bytes of byte-coded columns, aligned so that one load touches one cache line.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+struct CodeLine([u8; 64]);
+
+/// The largest `s` with `round(max_delta · 2^s) < 2²⁴`: dense deltas are stored as multiples of
+/// `2^−s` below 2²⁴ units, so their rounding error `2^−(s+1)` is at most `max_delta / (2²⁴ −
+/// ½)`, the f32 bound of [`HistogramModel::tolerance`] up to a part in 10⁷.
+fn fixed_shift(max_delta: f64) -> i32 {
+    if max_delta.is_nan() || max_delta <= 0.0 {
+        return 0;
+    }
+    let limit = f64::from(1u32 << 24);
+    let mut s = ((limit - 0.5) / max_delta).log2().floor() as i32;
+    s = s.clamp(-60, 60);
+    while s > -60 && (max_delta * 2f64.powi(s)).round() >= limit {
+        s -= 1;
+    }
+    while s < 60 && (max_delta * 2f64.powi(s + 1)).round() < limit {
+        s += 1;
+    }
+    s
+}
+
+/// Training settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HistogramConfig {
+    pub n_bins: usize,
+    pub epsilon: f64,
+}
+
+impl Default for HistogramConfig {
+    fn default() -> Self {
+        Self {
+            n_bins: DEFAULT_N_BINS,
+            epsilon: DEFAULT_EPSILON,
+        }
+    }
+}
+
+/// The trained histogram likelihood model (see the module docs for the exact definition).
+#[derive(Debug, Clone)]
+pub struct HistogramModel {
+    grid: ClassGrid,
+    config: HistogramConfig,
+    n_dims: usize,
+    n_samples: usize,
+    mins: Vec<f32>,
+    maxs: Vec<f32>,
+    taps_per_class: Vec<u32>,
+    counts: Vec<u32>,
+    /// `ln ε − ln Σ_b n_kc(b)` per class: `log P_k(b|c)` of an empty bin.
+    base: Vec<f64>,
+    /// Per (dim, bin) column `k * n_bins + b`: where its deltas live.
+    rows: Vec<Row>,
+    /// Deltas `ln(n_kc(b) + ε) − ln ε` of dense rows (every class, in class order), rounded to
+    /// f32 (see [`HistogramModel::tolerance`]).
+    dense: Vec<f32>,
+    /// Classes and f32 deltas of sparse rows (only classes with `n_kc(b) > 0`); u16 classes, so
+    /// a grid of more than 65536 classes stores every non-empty row densely.
+    sparse_class: Vec<u16>,
+    sparse_delta: Vec<f32>,
+    /// Every (dim, bin) column again as its training counts `n_kc(b)`, one byte per class,
+    /// padded to whole 64-class lines (column `k · n_bins + b` at lines `col · code_lines ..`;
+    /// class `64 L + c` at byte [`code_pos`]`(c)` of line `L`, as in the nibble and plane
+    /// tables), when the table is at most [`MAX_CODE_BYTES`] and at most an eighth of the columns have a
+    /// count ≥ [`CODE_LUT`] (those stay zero here and are marked [`ColumnCode::Uncoded`] in `column_code`); empty
+    /// otherwise. Every stored delta is a function of its count only, so
+    /// [`HistogramModel::code_q`] recovers it exactly from a quarter of the bytes of an f32 row:
+    /// the single-tap kernel reads these (see [`HistogramModel::evaluate_coded`]) and needs no
+    /// per-column lookup.
+    dense_code: Vec<CodeLine>,
+    /// 64-byte lines per coded column.
+    code_lines: usize,
+    /// The columns whose counts are all below 16 again, two per byte (half the bytes the
+    /// single-tap kernel reads for them): column `col` at lines `col · nibble_lines ..`; line
+    /// `L`, byte `code_pos(j)` holds class `128 L + j` in its low nibble and class
+    /// `128 L + 64 + j` in its high nibble (so its two nibble halves are lines `2 L` and `2 L + 1` of `dense_code`).
+    /// Zero for the other columns; empty when `dense_code` is.
+    nibble_code: Vec<CodeLine>,
+    /// 64-byte lines per column of `nibble_code`.
+    nibble_lines: usize,
+    /// Per column of a coded model: how its counts are coded (empty when `dense_code` is).
+    column_code: Vec<ColumnCode>,
+    /// The uncoded columns' fixed-point deltas `q` (below 2²⁴) as three byte planes, one
+    /// per class (`raw_planes[(3 s + p) · code_lines ..]`: byte `p` of the `s`-th uncoded
+    /// column), so that the kernel adds them exactly with the byte-coded columns, without a
+    /// lookup.
+    raw_planes: Vec<CodeLine>,
+    /// Per column: the first line of its planes in `raw_planes` (uncoded columns only).
+    raw_first_line: Vec<u32>,
+    /// `q(n) = round(δ(n) · 2^fixed_shift)` for `n < CODE_LUT` (`q(0)` = 0): the dense deltas
+    /// are exactly `q · 2^−fixed_shift` (below 2²⁴, so also exact in f32).
+    code_q: [u32; CODE_LUT],
+    /// Byte `j` of `code_q`, per `j` (the in-register lookup tables of the AVX-512 kernel).
+    code_planes: [[u8; CODE_LUT]; 3],
+    /// `2^−fixed_shift`: the unit of the fixed-point dense deltas.
+    fixed_unit: f64,
+    /// The largest delta (of the f64 definition).
+    max_delta: f64,
+    /// The dense rows again (the same f32-rounded values, widened to f64), class-blocked for
+    /// batches: `[class block][dense row][CLASS_BLOCK]` (last block zero-padded), built on the
+    /// first batch call. One class block of every dense
+    /// row is small enough to stay in L2 while a whole block of taps is evaluated against it.
+    blocked: std::sync::OnceLock<Vec<Line>>,
+    /// Per dim: `f64(min_k)` and `max_k − min_k` (+∞ for a constant dim, so that its values
+    /// divide to 0: bin 0), for the vectorised bin definition of [`HistogramModel::tap_runs`]
+    /// (two arrays, so a block of dims loads each with contiguous vector loads).
+    /// When the dims fit one block of [`DIM_BLOCK`], both are tiled `rows_per_pass` times, so
+    /// that many sample rows are binned in one vectorised pass.
+    bin_lo: Vec<f64>,
+    bin_range: Vec<f64>,
+    rows_per_pass: usize,
+    /// Cells per dim in the binning table: `n_bins` rounded up to whole 64-cell chunks.
+    cell_stride: usize,
+    /// Per value of a binning pass: where its dim's cells start (`dim in block · cell_stride`).
+    cell_offset: Vec<u32>,
+}
+
+/// One class block of one dense row, in f64 (the batch kernel then needs no conversions): a cache
+/// line (64-byte aligned, so one load touches one line).
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+struct Line([f64; CLASS_BLOCK]);
+
+/// One table row: dense (`len` = [`DENSE`]; `start` = its index among the dense rows, whose
+/// `n_classes` deltas are at `start · n_classes` in `dense`) or sparse (`len` entries at `start`
+/// in `sparse_*`).
+#[derive(Debug, Clone, Copy, Default)]
+struct Row {
+    start: u32,
+    len: u32,
+}
+
+impl Row {
+    fn is_dense(self) -> bool {
+        self.len == DENSE
+    }
+}
+
+impl HistogramModel {
+    /// Trains on every tap of `data`. Errors: zero bins, ε not finite or ≤ 0, or a class with no
+    /// training taps (named).
+    pub fn train(data: &Dataset, config: &HistogramConfig) -> Result<Self, PerceptionError> {
+        if config.n_bins == 0 || config.n_bins > u16::MAX as usize {
+            return Err(PerceptionError::InvalidArgument(format!(
+                "n_bins must be between 1 and {}, got {}",
+                u16::MAX,
+                config.n_bins
+            )));
+        }
+        if !(config.epsilon.is_finite() && config.epsilon > 0.0) {
+            return Err(PerceptionError::InvalidArgument(format!(
+                "epsilon must be a positive finite count, got {}",
+                config.epsilon
+            )));
+        }
+        data.require_every_class("training")?;
+        let (n_dims, n_samples) = (data.n_dims(), data.n_samples());
+        let entries = data.grid().n_classes() as u128 * n_dims as u128 * config.n_bins as u128;
+        if entries >= MAX_TABLE_ENTRIES as u128 {
+            return Err(PerceptionError::InvalidArgument(format!(
+                "a model of {} classes × {n_dims} dims × {} bins has {entries} table entries, more \
+                 than the {MAX_TABLE_ENTRIES} a model file can hold; use fewer bins",
+                data.grid().n_classes(),
+                config.n_bins
+            )));
+        }
+        let mut mins = vec![f32::INFINITY; n_dims];
+        let mut maxs = vec![f32::NEG_INFINITY; n_dims];
+        for tap in data.taps() {
+            for row in tap.values().chunks_exact(n_dims) {
+                for k in 0..n_dims {
+                    mins[k] = mins[k].min(row[k]);
+                    maxs[k] = maxs[k].max(row[k]);
+                }
+            }
+        }
+        let grid = data.grid().clone();
+        let n_bins = config.n_bins;
+        let mut counts = vec![0u32; grid.n_classes() * n_dims * n_bins];
+        let mut taps_per_class = vec![0u32; grid.n_classes()];
+        let binner = Binner::new(&mins, &maxs, n_bins);
+        for (i, tap) in data.taps().iter().enumerate() {
+            let c = data.class_of(i);
+            taps_per_class[c] += 1;
+            let base = c * n_dims * n_bins;
+            for row in tap.values().chunks_exact(n_dims) {
+                for (k, &v) in row.iter().enumerate() {
+                    counts[base + k * n_bins + binner.bin(k, v)] += 1;
+                }
+            }
+        }
+        Ok(Self::from_parts(
+            grid,
+            *config,
+            n_dims,
+            n_samples,
+            mins,
+            maxs,
+            taps_per_class,
+            counts,
+        ))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn from_parts(
+        grid: ClassGrid,
+        config: HistogramConfig,
+        n_dims: usize,
+        n_samples: usize,
+        mins: Vec<f32>,
+        maxs: Vec<f32>,
+        taps_per_class: Vec<u32>,
+        counts: Vec<u32>,
+    ) -> Self {
+        let (n_classes, n_bins) = (grid.n_classes(), config.n_bins);
+        let ln_eps = config.epsilon.ln();
+        let base = taps_per_class
+            .iter()
+            .map(|&t| ln_eps - (f64::from(t) * n_samples as f64).ln())
+            .collect();
+        let (mut rows, mut dense, mut sparse_class, mut sparse_delta) = (
+            Vec::with_capacity(n_dims * n_bins),
+            Vec::new(),
+            Vec::new(),
+            Vec::new(),
+        );
+        let mut column = vec![0u32; n_classes];
+        let sparse_allowed = n_classes <= usize::from(u16::MAX) + 1;
+        let delta = |n: u32| (f64::from(n) + config.epsilon).ln() - ln_eps;
+        // δ increases with the count, so the largest delta is that of the largest count.
+        let max_delta = delta(counts.iter().copied().max().unwrap_or(0));
+        let shift = fixed_shift(max_delta);
+        let (scale, fixed_unit) = (2f64.powi(shift), 2f64.powi(-shift));
+        let quant = |n: u32| {
+            if n > 0 {
+                (delta(n) * scale).round() as u32
+            } else {
+                0
+            }
+        };
+        let code_lines = n_classes.div_ceil(64);
+        let n_columns = n_dims * n_bins;
+        let column_max = |col: usize| {
+            let (k, b) = (col / n_bins, col % n_bins);
+            (0..n_classes)
+                .map(|c| counts[(c * n_dims + k) * n_bins + b])
+                .max()
+                .unwrap_or(0)
+        };
+        let uncodable = (0..n_columns)
+            .filter(|&col| column_max(col) as usize >= CODE_LUT)
+            .count();
+        let coded = n_columns
+            .checked_mul(code_lines * 64)
+            .is_some_and(|bytes| bytes <= MAX_CODE_BYTES)
+            && uncodable * 8 <= n_columns;
+        let nibble_lines = n_classes.div_ceil(128);
+        let (mut dense_code, mut nibble_code, mut column_code) =
+            (Vec::new(), Vec::new(), Vec::new());
+        let (mut raw_planes, mut raw_first_line) = (Vec::new(), Vec::new());
+        if coded {
+            dense_code = vec![CodeLine([0; 64]); n_columns * code_lines];
+            nibble_code = vec![CodeLine([0; 64]); n_columns * nibble_lines];
+            column_code = Vec::with_capacity(n_columns);
+            raw_planes = vec![CodeLine([0; 64]); uncodable * 3 * code_lines];
+            raw_first_line = vec![u32::MAX; n_columns];
+        }
+        let mut n_raw = 0;
+        let wide = |nnz: usize| nnz > 0 && (nnz * DENSE_FRACTION > n_classes || !sparse_allowed);
+        for k in 0..n_dims {
+            for b in 0..n_bins {
+                let col = k * n_bins + b;
+                for (c, n) in column.iter_mut().enumerate() {
+                    *n = counts[(c * n_dims + k) * n_bins + b];
+                }
+                let nnz = column.iter().filter(|&&n| n > 0).count();
+                let max = column.iter().copied().max().unwrap_or(0);
+                if coded {
+                    let code = ColumnCode::of_max_count(max);
+                    column_code.push(code);
+                    if code != ColumnCode::Uncoded {
+                        let lines = &mut dense_code[col * code_lines..(col + 1) * code_lines];
+                        for (c, &n) in column.iter().enumerate() {
+                            lines[c / 64].0[code_pos(c % 64)] = n as u8;
+                        }
+                    }
+                    if code == ColumnCode::Nibble {
+                        let lines = &mut nibble_code[col * nibble_lines..(col + 1) * nibble_lines];
+                        for (c, &n) in column.iter().enumerate() {
+                            let (line, half, j) = (c / 128, (c / 64) % 2, c % 64);
+                            lines[line].0[code_pos(j)] |= (n as u8) << (4 * half);
+                        }
+                    }
+                    if code == ColumnCode::Uncoded {
+                        let first = 3 * n_raw * code_lines;
+                        raw_first_line[col] = first as u32;
+                        let planes = &mut raw_planes[first..first + 3 * code_lines];
+                        for (c, &n) in column.iter().enumerate() {
+                            let q = quant(n);
+                            for p in 0..3 {
+                                let at = code_pos(c % 64);
+                                planes[p * code_lines + c / 64].0[at] = (q >> (8 * p)) as u8;
+                            }
+                        }
+                        n_raw += 1;
+                    }
+                }
+                // Dense rows add with contiguous SIMD; sparse rows touch only occupied classes.
+                // Both store the fixed-point deltas `q · 2^−s` (exact in f32).
+                if wide(nnz) {
+                    rows.push(Row {
+                        start: (dense.len() / n_classes) as u32,
+                        len: DENSE,
+                    });
+                    dense.extend(
+                        column
+                            .iter()
+                            .map(|&n| (f64::from(quant(n)) * fixed_unit) as f32),
+                    );
+                } else {
+                    rows.push(Row {
+                        start: sparse_class.len() as u32,
+                        len: nnz as u32,
+                    });
+                    for (c, &n) in column.iter().enumerate().filter(|(_, &n)| n > 0) {
+                        sparse_class.push(c as u16);
+                        sparse_delta.push((f64::from(quant(n)) * fixed_unit) as f32);
+                    }
+                }
+            }
+        }
+        let rows_per_pass = if n_dims <= DIM_BLOCK {
+            (PASS_VALUES / n_dims).max(1)
+        } else {
+            1
+        };
+        let cell_stride = n_bins.div_ceil(64) * 64;
+        let pass_dims = if n_dims <= DIM_BLOCK {
+            n_dims
+        } else {
+            DIM_BLOCK
+        };
+        let cell_offset = (0..pass_dims * rows_per_pass)
+            .map(|i| ((i % pass_dims) * cell_stride) as u32)
+            .collect();
+        let bin_lo: Vec<f64> = mins.iter().map(|&lo| f64::from(lo)).collect();
+        let bin_range: Vec<f64> = mins
+            .iter()
+            .zip(&maxs)
+            .map(|(&lo, &hi)| {
+                let range = f64::from(hi) - f64::from(lo);
+                if range > 0.0 {
+                    range
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .collect();
+        let mut code_q = [0u32; CODE_LUT];
+        let mut code_planes = [[0u8; CODE_LUT]; 3];
+        for (n, q) in code_q.iter_mut().enumerate() {
+            *q = quant(n as u32);
+            for (j, plane) in code_planes.iter_mut().enumerate() {
+                plane[n] = (*q >> (8 * j)) as u8;
+            }
+        }
+        Self {
+            grid,
+            config,
+            n_dims,
+            n_samples,
+            mins,
+            maxs,
+            taps_per_class,
+            counts,
+            base,
+            rows,
+            dense,
+            sparse_class,
+            sparse_delta,
+            dense_code,
+            code_lines,
+            nibble_code,
+            nibble_lines,
+            column_code,
+            raw_planes,
+            raw_first_line,
+            code_q,
+            code_planes,
+            fixed_unit,
+            max_delta,
+            blocked: std::sync::OnceLock::new(),
+            bin_lo: bin_lo.repeat(rows_per_pass),
+            bin_range: bin_range.repeat(rows_per_pass),
+            rows_per_pass,
+            cell_stride,
+            cell_offset,
+        }
+    }
+
+    /// The coded tables as the AVX-512 kernel reads them.
+    #[cfg(target_arch = "x86_64")]
+    fn code_tables(&self) -> fixed::Tables<'_> {
+        fixed::Tables {
+            bytes: &self.dense_code,
+            lines: self.code_lines,
+            nibbles: &self.nibble_code,
+            nibble_lines: self.nibble_lines,
+            raw: &self.raw_planes,
+        }
+    }
+
+    /// Whether column `col` of a byte-coded model is [`ColumnCode::Uncoded`].
+    #[inline(always)]
+    fn is_uncoded_column(&self, col: u32) -> bool {
+        self.column_code[col as usize] == ColumnCode::Uncoded
+    }
+
+    #[cfg(test)]
+    fn n_uncoded_columns(&self) -> usize {
+        self.column_code
+            .iter()
+            .filter(|&&c| c == ColumnCode::Uncoded)
+            .count()
+    }
+
+    fn n_dense_rows(&self) -> usize {
+        self.dense.len() / self.grid.n_classes()
+    }
+
+    fn blocked_table(&self) -> &[Line] {
+        self.blocked.get_or_init(|| {
+            let (n_classes, n_dense) = (self.grid.n_classes(), self.n_dense_rows());
+            let n_blocks = n_classes.div_ceil(CLASS_BLOCK);
+            let mut t = vec![Line([0.0; CLASS_BLOCK]); n_blocks * n_dense];
+            for (r, row) in self.dense.chunks_exact(n_classes).enumerate() {
+                for (cb, seg) in row.chunks(CLASS_BLOCK).enumerate() {
+                    for (d, &v) in t[cb * n_dense + r].0.iter_mut().zip(seg) {
+                        *d = f64::from(v);
+                    }
+                }
+            }
+            t
+        })
+    }
+
+    /// Adds `w ·` the deltas of column `col` into `out` (length `n_classes`).
+    #[inline(always)]
+    fn add_row(&self, out: &mut [f64], col: usize, w: f64) {
+        let row = self.rows[col];
+        if row.is_dense() {
+            let start = row.start as usize * out.len();
+            let vals = &self.dense[start..start + out.len()];
+            out.iter_mut()
+                .zip(vals)
+                .for_each(|(o, &v)| *o += w * f64::from(v));
+        } else {
+            self.add_sparse_row(out, row, w);
+        }
+    }
+
+    pub fn grid(&self) -> &ClassGrid {
+        &self.grid
+    }
+
+    pub fn config(&self) -> &HistogramConfig {
+        &self.config
+    }
+
+    pub fn n_bins(&self) -> usize {
+        self.config.n_bins
+    }
+
+    pub fn epsilon(&self) -> f64 {
+        self.config.epsilon
+    }
+
+    pub fn n_dims(&self) -> usize {
+        self.n_dims
+    }
+
+    /// Samples per tap of the training data (test taps may differ: eq. 7 is a mean).
+    pub fn n_samples(&self) -> usize {
+        self.n_samples
+    }
+
+    pub fn n_classes(&self) -> usize {
+        self.grid.n_classes()
+    }
+
+    /// Per-dimension training minimum and maximum.
+    pub fn ranges(&self) -> (&[f32], &[f32]) {
+        (&self.mins, &self.maxs)
+    }
+
+    /// Training counts `n_kc(b)` of class `c`, dim `k`: a slice of `n_bins`.
+    pub fn counts(&self, class: usize, dim: usize) -> &[u32] {
+        let nb = self.config.n_bins;
+        let start = (class * self.n_dims + dim) * nb;
+        &self.counts[start..start + nb]
+    }
+
+    /// Bound on `|evaluated − exact|` of any log-likelihood this model returns, against the
+    /// f64 evaluation of the written definition: `max δ · 2⁻²⁴` (sparse deltas are stored as
+    /// f32, dense ones on the fixed-point grid `2^−s` with `round(max δ · 2^s) < 2²⁴`, which
+    /// errs at most `max δ / (2²⁴ − ½)`; the mean of eq. 7 cannot err more than its worst term)
+    /// plus `1e-10` for the f64 sums (and the part in 10⁷ by which the grid may exceed 2⁻²⁴).
+    /// With ε = 0.01 and up to 10⁵ training samples per class (`max δ = ln((N + ε)/ε) ≤ 16.2`)
+    /// this is below 1e-6, so `numpy.allclose` (rtol 1e-5) holds against an f64 implementation
+    /// whenever `|loglik| > 0.1`, i.e. for any tap not almost certain in every dim; typical
+    /// errors are far smaller (the roundings of different deltas have random signs).
+    pub fn tolerance(&self) -> f64 {
+        self.max_delta * DELTA_RELATIVE_ERROR + 1e-10
+    }
+
+    /// `log P_k(b|c)` for every class, in class order (within [`HistogramModel::tolerance`]).
+    pub fn log_probability_row(&self, dim: usize, bin: usize) -> Vec<f64> {
+        let mut row = vec![0.0; self.grid.n_classes()];
+        self.add_row(&mut row, dim * self.config.n_bins + bin, 1.0);
+        row.iter_mut().zip(&self.base).for_each(|(r, b)| *r += b);
+        row
+    }
+
+    /// The bin of value `v` in dimension `dim`, as defined in the module docs.
+    pub fn bin(&self, dim: usize, v: f32) -> usize {
+        Binner::new(&self.mins, &self.maxs, self.config.n_bins).bin(dim, v)
+    }
+
+    fn check_tap(&self, tap: &Tap) -> Result<(), PerceptionError> {
+        if tap.n_dims() != self.n_dims {
+            return Err(PerceptionError::InvalidTap(format!(
+                "tap has {} dims, the model was trained on {}",
+                tap.n_dims(),
+                self.n_dims
+            )));
+        }
+        Ok(())
+    }
+
+    /// Log-likelihood of every class for one tap (eq. 7), in class order.
+    pub fn log_likelihood(&self, tap: &Tap) -> Result<Vec<f64>, PerceptionError> {
+        let mut out = vec![0.0; self.grid.n_classes()];
+        self.log_likelihood_into(tap, &mut out)?;
+        Ok(out)
+    }
+
+    /// As [`HistogramModel::log_likelihood`], into `out` (length `n_classes`).
+    pub fn log_likelihood_into(&self, tap: &Tap, out: &mut [f64]) -> Result<(), PerceptionError> {
+        self.check_tap(tap)?;
+        let n_classes = self.grid.n_classes();
+        if out.len() != n_classes {
+            return Err(PerceptionError::InvalidArgument(format!(
+                "output has {} entries, the model has {n_classes} classes",
+                out.len()
+            )));
+        }
+        self.evaluate_into(tap, out);
+        Ok(())
+    }
+
+    /// [`HistogramModel::log_likelihood_into`] after its checks.
+    fn evaluate_into(&self, tap: &Tap, out: &mut [f64]) {
+        let scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
+        SCRATCH.with(|scratch| {
+            let mut scratch = scratch.borrow_mut();
+            let scratch = &mut *scratch;
+            #[cfg(target_arch = "x86_64")]
+            if self.sorts_while_binning(tap) {
+                let mut coded = std::mem::take(&mut scratch.sums.coded);
+                self.tap_runs_sorted(tap, &mut scratch.bins, &mut coded);
+                self.evaluate_coded(out, &coded, &mut scratch.sums, scale);
+                scratch.sums.coded = coded;
+                return;
+            }
+            self.tap_runs(tap, &mut scratch.bins);
+            let runs = std::mem::take(&mut scratch.bins.runs);
+            if self.dense_code.is_empty() {
+                out.fill(0.0);
+                self.accumulate_f32_rows(out, &runs);
+                out.iter_mut()
+                    .zip(&self.base)
+                    .for_each(|(o, b)| *o = b + *o * scale);
+            } else {
+                self.evaluate_fixed(out, &runs, &mut scratch.sums, scale);
+            }
+            scratch.bins.runs = runs;
+        });
+    }
+}
