@@ -61,6 +61,15 @@ impl NpyArray {
 
     /// Serialises to `.npy` bytes (format v1.0).
     pub fn to_npy_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(self.npy_len());
+        self.write_npy(&mut out)
+            .expect("writing into a Vec cannot fail");
+        out
+    }
+
+    /// The `.npy` header (magic, version, length, the dict padded so that the data start on a
+    /// multiple of 64 bytes).
+    fn npy_header(&self) -> Vec<u8> {
         let shape = match (&self.data, self.shape.len()) {
             (NpyData::Str(_), _) => "()".to_string(),
             (_, 1) => format!("({},)", self.shape[0]),
@@ -82,34 +91,49 @@ impl NpyArray {
         let unpadded = MAGIC.len() + 2 + 2 + header.len() + 1;
         header.push_str(&" ".repeat((64 - unpadded % 64) % 64));
         header.push('\n');
-        let mut out = Vec::with_capacity(header.len() + 10 + self.byte_len());
+        let mut out = Vec::with_capacity(header.len() + 10);
         out.extend_from_slice(MAGIC);
         out.extend_from_slice(&[1, 0]);
         out.extend_from_slice(&(header.len() as u16).to_le_bytes());
         out.extend_from_slice(header.as_bytes());
+        out
+    }
+
+    /// Length in bytes of [`NpyArray::to_npy_bytes`].
+    pub fn npy_len(&self) -> usize {
+        self.npy_header().len() + self.byte_len()
+    }
+
+    /// Writes the `.npy` bytes to `w` a block at a time (no copy of the whole array).
+    pub fn write_npy<W: Write>(&self, w: &mut W) -> std::io::Result<()> {
+        fn write_le<W: Write, T: Copy, const N: usize>(
+            w: &mut W,
+            values: &[T],
+            le: impl Fn(T) -> [u8; N],
+        ) -> std::io::Result<()> {
+            let mut block = Vec::with_capacity(N * 8192);
+            for chunk in values.chunks(8192) {
+                block.clear();
+                chunk.iter().for_each(|&x| block.extend_from_slice(&le(x)));
+                w.write_all(&block)?;
+            }
+            Ok(())
+        }
+        w.write_all(&self.npy_header())?;
         match &self.data {
-            NpyData::F32(v) => v
-                .iter()
-                .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
-            NpyData::F64(v) => v
-                .iter()
-                .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
-            NpyData::I32(v) => v
-                .iter()
-                .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
-            NpyData::I64(v) => v
-                .iter()
-                .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
-            NpyData::U8(v) => out.extend_from_slice(v),
+            NpyData::F32(v) => write_le(w, v, f32::to_le_bytes),
+            NpyData::F64(v) => write_le(w, v, f64::to_le_bytes),
+            NpyData::I32(v) => write_le(w, v, i32::to_le_bytes),
+            NpyData::I64(v) => write_le(w, v, i64::to_le_bytes),
+            NpyData::U8(v) => w.write_all(v),
             NpyData::Str(s) => {
                 if s.is_empty() {
-                    out.extend_from_slice(&[0; 4]);
+                    w.write_all(&[0; 4])?;
                 }
-                s.chars()
-                    .for_each(|c| out.extend_from_slice(&(c as u32).to_le_bytes()))
+                let chars: Vec<char> = s.chars().collect();
+                write_le(w, &chars, |c| (c as u32).to_le_bytes())
             }
         }
-        out
     }
 
     fn byte_len(&self) -> usize {
@@ -285,13 +309,12 @@ pub fn write_npz(path: &Path, arrays: &[(&str, NpyArray)]) -> Result<(), Percept
     let file = std::fs::File::create(path).map_err(io_err)?;
     let mut zip = zip::ZipWriter::new(std::io::BufWriter::new(file));
     for (name, array) in arrays {
-        let bytes = array.to_npy_bytes();
         let options = zip::write::SimpleFileOptions::default()
             .compression_method(zip::CompressionMethod::Stored)
-            .large_file(bytes.len() as u64 >= u32::MAX as u64);
+            .large_file(array.npy_len() as u64 >= u32::MAX as u64);
         zip.start_file(format!("{name}.npy"), options)
             .map_err(zip_err)?;
-        zip.write_all(&bytes).map_err(io_err)?;
+        array.write_npy(&mut zip).map_err(io_err)?;
     }
     let mut inner = zip.finish().map_err(zip_err)?;
     inner.flush().map_err(io_err)?;
@@ -365,8 +388,30 @@ mod tests {
             let bytes = a.to_npy_bytes();
             let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
             assert_eq!((10 + header_len) % 64, 0);
+            assert_eq!(bytes.len(), a.npy_len());
             assert_eq!(NpyArray::from_npy_bytes(&bytes, "t").unwrap(), a);
         }
+    }
+
+    #[test]
+    fn npz_written_block_by_block_reads_back_exactly() {
+        // longer than one write block, with values whose bytes differ
+        let values: Vec<f64> = (0..20_000).map(|i| f64::from(i) * -0.37 + 1e-300).collect();
+        let ints: Vec<i64> = (0..9_000).map(|i| i64::from(i) * 1_000_003 - 7).collect();
+        let loglik = NpyArray::new(vec![4, 5_000], NpyData::F64(values));
+        let labels = NpyArray::new(vec![9_000], NpyData::I64(ints));
+        let dir = std::env::temp_dir().join(format!("npz-blocks-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("blocks.npz");
+        write_npz(
+            &path,
+            &[("loglik", loglik.clone()), ("labels", labels.clone())],
+        )
+        .unwrap();
+        let back = read_npz(&path).unwrap();
+        assert_eq!(back["loglik"], loglik);
+        assert_eq!(back["labels"], labels);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
