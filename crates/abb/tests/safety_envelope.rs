@@ -4,47 +4,10 @@
 //! above the maximum is set. (It lives here because this crate has proptest as a dev-dependency.)
 
 use activetouch_devices::{
-    DeviceError, Pose, Robot, SafeRobot, SafetyEnvelope, Speed, ViolationPolicy,
+    Pose, RecordingRobot, Robot, RobotCommand, SafeRobot, SafetyEnvelope, Speed, ViolationPolicy,
 };
 use nalgebra::{UnitQuaternion, Vector3};
 use proptest::prelude::*;
-
-/// Records every command it gets and teleports to each target.
-struct Recorder {
-    pose: Pose,
-    moves: Vec<(Pose, Pose)>,
-    speeds: Vec<Speed>,
-}
-
-impl Robot for Recorder {
-    fn name(&self) -> &str {
-        "recorder"
-    }
-    fn pose(&mut self) -> Result<Pose, DeviceError> {
-        Ok(self.pose)
-    }
-    fn move_linear(&mut self, target: &Pose) -> Result<(), DeviceError> {
-        self.moves.push((self.pose, *target));
-        self.pose = *target;
-        Ok(())
-    }
-    fn move_joints(&mut self, _: &[f64; 6]) -> Result<(), DeviceError> {
-        panic!("a joint move got through the envelope");
-    }
-    fn set_speed(&mut self, speed: Speed) -> Result<(), DeviceError> {
-        self.speeds.push(speed);
-        Ok(())
-    }
-    fn set_tcp(&mut self, _: &Pose) -> Result<(), DeviceError> {
-        panic!("a tool change got through the envelope");
-    }
-    fn set_work_object(&mut self, _: &Pose) -> Result<(), DeviceError> {
-        panic!("a work object change got through the envelope");
-    }
-    fn stop(&mut self) -> Result<(), DeviceError> {
-        Ok(())
-    }
-}
 
 #[derive(Debug, Clone)]
 enum Cmd {
@@ -107,11 +70,7 @@ proptest! {
             z_floor_mm: 60.0,
             ..SafetyEnvelope::with_box([300.0, -100.0, 50.0], [500.0, 100.0, 200.0])
         };
-        let recorder = Recorder {
-            pose: Pose::from_xyz_mm(start.0, start.1, start.2),
-            moves: Vec::new(),
-            speeds: Vec::new(),
-        };
+        let recorder = RecordingRobot::at(Pose::from_xyz_mm(start.0, start.1, start.2));
         let mut robot = SafeRobot::new(recorder, envelope);
         for c in &commands {
             // Errors are allowed (that is what refusing means); what got through is checked below.
@@ -134,19 +93,24 @@ proptest! {
                 Cmd::Stop => robot.stop(),
             };
         }
-        let inner = robot.inner();
-        for (from, to) in &inner.moves {
-            prop_assert!(to.is_finite());
-            prop_assert!(envelope.contains(&to.position_mm), "target {:?} outside", to.position_mm);
-            prop_assert!(to.position_mm.z >= 60.0 - 1e-9);
-            let step = (to.position_mm - from.position_mm).norm();
-            prop_assert!(step <= envelope.max_step_mm + 1e-9, "step {step}");
-            let rot = from.orientation.angle_to(&to.orientation).to_degrees();
-            prop_assert!(rot <= envelope.max_rotation_deg + 1e-6, "rotation {rot}");
-        }
-        for s in &inner.speeds {
-            prop_assert!(s.linear_mm_s > 0.0 && s.linear_mm_s <= envelope.max_linear_speed_mm_s);
-            prop_assert!(s.angular_deg_s > 0.0 && s.angular_deg_s <= envelope.max_angular_speed_deg_s);
+        for command in robot.inner().log() {
+            match command {
+                RobotCommand::MoveLinear { from, to } => {
+                    prop_assert!(to.is_finite());
+                    prop_assert!(envelope.contains(&to.position_mm), "target {:?} outside", to.position_mm);
+                    prop_assert!(to.position_mm.z >= 60.0 - 1e-9);
+                    let step = (to.position_mm - from.position_mm).norm();
+                    prop_assert!(step <= envelope.max_step_mm + 1e-9, "step {step}");
+                    let rot = from.orientation.angle_to(&to.orientation).to_degrees();
+                    prop_assert!(rot <= envelope.max_rotation_deg + 1e-6, "rotation {rot}");
+                }
+                RobotCommand::SetSpeed(s) => {
+                    prop_assert!(s.linear_mm_s > 0.0 && s.linear_mm_s <= envelope.max_linear_speed_mm_s);
+                    prop_assert!(s.angular_deg_s > 0.0 && s.angular_deg_s <= envelope.max_angular_speed_deg_s);
+                }
+                RobotCommand::Stop => {}
+                other => prop_assert!(false, "{other:?} got through the envelope"),
+            }
         }
     }
 }

@@ -4,40 +4,11 @@
 
 use activetouch_control::*;
 use activetouch_devices::{
-    DeviceError, Pose, Robot, Speed, TactileSensor, TapContext, TapMotion, Tapper,
+    DeviceError, Pose, RecordingRobot, TactileSensor, TapContext, TapMotion, Tapper,
 };
 use activetouch_perception::Tap;
 use std::cell::Cell;
 use std::rc::Rc;
-
-struct FakeRobot(Pose);
-impl Robot for FakeRobot {
-    fn name(&self) -> &str {
-        "fake"
-    }
-    fn pose(&mut self) -> Result<Pose, DeviceError> {
-        Ok(self.0)
-    }
-    fn move_linear(&mut self, t: &Pose) -> Result<(), DeviceError> {
-        self.0 = *t;
-        Ok(())
-    }
-    fn move_joints(&mut self, _: &[f64; 6]) -> Result<(), DeviceError> {
-        Ok(())
-    }
-    fn set_speed(&mut self, _: Speed) -> Result<(), DeviceError> {
-        Ok(())
-    }
-    fn set_tcp(&mut self, _: &Pose) -> Result<(), DeviceError> {
-        Ok(())
-    }
-    fn set_work_object(&mut self, _: &Pose) -> Result<(), DeviceError> {
-        Ok(())
-    }
-    fn stop(&mut self) -> Result<(), DeviceError> {
-        Ok(())
-    }
-}
 
 /// Tiny deterministic noise source (xorshift), enough for a fake.
 struct Noise(u64);
@@ -197,9 +168,9 @@ impl Perceiver for FakePerceiver {
     }
 }
 
-fn tapper(sensor: EdgeSensor) -> Tapper<FakeRobot, EdgeSensor> {
+fn tapper(sensor: EdgeSensor) -> Tapper<RecordingRobot, EdgeSensor> {
     Tapper::new(
-        FakeRobot(Pose::from_xyz_mm(0.0, 0.0, 5.0)),
+        RecordingRobot::at(Pose::from_xyz_mm(0.0, 0.0, 5.0)),
         sensor,
         TapMotion {
             n_samples: 1,
@@ -393,7 +364,7 @@ fn manipulation(alpha: f64, disturb: bool) -> ManipulateRun {
         noise: Noise(42),
     };
     let mut t = Tapper::new(
-        FakeRobot(Pose::from_xyz_mm(40.0, 0.0, 5.0)),
+        RecordingRobot::at(Pose::from_xyz_mm(40.0, 0.0, 5.0)),
         sensor,
         TapMotion {
             n_samples: 1,
@@ -403,9 +374,10 @@ fn manipulation(alpha: f64, disturb: bool) -> ManipulateRun {
     .unwrap();
     let mut p = FakePerceiver::line(161, 0.5);
     let o2 = offset.clone();
-    let mut truth =
-        move |t: &mut Tapper<FakeRobot, Roller>| Some(t.robot.0.position_mm.x - o2.get());
-    let mut disturbance = move |time: f64, _: &mut Tapper<FakeRobot, Roller>| {
+    let mut truth = move |t: &mut Tapper<RecordingRobot, Roller>| {
+        Some(t.robot.current_pose().position_mm.x - o2.get())
+    };
+    let mut disturbance = move |time: f64, _: &mut Tapper<RecordingRobot, Roller>| {
         if disturb && (time - 50.0).abs() < 1e-9 {
             offset.set(offset.get() + 20.0);
         }

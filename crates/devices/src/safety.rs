@@ -368,49 +368,10 @@ impl<R: Robot> Robot for SafeRobot<R> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::RecordingRobot;
 
-    struct Recorder {
-        pose: Pose,
-        sent: Vec<Pose>,
-        speed: Option<Speed>,
-    }
-
-    impl Robot for Recorder {
-        fn name(&self) -> &str {
-            "recorder"
-        }
-        fn pose(&mut self) -> Result<Pose, DeviceError> {
-            Ok(self.pose)
-        }
-        fn move_linear(&mut self, target: &Pose) -> Result<(), DeviceError> {
-            self.sent.push(*target);
-            self.pose = *target;
-            Ok(())
-        }
-        fn move_joints(&mut self, _: &[f64; 6]) -> Result<(), DeviceError> {
-            Ok(())
-        }
-        fn set_speed(&mut self, speed: Speed) -> Result<(), DeviceError> {
-            self.speed = Some(speed);
-            Ok(())
-        }
-        fn set_tcp(&mut self, _: &Pose) -> Result<(), DeviceError> {
-            Ok(())
-        }
-        fn set_work_object(&mut self, _: &Pose) -> Result<(), DeviceError> {
-            Ok(())
-        }
-        fn stop(&mut self) -> Result<(), DeviceError> {
-            Ok(())
-        }
-    }
-
-    fn robot_at(x: f64, y: f64, z: f64) -> Recorder {
-        Recorder {
-            pose: Pose::from_xyz_mm(x, y, z),
-            sent: Vec::new(),
-            speed: None,
-        }
+    fn robot_at(x: f64, y: f64, z: f64) -> RecordingRobot {
+        RecordingRobot::at(Pose::from_xyz_mm(x, y, z))
     }
 
     #[test]
@@ -425,7 +386,7 @@ mod tests {
             .move_linear(&Pose::from_xyz_mm(405.0, 0.0, 35.0))
             .unwrap_err();
         assert!(err.to_string().contains("floor"), "{err}");
-        assert_eq!(r.inner().sent.len(), 1);
+        assert_eq!(r.inner().targets().count(), 1);
     }
 
     #[test]
@@ -437,16 +398,19 @@ mod tests {
         let mut r = SafeRobot::new(robot_at(400.0, 0.0, 55.0), envelope);
         r.move_linear(&Pose::from_xyz_mm(400.0, 0.0, -100.0))
             .unwrap();
-        assert_eq!(r.inner().pose.position_mm, Vector3::new(400.0, 0.0, 50.0));
+        assert_eq!(
+            r.inner().current_pose().position_mm,
+            Vector3::new(400.0, 0.0, 50.0)
+        );
         r.move_linear(&Pose::from_xyz_mm(1000.0, 0.0, 50.0))
             .unwrap();
-        assert!((r.inner().pose.position_mm.x - 410.0).abs() < 1e-9);
+        assert!((r.inner().current_pose().position_mm.x - 410.0).abs() < 1e-9);
         r.set_speed(Speed {
             linear_mm_s: 500.0,
             angular_deg_s: 10.0,
         })
         .unwrap();
-        assert_eq!(r.inner().speed.unwrap().linear_mm_s, 100.0);
+        assert_eq!(r.inner().last_speed().unwrap().linear_mm_s, 100.0);
     }
 
     #[test]
@@ -479,7 +443,7 @@ mod tests {
         assert!(r
             .move_linear(&Pose::from_xyz_mm(600.0, 0.0, 100.0))
             .is_err());
-        assert!(r.inner().sent.is_empty());
+        assert!(r.inner().targets().next().is_none());
     }
 
     #[test]

@@ -151,42 +151,7 @@ impl<R: Robot, S: TactileSensor> Tapper<R, S> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Speed;
-
-    #[derive(Default)]
-    struct FakeRobot {
-        pose: Pose,
-        moves: Vec<Pose>,
-    }
-
-    impl Robot for FakeRobot {
-        fn name(&self) -> &str {
-            "fake"
-        }
-        fn pose(&mut self) -> Result<Pose, DeviceError> {
-            Ok(self.pose)
-        }
-        fn move_linear(&mut self, target: &Pose) -> Result<(), DeviceError> {
-            self.moves.push(*target);
-            self.pose = *target;
-            Ok(())
-        }
-        fn move_joints(&mut self, _: &[f64; 6]) -> Result<(), DeviceError> {
-            Ok(())
-        }
-        fn set_speed(&mut self, _: Speed) -> Result<(), DeviceError> {
-            Ok(())
-        }
-        fn set_tcp(&mut self, _: &Pose) -> Result<(), DeviceError> {
-            Ok(())
-        }
-        fn set_work_object(&mut self, _: &Pose) -> Result<(), DeviceError> {
-            Ok(())
-        }
-        fn stop(&mut self) -> Result<(), DeviceError> {
-            Ok(())
-        }
-    }
+    use crate::{RecordingRobot, Speed};
 
     struct FakeSensor {
         fail: bool,
@@ -210,9 +175,9 @@ mod tests {
         }
     }
 
-    fn tapper(fail: bool) -> Tapper<FakeRobot, FakeSensor> {
+    fn tapper(fail: bool) -> Tapper<RecordingRobot, FakeSensor> {
         Tapper::new(
-            FakeRobot::default(),
+            RecordingRobot::default(),
             FakeSensor {
                 fail,
                 contexts: Vec::new(),
@@ -231,25 +196,25 @@ mod tests {
         let mut t = tapper(false);
         let tap = t.tap_at(10.0, -3.0).unwrap();
         assert_eq!(tap.n_samples(), 4);
-        let z: Vec<f64> = t.robot.moves.iter().map(|p| p.position_mm.z).collect();
+        let z: Vec<f64> = t.robot.targets().map(|p| p.position_mm.z).collect();
         assert_eq!(z, vec![5.0, 5.0, -2.0, 5.0]);
         let bottom = t.sensor.contexts[0].pose.position_mm;
         assert_eq!((bottom.x, bottom.y, bottom.z), (10.0, -3.0, -2.0));
         // A second tap at the same place skips the travel moves.
         t.tap_at(10.0, -3.0).unwrap();
-        assert_eq!(t.robot.moves.len(), 6);
+        assert_eq!(t.robot.targets().count(), 6);
     }
 
     #[test]
     fn the_pad_is_lifted_even_when_recording_fails() {
         let mut t = tapper(true);
         assert!(t.tap_at(1.0, 1.0).is_err());
-        assert_eq!(t.robot.pose.position_mm.z, 5.0);
+        assert_eq!(t.robot.current_pose().position_mm.z, 5.0);
     }
 
     #[test]
     fn a_failed_press_still_lifts_and_wrong_shaped_taps_are_refused() {
-        struct FailingPress(FakeRobot);
+        struct FailingPress(RecordingRobot);
         impl Robot for FailingPress {
             fn name(&self) -> &str {
                 "failing"
@@ -280,7 +245,7 @@ mod tests {
             }
         }
         let mut t = Tapper::new(
-            FailingPress(FakeRobot::default()),
+            FailingPress(RecordingRobot::default()),
             FakeSensor {
                 fail: false,
                 contexts: Vec::new(),
@@ -289,7 +254,7 @@ mod tests {
         )
         .unwrap();
         assert!(t.tap_at(1.0, 2.0).is_err());
-        let last = t.robot.0.moves.last().unwrap().position_mm;
+        let last = t.robot.0.targets().last().unwrap().position_mm;
         assert_eq!(last.z, TapMotion::default().approach_height_mm);
         assert!(
             t.sensor.contexts.is_empty(),
@@ -308,7 +273,8 @@ mod tests {
                 Ok(Tap::new(1, 3, vec![0.0; 3]).unwrap())
             }
         }
-        let mut t = Tapper::new(FakeRobot::default(), WrongShape, TapMotion::default()).unwrap();
+        let mut t =
+            Tapper::new(RecordingRobot::default(), WrongShape, TapMotion::default()).unwrap();
         let err = t.tap_at(0.0, 0.0).unwrap_err();
         assert!(matches!(err, DeviceError::Malformed { .. }), "{err}");
     }
@@ -328,7 +294,7 @@ mod tests {
         .is_err());
         let mut t = tapper(false);
         assert!(t.tap_at(f64::NAN, 0.0).is_err());
-        assert!(t.robot.moves.is_empty());
+        assert!(t.robot.targets().next().is_none());
     }
 
     #[test]
