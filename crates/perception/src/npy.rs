@@ -215,8 +215,8 @@ impl NpyArray {
                 "<f4" => {
                     need(4)?;
                     NpyData::F32(
-                        body.chunks_exact(4)
-                            .take(count)
+                        body[..4 * count]
+                            .chunks_exact(4)
                             .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
                             .collect(),
                     )
@@ -224,8 +224,8 @@ impl NpyArray {
                 "<f8" => {
                     need(8)?;
                     NpyData::F64(
-                        body.chunks_exact(8)
-                            .take(count)
+                        body[..8 * count]
+                            .chunks_exact(8)
                             .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
                             .collect(),
                     )
@@ -233,8 +233,8 @@ impl NpyArray {
                 "<i4" => {
                     need(4)?;
                     NpyData::I32(
-                        body.chunks_exact(4)
-                            .take(count)
+                        body[..4 * count]
+                            .chunks_exact(4)
                             .map(|c| i32::from_le_bytes([c[0], c[1], c[2], c[3]]))
                             .collect(),
                     )
@@ -242,8 +242,8 @@ impl NpyArray {
                 "<i8" => {
                     need(8)?;
                     NpyData::I64(
-                        body.chunks_exact(8)
-                            .take(count)
+                        body[..8 * count]
+                            .chunks_exact(8)
                             .map(|c| i64::from_le_bytes(c.try_into().expect("8 bytes")))
                             .collect(),
                     )
@@ -357,7 +357,9 @@ pub fn read_npz_from<R: Read + Seek>(
         let Some(key) = entry_name.strip_suffix(".npy") else {
             continue;
         };
-        let mut bytes = Vec::new();
+        // room for the entry up front (its stated size, capped: the archive may lie), instead
+        // of growing a large array by doubling
+        let mut bytes = Vec::with_capacity(entry.size().min(1 << 30) as usize);
         entry
             .read_to_end(&mut bytes)
             .map_err(|e| file_err(format!("reading entry '{entry_name}': {e}")))?;
