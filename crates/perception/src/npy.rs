@@ -357,9 +357,10 @@ pub fn read_npz_from<R: Read + Seek>(
         let Some(key) = entry_name.strip_suffix(".npy") else {
             continue;
         };
-        // room for the entry up front (its stated size, capped: the archive may lie), instead
-        // of growing a large array by doubling
-        let mut bytes = Vec::with_capacity(entry.size().min(1 << 30) as usize);
+        // room for the entry up front (its stated size, capped, and only if it can be had:
+        // the archive may lie), instead of growing a large array by doubling
+        let mut bytes = Vec::new();
+        let _ = bytes.try_reserve_exact(entry.size().min(1 << 30) as usize);
         entry
             .read_to_end(&mut bytes)
             .map_err(|e| file_err(format!("reading entry '{entry_name}': {e}")))?;
