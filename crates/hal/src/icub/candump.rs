@@ -71,7 +71,7 @@ pub fn parse_line(line: &str) -> Result<CandumpLine, String> {
         CanFrame::new_remote(id, extended, dlc).ok_or(format!("remote length {dlc} exceeds 8"))?
     } else {
         let hex: String = data_text.chars().filter(|&c| c != '.').collect();
-        if hex.len() % 2 != 0 || !hex.chars().all(|c| c.is_ascii_hexdigit()) {
+        if !hex.len().is_multiple_of(2) || !hex.chars().all(|c| c.is_ascii_hexdigit()) {
             return Err(format!("data `{data_text}` is not whole hex bytes"));
         }
         if hex.len() > 16 {

@@ -58,7 +58,7 @@ impl Default for DetectorConfig {
 impl DetectorConfig {
     pub fn validate(&self) -> Result<(), HalError> {
         let bad = |m: String| Err(HalError::Config(m));
-        if self.background_window_px < 3 || self.background_window_px % 2 == 0 {
+        if self.background_window_px < 3 || self.background_window_px.is_multiple_of(2) {
             return bad(format!(
                 "background_window_px must be odd and at least 3, got {}",
                 self.background_window_px

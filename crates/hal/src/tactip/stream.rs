@@ -49,7 +49,7 @@ impl DecimatingBuffer {
 
     /// Offers one row (`n_dims` values, checked by the caller).
     pub fn push(&mut self, row: &[f32]) {
-        if self.offered % self.stride == 0 {
+        if self.offered.is_multiple_of(self.stride) {
             self.values.extend_from_slice(row);
             if self.len() == self.capacity {
                 // Keep rows 0, 2, 4, …: they are the offered rows 0, 2s, 4s, … of the new stride.
