@@ -66,7 +66,7 @@ fn main() -> std::process::ExitCode {
     let expanded = match commands::run_config::expand(std::env::args_os().collect()) {
         Ok(expanded) => expanded,
         Err(error) => {
-            eprintln!("error: {error:#}");
+            eprintln!("error: {}", commands::error_report(&error));
             return std::process::ExitCode::FAILURE;
         }
     };
@@ -75,7 +75,7 @@ fn main() -> std::process::ExitCode {
     let run = match commands::run_config::begin(&expanded) {
         Ok(run) => run,
         Err(error) => {
-            eprintln!("error: {error:#}");
+            eprintln!("error: {}", commands::error_report(&error));
             return std::process::ExitCode::FAILURE;
         }
     };
@@ -110,7 +110,7 @@ fn main() -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(error) => {
-            eprintln!("error: {error:#}");
+            eprintln!("error: {}", commands::error_report(&error));
             std::process::ExitCode::FAILURE
         }
     }

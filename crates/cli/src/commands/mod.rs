@@ -8,3 +8,35 @@ pub mod sensors;
 pub mod simulate;
 pub mod vision;
 pub mod workflow;
+
+/// The error and its causes on one line, `outer: cause: …`, leaving out a cause whose message the
+/// line already holds — most of this workspace's errors quote their source in their own message
+/// (so that `to_string()` alone is complete), and `{:#}` would print it twice.
+pub fn error_report(error: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in error.chain() {
+        let message = cause.to_string();
+        if line.contains(&message) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&message);
+    }
+    line
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn causes_already_quoted_are_left_out() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "No such file");
+        let quoted = anyhow::Error::new(io).context("/x/y.npz: No such file");
+        assert_eq!(error_report(&quoted), "/x/y.npz: No such file");
+        let plain = anyhow::anyhow!("bad magic").context("loading the model");
+        assert_eq!(error_report(&plain), "loading the model: bad magic");
+    }
+}

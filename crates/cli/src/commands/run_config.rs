@@ -232,7 +232,7 @@ pub fn finish(
     }
     let mut manifest = manifest(expanded, status, Some(elapsed));
     if let Err(error) = result {
-        manifest["error"] = format!("{error:#}").into();
+        manifest["error"] = super::error_report(error).into();
     }
     if let Some(error) = figures_error {
         manifest["figures_error"] = error.into();
