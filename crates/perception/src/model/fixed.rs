@@ -207,11 +207,28 @@ const WIDE: u8 = 3;
 unsafe fn line_sums<const MODE: u8, const V: usize>(
     base: *const CodeLine,
     line: usize,
+    rows: (&[u32], &[u8]),
+    luts: &Luts,
+) -> [[__m512i; 4]; 3] {
+    let mut acc = [[_mm512_setzero_si512(); 4]; 3];
+    // SAFETY: as the caller promises.
+    unsafe { add_line_sums::<MODE, V>(&mut acc, base, line, rows, luts) };
+    acc
+}
+
+/// As [`line_sums`], added into `acc`.
+///
+/// # Safety
+/// As [`line_sums`].
+#[inline]
+#[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
+unsafe fn add_line_sums<const MODE: u8, const V: usize>(
+    acc: &mut [[__m512i; 4]; 3],
+    base: *const CodeLine,
+    line: usize,
     (at, weight): (&[u32], &[u8]),
     (lut_lo, lut_hi): &Luts,
-) -> [[__m512i; 4]; 3] {
-    let zero = _mm512_setzero_si512();
-    let mut acc = [[zero; 4]; 3];
+) {
     let stored = match MODE {
         NIBBLE_LOW | NIBBLE_HIGH => line / 2,
         _ => line,
@@ -240,7 +257,6 @@ unsafe fn line_sums<const MODE: u8, const V: usize>(
             }
         }
     }
-    acc
 }
 
 /// `Σ_rows count · byte` of one 64-class line of byte-plane rows (no lookup: the bytes are
@@ -253,9 +269,26 @@ unsafe fn line_sums<const MODE: u8, const V: usize>(
 unsafe fn raw_line_sums<const V: usize>(
     base: *const CodeLine,
     line: usize,
-    (at, weight): (&[u32], &[u8]),
+    rows: (&[u32], &[u8]),
 ) -> [__m512i; 4] {
     let mut acc = [_mm512_setzero_si512(); 4];
+    // SAFETY: as the caller promises.
+    unsafe { add_raw_line_sums::<V>(&mut acc, base, line, rows) };
+    acc
+}
+
+/// As [`raw_line_sums`], added into `acc`.
+///
+/// # Safety
+/// As [`line_sums`].
+#[inline]
+#[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
+unsafe fn add_raw_line_sums<const V: usize>(
+    acc: &mut [__m512i; 4],
+    base: *const CodeLine,
+    line: usize,
+    (at, weight): (&[u32], &[u8]),
+) {
     // SAFETY: `line` is a line of every checked row.
     let line_base = unsafe { base.add(line).cast::<u8>() };
     for (g, w) in at.chunks_exact(4).zip(weight.chunks_exact(4)) {
@@ -269,7 +302,6 @@ unsafe fn raw_line_sums<const V: usize>(
             *a = _mm512_dpbusd_epi32(*a, yq, wv);
         }
     }
-    acc
 }
 
 /// Adds byte-plane rows of plane `p` into `partial` (its four lane sums per line).
@@ -603,32 +635,25 @@ unsafe fn tap_line_sums<const V: usize>(
         tables.nibbles.as_ptr(),
         tables.raw.as_ptr(),
     );
+    // One set of accumulators through all six lists (no per-list zeroing and combining).
+    let mut acc = [[_mm512_setzero_si512(); 4]; 3];
     // SAFETY: as the caller promises.
-    let (parts, planes_raw) = unsafe {
-        let parts = [
-            if line.is_multiple_of(2) {
-                line_sums::<NIBBLE_LOW, V>(nibbles, line, r.rows(0), nibble_luts)
-            } else {
-                line_sums::<NIBBLE_HIGH, V>(nibbles, line, r.rows(0), nibble_luts)
-            },
-            line_sums::<NARROW, V>(bytes, line, r.rows(1), byte_luts),
-            line_sums::<WIDE, V>(bytes, line, r.rows(2), byte_luts),
-        ];
-        let planes_raw = [
-            raw_line_sums::<V>(raw, line, r.rows(3)),
-            raw_line_sums::<V>(raw, line, r.rows(4)),
-            raw_line_sums::<V>(raw, line, r.rows(5)),
-        ];
-        (parts, planes_raw)
-    };
-    for (p, slots) in sums.chunks_exact_mut(4).enumerate() {
-        for (q, slot) in slots.iter_mut().enumerate() {
-            let v = _mm512_add_epi32(
-                _mm512_add_epi32(parts[0][p][q], parts[1][p][q]),
-                _mm512_add_epi32(parts[2][p][q], planes_raw[p][q]),
-            );
+    unsafe {
+        if line.is_multiple_of(2) {
+            add_line_sums::<NIBBLE_LOW, V>(&mut acc, nibbles, line, r.rows(0), nibble_luts);
+        } else {
+            add_line_sums::<NIBBLE_HIGH, V>(&mut acc, nibbles, line, r.rows(0), nibble_luts);
+        }
+        add_line_sums::<NARROW, V>(&mut acc, bytes, line, r.rows(1), byte_luts);
+        add_line_sums::<WIDE, V>(&mut acc, bytes, line, r.rows(2), byte_luts);
+        for (p, acc_p) in acc.iter_mut().enumerate() {
+            add_raw_line_sums::<V>(acc_p, raw, line, r.rows(3 + p));
+        }
+    }
+    for (slots, acc_p) in sums.chunks_exact_mut(4).zip(&acc) {
+        for (slot, a) in slots.iter_mut().zip(acc_p) {
             // SAFETY: 16 i32 into a 16-element array.
-            unsafe { _mm512_storeu_si512(slot.as_mut_ptr().cast(), v) };
+            unsafe { _mm512_storeu_si512(slot.as_mut_ptr().cast(), *a) };
         }
     }
 }
