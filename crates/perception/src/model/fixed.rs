@@ -587,37 +587,68 @@ pub(super) unsafe fn dense_sums_by_line(
     for line in 0..lines {
         let rows = out.chunks_exact_mut(n).zip(scales);
         for (r, (row, &scale)) in runs.iter().zip(rows) {
-            let sums = &mut [[0i32; 16]; 12];
             // One dispatch per tap and line, so that each variant inlines its six row loops
             // with `V` fixed (a per-loop dispatch, as `line_sums_of` does for the tap-by-tap
             // path, was measured to leave the plane loops out of line here).
             // SAFETY: the rows were checked against their tables just above.
-            unsafe {
+            let acc = unsafe {
                 match vectors(line, lines, n) {
-                    1 => tap_line_sums::<1>(tables, &luts, r, line, sums),
-                    2 => tap_line_sums::<2>(tables, &luts, r, line, sums),
-                    3 => tap_line_sums::<3>(tables, &luts, r, line, sums),
-                    _ => tap_line_sums::<4>(tables, &luts, r, line, sums),
+                    1 => tap_line_sums::<1>(tables, &luts, r, line),
+                    2 => tap_line_sums::<2>(tables, &luts, r, line),
+                    3 => tap_line_sums::<3>(tables, &luts, r, line),
+                    _ => tap_line_sums::<4>(tables, &luts, r, line),
                 }
             };
             let classes = 64 * line..n.min(64 * (line + 1));
-            let totals = line_totals(sums);
-            // SAFETY: the CPU has AVX-512 F/DQ; the three slices have the line's length.
-            unsafe {
-                finish(
-                    &mut row[classes.clone()],
-                    &totals[..classes.len()],
-                    &base[classes],
-                    unit,
-                    scale,
-                )
-            };
+            finish_line(&mut row[classes.clone()], &acc, &base[classes], unit, scale);
         }
     }
 }
 
-/// One tap's lane sums on one line (`sums`, as [`line_totals`] reads them) from all its
-/// rows, with the first `V` vectors of each ([`line_sums`]).
+/// [`line_totals`] and [`finish`] of one line straight from its lane sums in registers (`acc`
+/// as [`line_sums`] returns it; `out` and `base`: the line's classes, at most 64): the same
+/// operations, so the same bits.
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn finish_line(out: &mut [f64], acc: &[[__m512i; 4]; 3], base: &[f64], unit: f64, scale: f64) {
+    assert!(out.len() == base.len() && out.len() <= 64);
+    let (u, s) = (_mm512_set1_pd(unit), _mm512_set1_pd(scale));
+    let halves = |x: __m512i| {
+        [
+            _mm512_cvtepi32_epi64(_mm512_castsi512_si256(x)),
+            _mm512_cvtepi32_epi64(_mm512_extracti64x4_epi64::<1>(x)),
+        ]
+    };
+    let vectors = acc[0].iter().zip(&acc[1]).zip(&acc[2]).enumerate();
+    for (q, ((&p0, &p1), &p2)) in vectors {
+        let planes = halves(p0).into_iter().zip(halves(p1)).zip(halves(p2));
+        for (h, ((t0, t1), t2)) in planes.enumerate() {
+            let start = 16 * q + 8 * h;
+            if start >= out.len() {
+                return;
+            }
+            let total = _mm512_add_epi64(
+                t0,
+                _mm512_add_epi64(_mm512_slli_epi64::<8>(t1), _mm512_slli_epi64::<16>(t2)),
+            );
+            let t = _mm512_cvtepu64_pd(total);
+            let m: __mmask8 = if out.len() - start >= 8 {
+                0xff
+            } else {
+                (1u8 << (out.len() - start)) - 1
+            };
+            // SAFETY: the mask covers only entries `start..out.len()` of both slices.
+            unsafe {
+                let b = _mm512_maskz_loadu_pd(m, base.as_ptr().add(start));
+                let x = _mm512_add_pd(b, _mm512_mul_pd(_mm512_mul_pd(t, u), s));
+                _mm512_mask_storeu_pd(out.as_mut_ptr().add(start), m, x);
+            }
+        }
+    }
+}
+
+/// One tap's lane sums on one line (as [`line_sums`] returns them) from all its rows, with the
+/// first `V` vectors of each.
 ///
 /// # Safety
 /// As [`dense_sums`]; the tap's rows were checked against `tables`; `line < tables.lines`.
@@ -628,8 +659,7 @@ unsafe fn tap_line_sums<const V: usize>(
     (byte_luts, nibble_luts): &(Luts, Luts),
     r: &CodedRuns,
     line: usize,
-    sums: &mut [[i32; 16]; 12],
-) {
+) -> [[__m512i; 4]; 3] {
     let (bytes, nibbles, raw) = (
         tables.bytes.as_ptr(),
         tables.nibbles.as_ptr(),
@@ -650,12 +680,7 @@ unsafe fn tap_line_sums<const V: usize>(
             add_raw_line_sums::<V>(acc_p, raw, line, r.rows(3 + p));
         }
     }
-    for (slots, acc_p) in sums.chunks_exact_mut(4).zip(&acc) {
-        for (slot, a) in slots.iter_mut().zip(acc_p) {
-            // SAFETY: 16 i32 into a 16-element array.
-            unsafe { _mm512_storeu_si512(slot.as_mut_ptr().cast(), *a) };
-        }
-    }
+    acc
 }
 
 /// Rows per chunk of [`add_chunks`].
