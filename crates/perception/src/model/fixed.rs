@@ -304,6 +304,38 @@ unsafe fn add_raw_line_sums<const V: usize>(
     }
 }
 
+/// [`add_raw_line_sums`] of all three planes at once, from the plane-0 list (`at`, `weight`;
+/// plane `p` of a column is `p · lines` lines after its plane 0, as [`CodedRuns::finish`] lays
+/// the lists out): one pass over the groups, one weight broadcast per group.
+///
+/// # Safety
+/// As [`line_sums`]; the plane-0 rows and the planes after them were checked.
+#[inline]
+#[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
+unsafe fn add_raw_planes_line_sums<const V: usize>(
+    acc: &mut [[__m512i; 4]; 3],
+    base: *const CodeLine,
+    (line, lines): (usize, usize),
+    (at, weight): (&[u32], &[u8]),
+) {
+    // SAFETY: `line` is a line of every checked row.
+    let line_base = unsafe { base.add(line).cast::<u8>() };
+    let plane_bytes = 64 * lines;
+    for (g, w) in at.chunks_exact(4).zip(weight.chunks_exact(4)) {
+        let wv = _mm512_set1_epi32(i32::from_le_bytes([w[0], w[1], w[2], w[3]]));
+        for (p, acc_p) in acc.iter_mut().enumerate() {
+            // SAFETY: every checked row has its planes' lines inside the plane table.
+            let r: [__m512i; 4] = std::array::from_fn(|i| unsafe {
+                _mm512_load_si512(line_base.add(g[i] as usize + p * plane_bytes).cast())
+            });
+            let y = interleave(r);
+            for (a, &yq) in acc_p.iter_mut().zip(&y).take(V) {
+                *a = _mm512_dpbusd_epi32(*a, yq, wv);
+            }
+        }
+    }
+}
+
 /// Adds byte-plane rows of plane `p` into `partial` (its four lane sums per line).
 ///
 /// # Safety
@@ -676,9 +708,7 @@ unsafe fn tap_line_sums<const V: usize>(
         }
         add_line_sums::<NARROW, V>(&mut acc, bytes, line, r.rows(1), byte_luts);
         add_line_sums::<WIDE, V>(&mut acc, bytes, line, r.rows(2), byte_luts);
-        for (p, acc_p) in acc.iter_mut().enumerate() {
-            add_raw_line_sums::<V>(acc_p, raw, line, r.rows(3 + p));
-        }
+        add_raw_planes_line_sums::<V>(&mut acc, raw, (line, tables.lines), r.rows(3));
     }
     acc
 }
