@@ -13,7 +13,7 @@ Definition (crates/perception/src/model/mod.rs, issue 2):
 
 Usage:
   OPENBLAS_NUM_THREADS=1 python3 scripts/numpy_likelihood.py --train train.npz --test test.npz \
-      [--bins 100] [--epsilon 0.01] --out loglik.npz [--compare rust.npz] [--repeat N]
+      [--bins 100] [--epsilon 0.01] --out loglik.npz [--compare rust.npz] [--repeat N] [--reuse-out]
 Prints the evaluation time per test tap (training excluded; with --repeat N, the fastest of N
 evaluations, as timeit reports). With --compare, also checks the
 `loglik` of `activetouch likelihood --model M.bin --data test.npz --out rust.npz` (M.bin trained on
@@ -61,9 +61,10 @@ def train(f, n_bins, eps):
     return mins, maxs, table, (n_loc, n_id)
 
 
-def loglik(taps, mins, maxs, table, n_bins, block=256):
+def loglik(taps, mins, maxs, table, n_bins, block=256, out=None):
     n_taps, n_samples, n_dims = taps.shape
-    out = np.empty((n_taps, table.shape[1]))
+    if out is None:
+        out = np.empty((n_taps, table.shape[1]))
     cols_of_dim = np.arange(n_dims) * n_bins
     width = n_dims * n_bins
     for start in range(0, n_taps, block):
@@ -73,7 +74,9 @@ def loglik(taps, mins, maxs, table, n_bins, block=256):
         # (each tap's columns offset by its row), faster than np.add.at
         cols = (b + cols_of_dim).reshape(len(t), -1) + (np.arange(len(t)) * width)[:, None]
         h = np.bincount(cols.ravel(), minlength=len(t) * width).reshape(len(t), width)
-        out[start:start + len(t)] = h.astype(np.float64) @ table / (n_samples * n_dims)
+        rows = out[start:start + len(t)]
+        np.matmul(h.astype(np.float64), table, out=rows)
+        rows /= n_samples * n_dims
     return out
 
 
@@ -87,6 +90,9 @@ def main():
     ap.add_argument("--compare", help="activetouch likelihood output to check with numpy.allclose")
     ap.add_argument("--repeat", type=int, default=1,
                     help="evaluate this many times and report the fastest (default 1)")
+    ap.add_argument("--reuse-out", action="store_true",
+                    help="evaluate into one output array allocated before the first evaluation "
+                         "(with --repeat: steady-state time, no fresh output per evaluation)")
     a = ap.parse_args()
     if a.repeat < 1:
         ap.error("--repeat must be at least 1")
@@ -94,9 +100,10 @@ def main():
     mins, maxs, table, (n_loc, n_id) = train(tr, a.bins, a.epsilon)
     taps = te["taps"]
     dt = float("inf")
+    reused = np.empty((len(taps), table.shape[1])) if a.reuse_out else None
     for _ in range(a.repeat):
         t0 = time.perf_counter()
-        ll = loglik(taps, mins, maxs, table, a.bins)
+        ll = loglik(taps, mins, maxs, table, a.bins, out=reused)
         dt = min(dt, time.perf_counter() - t0)
     np.savez(a.out, loglik=ll.reshape(len(taps), n_loc, n_id),
              location_index=te["location_index"], identity_index=te["identity_index"])

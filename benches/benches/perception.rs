@@ -194,6 +194,9 @@ const PER_ROUND: usize = 2;
 /// of its evaluations over [`ROUNDS`] interleaved rounds (as timeit reports: the run least
 /// disturbed by the other work of a shared machine), numpy with OpenBLAS on one thread and on
 /// as many threads as this crate uses (the fair comparison on a machine of that many cores);
+/// each side also evaluated into one output buffer reused from evaluation to evaluation
+/// (`log_likelihood_batch_into`, the script's `--reuse-out`), the steady state of a program
+/// that evaluates batch after batch, without the kernel's zero fill of a fresh output's pages.
 /// `None` without python3 + numpy.
 fn numpy_side_by_side(kind: SensorKind, train: &Dataset, test: &Dataset) -> Option<String> {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
@@ -207,7 +210,7 @@ fn numpy_side_by_side(kind: SensorKind, train: &Dataset, test: &Dataset) -> Opti
     train.save_npz(&tr).ok()?;
     test.save_npz(&te).ok()?;
     let threads = rayon::current_num_threads();
-    let numpy_us = |blas_threads: usize| -> Option<f64> {
+    let numpy_us = |blas_threads: usize, reuse: bool| -> Option<f64> {
         let run = std::process::Command::new("python3")
             .arg(root.join("scripts/numpy_likelihood.py"))
             .arg("--train")
@@ -217,6 +220,7 @@ fn numpy_side_by_side(kind: SensorKind, train: &Dataset, test: &Dataset) -> Opti
             .arg("--out")
             .arg(&out)
             .args(["--repeat", &PER_ROUND.to_string()])
+            .args(reuse.then_some("--reuse-out"))
             .env("OPENBLAS_NUM_THREADS", blas_threads.to_string())
             .output()
             .ok()
@@ -236,24 +240,42 @@ fn numpy_side_by_side(kind: SensorKind, train: &Dataset, test: &Dataset) -> Opti
         black_box(model.log_likelihood_batch(test.taps()).unwrap());
         t.elapsed().as_secs_f64() * 1e6 / test.len() as f64
     };
-    let (mut numpy_one, mut numpy_all, mut ours) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    let mut reused = vec![0.0; test.len() * model.n_classes()];
+    let mut ours_into_us = || {
+        let t = Instant::now();
+        model
+            .log_likelihood_batch_into(test.taps(), black_box(&mut reused))
+            .unwrap();
+        t.elapsed().as_secs_f64() * 1e6 / test.len() as f64
+    };
+    let mut best = [f64::INFINITY; 5];
     for _ in 0..ROUNDS {
-        let (Some(one), Some(all)) = (numpy_us(1), numpy_us(threads)) else {
+        let runs = [
+            numpy_us(1, false),
+            numpy_us(threads, false),
+            numpy_us(threads, true),
+        ];
+        let [Some(one), Some(all), Some(all_reused)] = runs else {
             let _ = std::fs::remove_dir_all(&dir);
             return None;
         };
-        (numpy_one, numpy_all) = (numpy_one.min(one), numpy_all.min(all));
+        for (b, x) in best.iter_mut().zip([one, all, all_reused]) {
+            *b = b.min(x);
+        }
         for _ in 0..PER_ROUND {
-            ours = ours.min(ours_us());
+            best[3] = best[3].min(ours_us());
+            best[4] = best[4].min(ours_into_us());
         }
     }
+    let [numpy_one, numpy_all, numpy_reused, ours, ours_reused] = best;
     let _ = std::fs::remove_dir_all(&dir);
     Some(format!(
-        "perception batch vs numpy ({kind:?}, simulated, {} taps x {} classes): {ours:.1} us/tap ({threads} threads) vs numpy {numpy_all:.1} us/tap (OpenBLAS {threads} threads) = {:.1}x; vs numpy {numpy_one:.1} us/tap (OpenBLAS 1 thread) = {:.1}x",
+        "perception batch vs numpy ({kind:?}, simulated, {} taps x {} classes): {ours:.1} us/tap ({threads} threads) vs numpy {numpy_all:.1} us/tap (OpenBLAS {threads} threads) = {:.1}x; vs numpy {numpy_one:.1} us/tap (OpenBLAS 1 thread) = {:.1}x; both reusing their output: {ours_reused:.1} vs {numpy_reused:.1} us/tap = {:.1}x",
         test.len(),
         model.n_classes(),
         numpy_all / ours,
-        numpy_one / ours
+        numpy_one / ours,
+        numpy_reused / ours_reused
     ))
 }
 

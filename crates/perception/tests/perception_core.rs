@@ -35,6 +35,28 @@ fn batch_equals_single_tap() {
 }
 
 #[test]
+fn batch_into_a_reused_buffer_equals_a_fresh_batch() {
+    let grid = ClassGrid::regular(0.0, 1.0, 6, 0.0, 30.0, 12).unwrap();
+    let train = synthetic_dataset(&grid, &spec(1, 0.3)).unwrap();
+    let test = synthetic_dataset(&grid, &spec(2, 0.3)).unwrap();
+    let m = HistogramModel::train(&train, &HistogramConfig::default()).unwrap();
+    let fresh = m.log_likelihood_batch(test.taps()).unwrap();
+    // whatever the buffer held before is overwritten, twice in a row
+    let mut out = vec![f64::NAN; fresh.len()];
+    for _ in 0..2 {
+        m.log_likelihood_batch_into(test.taps(), &mut out).unwrap();
+        assert_eq!(out, fresh);
+        out.fill(-1.0e300);
+    }
+    let mut short = vec![0.0; fresh.len() - 1];
+    let e = m
+        .log_likelihood_batch_into(test.taps(), &mut short)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("entries") && e.contains("classes"), "{e}");
+}
+
+#[test]
 fn true_class_usually_wins_and_accumulation_helps() {
     let grid = ClassGrid::regular(0.0, 1.0, 6, 0.0, 30.0, 12).unwrap();
     let train = synthetic_dataset(&grid, &spec(1, 0.6)).unwrap();

@@ -63,25 +63,73 @@ impl HistogramModel {
         self.batch(taps, BatchKernel::Matmul)
     }
 
+    /// As [`HistogramModel::log_likelihood_batch`], into `out` (`n_taps × n_classes`, every
+    /// entry overwritten): for evaluating batch after batch without a fresh output each time —
+    /// a new output of tens of MB costs the kernel's zero fill of every page as it is first
+    /// written. The same numbers, bit for bit. Errors: `out` of the wrong length (named), or a
+    /// tap that does not fit the model.
+    pub fn log_likelihood_batch_into(
+        &self,
+        taps: &[Tap],
+        out: &mut [f64],
+    ) -> Result<(), PerceptionError> {
+        let len = taps.len() * self.grid.n_classes();
+        if out.len() != len {
+            return Err(PerceptionError::InvalidArgument(format!(
+                "the output has {} entries; {} taps × {} classes need {len}",
+                out.len(),
+                taps.len(),
+                self.grid.n_classes()
+            )));
+        }
+        self.check_taps(taps)?;
+        // SAFETY: `MaybeUninit<f64>` has the layout of f64, and the evaluation only ever
+        // writes initialised values into it, so `out` stays initialised.
+        let slots = unsafe { &mut *(out as *mut [f64] as *mut [std::mem::MaybeUninit<f64>]) };
+        self.batch_into(taps, slots, BatchKernel::Auto);
+        Ok(())
+    }
+
+    fn check_taps(&self, taps: &[Tap]) -> Result<(), PerceptionError> {
+        for (i, tap) in taps.iter().enumerate() {
+            self.check_tap(tap)
+                .map_err(|e| PerceptionError::InvalidTap(format!("tap {i}: {e}")))?;
+        }
+        Ok(())
+    }
+
     pub(super) fn batch(
         &self,
         taps: &[Tap],
         kernel: BatchKernel,
     ) -> Result<Vec<f64>, PerceptionError> {
-        for (i, tap) in taps.iter().enumerate() {
-            self.check_tap(tap)
-                .map_err(|e| PerceptionError::InvalidTap(format!("tap {i}: {e}")))?;
-        }
-        let n_classes = self.grid.n_classes();
-        let len = taps.len() * n_classes;
+        self.check_taps(taps)?;
+        let len = taps.len() * self.grid.n_classes();
         let mut out = output_buffer(len);
+        self.batch_into(taps, &mut out.spare_capacity_mut()[..len], kernel);
+        // SAFETY: `batch_into` initialised every entry of `out[..len]` (the blocks cover it,
+        // each filled before it is evaluated).
+        unsafe { out.set_len(len) };
+        Ok(out)
+    }
+
+    /// Evaluates checked `taps` into `out` (`n_taps × n_classes`), initialising every entry:
+    /// each parallel block fills its own piece with zeros just before evaluating it.
+    fn batch_into(
+        &self,
+        taps: &[Tap],
+        out: &mut [std::mem::MaybeUninit<f64>],
+        kernel: BatchKernel,
+    ) {
+        let n_classes = self.grid.n_classes();
+        assert_eq!(out.len(), taps.len() * n_classes);
         let coded = kernel == BatchKernel::Auto && !self.dense_code.is_empty();
         let block = if coded {
             CODED_BATCH_BLOCK
         } else {
             BATCH_BLOCK
         };
-        let blocks = out.spare_capacity_mut()[..len]
+        let blocks = out
             .par_chunks_mut(block * n_classes)
             .zip(taps.par_chunks(block));
         if coded {
@@ -115,9 +163,6 @@ impl HistogramModel {
                 self.batch_block(tap_block, zero_filled(out_block), force_matmul)
             });
         }
-        // SAFETY: the blocks cover `out[..len]` and each was filled before it was evaluated.
-        unsafe { out.set_len(len) };
-        Ok(out)
     }
 
     /// Whether [`HistogramModel::log_likelihood_batch`] evaluates taps line by line
