@@ -162,7 +162,7 @@ impl HistogramModel {
             row_bytes,
         };
         self.count_runs(tap, &mut scratch.cells, &mut scratch.pass_cells, &mut sink);
-        coded.finish(&self.raw_first_line, self.code_lines);
+        coded.finish(&self.raw_first_line);
     }
 
     /// Dims are binned a block of [`DIM_BLOCK`] at a time over all samples, so the block's

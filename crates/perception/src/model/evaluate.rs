@@ -219,7 +219,7 @@ impl HistogramModel {
             }
         }
         coded.len[..3].copy_from_slice(&len);
-        coded.finish(&self.raw_first_line, self.code_lines);
+        coded.finish(&self.raw_first_line);
     }
 
     /// `total[c] += Σ count · q(code of class c in column r)` over `(r, count)` of coded
@@ -278,21 +278,21 @@ pub(super) fn prefetch_row(row: &[f32]) {
 /// A tap's coded runs as the AVX-512 kernel reads them: per list, the byte offset of each
 /// row's first line in its table and its count, padded to whole groups of four (a pad repeats
 /// the list's first row with count 0). Lists 0, 1, 2: the nibble, narrow and wide columns
-/// ([`ColumnCode`]); lists 3, 4, 5: byte planes 0, 1, 2 of the uncoded columns (`raw_planes`),
-/// made from `uncoded` (`(column, count)`) by [`CodedRuns::finish`]. The lists are longer than
-/// `len` (slack for whole-vector stores).
+/// ([`ColumnCode`]); list 3: the uncoded columns' byte plane 0 in `raw_planes` (plane `p` lies
+/// `p · lines` lines after it), made from `uncoded` (`(column, count)`) by
+/// [`CodedRuns::finish`]. The lists are longer than `len` (slack for whole-vector stores).
 #[derive(Default)]
 pub(super) struct CodedRuns {
-    pub(super) at: [Vec<u32>; 6],
-    pub(super) weight: [Vec<u8>; 6],
-    pub(super) len: [usize; 6],
+    pub(super) at: [Vec<u32>; 4],
+    pub(super) weight: [Vec<u8>; 4],
+    pub(super) len: [usize; 4],
     pub(super) uncoded: Vec<(u32, u32)>,
 }
 
 impl CodedRuns {
     /// Empties the lists, with room for `n` rows in each and 64 entries of slack.
     pub(super) fn start(&mut self, n: usize) {
-        self.len = [0; 6];
+        self.len = [0; 4];
         self.uncoded.clear();
         for (at, weight) in self.at.iter_mut().zip(&mut self.weight) {
             if at.len() < n + 64 {
@@ -302,19 +302,16 @@ impl CodedRuns {
         }
     }
 
-    /// Adds the uncoded runs' plane rows (`raw_first_line`: per column, the first line of its
-    /// planes, each `lines` long) and pads every list to whole groups of four.
-    pub(super) fn finish(&mut self, raw_first_line: &[u32], lines: usize) {
+    /// Adds the uncoded runs' plane-0 rows (`raw_first_line`: per column, the first line of
+    /// its planes) and pads every list to whole groups of four.
+    pub(super) fn finish(&mut self, raw_first_line: &[u32]) {
         for &(col, count) in &self.uncoded {
             let first = raw_first_line[col as usize] as usize;
             let w = u8::try_from(count).expect("counts are checked to fit a byte");
-            for p in 0..3 {
-                let len = self.len[3 + p];
-                // byte offsets in a coded table fit u32 (it is at most MAX_CODE_BYTES)
-                (self.at[3 + p][len], self.weight[3 + p][len]) =
-                    ((64 * (first + p * lines)) as u32, w);
-                self.len[3 + p] = len + 1;
-            }
+            let len = self.len[3];
+            // byte offsets in a coded table fit u32 (it is at most MAX_CODE_BYTES)
+            (self.at[3][len], self.weight[3][len]) = ((64 * first) as u32, w);
+            self.len[3] = len + 1;
         }
         for ((at, weight), len) in self.at.iter_mut().zip(&mut self.weight).zip(&mut self.len) {
             while *len % 4 != 0 {

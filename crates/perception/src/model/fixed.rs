@@ -150,9 +150,8 @@ fn check_runs(tables: &Tables, runs: &CodedRuns) {
     check_rows(tables.nibbles, tables.nibble_lines, runs.rows(0).0);
     check_rows(tables.bytes, lines, runs.rows(1).0);
     check_rows(tables.bytes, lines, runs.rows(2).0);
-    for p in 0..3 {
-        check_rows(tables.raw, lines, runs.rows(3 + p).0);
-    }
+    // an uncoded row's three planes, `lines` lines each, from its plane-0 line on
+    check_rows(tables.raw, 3 * lines, runs.rows(3).0);
 }
 
 /// Asserts that every row of `at` (byte offsets of first lines) starts on a line and lies
@@ -259,54 +258,10 @@ unsafe fn add_line_sums<const MODE: u8, const V: usize>(
     }
 }
 
-/// `Σ_rows count · byte` of one 64-class line of byte-plane rows (no lookup: the bytes are
-/// the plane itself), laid out as one plane of [`line_sums`].
-///
-/// # Safety
-/// As [`line_sums`].
-#[inline]
-#[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
-unsafe fn raw_line_sums<const V: usize>(
-    base: *const CodeLine,
-    line: usize,
-    rows: (&[u32], &[u8]),
-) -> [__m512i; 4] {
-    let mut acc = [_mm512_setzero_si512(); 4];
-    // SAFETY: as the caller promises.
-    unsafe { add_raw_line_sums::<V>(&mut acc, base, line, rows) };
-    acc
-}
-
-/// As [`raw_line_sums`], added into `acc`.
-///
-/// # Safety
-/// As [`line_sums`].
-#[inline]
-#[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
-unsafe fn add_raw_line_sums<const V: usize>(
-    acc: &mut [__m512i; 4],
-    base: *const CodeLine,
-    line: usize,
-    (at, weight): (&[u32], &[u8]),
-) {
-    // SAFETY: `line` is a line of every checked row.
-    let line_base = unsafe { base.add(line).cast::<u8>() };
-    for (g, w) in at.chunks_exact(4).zip(weight.chunks_exact(4)) {
-        let wv = _mm512_set1_epi32(i32::from_le_bytes([w[0], w[1], w[2], w[3]]));
-        // SAFETY: every checked row has its lines inside its table.
-        let r: [__m512i; 4] = std::array::from_fn(|i| unsafe {
-            _mm512_load_si512(line_base.add(g[i] as usize).cast())
-        });
-        let y = interleave(r);
-        for (a, &yq) in acc.iter_mut().zip(&y).take(V) {
-            *a = _mm512_dpbusd_epi32(*a, yq, wv);
-        }
-    }
-}
-
-/// [`add_raw_line_sums`] of all three planes at once, from the plane-0 list (`at`, `weight`;
-/// plane `p` of a column is `p · lines` lines after its plane 0, as [`CodedRuns::finish`] lays
-/// the lists out): one pass over the groups, one weight broadcast per group.
+/// `Σ_rows count · byte` of one 64-class line of uncoded rows' three byte planes (no lookup:
+/// the bytes are the planes themselves), added into `acc` laid out as [`line_sums`] returns
+/// it; from the plane-0 rows (`at`, `weight`; plane `p` of a column is `p · lines` lines after
+/// its plane 0): one pass over the groups, one weight broadcast per group.
 ///
 /// # Safety
 /// As [`line_sums`]; the plane-0 rows and the planes after them were checked.
@@ -336,7 +291,7 @@ unsafe fn add_raw_planes_line_sums<const V: usize>(
     }
 }
 
-/// Adds byte-plane rows of plane `p` into `partial` (its four lane sums per line).
+/// Adds the uncoded rows' byte planes into `partial` (12 lane sums per line).
 ///
 /// # Safety
 /// As [`add_chunks`].
@@ -345,14 +300,21 @@ unsafe fn add_raw(
     base: *const CodeLine,
     (lines, n): (usize, usize),
     rows: (&[u32], &[u8]),
-    p: usize,
     partial: &mut [[i32; 16]],
 ) {
     for line in 0..lines {
+        let mut acc = [[_mm512_setzero_si512(); 4]; 3];
         // SAFETY: the rows were checked; `line < lines`.
-        let acc = unsafe { raw_line_sums_of(vectors(line, lines, n), base, line, rows) };
-        let sums = &mut partial[12 * line + 4 * p..12 * line + 4 * p + 4];
-        for (slot, a) in sums.iter_mut().zip(&acc) {
+        unsafe {
+            match vectors(line, lines, n) {
+                1 => add_raw_planes_line_sums::<1>(&mut acc, base, (line, lines), rows),
+                2 => add_raw_planes_line_sums::<2>(&mut acc, base, (line, lines), rows),
+                3 => add_raw_planes_line_sums::<3>(&mut acc, base, (line, lines), rows),
+                _ => add_raw_planes_line_sums::<4>(&mut acc, base, (line, lines), rows),
+            }
+        };
+        let sums = &mut partial[12 * line..12 * (line + 1)];
+        for (slot, a) in sums.iter_mut().zip(acc.iter().flatten()) {
             // SAFETY: 16 i32 to and from a 16-element array.
             unsafe {
                 let s = _mm512_loadu_si512(slot.as_ptr().cast());
@@ -392,29 +354,6 @@ unsafe fn line_sums_of<const MODE: u8>(
             2 => line_sums::<MODE, 2>(base, line, rows, luts),
             3 => line_sums::<MODE, 3>(base, line, rows, luts),
             _ => line_sums::<MODE, 4>(base, line, rows, luts),
-        }
-    }
-}
-
-/// [`raw_line_sums`] with its vector count (1 to 4) chosen at run time.
-///
-/// # Safety
-/// As [`raw_line_sums`].
-#[inline]
-#[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
-unsafe fn raw_line_sums_of(
-    vectors: usize,
-    base: *const CodeLine,
-    line: usize,
-    rows: (&[u32], &[u8]),
-) -> [__m512i; 4] {
-    // SAFETY: as the caller promises.
-    unsafe {
-        match vectors {
-            1 => raw_line_sums::<1>(base, line, rows),
-            2 => raw_line_sums::<2>(base, line, rows),
-            3 => raw_line_sums::<3>(base, line, rows),
-            _ => raw_line_sums::<4>(base, line, rows),
         }
     }
 }
@@ -580,9 +519,7 @@ pub(super) unsafe fn dense_sums(
         add_chunks::<NIBBLE_LOW>(nibbles, shape, nibble_rows, &nibble_luts, partial);
         add_chunks::<NARROW>(bytes, shape, narrow_rows, &byte_luts, partial);
         add_chunks::<WIDE>(bytes, shape, wide_rows, &byte_luts, partial);
-        for p in 0..3 {
-            add_raw(tables.raw.as_ptr(), shape, runs.rows(3 + p), p, partial);
-        }
+        add_raw(tables.raw.as_ptr(), shape, runs.rows(3), partial);
     }
     for (line, sums) in partial.chunks_exact(12).enumerate() {
         let totals = line_totals(sums);
