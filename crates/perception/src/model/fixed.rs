@@ -370,26 +370,35 @@ fn line_totals(sums: &[[i32; 16]]) -> [u64; 64] {
         // SAFETY: 16 i32 per array.
         let v: [__m512i; 3] =
             std::array::from_fn(|p| unsafe { _mm512_loadu_si512(sums[4 * p + q].as_ptr().cast()) });
-        let halves = |x: __m512i| {
-            [
-                _mm512_cvtepi32_epi64(_mm512_castsi512_si256(x)),
-                _mm512_cvtepi32_epi64(_mm512_extracti64x4_epi64::<1>(x)),
-            ]
-        };
-        let planes = v.map(halves);
-        for h in 0..2 {
-            let t = _mm512_add_epi64(
-                planes[0][h],
-                _mm512_add_epi64(
-                    _mm512_slli_epi64::<8>(planes[1][h]),
-                    _mm512_slli_epi64::<16>(planes[2][h]),
-                ),
-            );
+        for (h, t) in vector_totals(v).into_iter().enumerate() {
             // SAFETY: 8 u64 into the 64-entry array.
             unsafe { _mm512_storeu_si512(totals[16 * q + 8 * h..].as_mut_ptr().cast(), t) };
         }
     }
     totals
+}
+
+/// The totals of one vector's 16 classes from its three planes' lane sums (`v[p]`), as two
+/// vectors of eight u64: `plane 0 + plane 1 · 2⁸ + plane 2 · 2¹⁶` (the sums are non-negative).
+#[inline]
+#[target_feature(enable = "avx512f")]
+fn vector_totals(v: [__m512i; 3]) -> [__m512i; 2] {
+    let halves = |x: __m512i| {
+        [
+            _mm512_cvtepi32_epi64(_mm512_castsi512_si256(x)),
+            _mm512_cvtepi32_epi64(_mm512_extracti64x4_epi64::<1>(x)),
+        ]
+    };
+    let planes = v.map(halves);
+    std::array::from_fn(|h| {
+        _mm512_add_epi64(
+            planes[0][h],
+            _mm512_add_epi64(
+                _mm512_slli_epi64::<8>(planes[1][h]),
+                _mm512_slli_epi64::<16>(planes[2][h]),
+            ),
+        )
+    })
 }
 
 /// `out = base + (total · unit) · scale` per class, eight at a time — the same operations,
@@ -582,24 +591,13 @@ pub(super) unsafe fn dense_sums_by_line(
 fn finish_line(out: &mut [f64], acc: &[[__m512i; 4]; 3], base: &[f64], unit: f64, scale: f64) {
     assert!(out.len() == base.len() && out.len() <= 64);
     let (u, s) = (_mm512_set1_pd(unit), _mm512_set1_pd(scale));
-    let halves = |x: __m512i| {
-        [
-            _mm512_cvtepi32_epi64(_mm512_castsi512_si256(x)),
-            _mm512_cvtepi32_epi64(_mm512_extracti64x4_epi64::<1>(x)),
-        ]
-    };
     let vectors = acc[0].iter().zip(&acc[1]).zip(&acc[2]).enumerate();
     for (q, ((&p0, &p1), &p2)) in vectors {
-        let planes = halves(p0).into_iter().zip(halves(p1)).zip(halves(p2));
-        for (h, ((t0, t1), t2)) in planes.enumerate() {
+        for (h, total) in vector_totals([p0, p1, p2]).into_iter().enumerate() {
             let start = 16 * q + 8 * h;
             if start >= out.len() {
                 return;
             }
-            let total = _mm512_add_epi64(
-                t0,
-                _mm512_add_epi64(_mm512_slli_epi64::<8>(t1), _mm512_slli_epi64::<16>(t2)),
-            );
             let t = _mm512_cvtepu64_pd(total);
             let m: __mmask8 = if out.len() - start >= 8 {
                 0xff
