@@ -19,12 +19,18 @@ fn spec(seed: u64, noise: f64) -> SyntheticSpec {
     }
 }
 
+/// The 6 × 12 grid, a model trained on seed 1 and test data of seed 2, both with `noise`.
+fn trained(noise: f64) -> (ClassGrid, HistogramModel, activetouch_perception::Dataset) {
+    let grid = ClassGrid::regular(0.0, 1.0, 6, 0.0, 30.0, 12).unwrap();
+    let train = synthetic_dataset(&grid, &spec(1, noise)).unwrap();
+    let test = synthetic_dataset(&grid, &spec(2, noise)).unwrap();
+    let m = HistogramModel::train(&train, &HistogramConfig::default()).unwrap();
+    (grid, m, test)
+}
+
 #[test]
 fn batch_equals_single_tap() {
-    let grid = ClassGrid::regular(0.0, 1.0, 6, 0.0, 30.0, 12).unwrap();
-    let train = synthetic_dataset(&grid, &spec(1, 0.3)).unwrap();
-    let test = synthetic_dataset(&grid, &spec(2, 0.3)).unwrap();
-    let m = HistogramModel::train(&train, &HistogramConfig::default()).unwrap();
+    let (grid, m, test) = trained(0.3);
     let batch = m.log_likelihood_batch(test.taps()).unwrap();
     for (i, tap) in test.taps().iter().enumerate() {
         let single = m.log_likelihood(tap).unwrap();
@@ -36,10 +42,7 @@ fn batch_equals_single_tap() {
 
 #[test]
 fn batch_into_a_reused_buffer_equals_a_fresh_batch() {
-    let grid = ClassGrid::regular(0.0, 1.0, 6, 0.0, 30.0, 12).unwrap();
-    let train = synthetic_dataset(&grid, &spec(1, 0.3)).unwrap();
-    let test = synthetic_dataset(&grid, &spec(2, 0.3)).unwrap();
-    let m = HistogramModel::train(&train, &HistogramConfig::default()).unwrap();
+    let (_, m, test) = trained(0.3);
     let fresh = m.log_likelihood_batch(test.taps()).unwrap();
     // whatever the buffer held before is overwritten, twice in a row
     let mut out = vec![f64::NAN; fresh.len()];
@@ -58,10 +61,7 @@ fn batch_into_a_reused_buffer_equals_a_fresh_batch() {
 
 #[test]
 fn true_class_usually_wins_and_accumulation_helps() {
-    let grid = ClassGrid::regular(0.0, 1.0, 6, 0.0, 30.0, 12).unwrap();
-    let train = synthetic_dataset(&grid, &spec(1, 0.6)).unwrap();
-    let test = synthetic_dataset(&grid, &spec(2, 0.6)).unwrap();
-    let m = HistogramModel::train(&train, &HistogramConfig::default()).unwrap();
+    let (_, m, test) = trained(0.6);
     let table = LikelihoodTable::from_model(&m, &test).unwrap();
     let single = passive_class_errors(&table, None, 20, 7, 50).unwrap();
     let accumulated = passive_class_errors(&table, Some(0.95), 20, 7, 50).unwrap();
