@@ -222,5 +222,105 @@ fn bad_camera_input_is_an_error_that_names_it() {
         &follow(&out, &["--vision", "sim", "--intrinsics", s(&k)], "5"),
         &["--vision sim"],
     );
+    // A live camera in a build without its feature, an unknown camera, and intrinsics given
+    // for a camera that reports its own.
+    #[cfg(not(feature = "kinect2"))]
+    fails(
+        &follow(&out, &["--vision", "kinect2"], "5"),
+        &["--vision kinect2", "--features kinect2"],
+    );
+    fails(
+        &follow(
+            &out,
+            &["--vision", "kinect2:ABC", "--intrinsics", s(&k)],
+            "5",
+        ),
+        &["--intrinsics", "camera's own"],
+    );
+    fails(
+        &follow(&out, &["--vision", "kinect3"], "5"),
+        &["kinect3", "kinect2[:SERIAL]"],
+    );
     assert!(!out.exists(), "no run log is written for refused input");
+}
+
+/// `vision capture --camera sim` takes its frame through the same camera interface a Kinect V2
+/// has: the frame is the one `vision render` gives for the same scene, and the intrinsics it
+/// writes read back as the camera's.
+#[test]
+fn vision_capture_writes_the_camera_frame_and_its_intrinsics() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (captured, rendered, k) = (d.join("c.png"), d.join("r.png"), d.join("k.toml"));
+    let object = "disk:radius=40";
+    ok(&[
+        "vision",
+        "capture",
+        "--camera",
+        "sim",
+        "--object",
+        object,
+        "--write-intrinsics",
+        s(&k),
+        "--out",
+        s(&captured),
+    ]);
+    ok(&[
+        "vision",
+        "render",
+        "--object",
+        object,
+        "--out",
+        s(&rendered),
+    ]);
+    let (a, b) = (
+        activetouch_vision::io::read_depth_png(&captured).unwrap(),
+        activetouch_vision::io::read_depth_png(&rendered).unwrap(),
+    );
+    assert_eq!((a.width(), a.height()), (512, 424));
+    assert_eq!(a.to_u16_mm(), b.to_u16_mm());
+    assert!(a.to_u16_mm().iter().any(|&z| z > 0));
+    let text = std::fs::read_to_string(&k).unwrap();
+    let intrinsics: activetouch_vision::Intrinsics = toml::from_str(&text).unwrap();
+    assert_eq!(intrinsics, activetouch_vision::Intrinsics::kinect2());
+    // `--skip` drops frames of the stream: the noise differs from the first frame's.
+    let later = d.join("later.png");
+    ok(&[
+        "vision",
+        "capture",
+        "--camera",
+        "sim",
+        "--object",
+        object,
+        "--skip",
+        "2",
+        "--out",
+        s(&later),
+    ]);
+    let c = activetouch_vision::io::read_depth_png(&later).unwrap();
+    assert_ne!(c.to_u16_mm(), a.to_u16_mm());
+    #[cfg(not(feature = "kinect2"))]
+    fails(
+        &[
+            "vision",
+            "capture",
+            "--camera",
+            "kinect2",
+            "--out",
+            s(&d.join("x.png")),
+        ],
+        &["--features kinect2", "docs/hardware.md"],
+    );
+    fails(
+        &[
+            "vision",
+            "capture",
+            "--camera",
+            "webcam",
+            "--out",
+            s(&d.join("x.png")),
+        ],
+        &["webcam", "kinect2:SERIAL", "sim"],
+    );
+    assert!(!d.join("x.png").exists());
 }

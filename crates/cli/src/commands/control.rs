@@ -57,8 +57,10 @@ pub struct FollowArgs {
     #[arg(long, value_delimiter = ',', num_args = 3, default_values_t = [400.0, 0.0, 100.0])]
     pub work_object_mm: Vec<f64>,
     /// Visual prior (exploration paper §III-B, eq. 9): `sim` renders the simulated Kinect V2
-    /// frame of the object (oblique camera, object extruded 20 mm); anything else is a 16-bit
-    /// depth PNG (mm, 0 = invalid) of the object, read with `--intrinsics` / `--extrinsics`.
+    /// frame of the object (oblique camera, object extruded 20 mm); `kinect2` or
+    /// `kinect2:SERIAL` captures a live frame from a Kinect V2 (a build with `--features
+    /// kinect2`), read with the camera's own intrinsics and `--extrinsics`; anything else is a
+    /// 16-bit depth PNG (mm, 0 = invalid) of the object, read with `--intrinsics` / `--extrinsics`.
     /// Every decision episode then starts from the visual prior at the sensor position; when
     /// vision gives no contour the run falls back to touch alone with a warning.
     #[arg(long)]
@@ -70,7 +72,7 @@ pub struct FollowArgs {
     /// fx, fy, cx, cy (pixels), as for `vision contour`.
     #[arg(long)]
     pub intrinsics: Option<String>,
-    /// With `--vision depth.png`: camera-to-robot extrinsics TOML (as written by `vision render
+    /// With `--vision depth.png` or `kinect2`: camera-to-robot extrinsics TOML (as written by `vision render
     /// --write-extrinsics`); the robot frame is the frame of the follow positions (the object
     /// frame). Identity if omitted.
     #[arg(long)]
@@ -81,10 +83,15 @@ pub struct FollowArgs {
     pub out: PathBuf,
 }
 
+/// Frames a live camera drops before `follow --vision kinect2` keeps one (its first frames
+/// after opening can be incomplete).
+const LIVE_SKIP: usize = 5;
+
 /// Where `follow --vision` takes its frame from, checked before the run.
 enum VisionSource {
     Sim,
-    Png {
+    /// A recorded (PNG) or live (camera) frame.
+    Frame {
         depth: activetouch_vision::DepthImage,
         intrinsics: activetouch_vision::Intrinsics,
         extrinsics: activetouch_vision::Extrinsics,
@@ -117,9 +124,34 @@ fn vision_source(args: &FollowArgs) -> Result<Option<(VisionSource, f64)>> {
         }
         return Ok(Some((VisionSource::Sim, sigma)));
     }
+    let extrinsics = match &args.extrinsics {
+        Some(p) => super::vision::load_extrinsics(p)?,
+        None => activetouch_vision::Extrinsics::identity(),
+    };
+    if spec.starts_with("kinect2") {
+        if args.intrinsics.is_some() {
+            bail!("--intrinsics describes a recorded frame; --vision {spec} uses the camera's own");
+        }
+        let mut camera =
+            super::vision::open_camera(spec, "").with_context(|| format!("--vision {spec}"))?;
+        let (frame, intrinsics) = super::vision::capture_frame(camera.as_mut(), LIVE_SKIP)
+            .with_context(|| format!("--vision {spec}"))?;
+        let depth = activetouch_vision::DepthImage::from_u16_mm(
+            intrinsics.width,
+            intrinsics.height,
+            &frame.depth_mm,
+        )?;
+        let source = VisionSource::Frame {
+            depth,
+            intrinsics,
+            extrinsics,
+        };
+        return Ok(Some((source, sigma)));
+    }
     let path = std::path::Path::new(spec);
-    let depth = activetouch_vision::io::read_depth_png(path)
-        .with_context(|| format!("--vision {spec}: expected `sim` or a 16-bit depth PNG (mm)"))?;
+    let depth = activetouch_vision::io::read_depth_png(path).with_context(|| {
+        format!("--vision {spec}: expected `sim`, `kinect2[:SERIAL]` or a 16-bit depth PNG (mm)")
+    })?;
     let intrinsics =
         super::vision::load_intrinsics(args.intrinsics.as_deref().unwrap_or("kinect2"))?;
     if (depth.width(), depth.height()) != (intrinsics.width, intrinsics.height) {
@@ -131,12 +163,8 @@ fn vision_source(args: &FollowArgs) -> Result<Option<(VisionSource, f64)>> {
             intrinsics.height
         );
     }
-    let extrinsics = match &args.extrinsics {
-        Some(p) => super::vision::load_extrinsics(p)?,
-        None => activetouch_vision::Extrinsics::identity(),
-    };
     Ok(Some((
-        VisionSource::Png {
+        VisionSource::Frame {
             depth,
             intrinsics,
             extrinsics,
@@ -157,7 +185,7 @@ fn run_vision(source: &VisionSource, object: &Object, seed: u64) -> Result<Visio
                 &extrinsics,
             )
         }
-        VisionSource::Png {
+        VisionSource::Frame {
             depth,
             intrinsics,
             extrinsics,

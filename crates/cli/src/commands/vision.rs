@@ -13,6 +13,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use serde::Serialize;
 
+use activetouch_devices::{DepthCamera, DepthFrame};
 use activetouch_sim::kinect::{
     CameraPose, ExtrudedObject, KinectNoise, SimKinect, DEFAULT_AZIMUTH_DEG, DEFAULT_DISTANCE_MM,
     DEFAULT_ELEVATION_DEG,
@@ -42,6 +43,9 @@ pub enum VisionCommand {
     Contour(ContourArgs),
     /// Render a simulated Kinect V2 depth frame of an extruded object on a table.
     Render(RenderArgs),
+    /// Capture one depth frame from a camera (a Kinect V2 with `--features kinect2`, or the
+    /// simulated one) → 16-bit depth PNG, and the camera's own intrinsics for `--intrinsics`.
+    Capture(CaptureArgs),
     /// kd-tree PlanePCA normals and curvature of a PLY point cloud → PLY with nx ny nz curvature.
     Normals(NormalsArgs),
 }
@@ -137,6 +141,29 @@ pub struct RenderArgs {
     pub out: PathBuf,
 }
 
+/// Arguments of `vision capture`.
+#[derive(Args, Debug)]
+pub struct CaptureArgs {
+    /// `kinect2` (the first Kinect V2 found) or `kinect2:SERIAL` — both need a build with
+    /// `--features kinect2` — or `sim`: the simulated Kinect V2 looking at `--object`.
+    #[arg(long, default_value = "kinect2")]
+    pub camera: String,
+    /// With `--camera sim`: the object on the table (as for `vision render`).
+    #[arg(long, default_value = "disk:radius=50")]
+    pub object: String,
+    /// Frames captured and dropped before the one kept (a Kinect's first frames after it is
+    /// opened can be incomplete).
+    #[arg(long, default_value_t = 0)]
+    pub skip: usize,
+    /// Write the camera's intrinsics (TOML: width, height, fx, fy, cx, cy) here, for
+    /// `vision contour --intrinsics` and `follow --intrinsics`.
+    #[arg(long)]
+    pub write_intrinsics: Option<PathBuf>,
+    /// Output 16-bit depth PNG (mm, 0 = invalid).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
 /// Arguments of `vision normals`.
 #[derive(Args, Debug)]
 pub struct NormalsArgs {
@@ -157,6 +184,7 @@ pub fn run(args: &VisionArgs) -> Result<()> {
     match &args.command {
         VisionCommand::Contour(a) => contour(a),
         VisionCommand::Render(a) => render(a),
+        VisionCommand::Capture(a) => capture(a),
         VisionCommand::Normals(a) => normals(a),
     }
 }
@@ -459,6 +487,118 @@ fn render(a: &RenderArgs) -> Result<()> {
     Ok(())
 }
 
+/// Opens the camera `spec` names: `kinect2[:SERIAL]` (a build with `--features kinect2`), or
+/// `sim` (the simulated Kinect V2 looking at `sim_object` from the default viewpoint).
+pub(crate) fn open_camera(spec: &str, sim_object: &str) -> Result<Box<dyn DepthCamera>> {
+    if spec == "sim" {
+        let scene = RenderArgs {
+            object: sim_object.to_string(),
+            thickness_mm: 10.0,
+            distance_mm: DEFAULT_DISTANCE_MM,
+            elevation_deg: DEFAULT_ELEVATION_DEG,
+            azimuth_deg: DEFAULT_AZIMUTH_DEG,
+            extrinsics: None,
+            ideal: false,
+            seed: 1,
+            frame: 0,
+            write_extrinsics: None,
+            out: PathBuf::new(),
+        };
+        return Ok(Box::new(sim_camera(&scene)?.0));
+    }
+    let serial = match spec.strip_prefix("kinect2") {
+        Some("") => None,
+        Some(rest) if rest.len() > 1 && rest.starts_with(':') => Some(&rest[1..]),
+        _ => bail!("camera {spec:?}: expected `kinect2`, `kinect2:SERIAL` or `sim`"),
+    };
+    open_kinect2(serial).with_context(|| format!("camera {spec:?}"))
+}
+
+#[cfg(feature = "kinect2")]
+fn open_kinect2(serial: Option<&str>) -> Result<Box<dyn DepthCamera>> {
+    Ok(Box::new(activetouch_hal::kinect2::Kinect2::open(serial)?))
+}
+
+#[cfg(not(feature = "kinect2"))]
+fn open_kinect2(_serial: Option<&str>) -> Result<Box<dyn DepthCamera>> {
+    bail!(
+        "this activetouch was built without Kinect V2 support: rebuild with `--features kinect2` \
+         (needs libfreenect2, see docs/hardware.md), or record frames as 16-bit depth PNGs"
+    )
+}
+
+/// The camera's intrinsics as the vision pipeline takes them (checked).
+pub(crate) fn camera_intrinsics(camera: &dyn DepthCamera) -> Result<Intrinsics> {
+    let c = camera.intrinsics();
+    let k = Intrinsics {
+        width: c.width as usize,
+        height: c.height as usize,
+        fx: c.fx,
+        fy: c.fy,
+        cx: c.cx,
+        cy: c.cy,
+    };
+    k.validate()
+        .with_context(|| format!("{}: the camera reports unusable intrinsics", camera.name()))?;
+    Ok(k)
+}
+
+/// One frame from `camera` after dropping `skip`, checked against the camera's intrinsics,
+/// with those intrinsics.
+pub(crate) fn capture_frame(
+    camera: &mut dyn DepthCamera,
+    skip: usize,
+) -> Result<(DepthFrame, Intrinsics)> {
+    let k = camera_intrinsics(camera)?;
+    let mut frame = camera
+        .capture()
+        .with_context(|| camera.name().to_string())?;
+    for _ in 0..skip {
+        frame = camera
+            .capture()
+            .with_context(|| camera.name().to_string())?;
+    }
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    if (w, h) != (k.width, k.height) || frame.depth_mm.len() != w * h {
+        bail!(
+            "{}: a {w}x{h} frame of {} pixels, but the camera's intrinsics are for {}x{}",
+            camera.name(),
+            frame.depth_mm.len(),
+            k.width,
+            k.height
+        );
+    }
+    Ok((frame, k))
+}
+
+fn capture(a: &CaptureArgs) -> Result<()> {
+    let mut camera = open_camera(&a.camera, &a.object)?;
+    let (frame, k) = capture_frame(camera.as_mut(), a.skip)?;
+    write_depth_png_u16(
+        &a.out,
+        frame.width as usize,
+        frame.height as usize,
+        &frame.depth_mm,
+    )?;
+    if let Some(p) = &a.write_intrinsics {
+        let text = format!(
+            "# Intrinsics of {} written by `activetouch vision capture` (pixels).\n{}",
+            camera.name(),
+            toml::to_string(&k)?
+        );
+        std::fs::write(p, text).with_context(|| format!("cannot write {}", p.display()))?;
+    }
+    let valid = frame.depth_mm.iter().filter(|&&d| d > 0).count();
+    eprintln!(
+        "captured a {}x{} depth frame from {} ({valid} valid pixels) to {}",
+        frame.width,
+        frame.height,
+        camera.name(),
+        a.out.display()
+    );
+    Ok(())
+}
+
 fn normals(a: &NormalsArgs) -> Result<()> {
     let points = read_ply_points(&a.cloud)?;
     let viewpoint = parse_list::<3>(&a.viewpoint_mm, "--viewpoint-mm")?;
@@ -485,6 +625,81 @@ fn normals(a: &NormalsArgs) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use activetouch_devices::{CameraIntrinsics, DeviceError};
+
+    /// A camera whose frames are `frame_size` whatever its intrinsics say, counting captures;
+    /// the `fail_at`-th capture fails.
+    struct StandIn {
+        frame_size: (u32, u32),
+        intrinsics: CameraIntrinsics,
+        captures: usize,
+        fail_at: Option<usize>,
+    }
+
+    impl DepthCamera for StandIn {
+        fn name(&self) -> &str {
+            "stand-in"
+        }
+        fn intrinsics(&self) -> CameraIntrinsics {
+            self.intrinsics
+        }
+        fn capture(&mut self) -> std::result::Result<DepthFrame, DeviceError> {
+            self.captures += 1;
+            if self.fail_at == Some(self.captures) {
+                return Err(DeviceError::Timeout {
+                    device: "stand-in".into(),
+                    command: "capture".into(),
+                    timeout: std::time::Duration::from_millis(2000),
+                });
+            }
+            let (width, height) = self.frame_size;
+            let depth_mm = vec![self.captures as u16; (width * height) as usize];
+            Ok(DepthFrame {
+                width,
+                height,
+                depth_mm,
+            })
+        }
+    }
+
+    fn stand_in(frame_size: (u32, u32)) -> StandIn {
+        StandIn {
+            frame_size,
+            intrinsics: CameraIntrinsics::kinect2(),
+            captures: 0,
+            fail_at: None,
+        }
+    }
+
+    #[test]
+    fn capture_keeps_the_frame_after_the_skipped_ones_with_the_cameras_intrinsics() {
+        let mut cam = stand_in((512, 424));
+        let (frame, k) = capture_frame(&mut cam, 3).unwrap();
+        assert_eq!(cam.captures, 4);
+        assert!(frame.depth_mm.iter().all(|&z| z == 4));
+        assert_eq!(k, Intrinsics::kinect2());
+    }
+
+    #[test]
+    fn capture_refuses_frames_and_intrinsics_that_do_not_fit() {
+        let err = format!(
+            "{:#}",
+            capture_frame(&mut stand_in((640, 480)), 0).unwrap_err()
+        );
+        assert!(err.contains("640x480") && err.contains("512x424"), "{err}");
+        let mut cam = stand_in((512, 424));
+        cam.intrinsics.fx = 0.0;
+        let err = format!("{:#}", capture_frame(&mut cam, 0).unwrap_err());
+        assert!(
+            err.contains("stand-in") && err.contains("intrinsics"),
+            "{err}"
+        );
+        let mut cam = stand_in((512, 424));
+        cam.fail_at = Some(2);
+        let err = format!("{:#}", capture_frame(&mut cam, 5).unwrap_err());
+        assert!(err.contains("stand-in"), "{err}");
+        assert_eq!(cam.captures, 2, "a failed capture stops the capture");
+    }
 
     /// The default camera setup with a 50 mm disk: the visual contour closes and lies inside the
     /// true outline — the bias the paper reports (Fig. 9A) emerging from the physics, with no
