@@ -324,3 +324,43 @@ fn vision_capture_writes_the_camera_frame_and_its_intrinsics() {
     );
     assert!(!d.join("x.png").exists());
 }
+
+/// With the `kinect2` feature, against the stand-in libfreenect2 `.ci/run` builds
+/// (`crates/hal/tests/fake_freenect2`): the frame and the intrinsics are the device's own, and
+/// `follow --vision kinect2` runs on its live frame.
+#[cfg(feature = "kinect2")]
+#[test]
+fn vision_from_a_live_kinect2_uses_the_devices_own_intrinsics() {
+    if std::env::var("ACTIVETOUCH_FAKE_FREENECT2").as_deref() != Ok("1") {
+        eprintln!("skipped: needs the stand-in libfreenect2 (ACTIVETOUCH_FAKE_FREENECT2=1)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (png, k) = (d.join("live.png"), d.join("k.toml"));
+    ok(&[
+        "vision",
+        "capture",
+        "--camera",
+        "kinect2:FAKE0001",
+        "--skip",
+        "2",
+        "--write-intrinsics",
+        s(&k),
+        "--out",
+        s(&png),
+    ]);
+    let frame = activetouch_vision::io::read_depth_png(&png)
+        .unwrap()
+        .to_u16_mm();
+    assert_eq!(&frame[..4], &[0, 0, 0, 3], "the third frame of the stream");
+    let intrinsics: activetouch_vision::Intrinsics =
+        toml::from_str(&std::fs::read_to_string(&k).unwrap()).unwrap();
+    assert_eq!(
+        (intrinsics.fx, intrinsics.cx, intrinsics.cy),
+        (366.25, 256.5, 207.0)
+    );
+    let out = d.join("run.json");
+    ok(&follow(&out, &["--vision", "kinect2"], "5"));
+    assert!(json(&out)["vision"].is_object());
+}
