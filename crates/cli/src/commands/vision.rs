@@ -453,16 +453,8 @@ fn sim_camera(a: &RenderArgs) -> Result<(SimKinect, Extrinsics)> {
 
 fn render(a: &RenderArgs) -> Result<()> {
     let (mut cam, extrinsics) = sim_camera(a)?;
-    let mut frame = cam.render();
-    for _ in 0..a.frame {
-        frame = cam.render();
-    }
-    write_depth_png_u16(
-        &a.out,
-        frame.width as usize,
-        frame.height as usize,
-        &frame.depth_mm,
-    )?;
+    let (frame, _) = capture_frame(&mut cam, a.frame)?;
+    let valid = write_frame(&a.out, &frame)?;
     if let Some(p) = &a.write_extrinsics {
         let mut cfg = ExtrinsicsConfig::from_extrinsics(&extrinsics);
         // Print 0 rather than rounding noise such as 6e-17.
@@ -476,7 +468,6 @@ fn render(a: &RenderArgs) -> Result<()> {
         );
         std::fs::write(p, text).with_context(|| format!("cannot write {}", p.display()))?;
     }
-    let valid = frame.depth_mm.iter().filter(|&&d| d > 0).count();
     eprintln!(
         "rendered {}x{} depth frame ({} valid pixels) to {}",
         frame.width,
@@ -571,15 +562,21 @@ pub(crate) fn capture_frame(
     Ok((frame, k))
 }
 
-fn capture(a: &CaptureArgs) -> Result<()> {
-    let mut camera = open_camera(&a.camera, &a.object)?;
-    let (frame, k) = capture_frame(camera.as_mut(), a.skip)?;
+/// Writes `frame` as a 16-bit depth PNG; returns how many of its pixels are valid.
+fn write_frame(path: &Path, frame: &DepthFrame) -> Result<usize> {
     write_depth_png_u16(
-        &a.out,
+        path,
         frame.width as usize,
         frame.height as usize,
         &frame.depth_mm,
     )?;
+    Ok(frame.depth_mm.iter().filter(|&&d| d > 0).count())
+}
+
+fn capture(a: &CaptureArgs) -> Result<()> {
+    let mut camera = open_camera(&a.camera, &a.object)?;
+    let (frame, k) = capture_frame(camera.as_mut(), a.skip)?;
+    let valid = write_frame(&a.out, &frame)?;
     if let Some(p) = &a.write_intrinsics {
         let text = format!(
             "# Intrinsics of {} written by `activetouch vision capture` (pixels).\n{}",
@@ -588,7 +585,6 @@ fn capture(a: &CaptureArgs) -> Result<()> {
         );
         std::fs::write(p, text).with_context(|| format!("cannot write {}", p.display()))?;
     }
-    let valid = frame.depth_mm.iter().filter(|&&d| d > 0).count();
     eprintln!(
         "captured a {}x{} depth frame from {} ({valid} valid pixels) to {}",
         frame.width,
