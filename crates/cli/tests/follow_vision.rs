@@ -241,6 +241,22 @@ fn bad_camera_input_is_an_error_that_names_it() {
         &follow(&out, &["--vision", "kinect3"], "5"),
         &["kinect3", "kinect2[:SERIAL]"],
     );
+    // a recording whose (relative) name starts like the camera's is still a recording
+    std::fs::copy(&frame, d.join("kinect2_frame.png")).unwrap();
+    let named = Command::new(env!("CARGO_BIN_EXE_activetouch"))
+        .current_dir(d)
+        .args(follow(
+            Path::new("named.json"),
+            &["--vision", "kinect2_frame.png"],
+            "3",
+        ))
+        .output()
+        .unwrap();
+    assert!(
+        named.status.success(),
+        "{}",
+        String::from_utf8_lossy(&named.stderr)
+    );
     assert!(!out.exists(), "no run log is written for refused input");
 }
 
