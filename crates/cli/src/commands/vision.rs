@@ -461,12 +461,9 @@ fn render(a: &RenderArgs) -> Result<()> {
         let tidy = |x: f64| if x.abs() < 1e-12 { 0.0 } else { x };
         cfg.translation_mm = cfg.translation_mm.map(tidy);
         cfg.rotation = cfg.rotation.map(|r| r.map(|row| row.map(tidy)));
-        let text = format!(
-            "# Camera-to-robot extrinsics written by `activetouch vision render`.\n\
-             # p_robot = R * p_cam + t; camera frame x right, y down, z forward; mm.\n{}",
-            toml::to_string(&cfg)?
-        );
-        std::fs::write(p, text).with_context(|| format!("cannot write {}", p.display()))?;
+        let header = "# Camera-to-robot extrinsics written by `activetouch vision render`.\n\
+                      # p_robot = R * p_cam + t; camera frame x right, y down, z forward; mm.";
+        write_toml(p, header, &cfg)?;
     }
     eprintln!(
         "rendered {}x{} depth frame ({} valid pixels) to {}",
@@ -562,6 +559,12 @@ pub(crate) fn capture_frame(
     Ok((frame, k))
 }
 
+/// Writes `value` as TOML under the comment lines `header`.
+fn write_toml(path: &Path, header: &str, value: &impl Serialize) -> Result<()> {
+    let text = format!("{header}\n{}", toml::to_string(value)?);
+    std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
+}
+
 /// Writes `frame` as a 16-bit depth PNG; returns how many of its pixels are valid.
 fn write_frame(path: &Path, frame: &DepthFrame) -> Result<usize> {
     write_depth_png_u16(
@@ -578,12 +581,11 @@ fn capture(a: &CaptureArgs) -> Result<()> {
     let (frame, k) = capture_frame(camera.as_mut(), a.skip)?;
     let valid = write_frame(&a.out, &frame)?;
     if let Some(p) = &a.write_intrinsics {
-        let text = format!(
-            "# Intrinsics of {} written by `activetouch vision capture` (pixels).\n{}",
-            camera.name(),
-            toml::to_string(&k)?
+        let header = format!(
+            "# Intrinsics of {} written by `activetouch vision capture` (pixels).",
+            camera.name()
         );
-        std::fs::write(p, text).with_context(|| format!("cannot write {}", p.display()))?;
+        write_toml(p, &header, &k)?;
     }
     eprintln!(
         "captured a {}x{} depth frame from {} ({valid} valid pixels) to {}",
