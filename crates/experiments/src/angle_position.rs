@@ -646,6 +646,9 @@ mod tests {
             mean_angle_error_deg: angle_deg,
             mean_position_error_mm: 0.0,
             mean_reaction_time_taps: taps,
+            std_angle_error_deg: 0.0,
+            std_position_error_mm: 0.0,
+            std_reaction_time_taps: 0.0,
             capped_trials: 0,
             iterations: 100,
         }

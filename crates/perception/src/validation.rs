@@ -97,6 +97,15 @@ pub struct ThresholdResult {
     pub mean_angle_error_deg: f64,
     pub mean_position_error_mm: f64,
     pub mean_reaction_time_taps: f64,
+    /// Sample standard deviations over the trials (0 for a single trial): the standard error of
+    /// a mean is its deviation / √iterations. Absent from results written before they were
+    /// reported (read as 0).
+    #[serde(default)]
+    pub std_angle_error_deg: f64,
+    #[serde(default)]
+    pub std_position_error_mm: f64,
+    #[serde(default)]
+    pub std_reaction_time_taps: f64,
     /// Trials stopped by the `max_taps` safeguard.
     pub capped_trials: usize,
     pub iterations: usize,
@@ -467,20 +476,19 @@ pub fn run_validation(
         .collect();
     let mut results: Vec<Option<ThresholdResult>> = vec![None; config.thresholds.len()];
     for (k, &t_idx) in order.iter().enumerate() {
-        let (mut a, mut p, mut r, mut capped) = (0.0, 0.0, 0.0, 0);
-        for o in outcomes.iter().map(|v| &v[k]) {
-            a += o.angle_error_deg;
-            p += o.position_error_mm;
-            r += o.taps as f64;
-            capped += usize::from(o.capped);
-        }
-        let n = iterations as f64;
+        let trials = || outcomes.iter().map(|v| &v[k]);
+        let angle = MeanStd::of(trials().map(|o| o.angle_error_deg));
+        let position = MeanStd::of(trials().map(|o| o.position_error_mm));
+        let taps = MeanStd::of(trials().map(|o| o.taps as f64));
         results[t_idx] = Some(ThresholdResult {
             threshold: sorted[k],
-            mean_angle_error_deg: a / n,
-            mean_position_error_mm: p / n,
-            mean_reaction_time_taps: r / n,
-            capped_trials: capped,
+            mean_angle_error_deg: angle.mean,
+            mean_position_error_mm: position.mean,
+            mean_reaction_time_taps: taps.mean,
+            std_angle_error_deg: angle.std,
+            std_position_error_mm: position.std,
+            std_reaction_time_taps: taps.std,
+            capped_trials: trials().filter(|o| o.capped).count(),
             iterations,
         });
     }
@@ -493,6 +501,29 @@ pub fn run_validation(
         target_location_mm: target.map(|t| grid.locations_mm()[t]),
         results,
     })
+}
+
+/// Mean and sample standard deviation of a sequence (two passes: the mean is the same sum in
+/// the same order as a plain mean, and the deviation does not cancel catastrophically).
+struct MeanStd {
+    mean: f64,
+    std: f64,
+}
+
+impl MeanStd {
+    fn of(values: impl Iterator<Item = f64> + Clone) -> Self {
+        let (n, sum) = values
+            .clone()
+            .fold((0usize, 0.0), |(n, s), v| (n + 1, s + v));
+        let mean = sum / n as f64;
+        let squares: f64 = values.map(|v| (v - mean) * (v - mean)).sum();
+        let std = if n > 1 {
+            (squares / (n - 1) as f64).sqrt()
+        } else {
+            0.0
+        };
+        Self { mean, std }
+    }
 }
 
 /// Per-true-class passive errors (for ring plots such as Fig. 6 of the angle/position paper).
@@ -563,4 +594,21 @@ pub fn passive_class_errors(
         mean_position_error_mm: per_class.iter().map(|x| x.1).collect(),
         mean_reaction_time_taps: per_class.iter().map(|x| x.2).collect(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::MeanStd;
+
+    #[test]
+    fn mean_and_sample_deviation() {
+        let m = MeanStd::of([1.0, 2.0, 3.0, 4.0].into_iter());
+        assert_eq!(m.mean, 2.5);
+        assert!((m.std - (5.0f64 / 3.0).sqrt()).abs() < 1e-15);
+        // far from zero, a one-pass formula would lose the spread to cancellation
+        let m = MeanStd::of([1e9 + 1.0, 1e9 + 2.0, 1e9 + 3.0].into_iter());
+        assert_eq!(m.std, 1.0);
+        let m = MeanStd::of(std::iter::once(7.0));
+        assert_eq!((m.mean, m.std), (7.0, 0.0));
+    }
 }

@@ -1,6 +1,7 @@
 //! The independent numpy implementation `scripts/numpy_likelihood.py` (f64 throughout) must agree
 //! with this crate's single-tap and batch likelihoods within `numpy.allclose`'s default tolerances
-//! and the model's documented tolerance (skipped, with a printed reason, without numpy).
+//! and the model's documented tolerance (skipped, with a printed reason, without numpy — unless
+//! `ACTIVETOUCH_REQUIRE_NUMPY=1`, as `.ci/run` sets, which makes a missing numpy a failure).
 
 use std::path::Path;
 use std::process::Command;
@@ -16,6 +17,9 @@ fn numpy_implementation_agrees() {
         .output()
         .map(|o| o.status.success())
         .unwrap_or(false);
+    if !numpy && std::env::var_os("ACTIVETOUCH_REQUIRE_NUMPY").is_some() {
+        panic!("ACTIVETOUCH_REQUIRE_NUMPY is set but python3 cannot import numpy");
+    }
     if !numpy {
         eprintln!("SKIPPED numpy_implementation_agrees: python3 with numpy is not available");
         return;
