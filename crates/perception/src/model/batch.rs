@@ -108,13 +108,14 @@ impl HistogramModel {
         let mut out = output_buffer(len);
         self.batch_into(taps, &mut out.spare_capacity_mut()[..len], kernel);
         // SAFETY: `batch_into` initialised every entry of `out[..len]` (the blocks cover it,
-        // each filled before it is evaluated).
+        // each written whole by the line-by-line kernel or zero-filled before it is evaluated).
         unsafe { out.set_len(len) };
         Ok(out)
     }
 
     /// Evaluates checked `taps` into `out` (`n_taps × n_classes`), initialising every entry:
-    /// each parallel block fills its own piece with zeros just before evaluating it.
+    /// the line-by-line kernel writes every entry of its piece; the other paths fill their
+    /// piece with zeros just before evaluating it.
     fn batch_into(
         &self,
         taps: &[Tap],
@@ -142,7 +143,7 @@ impl HistogramModel {
                 if by_line {
                     let pieces = out_block.chunks_mut(LINE_TAPS * n_classes);
                     for (rows, taps) in pieces.zip(tap_block.chunks(LINE_TAPS)) {
-                        self.evaluate_by_line(taps, zero_filled(rows));
+                        self.evaluate_by_line_uninit(taps, rows);
                     }
                     return;
                 }
@@ -178,7 +179,22 @@ impl HistogramModel {
     /// byte-coded columns, line by line over all of them ([`fixed::dense_sums_by_line`]); tap
     /// by tap when a tap cannot be sorted while binning. Equal to
     /// [`HistogramModel::evaluate_into`] bit for bit.
+    #[cfg(test)]
     pub(super) fn evaluate_by_line(&self, taps: &[Tap], out: &mut [f64]) {
+        // SAFETY: `MaybeUninit<f64>` has the layout of f64, and the evaluation only writes
+        // initialised values, so `out` stays initialised.
+        let slots = unsafe { &mut *(out as *mut [f64] as *mut [std::mem::MaybeUninit<f64>]) };
+        self.evaluate_by_line_uninit(taps, slots);
+    }
+
+    /// As [`HistogramModel::evaluate_by_line`], into possibly uninitialised `out`, every entry
+    /// of which it initialises: the kernel writes each one, so there is no zero fill before it
+    /// (a tenth of a batch's memory traffic).
+    pub(super) fn evaluate_by_line_uninit(
+        &self,
+        taps: &[Tap],
+        out: &mut [std::mem::MaybeUninit<f64>],
+    ) {
         assert!(taps.len() <= LINE_TAPS);
         let n_classes = self.grid.n_classes();
         #[cfg(target_arch = "x86_64")]
@@ -214,7 +230,7 @@ impl HistogramModel {
             return;
         }
         for (row, tap) in out.chunks_exact_mut(n_classes).zip(taps) {
-            self.evaluate_into(tap, row);
+            self.evaluate_into(tap, zero_filled(row));
         }
     }
 

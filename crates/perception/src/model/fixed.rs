@@ -7,6 +7,7 @@
 use super::evaluate::CodedRuns;
 use super::{CodeLine, ColumnCode, CODE_LUT};
 use std::arch::x86_64::*;
+use std::mem::MaybeUninit;
 
 pub(super) fn available() -> bool {
     std::arch::is_x86_feature_detected!("avx512f")
@@ -544,7 +545,8 @@ pub(super) unsafe fn dense_sums(
 /// tap its scale, as [`finish`] takes them), from the class sums [`dense_sums`] gives:
 /// each line of every row the taps use is read from memory once per call, not once per
 /// tap — for models with few rows per tap and many classes, whose taps' rows, all lines
-/// together, overflow L2. Each line's sums are finished as soon as they are made.
+/// together, overflow L2. Each line's sums are finished as soon as they are made. Every entry
+/// of `out` is written (so it may start uninitialised: no zero fill before).
 ///
 /// # Safety
 /// As [`dense_sums`], for every tap.
@@ -553,7 +555,7 @@ pub(super) unsafe fn dense_sums_by_line(
     tables: &Tables,
     planes: &[[u8; CODE_LUT]; 3],
     runs: &[CodedRuns],
-    out: &mut [f64],
+    out: &mut [MaybeUninit<f64>],
     (base, unit, scales): (&[f64], f64, &[f64]),
 ) {
     let (lines, n) = (tables.lines, base.len());
@@ -588,7 +590,13 @@ pub(super) unsafe fn dense_sums_by_line(
 /// operations, so the same bits.
 #[inline]
 #[target_feature(enable = "avx512f,avx512dq")]
-fn finish_line(out: &mut [f64], acc: &[[__m512i; 4]; 3], base: &[f64], unit: f64, scale: f64) {
+fn finish_line(
+    out: &mut [MaybeUninit<f64>],
+    acc: &[[__m512i; 4]; 3],
+    base: &[f64],
+    unit: f64,
+    scale: f64,
+) {
     assert!(out.len() == base.len() && out.len() <= 64);
     let (u, s) = (_mm512_set1_pd(unit), _mm512_set1_pd(scale));
     let vectors = acc[0].iter().zip(&acc[1]).zip(&acc[2]).enumerate();
@@ -604,11 +612,12 @@ fn finish_line(out: &mut [f64], acc: &[[__m512i; 4]; 3], base: &[f64], unit: f64
             } else {
                 (1u8 << (out.len() - start)) - 1
             };
-            // SAFETY: the mask covers only entries `start..out.len()` of both slices.
+            // SAFETY: the mask covers only entries `start..out.len()` of both slices
+            // (`MaybeUninit<f64>` has the layout of f64; storing initialises the entries).
             unsafe {
                 let b = _mm512_maskz_loadu_pd(m, base.as_ptr().add(start));
                 let x = _mm512_add_pd(b, _mm512_mul_pd(_mm512_mul_pd(t, u), s));
-                _mm512_mask_storeu_pd(out.as_mut_ptr().add(start), m, x);
+                _mm512_mask_storeu_pd(out.as_mut_ptr().add(start).cast::<f64>(), m, x);
             }
         }
     }
