@@ -288,9 +288,14 @@ fn fig7(
             "mean_position_error_mm",
             "mean_reaction_time_taps",
             "capped_trials",
+            "se_angle_error_deg",
+            "se_position_error_mm",
+            "se_reaction_time_taps",
         ],
         results.iter().flat_map(|r| {
             r.results.iter().map(move |t| {
+                // standard errors of the means: deviation / √iterations
+                let se = |std: f64| std / (t.iterations.max(1) as f64).sqrt();
                 vec![
                     Cell::from(format!("{:?}", r.mode).to_lowercase()),
                     t.threshold.into(),
@@ -298,6 +303,9 @@ fn fig7(
                     t.mean_position_error_mm.into(),
                     t.mean_reaction_time_taps.into(),
                     t.capped_trials.into(),
+                    se(t.std_angle_error_deg).into(),
+                    se(t.std_position_error_mm).into(),
+                    se(t.std_reaction_time_taps).into(),
                 ]
             })
         }),
