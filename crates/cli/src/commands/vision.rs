@@ -110,7 +110,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub object: String,
     /// Height of the extruded object above the table, mm.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = DEFAULT_THICKNESS_MM)]
     pub thickness_mm: f64,
     /// Camera distance from the object's centre, mm.
     #[arg(long, default_value_t = DEFAULT_DISTANCE_MM)]
@@ -128,7 +128,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub ideal: bool,
     /// Seed of the camera's noise stream.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = DEFAULT_CAMERA_SEED)]
     pub seed: u64,
     /// Number of the frame in the camera's stream (0 = first capture).
     #[arg(long, default_value_t = 0)]
@@ -139,6 +139,30 @@ pub struct RenderArgs {
     /// Output 16-bit depth PNG (mm).
     #[arg(long)]
     pub out: PathBuf,
+}
+
+/// Default `vision render --thickness-mm`.
+const DEFAULT_THICKNESS_MM: f64 = 10.0;
+/// Default `vision render --seed`.
+const DEFAULT_CAMERA_SEED: u64 = 1;
+
+impl RenderArgs {
+    /// `vision render --object OBJECT` with every other option at its default (no output file).
+    fn default_view(object: &str) -> Self {
+        Self {
+            object: object.to_string(),
+            thickness_mm: DEFAULT_THICKNESS_MM,
+            distance_mm: DEFAULT_DISTANCE_MM,
+            elevation_deg: DEFAULT_ELEVATION_DEG,
+            azimuth_deg: DEFAULT_AZIMUTH_DEG,
+            extrinsics: None,
+            ideal: false,
+            seed: DEFAULT_CAMERA_SEED,
+            frame: 0,
+            write_extrinsics: None,
+            out: PathBuf::new(),
+        }
+    }
 }
 
 /// Arguments of `vision capture`.
@@ -479,20 +503,9 @@ fn render(a: &RenderArgs) -> Result<()> {
 /// `sim` (the simulated Kinect V2 looking at `sim_object` from the default viewpoint).
 pub(crate) fn open_camera(spec: &str, sim_object: &str) -> Result<Box<dyn DepthCamera>> {
     if spec == "sim" {
-        let scene = RenderArgs {
-            object: sim_object.to_string(),
-            thickness_mm: 10.0,
-            distance_mm: DEFAULT_DISTANCE_MM,
-            elevation_deg: DEFAULT_ELEVATION_DEG,
-            azimuth_deg: DEFAULT_AZIMUTH_DEG,
-            extrinsics: None,
-            ideal: false,
-            seed: 1,
-            frame: 0,
-            write_extrinsics: None,
-            out: PathBuf::new(),
-        };
-        return Ok(Box::new(sim_camera(&scene)?.0));
+        return Ok(Box::new(
+            sim_camera(&RenderArgs::default_view(sim_object))?.0,
+        ));
     }
     let serial = match spec.strip_prefix("kinect2") {
         Some("") => None,
@@ -709,17 +722,10 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let (png, cam_toml, json) = (dir.join("d.png"), dir.join("cam.toml"), dir.join("c.json"));
         let r = RenderArgs {
-            object: "disk:radius=50".into(),
-            thickness_mm: 10.0,
-            distance_mm: DEFAULT_DISTANCE_MM,
-            elevation_deg: DEFAULT_ELEVATION_DEG,
-            azimuth_deg: DEFAULT_AZIMUTH_DEG,
-            extrinsics: None,
-            ideal: false,
             seed: 7,
-            frame: 0,
             write_extrinsics: Some(cam_toml.clone()),
             out: png.clone(),
+            ..RenderArgs::default_view("disk:radius=50")
         };
         render(&r).unwrap();
         let c = ContourArgs {
