@@ -294,8 +294,7 @@ fn fig7(
         ],
         results.iter().flat_map(|r| {
             r.results.iter().map(move |t| {
-                // standard errors of the means: deviation / √iterations
-                let se = |std: f64| std / (t.iterations.max(1) as f64).sqrt();
+                let [angle_se, position_se, taps_se] = t.standard_errors();
                 vec![
                     Cell::from(format!("{:?}", r.mode).to_lowercase()),
                     t.threshold.into(),
@@ -303,9 +302,9 @@ fn fig7(
                     t.mean_position_error_mm.into(),
                     t.mean_reaction_time_taps.into(),
                     t.capped_trials.into(),
-                    se(t.std_angle_error_deg).into(),
-                    se(t.std_position_error_mm).into(),
-                    se(t.std_reaction_time_taps).into(),
+                    angle_se.into(),
+                    position_se.into(),
+                    taps_se.into(),
                 ]
             })
         }),

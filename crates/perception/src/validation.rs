@@ -97,8 +97,8 @@ pub struct ThresholdResult {
     pub mean_angle_error_deg: f64,
     pub mean_position_error_mm: f64,
     pub mean_reaction_time_taps: f64,
-    /// Sample standard deviations over the trials (0 for a single trial): the standard error of
-    /// a mean is its deviation / √iterations. Absent from results written before they were
+    /// Sample standard deviations over the trials (0 for a single trial; see
+    /// [`ThresholdResult::standard_errors`]). Absent from results written before they were
     /// reported (read as 0).
     #[serde(default)]
     pub std_angle_error_deg: f64,
@@ -109,6 +109,20 @@ pub struct ThresholdResult {
     /// Trials stopped by the `max_taps` safeguard.
     pub capped_trials: usize,
     pub iterations: usize,
+}
+
+impl ThresholdResult {
+    /// Standard errors of the three means (angle, position, reaction time): each deviation
+    /// / √iterations.
+    pub fn standard_errors(&self) -> [f64; 3] {
+        let root_n = (self.iterations.max(1) as f64).sqrt();
+        [
+            self.std_angle_error_deg,
+            self.std_position_error_mm,
+            self.std_reaction_time_taps,
+        ]
+        .map(|std| std / root_n)
+    }
 }
 
 /// The result of [`run_validation`].
@@ -610,5 +624,21 @@ mod tests {
         assert_eq!(m.std, 1.0);
         let m = MeanStd::of(std::iter::once(7.0));
         assert_eq!((m.mean, m.std), (7.0, 0.0));
+    }
+
+    #[test]
+    fn standard_errors_divide_the_deviations_by_the_root_of_the_trials() {
+        let r = super::ThresholdResult {
+            threshold: 0.5,
+            mean_angle_error_deg: 3.0,
+            mean_position_error_mm: 0.2,
+            mean_reaction_time_taps: 4.0,
+            std_angle_error_deg: 2.0,
+            std_position_error_mm: 0.5,
+            std_reaction_time_taps: 6.0,
+            capped_trials: 0,
+            iterations: 400,
+        };
+        assert_eq!(r.standard_errors(), [0.1, 0.025, 0.3]);
     }
 }

@@ -210,21 +210,21 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
     let json = serde_json::to_string_pretty(&result)?;
     std::fs::write(&args.out, json + "\n")
         .with_context(|| format!("writing {}", args.out.display()))?;
-    // means ± their standard errors (deviation / √iterations)
+    // means ± their standard errors
     println!(
         "threshold  angle_err_deg (± se)  position_err_mm (± se)  reaction_taps (± se)  capped"
     );
-    let se = |std: f64| std / (result.iterations.max(1) as f64).sqrt();
     for r in &result.results {
+        let [angle_se, position_se, taps_se] = r.standard_errors();
         println!(
             "{:9.3}  {:9.3} ± {:<8.3}  {:11.3} ± {:<8.3}  {:10.3} ± {:<7.3}  {:6}",
             r.threshold,
             r.mean_angle_error_deg,
-            se(r.std_angle_error_deg),
+            angle_se,
             r.mean_position_error_mm,
-            se(r.std_position_error_mm),
+            position_se,
             r.mean_reaction_time_taps,
-            se(r.std_reaction_time_taps),
+            taps_se,
             r.capped_trials
         );
     }

@@ -22,7 +22,7 @@ pub(super) const BATCH_BLOCK: usize = 256;
 /// leave less idle time at the end of a batch.
 pub(super) const CODED_BATCH_BLOCK: usize = 64;
 
-/// Taps evaluated together by [`HistogramModel::evaluate_by_line`].
+/// Taps evaluated together by [`HistogramModel::evaluate_by_line_uninit`].
 pub(super) const LINE_TAPS: usize = 16;
 
 /// Largest one-line slice of a model's columns (64 bytes each) for which batches are
@@ -167,7 +167,7 @@ impl HistogramModel {
     }
 
     /// Whether [`HistogramModel::log_likelihood_batch`] evaluates taps line by line
-    /// ([`HistogramModel::evaluate_by_line`]): when one 64-class line of every column fits
+    /// ([`HistogramModel::evaluate_by_line_uninit`]): when one 64-class line of every column fits
     /// L2 with room to spare ([`LINE_SLICE_BYTES`]), so that the lines the taps of a block use
     /// stay there while each tap adds them (iCub, roller: about 20% faster than tap by tap);
     /// a model with many columns (TacTip) gains nothing from it.
@@ -175,10 +175,7 @@ impl HistogramModel {
         self.column_code.len() * 64 <= LINE_SLICE_BYTES
     }
 
-    /// The log-likelihoods of at most [`LINE_TAPS`] taps (`out`: one row per tap) from the
-    /// byte-coded columns, line by line over all of them ([`fixed::dense_sums_by_line`]); tap
-    /// by tap when a tap cannot be sorted while binning. Equal to
-    /// [`HistogramModel::evaluate_into`] bit for bit.
+    /// [`HistogramModel::evaluate_by_line_uninit`] into an initialised `out` (for tests).
     #[cfg(test)]
     pub(super) fn evaluate_by_line(&self, taps: &[Tap], out: &mut [f64]) {
         // SAFETY: `MaybeUninit<f64>` has the layout of f64, and the evaluation only writes
@@ -187,9 +184,11 @@ impl HistogramModel {
         self.evaluate_by_line_uninit(taps, slots);
     }
 
-    /// As [`HistogramModel::evaluate_by_line`], into possibly uninitialised `out`, every entry
-    /// of which it initialises: the kernel writes each one, so there is no zero fill before it
-    /// (a tenth of a batch's memory traffic).
+    /// The log-likelihoods of at most [`LINE_TAPS`] taps (`out`: one row per tap) from the
+    /// byte-coded columns, line by line over all of them ([`fixed::dense_sums_by_line`]); tap
+    /// by tap when a tap cannot be sorted while binning. Equal to
+    /// [`HistogramModel::evaluate_into`] bit for bit. `out` may start uninitialised; every
+    /// entry is initialised: the kernel writes each one, so there is no zero fill before it.
     pub(super) fn evaluate_by_line_uninit(
         &self,
         taps: &[Tap],

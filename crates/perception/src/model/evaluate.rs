@@ -349,7 +349,7 @@ pub(super) fn kernel_fits(runs: &[(u32, u32)]) -> bool {
 pub(super) struct Scratch {
     pub(super) bins: BinScratch,
     pub(super) sums: SumScratch,
-    /// Per tap of [`HistogramModel::evaluate_by_line`]: its sorted runs.
+    /// Per tap of [`HistogramModel::evaluate_by_line_uninit`]: its sorted runs.
     pub(super) by_line: Vec<CodedRuns>,
 }
 
