@@ -128,7 +128,7 @@ fn vision_source(args: &FollowArgs) -> Result<Option<(VisionSource, f64)>> {
         Some(p) => super::vision::load_extrinsics(p)?,
         None => activetouch_vision::Extrinsics::identity(),
     };
-    if spec == "kinect2" || spec.starts_with("kinect2:") {
+    if super::vision::is_live_camera(spec) {
         if args.intrinsics.is_some() {
             bail!("--intrinsics describes a recorded frame; --vision {spec} uses the camera's own");
         }

@@ -499,6 +499,12 @@ fn render(a: &RenderArgs) -> Result<()> {
     Ok(())
 }
 
+/// Whether `spec` names a live camera for [`open_camera`] (`kinect2` or `kinect2:…`) rather than
+/// a file: a recording named `kinect2_….png` stays a file.
+pub(crate) fn is_live_camera(spec: &str) -> bool {
+    spec == "kinect2" || spec.starts_with("kinect2:")
+}
+
 /// Opens the camera `spec` names: `kinect2[:SERIAL]` (a build with `--features kinect2`), or
 /// `sim` (the simulated Kinect V2 looking at `sim_object` from the default viewpoint).
 pub(crate) fn open_camera(spec: &str, sim_object: &str) -> Result<Box<dyn DepthCamera>> {
