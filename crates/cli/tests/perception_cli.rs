@@ -308,6 +308,26 @@ fn bad_models_and_arguments_are_refused() {
     assert_fails_with(&validate(&model, "0.5,1.5"), "1.5 is outside (0, 1]");
     assert_fails_with(&validate(&model, "0"), "0 is outside (0, 1]");
     assert_fails_with(&validate(&model, "abc"), "invalid value");
+    let far_target = run(&[
+        "validate",
+        "--model",
+        s(&model),
+        "--data",
+        s(&data),
+        "--mode",
+        "active",
+        "--thresholds",
+        "0.5",
+        "--iterations",
+        "10",
+        "--target-location-mm",
+        "1e9",
+        "--seed",
+        "1",
+        "--out",
+        s(&dir.join("r.json")),
+    ]);
+    assert_fails_with(&far_target, "off the grid's location axis");
 
     let not_model = dir.join("not-a-model.bin");
     std::fs::write(&not_model, b"hello, I am a text file").unwrap();

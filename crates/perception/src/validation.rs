@@ -68,7 +68,8 @@ pub struct ValidationConfig {
     /// Trials per threshold.
     pub iterations: usize,
     pub seed: u64,
-    /// Active mode target; `None` = the grid's centre location.
+    /// Active mode target; `None` = the grid's centre location. The nearest location class
+    /// is fixated; a target more than half a step off the location axis is an error.
     pub target_location_mm: Option<f64>,
     /// Cap on taps per trial (≥ 1).
     pub max_taps: usize,
@@ -455,7 +456,7 @@ pub fn run_validation(
         ValidationMode::Passive => None,
         ValidationMode::Active => Some(match config.target_location_mm {
             None => grid.centre_location(),
-            Some(mm) if mm.is_finite() => grid.nearest_location(mm),
+            Some(mm) if mm.is_finite() => target_class(grid, mm)?,
             Some(mm) => {
                 return Err(PerceptionError::InvalidArgument(format!(
                     "target location {mm} mm is not finite"
@@ -610,9 +611,48 @@ pub fn passive_class_errors(
     })
 }
 
+/// The location class an active-mode target `mm` fixates: the nearest one, for targets on
+/// the grid's location axis or within half a step of its ends. A target further out is an
+/// error naming the axis: it would silently fixate the end class (a target in the wrong unit,
+/// say, still gives numbers).
+fn target_class(grid: &ClassGrid, mm: f64) -> Result<usize, PerceptionError> {
+    let locations = grid.locations_mm();
+    let (first, last) = (locations[0], locations[locations.len() - 1]);
+    let half_step = 0.5 * grid.location_step_mm();
+    if mm < first - half_step || mm > last + half_step {
+        return Err(PerceptionError::InvalidArgument(format!(
+            "target location {mm} mm is off the grid's location axis ({first} to {last} mm, \
+             {} locations)",
+            locations.len()
+        )));
+    }
+    Ok(grid.nearest_location(mm))
+}
+
 #[cfg(test)]
 mod tests {
     use super::MeanStd;
+    use crate::{ClassGrid, PerceptionError};
+
+    #[test]
+    fn active_targets_must_lie_on_the_location_axis() {
+        // locations 0, 2, …, 18 mm
+        let grid = ClassGrid::regular(0.0, 2.0, 10, 0.0, 5.0, 3).unwrap();
+        assert_eq!(super::target_class(&grid, 9.2).unwrap(), 5);
+        assert_eq!(super::target_class(&grid, -0.9).unwrap(), 0);
+        assert_eq!(super::target_class(&grid, 18.9).unwrap(), 9);
+        for off in [-1.1, 19.1, 1e9] {
+            match super::target_class(&grid, off) {
+                Err(PerceptionError::InvalidArgument(m)) => {
+                    assert!(
+                        m.contains("off the grid's location axis (0 to 18 mm"),
+                        "{m}"
+                    )
+                }
+                other => panic!("{off} mm: {other:?}"),
+            }
+        }
+    }
 
     #[test]
     fn mean_and_sample_deviation() {

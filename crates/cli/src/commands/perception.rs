@@ -66,7 +66,8 @@ pub struct ValidateArgs {
     /// Trials per threshold.
     #[arg(long, default_value_t = 10_000)]
     pub iterations: usize,
-    /// Active-mode fixation target in mm (default: the grid's centre location).
+    /// Active-mode fixation target in mm, on the grid's location axis (default: the grid's
+    /// centre location; the nearest location class is fixated).
     #[arg(long)]
     pub target_location_mm: Option<f64>,
     /// Safeguard: a trial stops and decides by MAP after this many taps.
