@@ -298,6 +298,19 @@ fn load_object(text: &str) -> Result<Object> {
     }
 }
 
+/// `x` with `decimals` decimals, or `n/a` where a run has no value (no decisions yet).
+fn or_na(x: Option<f64>, decimals: usize) -> String {
+    x.map_or_else(|| "n/a".into(), |v| format!("{v:.decimals$}"))
+}
+
+/// `--robot-noise-mm` is a standard deviation: finite and not negative.
+fn check_noise_sd(sd: f64) -> Result<()> {
+    if !(sd.is_finite() && sd >= 0.0) {
+        bail!("--robot-noise-mm is a standard deviation in mm: it must be a finite number ≥ 0, got {sd}");
+    }
+    Ok(())
+}
+
 fn write_json(path: &PathBuf, value: &serde_json::Value) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -318,6 +331,10 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
     if !(args.gain.is_finite() && args.gain > 0.0) {
         bail!("--gain must be a positive number, got {}", args.gain);
     }
+    if args.max_taps == 0 {
+        bail!("--max-taps must be at least 1");
+    }
+    check_noise_sd(args.robot_noise_mm)?;
     let object = load_object(&args.object)?;
     let vision = vision_source(args)?;
     let model = match &args.model {
@@ -354,7 +371,7 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
         }
         config.threshold = t;
     }
-    config.max_taps = args.max_taps.max(1);
+    config.max_taps = args.max_taps;
     // The general follower recovers from overshooting sharp convex corners (docs/reproduction.md).
     config.backtrack_after = Some(2);
     let vision = match &vision {
@@ -456,15 +473,15 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
     };
     let s = &run.summary;
     println!(
-        "{}: {} ({}); {} taps, {} decisions, {:.1} taps/decision, angle error {:.1}°, position error {:.2} mm",
+        "{}: {} ({}); {} taps, {} decisions, {} taps/decision, angle error {}°, position error {} mm",
         object.name(),
         format!("{:?}", run.status).to_lowercase(),
         run.reason,
         s.n_taps,
         s.n_decisions,
-        s.mean_taps_per_decision.unwrap_or(f64::NAN),
-        s.mean_angle_error_deg.unwrap_or(f64::NAN),
-        s.mean_position_error_mm.unwrap_or(f64::NAN),
+        or_na(s.mean_taps_per_decision, 1),
+        or_na(s.mean_angle_error_deg, 1),
+        or_na(s.mean_position_error_mm, 2),
     );
     if let Some((v, sigma)) = &vision {
         if v.contour.is_some() {
@@ -564,6 +581,9 @@ pub fn manipulate(args: &ManipulateArgs) -> Result<()> {
     let trained = common::train_roller(&setup, BASE_SEED)?;
     let mut config = manipulation::config(&setup, args.alpha);
     config.duration_s = args.duration_s;
+    if let Some(sd) = args.robot_noise_mm {
+        check_noise_sd(sd)?;
+    }
     let noise = args.robot_noise_mm.unwrap_or(if args.replay {
         0.0
     } else {
@@ -582,11 +602,11 @@ pub fn manipulate(args: &ManipulateArgs) -> Result<()> {
     let recovery =
         disturbance.map(|(t, _)| run.recovery_time_s(t, manipulation::RECOVERY_TOLERANCE_MM, 5));
     println!(
-        "alpha {}: {} steps, mean tracking error {:.2} mm, mean perception error {:.2} mm{}",
+        "alpha {}: {} steps, mean tracking error {} mm, mean perception error {} mm{}",
         args.alpha,
         run.summary.n_steps,
-        run.summary.mean_tracking_error_mm.unwrap_or(f64::NAN),
-        run.summary.mean_perception_error_mm.unwrap_or(f64::NAN),
+        or_na(run.summary.mean_tracking_error_mm, 2),
+        or_na(run.summary.mean_perception_error_mm, 2),
         match recovery {
             Some(Some(r)) => format!(", recovered {r:.0} s after the disturbance"),
             Some(None) => ", never recovered from the disturbance".to_string(),

@@ -1,4 +1,5 @@
 //! Helpers shared by the CLI integration tests that run the `activetouch` binary in a directory.
+#![allow(dead_code)] // each test binary uses its own subset of these helpers
 
 use std::path::Path;
 use std::process::{Command, Output};
