@@ -1,4 +1,5 @@
-//! `activetouch follow | manipulate`: arguments that make no sense are errors naming them, and
+//! `activetouch follow | manipulate`: arguments that make no sense (a zero budget, a negative
+//! noise, a disturbance after the run or beyond the sensor's range) are errors naming them, and
 //! a run cut short before its first decision reports "n/a", not NaN.
 
 mod common;
@@ -46,6 +47,16 @@ fn nonsense_budgets_and_noise_are_refused() {
         &dir,
         &["manipulate", "--robot-noise-mm", "NaN", "--out", "m.json"],
         "--robot-noise-mm",
+    );
+    fails_naming(
+        &dir,
+        &["manipulate", "--disturbance", "5@1e9", "--out", "m.json"],
+        "before the disturbance",
+    );
+    fails_naming(
+        &dir,
+        &["manipulate", "--disturbance", "1e6@10", "--out", "m.json"],
+        "larger than the sensor's whole location range",
     );
     assert!(!dir.join("f.json").exists() && !dir.join("m.json").exists());
 }

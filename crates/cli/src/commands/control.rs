@@ -578,6 +578,22 @@ pub fn manipulate(args: &ManipulateArgs) -> Result<()> {
         bail!("--duration-s must be positive");
     }
     let setup = RollerSetup::tactip_roller();
+    if let Some((mm, at_s)) = args.disturbance {
+        if at_s >= args.duration_s {
+            bail!(
+                "--disturbance {mm}@{at_s}: the run ends at {} s (--duration-s), before the disturbance",
+                args.duration_s
+            );
+        }
+        let locations = setup.grid().locations_mm();
+        let span = locations[locations.len() - 1] - locations[0];
+        if mm.abs() > span {
+            bail!(
+                "--disturbance {mm}@{at_s}: a jump of {mm} mm is larger than the sensor's whole \
+                 location range ({span} mm): the cylinder would leave the model's classes"
+            );
+        }
+    }
     let trained = common::train_roller(&setup, BASE_SEED)?;
     let mut config = manipulation::config(&setup, args.alpha);
     config.duration_s = args.duration_s;
