@@ -369,6 +369,9 @@ fn dump(args: &DumpArgs) -> Result<()> {
     if !(args.idle_timeout_s.is_finite() && args.idle_timeout_s > 0.0) {
         bail!("--idle-timeout-s must be a positive number of seconds");
     }
+    if args.samples_per_tap == Some(0) {
+        bail!("--samples-per-tap must be at least 1");
+    }
     let idle = Duration::from_secs_f64(args.idle_timeout_s);
     let (dump, source, corrupt, first_errors) = match (&args.candump, &args.iface) {
         (Some(path), None) => {
@@ -426,19 +429,15 @@ fn dump(args: &DumpArgs) -> Result<()> {
         "metadata",
         NpyArray::new(vec![], NpyData::Str(metadata.to_string())),
     ));
-    write_npz(&args.out, &arrays)?;
-    eprintln!(
-        "{} readings from {} frames ({} corrupt lines, {} invalid frames, {} orphan tails) → {}",
-        stats.readings,
-        stats.frames,
-        corrupt,
-        stats.invalid_frames,
-        stats.orphan_tails,
-        args.out.display()
+    let counts = format!(
+        "{} readings from {} frames ({} corrupt lines, {} invalid frames, {} orphan tails)",
+        stats.readings, stats.frames, corrupt, stats.invalid_frames, stats.orphan_tails,
     );
     if dump.readings.is_empty() {
-        bail!("{source}: no complete fingertip reading (head + tail) found");
+        bail!("{source}: no complete fingertip reading (head + tail) found: {counts}; nothing written");
     }
+    write_npz(&args.out, &arrays)?;
+    eprintln!("{counts} → {}", args.out.display());
     Ok(())
 }
 
