@@ -1,6 +1,8 @@
-//! A minimal reader/writer of the numpy `.npy` format (v1.0 header on write; v1/v2/v3 on read,
-//! little-endian, C order) and of `.npz` archives (a zip of `.npy` entries), for the array types
-//! this project stores: `f32`, `f64`, `i32`, `i64` (read only), `u8` and a 0-d unicode string.
+//! A minimal reader/writer of the numpy `.npy` format (v1.0 header, little-endian, C order on
+//! write; v1/v2/v3 headers, either byte order and C or Fortran order on read — arrays that came
+//! through MATLAB, `scipy.io.loadmat`, are Fortran-ordered) and of `.npz` archives (a zip of
+//! `.npy` entries), for the array types this project stores: `f32`, `f64`, `i32`, `i64` (read
+//! only), `u8` and a 0-d unicode string.
 //!
 //! Written by hand because the format is small and we want exact control over dtypes; the zip
 //! container uses the `zip` crate.
@@ -174,13 +176,12 @@ impl NpyArray {
         let descr = dict_value(header, "descr")
             .ok_or_else(|| format!("{what}: .npy header has no 'descr'"))?;
         let descr = descr.trim_matches(|c| c == '\'' || c == '"');
-        let fortran = dict_value(header, "fortran_order")
-            .ok_or_else(|| format!("{what}: .npy header has no 'fortran_order'"))?;
-        if fortran.trim() != "False" {
-            return Err(format!(
-                "{what}: Fortran-order arrays are not supported; save with C order"
-            ));
-        }
+        let fortran = match dict_value(header, "fortran_order").map(str::trim) {
+            Some("False") => false,
+            Some("True") => true,
+            Some(other) => return Err(format!("{what}: bad 'fortran_order' value {other}")),
+            None => return Err(format!("{what}: .npy header has no 'fortran_order'")),
+        };
         let shape_text = dict_value(header, "shape")
             .ok_or_else(|| format!("{what}: .npy header has no 'shape'"))?;
         let shape: Vec<usize> = shape_text
@@ -210,52 +211,75 @@ impl NpyArray {
                 )),
             }
         };
-        let data =
-            match descr {
-                "<f4" => {
+        // '<' little-endian, '>' big-endian, '|' not applicable, '=' native (little here)
+        let (little, code) = match descr.as_bytes().first() {
+            Some(b'<' | b'|' | b'=') => (true, &descr[1..]),
+            Some(b'>') => (false, &descr[1..]),
+            _ => (true, descr),
+        };
+        fn numbers<const N: usize, T>(
+            body: &[u8],
+            count: usize,
+            little: bool,
+            from_le: fn([u8; N]) -> T,
+            from_be: fn([u8; N]) -> T,
+        ) -> Vec<T> {
+            let convert = if little { from_le } else { from_be };
+            body[..N * count]
+                .chunks_exact(N)
+                .map(|c| convert(c.try_into().expect("N bytes")))
+                .collect()
+        }
+        let mut data =
+            match code {
+                "f4" => {
                     need(4)?;
-                    NpyData::F32(
-                        body[..4 * count]
-                            .chunks_exact(4)
-                            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                            .collect(),
-                    )
+                    NpyData::F32(numbers(
+                        body,
+                        count,
+                        little,
+                        f32::from_le_bytes,
+                        f32::from_be_bytes,
+                    ))
                 }
-                "<f8" => {
+                "f8" => {
                     need(8)?;
-                    NpyData::F64(
-                        body[..8 * count]
-                            .chunks_exact(8)
-                            .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
-                            .collect(),
-                    )
+                    NpyData::F64(numbers(
+                        body,
+                        count,
+                        little,
+                        f64::from_le_bytes,
+                        f64::from_be_bytes,
+                    ))
                 }
-                "<i4" => {
+                "i4" => {
                     need(4)?;
-                    NpyData::I32(
-                        body[..4 * count]
-                            .chunks_exact(4)
-                            .map(|c| i32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                            .collect(),
-                    )
+                    NpyData::I32(numbers(
+                        body,
+                        count,
+                        little,
+                        i32::from_le_bytes,
+                        i32::from_be_bytes,
+                    ))
                 }
-                "<i8" => {
+                "i8" => {
                     need(8)?;
-                    NpyData::I64(
-                        body[..8 * count]
-                            .chunks_exact(8)
-                            .map(|c| i64::from_le_bytes(c.try_into().expect("8 bytes")))
-                            .collect(),
-                    )
+                    NpyData::I64(numbers(
+                        body,
+                        count,
+                        little,
+                        i64::from_le_bytes,
+                        i64::from_be_bytes,
+                    ))
                 }
-                "|u1" | "<u1" | "u1" => {
+                "u1" => {
                     need(1)?;
                     NpyData::U8(body[..count].to_vec())
                 }
-                d if d.starts_with("<U") => {
-                    let n: usize = d[2..]
+                c if c.starts_with('U') => {
+                    let n: usize = c[1..]
                         .parse()
-                        .map_err(|_| format!("{what}: bad unicode dtype '{d}'"))?;
+                        .map_err(|_| format!("{what}: bad unicode dtype '{descr}'"))?;
                     if count != 1 {
                         return Err(format!(
                         "{what}: only a single unicode string is supported, got shape {shape:?}"
@@ -263,8 +287,7 @@ impl NpyArray {
                     }
                     need(4 * n)?;
                     let mut s = String::new();
-                    for c in body[..4 * n].chunks_exact(4) {
-                        let code = u32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+                    for code in numbers(body, n, little, u32::from_le_bytes, u32::from_be_bytes) {
                         if code == 0 {
                             break;
                         }
@@ -274,9 +297,56 @@ impl NpyArray {
                     }
                     NpyData::Str(s)
                 }
-                d => return Err(format!("{what}: unsupported dtype '{d}'")),
+                _ => {
+                    return Err(format!(
+                    "{what}: unsupported dtype '{descr}' (f4, f8, i4, i8, u1 or a unicode string)"
+                ))
+                }
             };
+        if fortran && shape.len() > 1 {
+            data = match data {
+                NpyData::F32(v) => NpyData::F32(fortran_to_c(&v, &shape)),
+                NpyData::F64(v) => NpyData::F64(fortran_to_c(&v, &shape)),
+                NpyData::I32(v) => NpyData::I32(fortran_to_c(&v, &shape)),
+                NpyData::I64(v) => NpyData::I64(fortran_to_c(&v, &shape)),
+                NpyData::U8(v) => NpyData::U8(fortran_to_c(&v, &shape)),
+                d @ NpyData::Str(_) => d,
+            };
+        }
         Ok(Self { shape, data })
+    }
+}
+
+/// The elements of a Fortran-order (column-major) array of `shape` in C (row-major) order:
+/// the C-order element at index `(i_0, …, i_{n−1})` sits at `Σ i_k · Π_{j<k} shape_j` in `f`.
+fn fortran_to_c<T: Copy>(f: &[T], shape: &[usize]) -> Vec<T> {
+    let mut strides = vec![1usize; shape.len()];
+    for k in 1..shape.len() {
+        strides[k] = strides[k - 1] * shape[k - 1];
+    }
+    let mut out = Vec::with_capacity(f.len());
+    if f.is_empty() {
+        return out;
+    }
+    let (last, inner_stride) = (shape.len() - 1, strides[shape.len() - 1]);
+    let mut index = vec![0usize; shape.len()];
+    loop {
+        // the last (fastest in C order) axis in one run
+        let base: usize = index[..last].iter().zip(&strides).map(|(i, s)| i * s).sum();
+        out.extend((0..shape[last]).map(|i| f[base + i * inner_stride]));
+        // odometer over the other axes, last of them fastest
+        let mut k = last;
+        loop {
+            if k == 0 {
+                return out;
+            }
+            k -= 1;
+            index[k] += 1;
+            if index[k] < shape[k] {
+                break;
+            }
+            index[k] = 0;
+        }
     }
 }
 
@@ -394,6 +464,70 @@ mod tests {
             assert_eq!(bytes.len(), a.npy_len());
             assert_eq!(NpyArray::from_npy_bytes(&bytes, "t").unwrap(), a);
         }
+    }
+
+    /// `.npy` bytes as numpy writes them, with any header text.
+    fn npy(header: &str, body: &[u8]) -> Vec<u8> {
+        let mut h = header.to_string();
+        while !(10 + h.len() + 1).is_multiple_of(64) {
+            h.push(' ');
+        }
+        h.push('\n');
+        let mut bytes = MAGIC.to_vec();
+        bytes.extend([1, 0]);
+        bytes.extend((h.len() as u16).to_le_bytes());
+        bytes.extend(h.as_bytes());
+        bytes.extend(body);
+        bytes
+    }
+
+    #[test]
+    fn fortran_order_and_big_endian_arrays_read_in_c_order() {
+        // a = [[0, 1, 2], [10, 11, 12]] (shape 2 × 3), stored column by column
+        let column_major = [0.0f32, 10.0, 1.0, 11.0, 2.0, 12.0];
+        let le: Vec<u8> = column_major.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let f = npy(
+            "{'descr': '<f4', 'fortran_order': True, 'shape': (2, 3), }",
+            &le,
+        );
+        let a = NpyArray::from_npy_bytes(&f, "t").unwrap();
+        assert_eq!(a.shape, vec![2, 3]);
+        assert_eq!(a.data, NpyData::F32(vec![0.0, 1.0, 2.0, 10.0, 11.0, 12.0]));
+        // three dims: element (i, j, k) = 100 i + 10 j + k, shape 2 × 3 × 4, column-major
+        let mut cm = Vec::new();
+        for k in 0..4 {
+            for j in 0..3 {
+                for i in 0..2 {
+                    cm.push(100 * i + 10 * j + k);
+                }
+            }
+        }
+        let be: Vec<u8> = cm.iter().flat_map(|v: &i32| v.to_be_bytes()).collect();
+        let f = npy(
+            "{'descr': '>i4', 'fortran_order': True, 'shape': (2, 3, 4), }",
+            &be,
+        );
+        let a = NpyArray::from_npy_bytes(&f, "t").unwrap();
+        let want: Vec<i32> = (0..2)
+            .flat_map(|i| (0..3).flat_map(move |j| (0..4).map(move |k| 100 * i + 10 * j + k)))
+            .collect();
+        assert_eq!(a.data, NpyData::I32(want));
+        let be: Vec<u8> = [1.5f64, -2.25]
+            .iter()
+            .flat_map(|v| v.to_be_bytes())
+            .collect();
+        let b = npy(
+            "{'descr': '>f8', 'fortran_order': False, 'shape': (2,), }",
+            &be,
+        );
+        let b = NpyArray::from_npy_bytes(&b, "t").unwrap();
+        assert_eq!(b.data, NpyData::F64(vec![1.5, -2.25]));
+        let bad = npy(
+            "{'descr': '<c16', 'fortran_order': False, 'shape': (1,), }",
+            &[0; 16],
+        );
+        let err = NpyArray::from_npy_bytes(&bad, "entry 'x'").unwrap_err();
+        assert!(err.contains("unsupported dtype '<c16'"), "{err}");
     }
 
     #[test]
