@@ -260,10 +260,29 @@ impl Dataset {
             )));
         }
         let (n_taps, n_samples, n_dims) = (taps.shape[0], taps.shape[1], taps.shape[2]);
+        // Sensor readings are often integers (the iCub's 8-bit counts): integer taps are taken
+        // as they are where float32 holds them exactly.
+        const F32_EXACT: i64 = 1 << 24;
+        let exact = |x: i64| -> Result<f32, PerceptionError> {
+            if x.abs() <= F32_EXACT {
+                Ok(x as f32)
+            } else {
+                Err(err(format!(
+                    "'taps' value {x} does not fit float32 exactly (|v| ≤ 2^24); save the taps \
+                     as float32"
+                )))
+            }
+        };
         let values: Vec<f32> = match taps.data {
             NpyData::F32(v) => v,
             NpyData::F64(v) => v.into_iter().map(|x| x as f32).collect(),
-            _ => {
+            NpyData::U8(v) => v.into_iter().map(f32::from).collect(),
+            NpyData::I32(v) => v
+                .into_iter()
+                .map(|x| exact(i64::from(x)))
+                .collect::<Result<_, _>>()?,
+            NpyData::I64(v) => v.into_iter().map(exact).collect::<Result<_, _>>()?,
+            NpyData::Str(_) => {
                 return Err(err(format!(
                     "'taps' must be float32, got {}",
                     taps.dtype_name()
@@ -280,9 +299,10 @@ impl Dataset {
             let raw: Vec<i64> = match a.data {
                 NpyData::I32(v) => v.into_iter().map(i64::from).collect(),
                 NpyData::I64(v) => v,
+                NpyData::U8(v) => v.into_iter().map(i64::from).collect(),
                 _ => {
                     return Err(err(format!(
-                        "'{key}' must be int32, got {}",
+                        "'{key}' must be an integer array (int32), got {}",
                         a.dtype_name()
                     )))
                 }

@@ -2,7 +2,8 @@
 //! write; v1/v2/v3 headers, either byte order and C or Fortran order on read — arrays that came
 //! through MATLAB, `scipy.io.loadmat`, are Fortran-ordered) and of `.npz` archives (a zip of
 //! `.npy` entries), for the array types this project stores: `f32`, `f64`, `i32`, `i64` (read
-//! only), `u8` and a 0-d unicode string.
+//! only), `u8` and a 0-d unicode string. On read, the other integer widths widen exactly: `i1`,
+//! `i2`, `u2` to `i32`, `u4` and `u8` (below 2⁶³) to `i64`.
 //!
 //! Written by hand because the format is small and we want exact control over dtypes; the zip
 //! container uses the `zip` crate.
@@ -276,6 +277,38 @@ impl NpyArray {
                     need(1)?;
                     NpyData::U8(body[..count].to_vec())
                 }
+            // narrower and unsigned integers widen exactly to the next type stored here
+            "i1" => {
+                need(1)?;
+                NpyData::I32(body[..count].iter().map(|&b| i32::from(b as i8)).collect())
+            }
+            "i2" => {
+                need(2)?;
+                let v: Vec<i16> =
+                    numbers(body, count, little, i16::from_le_bytes, i16::from_be_bytes);
+                NpyData::I32(v.into_iter().map(i32::from).collect())
+            }
+            "u2" => {
+                need(2)?;
+                let v: Vec<u16> =
+                    numbers(body, count, little, u16::from_le_bytes, u16::from_be_bytes);
+                NpyData::I32(v.into_iter().map(i32::from).collect())
+            }
+            "u4" => {
+                need(4)?;
+                let v: Vec<u32> =
+                    numbers(body, count, little, u32::from_le_bytes, u32::from_be_bytes);
+                NpyData::I64(v.into_iter().map(i64::from).collect())
+            }
+            "u8" => {
+                need(8)?;
+                let v: Vec<u64> =
+                    numbers(body, count, little, u64::from_le_bytes, u64::from_be_bytes);
+                let v: Result<Vec<i64>, _> = v.into_iter().map(i64::try_from).collect();
+                NpyData::I64(
+                    v.map_err(|_| format!("{what}: uint64 values above 2^63 are not supported"))?,
+                )
+            }
                 c if c.starts_with('U') => {
                     let n: usize = c[1..]
                         .parse()
@@ -299,7 +332,7 @@ impl NpyArray {
                 }
                 _ => {
                     return Err(format!(
-                    "{what}: unsupported dtype '{descr}' (f4, f8, i4, i8, u1 or a unicode string)"
+                    "{what}: unsupported dtype '{descr}' (floats f4, f8; integers i1–i8, u1–u8; or a unicode string)"
                 ))
                 }
             };
@@ -482,7 +515,7 @@ mod tests {
     }
 
     #[test]
-    fn fortran_order_and_big_endian_arrays_read_in_c_order() {
+    fn fortran_order_big_endian_and_narrow_integer_arrays_read_as_stored_types() {
         // a = [[0, 1, 2], [10, 11, 12]] (shape 2 × 3), stored column by column
         let column_major = [0.0f32, 10.0, 1.0, 11.0, 2.0, 12.0];
         let le: Vec<u8> = column_major.iter().flat_map(|v| v.to_le_bytes()).collect();
@@ -522,6 +555,29 @@ mod tests {
         );
         let b = NpyArray::from_npy_bytes(&b, "t").unwrap();
         assert_eq!(b.data, NpyData::F64(vec![1.5, -2.25]));
+        // other integer widths widen exactly
+        let i2: Vec<u8> = [-3i16, 300].iter().flat_map(|v| v.to_le_bytes()).collect();
+        let i2 = npy(
+            "{'descr': '<i2', 'fortran_order': False, 'shape': (2,), }",
+            &i2,
+        );
+        let i2 = NpyArray::from_npy_bytes(&i2, "t").unwrap();
+        assert_eq!(i2.data, NpyData::I32(vec![-3, 300]));
+        let u2: Vec<u8> = [65535u16, 7].iter().flat_map(|v| v.to_be_bytes()).collect();
+        let u2 = npy(
+            "{'descr': '>u2', 'fortran_order': False, 'shape': (2,), }",
+            &u2,
+        );
+        assert_eq!(
+            NpyArray::from_npy_bytes(&u2, "t").unwrap().data,
+            NpyData::I32(vec![65535, 7])
+        );
+        let u8_big = npy(
+            "{'descr': '<u8', 'fortran_order': False, 'shape': (1,), }",
+            &u64::MAX.to_le_bytes(),
+        );
+        let err = NpyArray::from_npy_bytes(&u8_big, "t").unwrap_err();
+        assert!(err.contains("above 2^63"), "{err}");
         let bad = npy(
             "{'descr': '<c16', 'fortran_order': False, 'shape': (1,), }",
             &[0; 16],

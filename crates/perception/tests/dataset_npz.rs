@@ -139,3 +139,73 @@ print("ok")
     assert_eq!(back.taps(), small_dataset().taps());
     assert_eq!(back.metadata(), small_dataset().metadata());
 }
+
+/// A dataset whose taps are integers (sensor counts, as the iCub gives them) stored as uint8 /
+/// int64 with uint8 labels, as numpy users save them without asking for float32.
+#[test]
+fn integer_taps_and_labels_load_as_the_float_dataset() {
+    use activetouch_perception::npy::{write_npz, NpyArray, NpyData};
+    let grid = ClassGrid::regular(0.0, 1.0, 2, 0.0, 90.0, 2).unwrap();
+    let counts: Vec<u8> = (0..4 * 3 * 2).map(|i| (i * 7 % 256) as u8).collect();
+    let taps: Vec<Tap> = counts
+        .chunks(6)
+        .map(|c| Tap::new(3, 2, c.iter().map(|&v| f32::from(v)).collect()).unwrap())
+        .collect();
+    let want = Dataset::new(
+        grid.clone(),
+        taps,
+        vec![0, 0, 1, 1],
+        vec![0, 1, 0, 1],
+        DatasetMetadata::default(),
+    )
+    .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let entries = |taps: NpyArray| {
+        vec![
+            ("taps", taps),
+            (
+                "location_index",
+                NpyArray::new(vec![4], NpyData::U8(vec![0, 0, 1, 1])),
+            ),
+            (
+                "identity_index",
+                NpyArray::new(vec![4], NpyData::U8(vec![0, 1, 0, 1])),
+            ),
+            (
+                "locations_mm",
+                NpyArray::new(vec![2], NpyData::F64(grid.locations_mm().to_vec())),
+            ),
+            (
+                "identities_deg",
+                NpyArray::new(vec![2], NpyData::F64(grid.identities_deg().to_vec())),
+            ),
+        ]
+    };
+    let path = dir.path().join("u8.npz");
+    write_npz(
+        &path,
+        &entries(NpyArray::new(vec![4, 3, 2], NpyData::U8(counts.clone()))),
+    )
+    .unwrap();
+    let got = Dataset::load_npz(&path).unwrap();
+    assert_eq!(got.taps(), want.taps());
+    assert_eq!(got.location_index(), want.location_index());
+    assert_eq!(got.identity_index(), want.identity_index());
+
+    let mut wide: Vec<i64> = counts.iter().map(|&v| i64::from(v)).collect();
+    let path = dir.path().join("i64.npz");
+    write_npz(
+        &path,
+        &entries(NpyArray::new(vec![4, 3, 2], NpyData::I64(wide.clone()))),
+    )
+    .unwrap();
+    assert_eq!(Dataset::load_npz(&path).unwrap().taps(), want.taps());
+    wide[5] = 1 << 25; // float32 would round it
+    write_npz(
+        &path,
+        &entries(NpyArray::new(vec![4, 3, 2], NpyData::I64(wide))),
+    )
+    .unwrap();
+    let e = Dataset::load_npz(&path).unwrap_err().to_string();
+    assert!(e.contains("does not fit float32 exactly"), "{e}");
+}
