@@ -577,6 +577,9 @@ pub fn manipulate(args: &ManipulateArgs) -> Result<()> {
     if !(args.duration_s.is_finite() && args.duration_s > 0.0) {
         bail!("--duration-s must be positive");
     }
+    if let Some(sd) = args.robot_noise_mm {
+        check_noise_sd(sd)?;
+    }
     let setup = RollerSetup::tactip_roller();
     if let Some((mm, at_s)) = args.disturbance {
         if at_s >= args.duration_s {
@@ -597,9 +600,6 @@ pub fn manipulate(args: &ManipulateArgs) -> Result<()> {
     let trained = common::train_roller(&setup, BASE_SEED)?;
     let mut config = manipulation::config(&setup, args.alpha);
     config.duration_s = args.duration_s;
-    if let Some(sd) = args.robot_noise_mm {
-        check_noise_sd(sd)?;
-    }
     let noise = args.robot_noise_mm.unwrap_or(if args.replay {
         0.0
     } else {
