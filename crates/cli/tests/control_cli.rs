@@ -1,6 +1,7 @@
 //! `activetouch follow | manipulate`: arguments that make no sense (a zero budget, a negative
-//! noise, a disturbance after the run or beyond the sensor's range) are errors naming them, and
-//! a run cut short before its first decision reports "n/a", not NaN.
+//! noise, a disturbance beyond the sensor's range) are errors naming them; a disturbance after
+//! the run's end is not applied (with a warning, and no recovery reported), and a run cut short
+//! before its first decision reports "n/a", not NaN.
 
 mod common;
 
@@ -50,11 +51,6 @@ fn nonsense_budgets_and_noise_are_refused() {
     );
     fails_naming(
         &dir,
-        &["manipulate", "--disturbance", "5@1e9", "--out", "m.json"],
-        "before the disturbance",
-    );
-    fails_naming(
-        &dir,
         &["manipulate", "--disturbance", "1e6@10", "--out", "m.json"],
         "larger than the sensor's whole location range",
     );
@@ -84,4 +80,31 @@ fn a_run_without_decisions_reports_not_available() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("f.json")).unwrap()).unwrap();
     assert_eq!(run["status"], "budget");
     assert!(run["summary"]["mean_angle_error_deg"].is_null());
+}
+
+#[test]
+fn a_disturbance_after_the_end_of_a_shortened_run_is_not_applied() {
+    let dir = scratch("late-disturbance");
+    let out = ok(
+        &dir,
+        &[
+            "manipulate",
+            "--disturbance",
+            "20@50",
+            "--duration-s",
+            "3",
+            "--out",
+            "m.json",
+        ],
+    );
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(stderr.contains("it is not applied"), "{stderr}");
+    assert!(!stdout.contains("recover"), "{stdout}");
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("m.json")).unwrap()).unwrap();
+    assert_eq!(run["disturbance"]["applied"], false);
+    assert!(run["recovery_time_s"].is_null());
 }

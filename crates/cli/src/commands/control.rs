@@ -582,12 +582,6 @@ pub fn manipulate(args: &ManipulateArgs) -> Result<()> {
     }
     let setup = RollerSetup::tactip_roller();
     if let Some((mm, at_s)) = args.disturbance {
-        if at_s >= args.duration_s {
-            bail!(
-                "--disturbance {mm}@{at_s}: the run ends at {} s (--duration-s), before the disturbance",
-                args.duration_s
-            );
-        }
         let locations = setup.grid().locations_mm();
         let span = locations[locations.len() - 1] - locations[0];
         if mm.abs() > span {
@@ -605,7 +599,22 @@ pub fn manipulate(args: &ManipulateArgs) -> Result<()> {
     } else {
         manipulation::ONLINE_ROBOT_NOISE_SD_MM
     });
-    let disturbance = args.disturbance.map(|(mm, t)| (t, mm));
+    // A disturbance set for a later time than a shortened run reaches (a setup's 20@50 with a
+    // quick --duration-s 10) is not applied, and no recovery is reported for it.
+    let disturbance = args
+        .disturbance
+        .filter(|&(mm, at_s)| {
+            let applies = at_s < args.duration_s;
+            if !applies {
+                eprintln!(
+                    "warning: the run ends at {} s (--duration-s), before the disturbance \
+                     {mm}@{at_s}: it is not applied",
+                    args.duration_s
+                );
+            }
+            applies
+        })
+        .map(|(mm, t)| (t, mm));
     let run = manipulation::run_once(
         &setup,
         &trained.model,
@@ -632,7 +641,9 @@ pub fn manipulate(args: &ManipulateArgs) -> Result<()> {
     let value = serde_json::json!({
         "alpha": args.alpha,
         "replay": args.replay,
-        "disturbance": args.disturbance.map(|(mm, t)| serde_json::json!({"mm": mm, "at_s": t})),
+        "disturbance": args.disturbance.map(|(mm, t)| serde_json::json!({
+            "mm": mm, "at_s": t, "applied": disturbance.is_some()
+        })),
         "robot_noise_sd_mm": noise,
         "seed": args.seed,
         "config": config,
