@@ -171,14 +171,25 @@ pub fn read_ply_points(path: &Path) -> Result<Vec<[f64; 3]>> {
     let mut line = String::new();
     let next_line = |r: &mut BufReader<std::fs::File>, line: &mut String| -> Result<()> {
         line.clear();
-        let n = r.read_line(line).map_err(|e| io_err(path, e))?;
+        let mut bytes = Vec::new();
+        let n = r
+            .read_until(b'\n', &mut bytes)
+            .map_err(|e| io_err(path, e))?;
         if n == 0 {
             return Err(fmt_err(path, "PLY header ends before `end_header`"));
         }
+        *line = String::from_utf8(bytes)
+            .map_err(|_| fmt_err(path, "not a PLY file (its header is not text)"))?;
         Ok(())
     };
-    next_line(&mut r, &mut line)?;
-    if line.trim_end() != "ply" {
+    let mut magic = Vec::new();
+    r.read_until(b'\n', &mut magic)
+        .map_err(|e| io_err(path, e))?;
+    if magic
+        .strip_suffix(b"\n")
+        .map(|m| m.strip_suffix(b"\r").unwrap_or(m))
+        != Some(b"ply")
+    {
         return Err(fmt_err(path, "not a PLY file (no `ply` magic line)"));
     }
     let mut ascii = None;
@@ -438,5 +449,16 @@ mod tests {
         assert!(read_ply_points(&p).is_err());
         std::fs::write(&p, "ply\nformat binary_big_endian 1.0\nend_header\n").unwrap();
         assert!(read_ply_points(&p).is_err());
+        // CRLF header lines (Windows tools) read; a binary file that is not PLY is named so
+        std::fs::write(
+            &p,
+            "ply\r\nformat ascii 1.0\r\nelement vertex 1\r\nproperty float x\r\n\
+             property float y\r\nproperty float z\r\nend_header\r\n1 2 3\r\n",
+        )
+        .unwrap();
+        assert_eq!(read_ply_points(&p).unwrap(), vec![[1.0, 2.0, 3.0]]);
+        std::fs::write(&p, b"\x89PNG\r\n\x1a\n\xff\xfe binary").unwrap();
+        let e = read_ply_points(&p).unwrap_err().to_string();
+        assert!(e.contains("not a PLY file"), "{e}");
     }
 }
