@@ -109,3 +109,64 @@ fn a_bad_setup_table_is_an_error_naming_the_flag() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("missing.toml"));
 }
+
+/// `--run-dir` and `--setup` are global options: given before the subcommand they act as after
+/// it (they were silently ignored there), and `--setup` on a command that reads no setup is
+/// an error rather than ignored.
+#[test]
+fn global_options_before_the_subcommand_are_honoured() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("rig.toml"), SETUP).unwrap();
+    simulate_icub_datasets(d);
+    ok(
+        d,
+        &[
+            "--run-dir",
+            "runs/before",
+            "--setup",
+            "rig.toml",
+            "train",
+            "--data",
+            "train.npz",
+        ],
+    );
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("runs/before/manifest.json")).unwrap())
+            .unwrap();
+    let args: Vec<String> =
+        serde_json::from_value(manifest["config"]["arguments"].clone()).unwrap();
+    assert!(args.windows(2).any(|w| w == ["--bins", "40"]), "{args:?}");
+    assert!(d.join("runs/before/model.bin").is_file());
+
+    let rig = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/setups/icub-angle-position-sim.toml");
+    let rig = rig.to_str().unwrap();
+    let collect = ok(
+        d,
+        &["--setup", rig, "collect", "--out", "col", "--max-taps", "2"],
+    );
+    assert!(String::from_utf8_lossy(&collect.stdout).contains("\"taps_done\":2"));
+
+    let out = activetouch(
+        d,
+        &[
+            "--setup",
+            "rig.toml",
+            "simulate",
+            "dataset",
+            "--sensor",
+            "icub-edge",
+            "--split",
+            "train",
+            "--out",
+            "x.npz",
+        ],
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("not to `simulate`"),
+        "{err}"
+    );
+    assert!(!d.join("x.npz").exists());
+}

@@ -10,6 +10,9 @@
 //!   a failed run) and elapsed time, plus a copy of the command's output (or the output itself
 //!   when `--out` is not given) and figures drawn from it under `figures/` (SVG + PNG; see
 //!   `activetouch_experiments::run_figures`), which the manifest lists.
+//!
+//! Both are global options: before the subcommand or after it. `--setup` on a command that
+//! reads no setup (`simulate`, `vision`, …) is an error, not ignored.
 
 use activetouch_experiments::run_figures;
 use activetouch_workflow::setup::RobotKind;
@@ -39,12 +42,7 @@ pub fn expand(argv: Vec<OsString>) -> Result<Expanded> {
             Err(a) => bail!("argument {a:?} is not valid UTF-8"),
         }
     }
-    // Locate the subcommand: the first word after the program that is not a global option.
-    let mut i = 1;
-    while i < args.len() && args[i].starts_with('-') {
-        i += if args[i] == "--log" { 2 } else { 1 };
-    }
-    let Some(command) = args.get(i).cloned() else {
+    let Some(sub) = subcommand_index(&args) else {
         return Ok(Expanded {
             argv: args.into_iter().map(OsString::from).collect(),
             run_dir: None,
@@ -53,11 +51,28 @@ pub fn expand(argv: Vec<OsString>) -> Result<Expanded> {
             out: None,
         });
     };
-    let sub = i;
-    let run_dir = take_option(&mut args, sub + 1, "--run-dir")?.map(PathBuf::from);
+    let command = args[sub].clone();
+    // `--run-dir` and `--setup` are global: before the subcommand or after it.
+    let run_dir = take_option(&mut args, 1, "--run-dir")?.map(PathBuf::from);
     let mut setup = None;
+    let mut setup_path = None;
     if SETUP_COMMANDS.contains(&command.as_str()) {
-        if let Some(path) = take_option(&mut args, sub + 1, "--setup")? {
+        setup_path = take_option(&mut args, 1, "--setup")?;
+    } else if command == "collect" {
+        // collect's own `--setup`; given before the subcommand, it is moved after it
+        if let Some(path) = take_option_before(&mut args, sub, "--setup")? {
+            let sub = subcommand_index(&args).expect("only options were removed");
+            args.splice(sub + 1..sub + 1, ["--setup".to_string(), path]);
+        }
+    } else if find_option(&args[1..], "--setup").is_some() {
+        bail!(
+            "--setup applies to {} and collect, not to `{command}`",
+            SETUP_COMMANDS.join(", ")
+        );
+    }
+    let sub = subcommand_index(&args).expect("only options were removed");
+    if SETUP_COMMANDS.contains(&command.as_str()) {
+        if let Some(path) = setup_path {
             let path = PathBuf::from(path);
             let loaded = Setup::load(&path)?;
             let injected = injected_flags(&loaded, &command, &args[sub + 1..])
@@ -85,6 +100,17 @@ pub fn expand(argv: Vec<OsString>) -> Result<Expanded> {
         setup,
         out,
     })
+}
+
+/// Where the subcommand is: the first word after the program that is neither a global option
+/// nor the value of one (`--log`, `--run-dir` and `--setup` take a value).
+fn subcommand_index(args: &[String]) -> Option<usize> {
+    let mut i = 1;
+    while i < args.len() && args[i].starts_with('-') {
+        let takes_value = matches!(args[i].as_str(), "--log" | "--run-dir" | "--setup");
+        i += if takes_value { 2 } else { 1 };
+    }
+    (i < args.len()).then_some(i)
 }
 
 fn default_output(command: &str) -> Option<&'static str> {
@@ -120,6 +146,16 @@ fn take_option(args: &mut Vec<String>, from: usize, name: &str) -> Result<Option
         k += 1;
     }
     Ok(None)
+}
+
+/// As [`take_option`], only among the global options before the subcommand (`args[1..sub]`).
+fn take_option_before(args: &mut Vec<String>, sub: usize, name: &str) -> Result<Option<String>> {
+    let mut head: Vec<String> = args[..sub].to_vec();
+    let taken = take_option(&mut head, 1, name)?;
+    if taken.is_some() {
+        args.splice(..sub, head);
+    }
+    Ok(taken)
 }
 
 fn find_option(args: &[String], name: &str) -> Option<String> {
