@@ -170,3 +170,40 @@ fn global_options_before_the_subcommand_are_honoured() {
     );
     assert!(!d.join("x.npz").exists());
 }
+
+/// A run directory holds one run: a second run into it is refused and the first run's manifest
+/// and output stay as they were.
+#[test]
+fn a_second_run_into_a_run_directory_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    simulate_icub_datasets(d);
+    let train = |bins: &str| {
+        activetouch(
+            d,
+            &[
+                "train",
+                "--data",
+                "train.npz",
+                "--bins",
+                bins,
+                "--run-dir",
+                "runs/one",
+            ],
+        )
+    };
+    assert!(train("40").status.success());
+    let (manifest, model) = (
+        std::fs::read(d.join("runs/one/manifest.json")).unwrap(),
+        std::fs::read(d.join("runs/one/model.bin")).unwrap(),
+    );
+    let again = train("20");
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert!(!again.status.success(), "the second run was accepted");
+    assert!(err.contains("already holds a run (`train`"), "{err}");
+    assert_eq!(
+        std::fs::read(d.join("runs/one/manifest.json")).unwrap(),
+        manifest
+    );
+    assert_eq!(std::fs::read(d.join("runs/one/model.bin")).unwrap(), model);
+}

@@ -12,7 +12,8 @@
 //!   `activetouch_experiments::run_figures`), which the manifest lists.
 //!
 //! Both are global options: before the subcommand or after it. `--setup` on a command that
-//! reads no setup (`simulate`, `vision`, …) is an error, not ignored.
+//! reads no setup (`simulate`, `vision`, …) is an error, not ignored. A run directory holds one
+//! run: a directory that already has a manifest is refused (but `collect`, which resumes there).
 
 use activetouch_experiments::run_figures;
 use activetouch_workflow::setup::RobotKind;
@@ -226,6 +227,21 @@ pub fn begin(expanded: &Expanded) -> Result<Option<(RunDir, std::time::Instant)>
     let Some(dir) = &expanded.run_dir else {
         return Ok(None);
     };
+    // One run per directory: a second one would overwrite the first's manifest and outputs
+    // and leave its figures mixed with the new ones. `collect` resumes in its own directory.
+    let previous = dir.join("manifest.json");
+    if expanded.command != "collect" && previous.exists() {
+        let command = std::fs::read(&previous)
+            .ok()
+            .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+            .and_then(|m| m["command"].as_str().map(str::to_string))
+            .unwrap_or_else(|| "?".into());
+        bail!(
+            "--run-dir {}: it already holds a run (`{command}`, see its manifest.json); give a \
+             new directory, or remove that one to run again",
+            dir.display()
+        );
+    }
     let manifest = manifest(expanded, "running", None);
     let run = RunDir::create(dir, &expanded.command, seed_of(expanded), &manifest)
         .with_context(|| format!("creating the run directory {}", dir.display()))?;
