@@ -298,9 +298,23 @@ impl Setup {
 
     /// Parses and validates setup text; `origin` names the source in error messages.
     pub fn parse(text: &str, origin: &str) -> Result<Self, SetupError> {
-        let setup: Setup = toml::from_str(text).map_err(|e| SetupError::Parse {
-            path: origin.to_string(),
-            message: e.to_string(),
+        let setup: Setup = toml::from_str(text).map_err(|e| {
+            let mut message = e.to_string();
+            // a file of command tables alone, say: name what a setup is
+            if let Some(table) = ["robot", "sensor", "grid"]
+                .into_iter()
+                .find(|t| message.contains(&format!("missing field `{t}`")))
+            {
+                message.push_str(&format!(
+                    "\na setup describes the whole rig — [robot], [sensor], [grid] and so on — \
+                     besides any command tables; this one has no [{table}] (examples: \
+                     fixtures/setups/)"
+                ));
+            }
+            SetupError::Parse {
+                path: origin.to_string(),
+                message,
+            }
         })?;
         setup.validate(origin)?;
         Ok(setup)

@@ -96,3 +96,11 @@ fn plan_follows_the_papers_order_and_substeps_span_the_class() {
     let (_, _, yaw) = pose.orientation.euler_angles();
     assert!((yaw.to_degrees() + t.angle_deg).abs() < 1e-9);
 }
+
+#[test]
+fn a_file_of_command_tables_alone_is_told_what_a_setup_is() {
+    let e = error_of("[validate]\nthresholds = [0.5]\n");
+    assert!(e.contains("missing field `robot`"), "{e}");
+    assert!(e.contains("a setup describes the whole rig"), "{e}");
+    assert!(e.contains("fixtures/setups/"), "{e}");
+}
