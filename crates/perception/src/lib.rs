@@ -30,6 +30,7 @@
 //! ```
 
 mod accumulator;
+pub mod atomic;
 mod belief;
 mod dataset;
 mod error;

@@ -409,19 +409,36 @@ pub fn write_npz(path: &Path, arrays: &[(&str, NpyArray)]) -> Result<(), Percept
         path: path.display().to_string(),
         reason: format!("writing zip archive: {e}"),
     };
-    let file = std::fs::File::create(path).map_err(io_err)?;
-    let mut zip = zip::ZipWriter::new(std::io::BufWriter::new(file));
-    for (name, array) in arrays {
-        let options = zip::write::SimpleFileOptions::default()
-            .compression_method(zip::CompressionMethod::Stored)
-            .large_file(array.npy_len() as u64 >= u32::MAX as u64);
-        zip.start_file(format!("{name}.npy"), options)
-            .map_err(zip_err)?;
-        array.write_npy(&mut zip).map_err(io_err)?;
+    // zip errors travel through the io::Error of the atomic write, and are told apart again
+    let mut zip_failure = None;
+    let written = crate::atomic::write_with(path, |out| {
+        let mut zip = zip::ZipWriter::new(&mut *out);
+        let add = || -> Result<(), zip::result::ZipError> {
+            for (name, array) in arrays {
+                let options = zip::write::SimpleFileOptions::default()
+                    .compression_method(zip::CompressionMethod::Stored)
+                    .large_file(array.npy_len() as u64 >= u32::MAX as u64);
+                zip.start_file(format!("{name}.npy"), options)?;
+                array.write_npy(&mut zip)?;
+            }
+            zip.finish()?;
+            Ok(())
+        };
+        add().map_err(|e| match e {
+            zip::result::ZipError::Io(e) => e,
+            other => {
+                let message = other.to_string();
+                zip_failure = Some(other);
+                std::io::Error::other(message)
+            }
+        })?;
+        out.flush()
+    });
+    match (written, zip_failure) {
+        (Ok(()), _) => Ok(()),
+        (Err(_), Some(zip)) => Err(zip_err(zip)),
+        (Err(e), None) => Err(io_err(e)),
     }
-    let mut inner = zip.finish().map_err(zip_err)?;
-    inner.flush().map_err(io_err)?;
-    Ok(())
 }
 
 /// Reads every `.npy` entry of an `.npz` (stored or deflated) into a map keyed by the entry name

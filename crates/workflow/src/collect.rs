@@ -189,9 +189,8 @@ pub fn collect(
     }
     let dataset_path = out_dir.join(DATASET_FILE);
     let dataset = records_to_dataset(setup, records, metadata)?;
-    let tmp = out_dir.join(format!("{DATASET_FILE}.partial"));
-    dataset.save_npz(&tmp)?;
-    std::fs::rename(&tmp, &dataset_path).map_err(io(&dataset_path))?;
+    // an atomic write: a killed run never leaves half a dataset under its final name
+    dataset.save_npz(&dataset_path)?;
     Ok(CollectSummary {
         total,
         resumed_from,
@@ -219,10 +218,5 @@ fn records_to_dataset(
 /// Writes `bytes` to `path` through a synced temporary file and a rename, so a reader never sees
 /// half a file.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    use std::io::Write;
-    let tmp = path.with_extension("partial");
-    let mut file = std::fs::File::create(&tmp)?;
-    file.write_all(bytes)?;
-    file.sync_all()?;
-    std::fs::rename(&tmp, path)
+    activetouch_perception::atomic::write_bytes(path, bytes)
 }

@@ -125,7 +125,7 @@ impl HistogramModel {
 
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), PerceptionError> {
         let path = path.as_ref();
-        std::fs::write(path, self.to_bytes()?).map_err(|source| PerceptionError::Io {
+        crate::atomic::write_bytes(path, &self.to_bytes()?).map_err(|source| PerceptionError::Io {
             path: path.display().to_string(),
             source,
         })
