@@ -13,7 +13,7 @@ use activetouch_sim::{EdgeSetup, Object, RollerSetup, SensorKind, ShapeSpec, Sim
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use nalgebra::{UnitQuaternion, Vector3};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Edge following around an object outline.
 #[derive(Args, Debug)]
@@ -311,12 +311,15 @@ fn check_noise_sd(sd: f64) -> Result<()> {
     Ok(())
 }
 
-fn write_json(path: &PathBuf, value: &serde_json::Value) -> Result<()> {
+fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    std::fs::write(path, serde_json::to_string_pretty(value)?)
-        .with_context(|| format!("writing {}", path.display()))
+    activetouch_perception::atomic::write_bytes(
+        path,
+        serde_json::to_string_pretty(value)?.as_bytes(),
+    )
+    .with_context(|| format!("writing {}", path.display()))
 }
 
 pub fn follow(args: &FollowArgs) -> Result<()> {

@@ -209,7 +209,7 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
     config.max_taps = args.max_taps;
     let result = run_validation(&table, &config)?;
     let json = serde_json::to_string_pretty(&result)?;
-    std::fs::write(&args.out, json + "\n")
+    activetouch_perception::atomic::write_bytes(&args.out, (json + "\n").as_bytes())
         .with_context(|| format!("writing {}", args.out.display()))?;
     // means ± their standard errors
     println!(

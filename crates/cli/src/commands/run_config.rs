@@ -279,7 +279,7 @@ pub fn finish(
     if let Some((path, _)) = &expanded.setup {
         let text =
             std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        std::fs::write(run.file("setup.toml"), text)
+        activetouch_perception::atomic::write_bytes(&run.file("setup.toml"), text.as_bytes())
             .with_context(|| format!("writing {}", run.file("setup.toml").display()))?;
     }
     let mut manifest = manifest(expanded, status, Some(elapsed));

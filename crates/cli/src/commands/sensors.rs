@@ -242,7 +242,11 @@ fn detect(args: &DetectArgs) -> Result<()> {
     if args.out == "-" {
         println!("{text}");
     } else {
-        std::fs::write(&args.out, text + "\n").with_context(|| format!("writing {}", args.out))?;
+        activetouch_perception::atomic::write_bytes(
+            std::path::Path::new(&args.out),
+            (text + "\n").as_bytes(),
+        )
+        .with_context(|| format!("writing {}", args.out))?;
         eprintln!("{} pins → {}", pins.len(), args.out);
     }
     Ok(())
