@@ -603,6 +603,44 @@ mod tests {
         assert!(err.contains("unsupported dtype '<c16'"), "{err}");
     }
 
+    proptest::proptest! {
+        /// A Fortran-order array of any shape reads back as the C-order array numpy would
+        /// give: element (i_0, …, i_n) is the same wherever it was stored.
+        #[test]
+        fn fortran_order_reads_as_its_c_order_transpose(
+            shape in proptest::collection::vec(1usize..5, 1..5)
+        ) {
+            let count: usize = shape.iter().product();
+            // value = its own multi-index in mixed radix, so a misplaced element is caught
+            let c_value = |flat: usize| flat as i32;
+            let mut f_order = vec![0i32; count];
+            for flat in 0..count {
+                // C-order multi-index of `flat`
+                let (mut rest, mut index) = (flat, vec![0usize; shape.len()]);
+                for k in (0..shape.len()).rev() {
+                    index[k] = rest % shape[k];
+                    rest /= shape[k];
+                }
+                // its Fortran-order offset
+                let (mut offset, mut stride) = (0, 1);
+                for k in 0..shape.len() {
+                    offset += index[k] * stride;
+                    stride *= shape[k];
+                }
+                f_order[offset] = c_value(flat);
+            }
+            let body: Vec<u8> = f_order.iter().flat_map(|v| v.to_le_bytes()).collect();
+            let dims: Vec<String> = shape.iter().map(|d| d.to_string()).collect();
+            let header = format!(
+                "{{'descr': '<i4', 'fortran_order': True, 'shape': ({},), }}",
+                dims.join(", ")
+            );
+            let a = NpyArray::from_npy_bytes(&npy(&header, &body), "t").unwrap();
+            proptest::prop_assert_eq!(&a.shape, &shape);
+            proptest::prop_assert_eq!(a.data, NpyData::I32((0..count).map(c_value).collect()));
+        }
+    }
+
     #[test]
     fn npz_written_block_by_block_reads_back_exactly() {
         // longer than one write block, with values whose bytes differ
