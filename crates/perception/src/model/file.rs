@@ -24,26 +24,53 @@ pub(super) struct ModelFile {
     pub(super) counts: Vec<u32>,
 }
 
+/// [`ModelFile`] borrowed from a model: the same fields in the same order, so the same bytes,
+/// without copying the counts (gigabytes for a large grid) to save them.
+#[derive(Serialize)]
+struct ModelFileRef<'a> {
+    grid: &'a ClassGrid,
+    n_bins: u32,
+    epsilon: f64,
+    n_dims: u32,
+    n_samples: u32,
+    mins: &'a [f32],
+    maxs: &'a [f32],
+    taps_per_class: &'a [u32],
+    counts: &'a [u32],
+}
+
 impl HistogramModel {
-    /// Serialises as magic + format version (u32 LE) + bincode 2 (standard config) payload.
-    pub fn to_bytes(&self) -> Result<Vec<u8>, PerceptionError> {
-        let file = ModelFile {
-            grid: self.grid.clone(),
+    fn file_ref(&self) -> ModelFileRef<'_> {
+        ModelFileRef {
+            grid: &self.grid,
             n_bins: self.config.n_bins as u32,
             epsilon: self.config.epsilon,
             n_dims: self.n_dims as u32,
             n_samples: self.n_samples as u32,
-            mins: self.mins.clone(),
-            maxs: self.maxs.clone(),
-            taps_per_class: self.taps_per_class.clone(),
-            counts: self.counts.clone(),
-        };
-        let payload = bincode::serde::encode_to_vec(&file, bincode::config::standard())
-            .map_err(|e| PerceptionError::InvalidModel(format!("encoding failed: {e}")))?;
-        let mut out = Vec::with_capacity(12 + payload.len());
-        out.extend_from_slice(MODEL_MAGIC);
-        out.extend_from_slice(&MODEL_FORMAT_VERSION.to_le_bytes());
-        out.extend_from_slice(&payload);
+            mins: &self.mins,
+            maxs: &self.maxs,
+            taps_per_class: &self.taps_per_class,
+            counts: &self.counts,
+        }
+    }
+
+    /// Writes magic + format version (u32 LE) + bincode 2 (standard config) payload to `out`.
+    fn write_to(&self, out: &mut impl std::io::Write) -> std::io::Result<()> {
+        out.write_all(MODEL_MAGIC)?;
+        out.write_all(&MODEL_FORMAT_VERSION.to_le_bytes())?;
+        bincode::serde::encode_into_std_write(self.file_ref(), out, bincode::config::standard())
+            .map_err(|e| match e {
+                bincode::error::EncodeError::Io { inner, .. } => inner,
+                other => std::io::Error::other(format!("encoding the model: {other}")),
+            })?;
+        Ok(())
+    }
+
+    /// Serialises as magic + format version (u32 LE) + bincode 2 (standard config) payload.
+    pub fn to_bytes(&self) -> Result<Vec<u8>, PerceptionError> {
+        let mut out = Vec::with_capacity(64 + 4 * self.counts.len());
+        self.write_to(&mut out)
+            .map_err(|e| PerceptionError::InvalidModel(e.to_string()))?;
         Ok(out)
     }
 
@@ -125,9 +152,12 @@ impl HistogramModel {
 
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), PerceptionError> {
         let path = path.as_ref();
-        crate::atomic::write_bytes(path, &self.to_bytes()?).map_err(|source| PerceptionError::Io {
-            path: path.display().to_string(),
-            source,
+        // streamed into the file: no second copy of the tables in memory
+        crate::atomic::write_with(path, |out| self.write_to(out)).map_err(|source| {
+            PerceptionError::Io {
+                path: path.display().to_string(),
+                source,
+            }
         })
     }
 

@@ -68,6 +68,36 @@ mod tests;
 use binning::{Binner, DIM_BLOCK, PASS_VALUES};
 use evaluate::SCRATCH;
 
+/// Bytes per table entry a model can need at most while it is built: the u32 count, an f32
+/// delta, a byte code and half a nibble code (all columns coded and dense).
+const MAX_BYTES_PER_ENTRY: u64 = 4 + 4 + 1 + 1;
+
+/// Refuses a model whose tables could need more memory than the machine has available (an
+/// allocation failure would abort the process instead of reporting the cause).
+fn check_memory(entries: u64, available: Option<u64>) -> Result<(), PerceptionError> {
+    let need = entries.saturating_mul(MAX_BYTES_PER_ENTRY);
+    match available {
+        Some(available) if need > available => {
+            let gb = |b: u64| b as f64 / 1e9;
+            Err(PerceptionError::InvalidArgument(format!(
+                "a model of {entries} table entries (classes × dims × bins) can need {:.1} GB \
+                 while it is built, and this machine has {:.1} GB available; use fewer bins",
+                gb(need),
+                gb(available)
+            )))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// `MemAvailable` of `/proc/meminfo` in bytes (Linux); `None` where it cannot be read.
+fn available_memory_bytes() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
 /// Default regularising count ε of eq. 3 (see the module docs for the reasoning).
 pub const DEFAULT_EPSILON: f64 = 0.01;
 /// Default number of bins (the papers use 100).
@@ -310,6 +340,7 @@ impl HistogramModel {
                 config.n_bins
             )));
         }
+        check_memory(entries as u64, available_memory_bytes())?;
         let mut mins = vec![f32::INFINITY; n_dims];
         let mut maxs = vec![f32::NEG_INFINITY; n_dims];
         for tap in data.taps() {

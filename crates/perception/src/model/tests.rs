@@ -553,6 +553,25 @@ fn bytes_round_trip_and_refusals() {
     old[8] = 0;
     let e = HistogramModel::from_bytes(&old).unwrap_err().to_string();
     assert!(e.contains("format version 0"), "{e}");
+    // the borrowed encoding `to_bytes` and `save` write is the owned `ModelFile`'s, byte for
+    // byte (files written before and after read alike)
+    let owned = super::file::ModelFile {
+        grid: m.grid.clone(),
+        n_bins: m.config.n_bins as u32,
+        epsilon: m.config.epsilon,
+        n_dims: m.n_dims as u32,
+        n_samples: m.n_samples as u32,
+        mins: m.mins.clone(),
+        maxs: m.maxs.clone(),
+        taps_per_class: m.taps_per_class.clone(),
+        counts: m.counts.clone(),
+    };
+    let payload = bincode::serde::encode_to_vec(&owned, bincode::config::standard()).unwrap();
+    assert_eq!(&bytes[12..], &payload[..]);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("m.bin");
+    m.save(&path).unwrap();
+    assert_eq!(std::fs::read(&path).unwrap(), bytes);
 }
 
 #[test]
@@ -575,4 +594,21 @@ fn zero_bins_and_empty_class_are_errors() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("class 1 (location 1 = 1 mm"), "{e}");
+}
+
+#[test]
+fn a_model_larger_than_the_available_memory_is_refused_before_it_is_built() {
+    assert!(super::check_memory(1_000_000, Some(1 << 30)).is_ok());
+    assert!(super::check_memory(1_000_000, None).is_ok());
+    match super::check_memory(1_000_000_000, Some(4_000_000_000)) {
+        Err(crate::PerceptionError::InvalidArgument(m)) => {
+            assert!(m.contains("can need 10.0 GB"), "{m}");
+            assert!(m.contains("4.0 GB available; use fewer bins"), "{m}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // this machine reports something sensible
+    if cfg!(target_os = "linux") {
+        assert!(super::available_memory_bytes().is_some_and(|b| b > 1 << 20));
+    }
 }
