@@ -315,11 +315,7 @@ fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    activetouch_perception::atomic::write_bytes(
-        path,
-        serde_json::to_string_pretty(value)?.as_bytes(),
-    )
-    .with_context(|| format!("writing {}", path.display()))
+    super::write_output(path, serde_json::to_string_pretty(value)?)
 }
 
 pub fn follow(args: &FollowArgs) -> Result<()> {

@@ -9,6 +9,14 @@ pub mod simulate;
 pub mod vision;
 pub mod workflow;
 
+/// Writes an output file atomically (see `activetouch_perception::atomic`): a failed write
+/// leaves the previous file; errors name the path.
+pub fn write_output(path: &std::path::Path, bytes: impl AsRef<[u8]>) -> anyhow::Result<()> {
+    use anyhow::Context;
+    activetouch_perception::atomic::write_bytes(path, bytes.as_ref())
+        .with_context(|| format!("writing {}", path.display()))
+}
+
 /// The error and its causes on one line, `outer: cause: …`, leaving out a cause whose message the
 /// line already holds — most of this workspace's errors quote their source in their own message
 /// (so that `to_string()` alone is complete), and `{:#}` would print it twice.

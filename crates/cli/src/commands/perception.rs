@@ -209,8 +209,7 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
     config.max_taps = args.max_taps;
     let result = run_validation(&table, &config)?;
     let json = serde_json::to_string_pretty(&result)?;
-    activetouch_perception::atomic::write_bytes(&args.out, (json + "\n").as_bytes())
-        .with_context(|| format!("writing {}", args.out.display()))?;
+    super::write_output(&args.out, json + "\n")?;
     // means ± their standard errors
     println!(
         "threshold  angle_err_deg (± se)  position_err_mm (± se)  reaction_taps (± se)  capped"

@@ -279,8 +279,7 @@ pub fn finish(
     if let Some((path, _)) = &expanded.setup {
         let text =
             std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        activetouch_perception::atomic::write_bytes(&run.file("setup.toml"), text.as_bytes())
-            .with_context(|| format!("writing {}", run.file("setup.toml").display()))?;
+        super::write_output(&run.file("setup.toml"), text)?;
     }
     let mut manifest = manifest(expanded, status, Some(elapsed));
     if let Err(error) = result {

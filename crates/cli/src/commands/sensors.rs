@@ -242,11 +242,7 @@ fn detect(args: &DetectArgs) -> Result<()> {
     if args.out == "-" {
         println!("{text}");
     } else {
-        activetouch_perception::atomic::write_bytes(
-            std::path::Path::new(&args.out),
-            (text + "\n").as_bytes(),
-        )
-        .with_context(|| format!("writing {}", args.out))?;
+        super::write_output(std::path::Path::new(&args.out), text + "\n")?;
         eprintln!("{} pins → {}", pins.len(), args.out);
     }
     Ok(())

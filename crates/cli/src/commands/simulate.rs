@@ -135,9 +135,7 @@ fn examples_cmd(a: &ExamplesArgs) -> Result<()> {
     let kind: SensorKind = a.sensor.parse()?;
     let taps = examples::fig5_taps(kind, a.seed)?;
     let json: Vec<_> = taps.iter().map(|(l, t)| tap_json(l, t)).collect();
-    activetouch_perception::atomic::write_bytes(&a.out, serde_json::to_string(&json)?.as_bytes())
-        .with_context(|| format!("writing {}", a.out.display()))?;
-    Ok(())
+    super::write_output(&a.out, serde_json::to_string(&json)?)
 }
 
 fn load_object(text: &str) -> Result<Object> {
@@ -164,7 +162,5 @@ fn tap(a: &TapArgs) -> Result<()> {
     let mut json = tap_json(object.name(), &tap);
     json["relative"] = serde_json::to_value(rel)?;
     json["class"] = serde_json::to_value(setup.nearest_class(&rel))?;
-    activetouch_perception::atomic::write_bytes(&a.out, serde_json::to_string(&json)?.as_bytes())
-        .with_context(|| format!("writing {}", a.out.display()))?;
-    Ok(())
+    super::write_output(&a.out, serde_json::to_string(&json)?)
 }

@@ -406,8 +406,7 @@ fn contour(a: &ContourArgs) -> Result<()> {
         contour_pixels: out.contour.pixels.clone(),
     };
     let json = serde_json::to_string_pretty(&report)?;
-    activetouch_perception::atomic::write_bytes(&a.out, json.as_bytes())
-        .with_context(|| format!("cannot write {}", a.out.display()))?;
+    super::write_output(&a.out, json)?;
     let s = &out.stats;
     eprintln!(
         "contour: {} points, region {} px, centroid ({:.1}, {:.1}, {:.1}) mm, mean radius {:.1} mm{}",
@@ -582,8 +581,7 @@ pub(crate) fn capture_frame(
 /// Writes `value` as TOML under the comment lines `header`.
 fn write_toml(path: &Path, header: &str, value: &impl Serialize) -> Result<()> {
     let text = format!("{header}\n{}", toml::to_string(value)?);
-    activetouch_perception::atomic::write_bytes(path, text.as_bytes())
-        .with_context(|| format!("cannot write {}", path.display()))
+    super::write_output(path, text)
 }
 
 /// Writes `frame` as a 16-bit depth PNG; returns how many of its pixels are valid.
