@@ -55,25 +55,11 @@ pub fn expand(argv: Vec<OsString>) -> Result<Expanded> {
     let command = args[sub].clone();
     // `--run-dir` and `--setup` are global: before the subcommand or after it.
     let run_dir = take_option(&mut args, 1, "--run-dir")?.map(PathBuf::from);
-    let mut setup = None;
-    let mut setup_path = None;
-    if SETUP_COMMANDS.contains(&command.as_str()) {
-        setup_path = take_option(&mut args, 1, "--setup")?;
-    } else if command == "collect" {
-        // collect's own `--setup`; given before the subcommand, it is moved after it
-        if let Some(path) = take_option_before(&mut args, sub, "--setup")? {
-            let sub = subcommand_index(&args).expect("only options were removed");
-            args.splice(sub + 1..sub + 1, ["--setup".to_string(), path]);
-        }
-    } else if find_option(&args[1..], "--setup").is_some() {
-        bail!(
-            "--setup applies to {} and collect, not to `{command}`",
-            SETUP_COMMANDS.join(", ")
-        );
-    }
+    let setup_path = take_option(&mut args, 1, "--setup")?;
     let sub = subcommand_index(&args).expect("only options were removed");
-    if SETUP_COMMANDS.contains(&command.as_str()) {
-        if let Some(path) = setup_path {
+    let mut setup = None;
+    match setup_path {
+        Some(path) if SETUP_COMMANDS.contains(&command.as_str()) => {
             let path = PathBuf::from(path);
             let loaded = Setup::load(&path)?;
             let injected = injected_flags(&loaded, &command, &args[sub + 1..])
@@ -81,6 +67,15 @@ pub fn expand(argv: Vec<OsString>) -> Result<Expanded> {
             args.splice(sub + 1..sub + 1, injected);
             setup = Some((path, loaded));
         }
+        // collect's own `--setup`, wherever it was given, goes back right after the subcommand
+        Some(path) if command == "collect" => {
+            args.splice(sub + 1..sub + 1, ["--setup".to_string(), path]);
+        }
+        Some(_) => bail!(
+            "--setup applies to {} and collect, not to `{command}`",
+            SETUP_COMMANDS.join(", ")
+        ),
+        None => {}
     }
     if let Some(dir) = &run_dir {
         if !args[sub + 1..]
@@ -147,16 +142,6 @@ fn take_option(args: &mut Vec<String>, from: usize, name: &str) -> Result<Option
         k += 1;
     }
     Ok(None)
-}
-
-/// As [`take_option`], only among the global options before the subcommand (`args[1..sub]`).
-fn take_option_before(args: &mut Vec<String>, sub: usize, name: &str) -> Result<Option<String>> {
-    let mut head: Vec<String> = args[..sub].to_vec();
-    let taken = take_option(&mut head, 1, name)?;
-    if taken.is_some() {
-        args.splice(..sub, head);
-    }
-    Ok(taken)
 }
 
 fn find_option(args: &[String], name: &str) -> Option<String> {
