@@ -182,14 +182,8 @@ pub fn read_ply_points(path: &Path) -> Result<Vec<[f64; 3]>> {
             .map_err(|_| fmt_err(path, "not a PLY file (its header is not text)"))?;
         Ok(())
     };
-    let mut magic = Vec::new();
-    r.read_until(b'\n', &mut magic)
-        .map_err(|e| io_err(path, e))?;
-    if magic
-        .strip_suffix(b"\n")
-        .map(|m| m.strip_suffix(b"\r").unwrap_or(m))
-        != Some(b"ply")
-    {
+    next_line(&mut r, &mut line)?;
+    if line.trim_end() != "ply" {
         return Err(fmt_err(path, "not a PLY file (no `ply` magic line)"));
     }
     let mut ascii = None;

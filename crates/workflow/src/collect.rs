@@ -148,7 +148,8 @@ pub fn collect(
     let resolved = out_dir.join(SETUP_FILE);
     if !resolved.exists() {
         let text = toml::to_string_pretty(setup).expect("setup serialises");
-        write_atomically(&resolved, text.as_bytes()).map_err(io(&resolved))?;
+        activetouch_perception::atomic::write_bytes(&resolved, text.as_bytes())
+            .map_err(io(&resolved))?;
     }
     let planned = plan(setup);
     let total = planned.len() as u64;
@@ -213,10 +214,4 @@ fn records_to_dataset(
         taps.push(record.tap);
     }
     Dataset::new(setup.class_grid()?, taps, locations, identities, metadata)
-}
-
-/// Writes `bytes` to `path` through a synced temporary file and a rename, so a reader never sees
-/// half a file.
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    activetouch_perception::atomic::write_bytes(path, bytes)
 }

@@ -82,7 +82,7 @@ impl RunDir {
             figures,
         };
         let json = serde_json::to_vec_pretty(&manifest).map_err(std::io::Error::other)?;
-        crate::collect::write_atomically(&self.root.join("manifest.json"), &json)
+        activetouch_perception::atomic::write_bytes(&self.root.join("manifest.json"), &json)
     }
 
     pub fn root(&self) -> &Path {
@@ -98,7 +98,7 @@ impl RunDir {
     pub fn write_json<T: Serialize>(&self, name: &str, value: &T) -> std::io::Result<PathBuf> {
         let path = self.file(name);
         let json = serde_json::to_vec_pretty(value).map_err(std::io::Error::other)?;
-        crate::collect::write_atomically(&path, &json)?;
+        activetouch_perception::atomic::write_bytes(&path, &json)?;
         Ok(path)
     }
 }
