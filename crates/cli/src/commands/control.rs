@@ -580,16 +580,32 @@ pub fn manipulate(args: &ManipulateArgs) -> Result<()> {
         check_noise_sd(sd)?;
     }
     let setup = RollerSetup::tactip_roller();
-    if let Some((mm, at_s)) = args.disturbance {
-        let locations = setup.grid().locations_mm();
-        let span = locations[locations.len() - 1] - locations[0];
-        if mm.abs() > span {
-            bail!(
-                "--disturbance {mm}@{at_s}: a jump of {mm} mm is larger than the sensor's whole \
-                 location range ({span} mm): the cylinder would leave the model's classes"
-            );
+    // `(at_s, mm)` of the disturbance the run applies. One set for a later time than a
+    // shortened run reaches (a setup's 20@50 with a quick --duration-s 10) is not applied, and
+    // no recovery is reported for it.
+    let disturbance = match args.disturbance {
+        None => None,
+        Some((mm, at_s)) => {
+            let locations = setup.grid().locations_mm();
+            let span = locations[locations.len() - 1] - locations[0];
+            if mm.abs() > span {
+                bail!(
+                    "--disturbance {mm}@{at_s}: a jump of {mm} mm is larger than the sensor's \
+                     whole location range ({span} mm): the cylinder would leave the model's classes"
+                );
+            }
+            if at_s >= args.duration_s {
+                eprintln!(
+                    "warning: the run ends at {} s (--duration-s), before the disturbance \
+                     {mm}@{at_s}: it is not applied",
+                    args.duration_s
+                );
+                None
+            } else {
+                Some((at_s, mm))
+            }
         }
-    }
+    };
     let trained = common::train_roller(&setup, BASE_SEED)?;
     let mut config = manipulation::config(&setup, args.alpha);
     config.duration_s = args.duration_s;
@@ -598,22 +614,6 @@ pub fn manipulate(args: &ManipulateArgs) -> Result<()> {
     } else {
         manipulation::ONLINE_ROBOT_NOISE_SD_MM
     });
-    // A disturbance set for a later time than a shortened run reaches (a setup's 20@50 with a
-    // quick --duration-s 10) is not applied, and no recovery is reported for it.
-    let disturbance = args
-        .disturbance
-        .filter(|&(mm, at_s)| {
-            let applies = at_s < args.duration_s;
-            if !applies {
-                eprintln!(
-                    "warning: the run ends at {} s (--duration-s), before the disturbance \
-                     {mm}@{at_s}: it is not applied",
-                    args.duration_s
-                );
-            }
-            applies
-        })
-        .map(|(mm, t)| (t, mm));
     let run = manipulation::run_once(
         &setup,
         &trained.model,
