@@ -277,38 +277,38 @@ impl NpyArray {
                     need(1)?;
                     NpyData::U8(body[..count].to_vec())
                 }
-            // narrower and unsigned integers widen exactly to the next type stored here
-            "i1" => {
-                need(1)?;
-                NpyData::I32(body[..count].iter().map(|&b| i32::from(b as i8)).collect())
-            }
-            "i2" => {
-                need(2)?;
-                let v: Vec<i16> =
-                    numbers(body, count, little, i16::from_le_bytes, i16::from_be_bytes);
-                NpyData::I32(v.into_iter().map(i32::from).collect())
-            }
-            "u2" => {
-                need(2)?;
-                let v: Vec<u16> =
-                    numbers(body, count, little, u16::from_le_bytes, u16::from_be_bytes);
-                NpyData::I32(v.into_iter().map(i32::from).collect())
-            }
-            "u4" => {
-                need(4)?;
-                let v: Vec<u32> =
-                    numbers(body, count, little, u32::from_le_bytes, u32::from_be_bytes);
-                NpyData::I64(v.into_iter().map(i64::from).collect())
-            }
-            "u8" => {
-                need(8)?;
-                let v: Vec<u64> =
-                    numbers(body, count, little, u64::from_le_bytes, u64::from_be_bytes);
-                let v: Result<Vec<i64>, _> = v.into_iter().map(i64::try_from).collect();
-                NpyData::I64(
-                    v.map_err(|_| format!("{what}: uint64 values above 2^63 are not supported"))?,
-                )
-            }
+                // narrower and unsigned integers widen exactly to the next type stored here
+                "i1" => {
+                    need(1)?;
+                    NpyData::I32(body[..count].iter().map(|&b| i32::from(b as i8)).collect())
+                }
+                "i2" => {
+                    need(2)?;
+                    let v: Vec<i16> =
+                        numbers(body, count, little, i16::from_le_bytes, i16::from_be_bytes);
+                    NpyData::I32(v.into_iter().map(i32::from).collect())
+                }
+                "u2" => {
+                    need(2)?;
+                    let v: Vec<u16> =
+                        numbers(body, count, little, u16::from_le_bytes, u16::from_be_bytes);
+                    NpyData::I32(v.into_iter().map(i32::from).collect())
+                }
+                "u4" => {
+                    need(4)?;
+                    let v: Vec<u32> =
+                        numbers(body, count, little, u32::from_le_bytes, u32::from_be_bytes);
+                    NpyData::I64(v.into_iter().map(i64::from).collect())
+                }
+                "u8" => {
+                    need(8)?;
+                    let v: Vec<u64> =
+                        numbers(body, count, little, u64::from_le_bytes, u64::from_be_bytes);
+                    let v: Result<Vec<i64>, _> = v.into_iter().map(i64::try_from).collect();
+                    NpyData::I64(v.map_err(|_| {
+                        format!("{what}: uint64 values above 2^63 are not supported")
+                    })?)
+                }
                 c if c.starts_with('U') => {
                     let n: usize = c[1..]
                         .parse()
@@ -332,8 +332,9 @@ impl NpyArray {
                 }
                 _ => {
                     return Err(format!(
-                    "{what}: unsupported dtype '{descr}' (floats f4, f8; integers i1–i8, u1–u8; or a unicode string)"
-                ))
+                        "{what}: unsupported dtype '{descr}' (floats f4, f8; integers i1–i8, \
+                         u1–u8; or a unicode string)"
+                    ))
                 }
             };
         if fortran && shape.len() > 1 {
