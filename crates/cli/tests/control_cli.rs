@@ -5,52 +5,28 @@
 
 mod common;
 
-use common::{activetouch, ok};
-
-fn scratch(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("activetouch-control-cli-{name}"));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn fails_naming(dir: &std::path::Path, args: &[&str], needle: &str) {
-    let out = activetouch(dir, args);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "{args:?} should have failed");
-    assert!(
-        err.contains(needle),
-        "{args:?}: {err:?} should mention {needle:?}"
-    );
-    assert!(!err.contains("panicked"), "{err}");
-}
+use common::{fails, ok};
 
 #[test]
 fn nonsense_budgets_and_noise_are_refused() {
-    let dir = scratch("refused");
-    let follow = |extra: &[&str]| -> Vec<String> {
-        let mut a: Vec<String> = ["follow", "--object", "disk:radius=20", "--out", "f.json"]
-            .map(String::from)
-            .into();
-        a.extend(extra.iter().map(|s| s.to_string()));
-        a
-    };
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let follow = ["follow", "--object", "disk:radius=20", "--out", "f.json"];
     for (extra, needle) in [
         (&["--max-taps", "0"][..], "--max-taps must be at least 1"),
         (&["--robot-noise-mm=-1"][..], "--robot-noise-mm"),
         (&["--robot-noise-mm", "inf"][..], "--robot-noise-mm"),
     ] {
-        let args = follow(extra);
-        let args: Vec<&str> = args.iter().map(String::as_str).collect();
-        fails_naming(&dir, &args, needle);
+        let args: Vec<&str> = follow.iter().chain(extra).copied().collect();
+        fails(dir, &args, needle);
     }
-    fails_naming(
-        &dir,
+    fails(
+        dir,
         &["manipulate", "--robot-noise-mm", "NaN", "--out", "m.json"],
         "--robot-noise-mm",
     );
-    fails_naming(
-        &dir,
+    fails(
+        dir,
         &["manipulate", "--disturbance", "1e6@10", "--out", "m.json"],
         "larger than the sensor's whole location range",
     );
@@ -59,9 +35,10 @@ fn nonsense_budgets_and_noise_are_refused() {
 
 #[test]
 fn a_run_without_decisions_reports_not_available() {
-    let dir = scratch("no-decisions");
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
     let out = ok(
-        &dir,
+        dir,
         &[
             "follow",
             "--object",
@@ -84,9 +61,10 @@ fn a_run_without_decisions_reports_not_available() {
 
 #[test]
 fn a_disturbance_after_the_end_of_a_shortened_run_is_not_applied() {
-    let dir = scratch("late-disturbance");
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
     let out = ok(
-        &dir,
+        dir,
         &[
             "manipulate",
             "--disturbance",

@@ -5,7 +5,7 @@
 mod common;
 
 use activetouch_perception::npy::read_npz;
-use common::{activetouch, ok};
+use common::{fails, ok};
 
 // Board 14, triangle 0 (id 0x4E0): three readings (head 0x40…, tail 0xC0…), a corrupt line.
 const LOG: &str = "\
@@ -18,16 +18,10 @@ not a candump line
 (100.040400) can0 4E0#C0F5F5F5F5F50000
 ";
 
-fn scratch(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("activetouch-icub-dump-cli-{name}"));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 #[test]
 fn a_candump_log_becomes_readings() {
-    let dir = scratch("ok");
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
     std::fs::write(dir.join("tip.log"), LOG).unwrap();
     let dump = [
         "icub",
@@ -39,7 +33,7 @@ fn a_candump_log_becomes_readings() {
         "--out",
         "tip.npz",
     ];
-    let out = ok(&dir, &dump);
+    let out = ok(dir, &dump);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("3 readings"), "{err}");
     assert!(err.contains("1 corrupt lines"), "{err}");
@@ -56,7 +50,8 @@ fn a_candump_log_becomes_readings() {
 
 #[test]
 fn a_log_without_readings_or_bad_options_writes_nothing() {
-    let dir = scratch("refused");
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
     // a head with no tail, and a frame of another message class
     std::fs::write(
         dir.join("none.log"),
@@ -98,10 +93,7 @@ fn a_log_without_readings_or_bad_options_writes_nothing() {
             "0..15",
         ),
     ] {
-        let out = activetouch(&dir, args);
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success(), "{args:?} should fail");
-        assert!(err.contains(needle), "{args:?}: {err}");
+        fails(dir, args, needle);
         assert!(!dir.join("x.npz").exists(), "{args:?} wrote its output");
     }
 }

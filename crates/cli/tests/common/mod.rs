@@ -24,6 +24,20 @@ pub fn ok(dir: &Path, args: &[&str]) -> Output {
     out
 }
 
+/// Runs `activetouch args…` in `dir` and asserts that it failed with an error mentioning
+/// `needle` (and not a panic).
+pub fn fails(dir: &Path, args: &[&str], needle: &str) -> Output {
+    let out = activetouch(dir, args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{args:?} should have failed");
+    assert!(
+        err.contains(needle),
+        "{args:?}: {err:?} should mention {needle:?}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    out
+}
+
 /// Writes `train.npz` (seed 1) and `test.npz` (seed 2): simulated iCub edge datasets with 12
 /// angles, small enough for a test.
 pub fn simulate_icub_datasets(dir: &Path) {
