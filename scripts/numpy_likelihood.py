@@ -14,6 +14,7 @@ Definition (crates/perception/src/model/mod.rs, issue 2):
 Usage:
   OPENBLAS_NUM_THREADS=1 python3 scripts/numpy_likelihood.py --train train.npz --test test.npz \
       [--bins 100] [--epsilon 0.01] --out loglik.npz [--compare rust.npz] [--repeat N] [--reuse-out]
+      [--method bincount|gather]
 Prints the evaluation time per test tap (training excluded; with --repeat N, the fastest of N
 evaluations, as timeit reports). With --compare, also checks the
 `loglik` of `activetouch likelihood --model M.bin --data test.npz --out rust.npz` (M.bin trained on
@@ -80,6 +81,19 @@ def loglik(taps, mins, maxs, table, n_bins, block=256, out=None):
     return out
 
 
+def loglik_gather(taps, mins, maxs, table, n_bins, block=16, out=None):
+    """The other common vectorised formulation: gather every sample's log P row and average
+    (no histograms, no matrix product; memory grows with block * samples * dims * classes)."""
+    n_taps, n_samples, n_dims = taps.shape
+    if out is None:
+        out = np.empty((n_taps, table.shape[1]))
+    logp = table.reshape(n_dims, n_bins, -1)  # [dim, bin, class]
+    for start in range(0, n_taps, block):
+        b = bin_index(taps[start:start + block], mins, maxs, n_bins)  # [T, S, D]
+        out[start:start + len(b)] = logp[np.arange(n_dims), b].mean(axis=(1, 2))
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--train", required=True)
@@ -93,6 +107,10 @@ def main():
     ap.add_argument("--reuse-out", action="store_true",
                     help="evaluate into one output array allocated before the first evaluation "
                          "(with --repeat: steady-state time, no fresh output per evaluation)")
+    ap.add_argument("--method", choices=["bincount", "gather"], default="bincount",
+                    help="bincount: per-tap histograms times the table (np.matmul, BLAS; the "
+                         "default and the fastest); gather: each sample's log P row gathered and "
+                         "averaged (the formulation as the definition reads)")
     a = ap.parse_args()
     if a.repeat < 1:
         ap.error("--repeat must be at least 1")
@@ -103,11 +121,12 @@ def main():
     reused = np.empty((len(taps), table.shape[1])) if a.reuse_out else None
     for _ in range(a.repeat):
         t0 = time.perf_counter()
-        ll = loglik(taps, mins, maxs, table, a.bins, out=reused)
+        evaluate = loglik_gather if a.method == "gather" else loglik
+        ll = evaluate(taps, mins, maxs, table, a.bins, out=reused)
         dt = min(dt, time.perf_counter() - t0)
     np.savez(a.out, loglik=ll.reshape(len(taps), n_loc, n_id),
              location_index=te["location_index"], identity_index=te["identity_index"])
-    print(f"numpy: {len(taps)} taps x {n_loc * n_id} classes in {dt:.3f} s = {dt / len(taps) * 1e6:.1f} us per tap")
+    print(f"numpy ({a.method}): {len(taps)} taps x {n_loc * n_id} classes in {dt:.3f} s = {dt / len(taps) * 1e6:.1f} us per tap")
     if a.compare:
         rust = np.load(a.compare)["loglik"]
         mine = ll.reshape(len(taps), n_loc, n_id)

@@ -80,11 +80,12 @@ fn likelihood_agrees_with_numpy() {
         "--out",
         s(&ours),
     ]);
-    let compare = |against: &Path| {
+    let compare_by = |method: &str, against: &Path| {
         Command::new("python3")
             .arg(script("numpy_likelihood.py"))
             .args(["--train", s(&train), "--test", s(&test)])
             .args(SETTINGS)
+            .args(["--method", method])
             .arg("--out")
             .arg(dir.path().join("numpy.npz"))
             .arg("--compare")
@@ -92,14 +93,20 @@ fn likelihood_agrees_with_numpy() {
             .output()
             .unwrap()
     };
-    let out = compare(&ours);
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(stdout.contains("numpy.allclose: True"), "{stdout}");
+    let compare = |against: &Path| compare_by("bincount", against);
+    // both numpy formulations: per-tap histograms times the table, and the definition's
+    // per-sample gather
+    for method in ["bincount", "gather"] {
+        let out = compare_by(method, &ours);
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{method}: {stdout}{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(stdout.contains(&format!("numpy ({method})")), "{stdout}");
+        assert!(stdout.contains("numpy.allclose: True"), "{method}: {stdout}");
+    }
 
     // one log-likelihood off by 1e-3 must be caught
     let mut arrays = read_npz(&ours).unwrap();
