@@ -105,7 +105,10 @@ fn likelihood_agrees_with_numpy() {
             String::from_utf8_lossy(&out.stderr)
         );
         assert!(stdout.contains(&format!("numpy ({method})")), "{stdout}");
-        assert!(stdout.contains("numpy.allclose: True"), "{method}: {stdout}");
+        assert!(
+            stdout.contains("numpy.allclose: True"),
+            "{method}: {stdout}"
+        );
     }
 
     // one log-likelihood off by 1e-3 must be caught
