@@ -4,9 +4,13 @@
 //! `target/criterion/summary-extra.txt`, which `cargo xtask bench` prints after its table.
 //!
 //! Soak length: `ACTIVETOUCH_EGM_SOAK_S` seconds (default 5; 0 skips the soak).
+//! `ACTIVETOUCH_EGM_SOAK_REALTIME=PRIORITY` runs the client's answering thread under
+//! `SCHED_FIFO` (`EgmConfig::realtime_priority`); the soak line says whether it was granted.
 
 use activetouch_abb::egm::{decode_robot, decode_sensor, pose_to_egm, proto};
-use activetouch_abb::{EgmConfig, EgmRobot, VirtualController, VirtualControllerConfig};
+use activetouch_abb::{
+    EgmConfig, EgmRobot, RealtimeStatus, VirtualController, VirtualControllerConfig,
+};
 use activetouch_devices::{Pose, Robot};
 use criterion::{criterion_group, Criterion};
 use prost::Message;
@@ -83,11 +87,15 @@ fn soak() {
     if seconds == 0.0 {
         return;
     }
+    let realtime_priority = std::env::var("ACTIVETOUCH_EGM_SOAK_REALTIME")
+        .ok()
+        .and_then(|p| p.parse().ok());
     let mut robot = EgmRobot::bind(
         "127.0.0.1:0",
         EgmConfig {
             link_timeout_ms: 500,
             max_speed_mm_s: 100.0,
+            realtime_priority,
             ..Default::default()
         },
     )
@@ -134,12 +142,17 @@ fn soak() {
             rt.max_us() as f64 / 1000.0
         ),
         format!(
-            "egm soak: client answer latency (receive -> send) p99 {:.3} ms; late {} malformed {} rejected {} link losses {}",
+            "egm soak: client answer latency (receive -> send) p99 {:.3} ms; late {} malformed {} rejected {} link losses {}; scheduling {}",
             ms(client_latency.quantile_us(0.99)),
             counters.late,
             counters.malformed,
             counters.rejected,
-            counters.link_losses
+            counters.link_losses,
+            match robot.client().realtime() {
+                RealtimeStatus::NotRequested => "time-shared".to_string(),
+                RealtimeStatus::Granted { priority } => format!("SCHED_FIFO {priority}"),
+                RealtimeStatus::Refused { reason, .. } => format!("time-shared ({reason})"),
+            }
         ),
     ];
     for l in &lines {

@@ -50,9 +50,12 @@ pub mod rapid;
 mod url;
 pub mod virtual_controller;
 
-pub use egm::{EgmClient, EgmConfig, EgmCounters, EgmRobot, LinkState};
+pub use egm::{
+    EgmClient, EgmConfig, EgmCounters, EgmLinkReport, EgmMonitor, EgmRobot, LinkState,
+    RealtimeStatus,
+};
 pub use rapid::{RapidClient, RapidClientConfig, RapidCommand, RapidRobot, Zone};
-pub use url::{connect_robot_url, RobotUrl};
+pub use url::{connect_robot_url, connect_robot_url_with_monitor, RobotUrl};
 pub use virtual_controller::{
     EgmFaults, EgmServerStats, EgmStates, PoseTap, RapidFaults, RapidServerStats,
     VirtualController, VirtualControllerConfig, VirtualControllerError, VirtualControllerHandle,

@@ -353,3 +353,65 @@ fn hand_built_controller_session_rules() {
     assert_eq!(counters.answered, 6);
     assert!(robot.client().state().unwrap().readiness.ready());
 }
+
+#[test]
+fn realtime_answering_thread_converges_or_reports_why_it_was_refused() {
+    use activetouch_abb::RealtimeStatus;
+    let (mut robot, vc) = pair(EgmConfig {
+        realtime_priority: Some(10),
+        ..tolerant()
+    });
+    match robot.client().realtime() {
+        RealtimeStatus::Granted { priority } => assert_eq!(*priority, 10),
+        RealtimeStatus::Refused { priority, reason } => {
+            assert_eq!(*priority, 10);
+            assert!(reason.contains("SCHED_FIFO"), "{reason}");
+            eprintln!("SCHED_FIFO not available here, ran time-shared: {reason}");
+        }
+        RealtimeStatus::NotRequested => panic!("a priority was requested"),
+    }
+    let start = robot.pose().expect("first EgmRobot arrives");
+    let target = start.translated(Vector3::new(10.0, -5.0, 0.0));
+    robot.move_linear(&target).expect("converges");
+    let reached = vc.pose_tap().tcp_pose();
+    assert!((reached.position_mm - target.position_mm).norm() < 1.0);
+    let counters = robot.client().counters();
+    assert!(counters.answered > 0 && counters.malformed == 0);
+
+    // The monitor keeps reporting once the robot has gone into a box (as the CLI does).
+    let monitor = robot.client().monitor();
+    let status = robot.client().realtime().clone();
+    let mut boxed: Box<dyn Robot + Send> = Box::new(robot);
+    boxed.move_linear(&start).expect("back to the start");
+    let report = monitor.report();
+    assert!(report.counters.answered > counters.answered);
+    assert_eq!(report.link, LinkState::Alive);
+    assert_eq!(report.scheduling, status);
+    let (p50, p99) = (
+        report.answer_latency_p50_ms.unwrap(),
+        report.answer_latency_p99_ms.unwrap(),
+    );
+    assert!(0.0 <= p50 && p50 <= p99 && p99 <= report.answer_latency_max_ms.unwrap());
+    let json = serde_json::to_value(&report).unwrap();
+    assert!(json["counters"]["answered"].as_u64().unwrap() > 0, "{json}");
+    assert!(json["scheduling"]["status"].is_string(), "{json}");
+
+    for bad in [0, 100] {
+        let Err(e) = EgmRobot::bind(
+            "127.0.0.1:0",
+            EgmConfig {
+                realtime_priority: Some(bad),
+                ..tolerant()
+            },
+        ) else {
+            panic!("priority {bad} accepted");
+        };
+        let e = e.to_string();
+        assert!(
+            e.contains("outside the SCHED_FIFO priorities 1..=99"),
+            "{e}"
+        );
+    }
+    let plain = EgmRobot::bind("127.0.0.1:0", tolerant()).unwrap();
+    assert_eq!(plain.client().realtime(), &RealtimeStatus::NotRequested);
+}

@@ -1,6 +1,7 @@
 //! The sensor side of EGM position guidance: a UDP answering loop on its own thread
 //! ([`EgmClient`]) and the [`Robot`] built on it ([`EgmRobot`]).
 
+use super::realtime::{self, RealtimeStatus};
 use super::session::{Readiness, SessionEvent, SessionTracker, SessionVerdict};
 use super::stats::LatencyHistogram;
 use super::{decode_robot, pose_from_egm, pose_to_egm, proto};
@@ -40,6 +41,11 @@ pub struct EgmConfig {
     pub move_slack_ms: u64,
     /// How long `pose` and `reconnect` wait for a live link.
     pub link_wait_ms: u64,
+    /// Run the answering thread under `SCHED_FIFO` at this priority (1–99), so that a loaded
+    /// sensor computer still answers within the cycle. Needs `CAP_SYS_NICE` or an rtprio
+    /// limit; a refusal is logged and reported by [`EgmClient::realtime`], and the client runs
+    /// on time-shared. `None` (the default): time-shared.
+    pub realtime_priority: Option<u8>,
 }
 
 impl Default for EgmConfig {
@@ -56,6 +62,7 @@ impl Default for EgmConfig {
             orientation_tolerance_deg: 0.5,
             move_slack_ms: 3_000,
             link_wait_ms: 2_000,
+            realtime_priority: None,
         }
     }
 }
@@ -80,6 +87,53 @@ pub struct EgmCounters {
     /// Repeated / skipped controller seqnos (tolerated).
     pub repeated_seqnos: u64,
     pub skipped_seqnos: u64,
+}
+
+/// What an EGM session did, for a run log: the loop's counters, its receive-to-send latency,
+/// the link's state and the answering thread's scheduling ([`EgmMonitor::report`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EgmLinkReport {
+    pub counters: EgmCounters,
+    pub link: LinkState,
+    /// Receive-to-send latency of the answers (ms; `None` before the first answer).
+    pub answer_latency_p50_ms: Option<f64>,
+    pub answer_latency_p99_ms: Option<f64>,
+    pub answer_latency_max_ms: Option<f64>,
+    pub scheduling: RealtimeStatus,
+}
+
+/// A handle that reads an [`EgmClient`]'s counters and link state from anywhere, also after
+/// the client has been moved into a robot stack (decorators, `Box<dyn Robot>`). Cheap to
+/// clone; reading it never blocks the answering thread for longer than a copy.
+#[derive(Clone)]
+pub struct EgmMonitor {
+    shared: Arc<Shared>,
+    realtime: RealtimeStatus,
+}
+
+impl std::fmt::Debug for EgmMonitor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("EgmMonitor")
+            .field("realtime", &self.realtime)
+            .finish_non_exhaustive()
+    }
+}
+
+impl EgmMonitor {
+    pub fn report(&self) -> EgmLinkReport {
+        let inner = self.shared.lock();
+        let (latency, counters, link) = (&inner.latency, inner.counters, inner.link.clone());
+        let ms = |us: Option<u64>| us.map(|u| u as f64 / 1000.0);
+        let answered = latency.count() > 0;
+        EgmLinkReport {
+            counters,
+            link,
+            answer_latency_p50_ms: ms(latency.quantile_us(0.5)),
+            answer_latency_p99_ms: ms(latency.quantile_us(0.99)),
+            answer_latency_max_ms: ms(answered.then(|| latency.max_us())),
+            scheduling: self.realtime.clone(),
+        }
+    }
 }
 
 /// State of the link to the controller.
@@ -151,6 +205,7 @@ pub struct EgmClient {
     local_addr: SocketAddr,
     config: EgmConfig,
     name: String,
+    realtime: RealtimeStatus,
 }
 
 impl std::fmt::Debug for EgmClient {
@@ -168,6 +223,18 @@ impl EgmClient {
         config: EgmConfig,
     ) -> Result<Self, DeviceError> {
         let shown = format!("{addr:?}");
+        if let Some(p) = config.realtime_priority {
+            if !realtime::PRIORITIES.contains(&p) {
+                return Err(DeviceError::InvalidArgument {
+                    command: "egm realtime priority".into(),
+                    reason: format!(
+                        "{p} is outside the SCHED_FIFO priorities {}..={}",
+                        realtime::PRIORITIES.start(),
+                        realtime::PRIORITIES.end()
+                    ),
+                });
+            }
+        }
         let socket = UdpSocket::bind(addr).map_err(|e| DeviceError::Io {
             device: format!("egm://{shown}"),
             source: e,
@@ -203,19 +270,33 @@ impl EgmClient {
         });
         let thread_shared = Arc::clone(&shared);
         let thread_config = config.clone();
+        let (report, reported) = std::sync::mpsc::channel();
         let thread = std::thread::Builder::new()
             .name("egm-answer".into())
-            .spawn(move || answer_loop(socket, thread_shared, thread_config))
+            .spawn(move || {
+                // The policy is the thread's own, so it is set from inside; bind waits for
+                // the outcome.
+                let _ = report.send(realtime::apply(thread_config.realtime_priority));
+                answer_loop(socket, thread_shared, thread_config)
+            })
             .map_err(|e| DeviceError::Io {
                 device: name.clone(),
                 source: e,
             })?;
+        let realtime = reported.recv().unwrap_or_else(|_| RealtimeStatus::Refused {
+            priority: config.realtime_priority.unwrap_or(0),
+            reason: "the answering thread ended before reporting its policy".into(),
+        });
+        if let RealtimeStatus::Refused { reason, .. } = &realtime {
+            tracing::warn!("{name}: answering time-shared, real-time scheduling refused: {reason}");
+        }
         Ok(Self {
             shared,
             thread: Some(thread),
             local_addr,
             config,
             name,
+            realtime,
         })
     }
 
@@ -229,6 +310,19 @@ impl EgmClient {
 
     pub fn config(&self) -> &EgmConfig {
         &self.config
+    }
+
+    /// Whether the answering thread runs under the real-time policy the config asked for.
+    pub fn realtime(&self) -> &RealtimeStatus {
+        &self.realtime
+    }
+
+    /// A handle on this client's counters and link state that outlives moving the client.
+    pub fn monitor(&self) -> EgmMonitor {
+        EgmMonitor {
+            shared: Arc::clone(&self.shared),
+            realtime: self.realtime.clone(),
+        }
     }
 
     pub fn counters(&self) -> EgmCounters {

@@ -7,10 +7,15 @@
 //! and prost-build (no system `protoc`).
 
 mod client;
+mod realtime;
 mod session;
 mod stats;
 
-pub use client::{EgmClient, EgmConfig, EgmCounters, EgmRobot, EgmRobotState, LinkState};
+pub use client::{
+    EgmClient, EgmConfig, EgmCounters, EgmLinkReport, EgmMonitor, EgmRobot, EgmRobotState,
+    LinkState,
+};
+pub use realtime::RealtimeStatus;
 pub use session::{Readiness, SessionEvent, SessionTracker, SessionVerdict};
 pub use stats::LatencyHistogram;
 

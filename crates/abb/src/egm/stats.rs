@@ -56,7 +56,8 @@ impl LatencyHistogram {
         self.max_us
     }
 
-    /// The upper edge (µs) of the bucket holding quantile `q` (0..=1); `None` when empty.
+    /// The upper edge (µs) of the bucket holding quantile `q` (0..=1), or the largest latency
+    /// recorded if that is lower (no quantile exceeds the maximum); `None` when empty.
     pub fn quantile_us(&self, q: f64) -> Option<u64> {
         if self.count == 0 {
             return None;
@@ -66,7 +67,7 @@ impl LatencyHistogram {
         for (i, &b) in self.buckets.iter().enumerate() {
             seen += b;
             if seen >= rank {
-                return Some((i as u64 + 1) * BUCKET_US);
+                return Some(((i as u64 + 1) * BUCKET_US).min(self.max_us));
             }
         }
         Some(self.max_us)
@@ -109,5 +110,16 @@ mod tests {
         h.record(Duration::from_secs(1));
         assert_eq!(h.max_us(), 1_000_000);
         assert_eq!(h.quantile_us(1.0), Some(1_000_000));
+    }
+
+    #[test]
+    fn no_quantile_exceeds_the_largest_latency() {
+        let mut h = LatencyHistogram::default();
+        for us in [31, 33, 34] {
+            h.record(Duration::from_micros(us));
+        }
+        // all three share the 30–40 µs bucket, whose upper edge is above the maximum
+        assert_eq!(h.quantile_us(0.5), Some(34));
+        assert_eq!(h.quantile_us(0.99), Some(34));
     }
 }
