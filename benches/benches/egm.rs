@@ -8,9 +8,7 @@
 //! `SCHED_FIFO` (`EgmConfig::realtime_priority`); the soak line says whether it was granted.
 
 use activetouch_abb::egm::{decode_robot, decode_sensor, pose_to_egm, proto};
-use activetouch_abb::{
-    EgmConfig, EgmRobot, RealtimeStatus, VirtualController, VirtualControllerConfig,
-};
+use activetouch_abb::{EgmConfig, EgmRobot, VirtualController, VirtualControllerConfig};
 use activetouch_devices::{Pose, Robot};
 use criterion::{criterion_group, Criterion};
 use prost::Message;
@@ -148,11 +146,7 @@ fn soak() {
             counters.malformed,
             counters.rejected,
             counters.link_losses,
-            match robot.client().realtime() {
-                RealtimeStatus::NotRequested => "time-shared".to_string(),
-                RealtimeStatus::Granted { priority } => format!("SCHED_FIFO {priority}"),
-                RealtimeStatus::Refused { reason, .. } => format!("time-shared ({reason})"),
-            }
+            robot.client().realtime()
         ),
     ];
     for l in &lines {

@@ -71,7 +71,10 @@ fn main() -> std::process::ExitCode {
         }
     };
     let cli = Cli::parse_from(&expanded.argv);
-    init_logging(&cli.log);
+    if let Err(error) = init_logging(&cli.log) {
+        eprintln!("error: --log (or ACTIVETOUCH_LOG) `{}`: {error}", cli.log);
+        return std::process::ExitCode::FAILURE;
+    }
     let run = match commands::run_config::begin(&expanded) {
         Ok(run) => run,
         Err(error) => {
@@ -116,11 +119,12 @@ fn main() -> std::process::ExitCode {
     }
 }
 
-fn init_logging(filter: &str) {
-    let filter = tracing_subscriber::EnvFilter::try_new(filter)
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+/// A filter that does not parse is an error, not a silent fallback to the default.
+fn init_logging(filter: &str) -> Result<(), tracing_subscriber::filter::ParseError> {
+    let filter = tracing_subscriber::EnvFilter::try_new(filter)?;
     tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
         .init();
+    Ok(())
 }

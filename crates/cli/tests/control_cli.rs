@@ -86,3 +86,15 @@ fn a_disturbance_after_the_end_of_a_shortened_run_is_not_applied() {
     assert_eq!(run["disturbance"]["applied"], false);
     assert!(run["recovery_time_s"].is_null());
 }
+
+#[test]
+fn a_log_filter_that_does_not_parse_is_an_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let follow = ["follow", "--object", "disk:radius=20", "--out", "f.json"];
+    for bad in ["activetouch_control=infoo", "[[["] {
+        let args: Vec<&str> = ["--log", bad].iter().chain(&follow).copied().collect();
+        fails(dir, &args, "--log (or ACTIVETOUCH_LOG)");
+    }
+    assert!(!dir.join("f.json").exists(), "nothing ran");
+}

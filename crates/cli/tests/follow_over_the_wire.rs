@@ -76,3 +76,111 @@ fn following_over_rapid_matches_the_pure_simulation() {
         error(&sim)
     );
 }
+
+/// A free local UDP port for the EGM sensor side (bound, read and released).
+fn free_udp_port() -> u16 {
+    std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// `abb serve` sending EGM to `port`; returns once it has printed its ready line.
+fn egm_controller(port: u16) -> std::process::Child {
+    let mut server = Command::new(bin())
+        .args(["abb", "serve", "--egm-to", &format!("127.0.0.1:{port}")])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(server.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    assert!(line.contains("egm"), "ready line: {line}");
+    server
+}
+
+#[test]
+fn egm_run_logs_report_the_link_and_a_lost_link_keeps_the_taps_so_far() {
+    let dir = tempfile::tempdir().unwrap();
+
+    // A short run: the log carries the link's counters and the answering thread's scheduling.
+    let port = free_udp_port();
+    let mut server = egm_controller(port);
+    let out = dir.path().join("short.json");
+    let output = Command::new(bin())
+        .args(["follow", "--object", "disk:radius=20", "--max-taps", "2"])
+        .args(["--robot", &format!("egm://127.0.0.1:{port}?realtime=10")])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let _ = server.kill();
+    let _ = server.wait();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(String::from_utf8_lossy(&output.stdout).contains("egm: "));
+    let run: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    assert_eq!(run["status"], "budget");
+    assert!(run["error"].is_null());
+    let egm = &run["egm"];
+    assert!(egm["counters"]["answered"].as_u64().unwrap() > 0, "{egm}");
+    assert_eq!(egm["counters"]["link_losses"], 0, "{egm}");
+    assert_eq!(egm["link"], "Alive", "{egm}");
+    let scheduling = egm["scheduling"]["status"].as_str().unwrap();
+    assert!(["granted", "refused"].contains(&scheduling), "{egm}");
+
+    // The controller goes away after the first tap: the run fails, and its log still holds
+    // that tap, the error and the lost link.
+    let port = free_udp_port();
+    let mut server = egm_controller(port);
+    let out = dir.path().join("lost.json");
+    let mut follow = Command::new(bin())
+        .args(["follow", "--object", "disk:radius=20", "--max-taps", "200"])
+        .args(["--robot", &format!("egm://127.0.0.1:{port}")])
+        .args(["--log", "activetouch_control=info"])
+        .arg("--out")
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = BufReader::new(follow.stderr.take().unwrap());
+    let mut log = String::new();
+    loop {
+        let mut line = String::new();
+        assert!(
+            stderr.read_line(&mut line).unwrap() > 0,
+            "follow ended before its first tap: {log}"
+        );
+        log.push_str(&line);
+        if line.contains("tap 1 at") {
+            break;
+        }
+    }
+    let _ = server.kill();
+    let _ = server.wait();
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
+    let status = follow.wait().unwrap();
+    assert!(!status.success(), "a lost link must fail the command");
+    assert!(
+        rest.contains("what it recorded is in"),
+        "the error names the log: {rest}"
+    );
+    let run: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    assert_eq!(run["status"], "failed", "{}", run["reason"]);
+    assert!(!run["steps"].as_array().unwrap().is_empty());
+    assert!(
+        run["error"].as_str().unwrap().contains("link lost"),
+        "{}",
+        run["error"]
+    );
+    assert_eq!(run["egm"]["counters"]["link_losses"], 1);
+    assert!(run["egm"]["link"]["Lost"].is_object(), "{}", run["egm"]);
+}

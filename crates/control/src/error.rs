@@ -16,4 +16,12 @@ pub enum ControlError {
     /// A configuration value makes no sense; the message names the field.
     #[error("invalid control configuration: {0}")]
     InvalidConfig(String),
+    /// A device or the model failed while an edge-following run was under way: `run` holds
+    /// everything recorded before the failure (status [`crate::RunStatus::Failed`], the error
+    /// as its reason), so that it can still be written to a run log.
+    #[error("{source} (after {} taps of the run)", run.steps.len())]
+    Interrupted {
+        source: Box<ControlError>,
+        run: Box<crate::FollowRun>,
+    },
 }

@@ -28,6 +28,9 @@ pub enum RunStatus {
     Finished,
     /// The tap or decision budget ran out first.
     Budget,
+    /// A device or the model failed mid-run (`reason` holds the error). Only in the run
+    /// that [`ControlError::Interrupted`] carries.
+    Failed,
 }
 
 /// Settings of the edge-following loop. Defaults are the project's, not per-figure tuning.
@@ -221,7 +224,9 @@ impl FollowRun {
 }
 
 /// Runs edge following from `start_mm` until the contour closes, the edge is lost, or the budget
-/// runs out. Device and perception failures are errors; the three outcomes are statuses.
+/// runs out. Device and perception failures are errors; the three outcomes are statuses. A
+/// failure once the loop is under way is [`ControlError::Interrupted`], which carries the run
+/// up to it (status [`RunStatus::Failed`]) so that it can still be logged.
 pub fn follow_edge<R, S, P, Pol>(
     tapper: &mut Tapper<R, S>,
     perceiver: &mut P,
@@ -283,18 +288,29 @@ where
         .fold(f64::NEG_INFINITY, f64::max);
     let range_mm = (r_outer - radial_values.iter().cloned().fold(f64::INFINITY, f64::min)).abs();
     let max_excursion = config.max_episode_excursion_mm.unwrap_or(range_mm / 2.0);
-    let (status, reason) = loop {
+    // The loop's value on a failure: the error, with the steps so far kept.
+    macro_rules! or_stop {
+        ($e:expr) => {
+            match $e {
+                Ok(v) => v,
+                Err(e) => break Err(ControlError::from(e)),
+            }
+        };
+    }
+    // A failure mid-run still returns what was recorded before it (see the end).
+    let outcome: Result<(RunStatus, String), ControlError> = loop {
         if steps.len() >= config.max_taps {
-            break (
+            break Ok((
                 RunStatus::Budget,
                 format!("tap budget of {} used", config.max_taps),
-            );
+            ));
         }
-        let tap = tapper.tap_at(p[0], p[1])?;
-        let sensor = tapper.position_xy().map(|(x, y)| [x, y])?;
-        perceiver.observe(&tap)?;
+        let tap = or_stop!(tapper.tap_at(p[0], p[1]));
+        let sensor = or_stop!(tapper.position_xy().map(|(x, y)| [x, y]));
+        or_stop!(perceiver.observe(&tap));
         taps_since += 1;
         let n = steps.len();
+        tracing::info!("tap {} at ({:.1}, {:.1}) mm", n + 1, sensor[0], sensor[1]);
 
         let est = estimate(perceiver);
         let r_est = config.radial.radial_mm(locations[est.location]);
@@ -375,38 +391,38 @@ where
             truth,
         });
         if closed {
-            break (
+            break Ok((
                 RunStatus::Closed,
                 format!(
                     "back within {:.1} mm of the start after {:.0}° of turning",
                     closure.radius_mm,
                     closure.turning_deg()
                 ),
-            );
+            ));
         }
         if saturated >= config.max_saturated_taps {
-            break (
+            break Ok((
                 RunStatus::Lost,
                 format!("{saturated} consecutive taps at the end of the radial range"),
-            );
+            ));
         }
         if forced_in_a_row >= config.max_forced_in_a_row.max(1) {
-            break (
+            break Ok((
                 RunStatus::Lost,
                 format!("{forced_in_a_row} forced decisions in a row: no edge evidence"),
-            );
+            ));
         }
         if taps_since >= config.max_taps_per_decision {
-            break (
+            break Ok((
                 RunStatus::Lost,
                 format!("no decision within {taps_since} taps"),
-            );
+            ));
         }
         if decisions.len() >= config.max_decisions {
-            break (
+            break Ok((
                 RunStatus::Budget,
                 format!("decision budget of {} used", config.max_decisions),
-            );
+            ));
         }
         let backtrack = decision.is_none()
             && config
@@ -416,10 +432,10 @@ where
         if backtrack {
             backtracks_in_a_row += 1;
             if backtracks_in_a_row > 4 {
-                break (
+                break Ok((
                     RunStatus::Lost,
                     "free space after 4 backtracks to the last contact".to_string(),
-                );
+                ));
             }
             let last = &decisions[decisions.len() - 1];
             let back = last.sensor_mm;
@@ -432,7 +448,7 @@ where
             saturated = 0;
             taps_since = 0;
             episode_excursion = 0.0;
-            reset(perceiver, p, last_decision)?;
+            or_stop!(reset(perceiver, p, last_decision));
             continue;
         }
         p = [p[0] + mv[0], p[1] + mv[1]];
@@ -441,7 +457,7 @@ where
                 backtracks_in_a_row = 0;
             }
             episode_excursion = 0.0;
-            reset(perceiver, p, last_decision)?;
+            or_stop!(reset(perceiver, p, last_decision));
         } else {
             episode_excursion += radial_move;
             let k = config.radial.shift_classes(radial_move, step_mm);
@@ -451,14 +467,25 @@ where
         }
     };
 
+    let (status, reason, failure) = match outcome {
+        Ok((status, reason)) => (status, reason, None),
+        Err(e) => (RunStatus::Failed, e.to_string(), Some(e)),
+    };
     let summary = summarise(&steps, &decisions, &closure, hooks.truth);
-    Ok(FollowRun {
+    let run = FollowRun {
         status,
         reason,
         summary,
         decisions,
         steps,
-    })
+    };
+    match failure {
+        None => Ok(run),
+        Some(source) => Err(ControlError::Interrupted {
+            source: Box::new(source),
+            run: Box::new(run),
+        }),
+    }
 }
 
 pub(crate) fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {

@@ -472,3 +472,97 @@ fn follow_config_files_without_a_shift_fill_keep_the_uniform_fill() {
     let new: FollowConfig = serde_json::from_str(r#"{"shift_fill": "uniform_location"}"#).unwrap();
     assert_eq!(new.shift_fill, Fill::UniformLocation);
 }
+
+/// A perceiver whose source fails on its `fail_at`-th tap (1-based), as a sensor whose link
+/// drops mid-run would.
+struct FailingPerceiver {
+    inner: FakePerceiver,
+    observed: usize,
+    fail_at: usize,
+}
+impl Perceiver for FailingPerceiver {
+    fn locations_mm(&self) -> &[f64] {
+        self.inner.locations_mm()
+    }
+    fn identities_deg(&self) -> &[f64] {
+        self.inner.identities_deg()
+    }
+    fn reset(&mut self, prior: Option<&[f64]>) -> Result<(), ControlError> {
+        self.inner.reset(prior)
+    }
+    fn observe(&mut self, tap: &Tap) -> Result<(), ControlError> {
+        self.observed += 1;
+        if self.observed == self.fail_at {
+            return Err(ControlError::Device(DeviceError::Disconnected {
+                device: "fake".into(),
+                reason: "link dropped".into(),
+            }));
+        }
+        self.inner.observe(tap)
+    }
+    fn probabilities(&self) -> &[f64] {
+        self.inner.probabilities()
+    }
+    fn shift_locations(&mut self, delta: i64, fill: Fill) {
+        self.inner.shift_locations(delta, fill)
+    }
+    fn temper(&mut self, alpha: f64) {
+        self.inner.temper(alpha)
+    }
+}
+
+#[test]
+fn a_failure_mid_run_returns_the_steps_recorded_before_it() {
+    let poly = circle(30.0, 200);
+    let truth_poly = poly.clone();
+    let truth = move |p: [f64; 2]| Some(truth_of(&truth_poly, p));
+    let mut t = tapper(EdgeSensor {
+        poly,
+        noise: Noise(0x9e3779b97f4a7c15),
+    });
+    let mut perceiver = FailingPerceiver {
+        inner: FakePerceiver::edge(),
+        observed: 0,
+        fail_at: 13,
+    };
+    let config = FollowConfig {
+        threshold: 0.8,
+        start_angle_deg: Some(90.0),
+        ..FollowConfig::default()
+    };
+    let result = follow_edge(
+        &mut t,
+        &mut perceiver,
+        &EdgeServo::paper(0.5),
+        &config,
+        [30.0, 0.0],
+        FollowHooks {
+            truth: Some(&truth),
+            prior: None,
+        },
+    );
+    let Err(error) = result else {
+        panic!("the failure was not reported")
+    };
+    let message = error.to_string();
+    let ControlError::Interrupted { source, run } = error else {
+        panic!("expected an interrupted run, got {error:?}")
+    };
+    assert!(matches!(
+        *source,
+        ControlError::Device(DeviceError::Disconnected { .. })
+    ));
+    assert_eq!(run.status, RunStatus::Failed);
+    assert_eq!(
+        run.steps.len(),
+        12,
+        "the twelve taps before the failing one"
+    );
+    assert_eq!(run.summary.n_taps, 12);
+    assert!(run.reason.contains("link dropped"), "{}", run.reason);
+    assert!(message.contains("after 12 taps"), "{message}");
+    assert!(
+        !run.decisions.is_empty(),
+        "decisions before the failure are kept"
+    );
+}

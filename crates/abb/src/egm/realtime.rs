@@ -19,6 +19,17 @@ pub enum RealtimeStatus {
     Refused { priority: u8, reason: String },
 }
 
+/// `time-shared`, `SCHED_FIFO 80`, or `time-shared (<why the request was refused>)`.
+impl std::fmt::Display for RealtimeStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RealtimeStatus::NotRequested => write!(f, "time-shared"),
+            RealtimeStatus::Granted { priority } => write!(f, "SCHED_FIFO {priority}"),
+            RealtimeStatus::Refused { reason, .. } => write!(f, "time-shared ({reason})"),
+        }
+    }
+}
+
 /// The priorities `SCHED_FIFO` accepts on Linux.
 pub(super) const PRIORITIES: std::ops::RangeInclusive<u8> = 1..=99;
 
@@ -89,6 +100,11 @@ mod tests {
     #[test]
     fn nothing_requested_changes_nothing() {
         assert_eq!(apply(None), RealtimeStatus::NotRequested);
+        assert_eq!(RealtimeStatus::NotRequested.to_string(), "time-shared");
+        assert_eq!(
+            RealtimeStatus::Granted { priority: 80 }.to_string(),
+            "SCHED_FIFO 80"
+        );
     }
 
     /// Run on a thread of its own, which is then dropped with its policy.

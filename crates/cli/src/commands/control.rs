@@ -1,7 +1,8 @@
 //! `follow`, `manipulate` and `reproduce`: the perceive–act loops and the papers' reproduction.
 
 use activetouch_control::{
-    follow_edge, BayesPerceiver, EdgePolicy, EdgeServo, Fixation, FollowHooks, RunStatus,
+    follow_edge, BayesPerceiver, ControlError, EdgePolicy, EdgeServo, Fixation, FollowHooks,
+    RunStatus,
 };
 use activetouch_devices::{
     Pose, Robot, SafeRobot, SafetyEnvelope, Tapper, ViolationPolicy, WorkObjectOffset,
@@ -392,8 +393,9 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
         )),
         _ => None,
     };
-    let run = if args.robot == "sim" {
-        common::follow_on_physics(
+    let mut egm_link = None;
+    let (run, failure) = if args.robot == "sim" {
+        let run = common::follow_on_physics(
             &setup,
             &model,
             &object,
@@ -403,10 +405,12 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
             args.robot_noise_mm,
             args.seed,
             prior(),
-        )?
+        )?;
+        (run, None)
     } else {
-        let robot = activetouch_abb::connect_robot_url(&args.robot)
+        let (robot, monitor) = activetouch_abb::connect_robot_url_with_monitor(&args.robot)
             .with_context(|| format!("--robot {}", args.robot))?;
+        egm_link = monitor;
         let [wx, wy, wz] = [
             args.work_object_mm[0],
             args.work_object_mm[1],
@@ -458,7 +462,7 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
         let mut tapper = Tapper::new(robot, world.sensor(), motion)?;
         let mut perceiver = BayesPerceiver::new(model.clone());
         let truth = |p: [f64; 2]| Some(common::true_edge(&object, p));
-        follow_edge(
+        let result = follow_edge(
             &mut tapper,
             &mut perceiver,
             policy.as_ref(),
@@ -468,7 +472,14 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
                 truth: Some(&truth),
                 prior: prior(),
             },
-        )?
+        );
+        // A robot or sensor failing mid-run still leaves its run log: the steps up to the
+        // failure, the error, and the link's counters.
+        match result {
+            Ok(run) => (run, None),
+            Err(ControlError::Interrupted { source, run }) => (*run, Some(*source)),
+            Err(e) => return Err(e.into()),
+        }
     };
     let s = &run.summary;
     println!(
@@ -515,8 +526,31 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
         })),
         "decisions": run.decisions,
         "steps": run.steps,
+        "error": failure.as_ref().map(|e| e.to_string()),
+        "egm": egm_link.as_ref().map(|m| m.report()),
     });
     write_json(&args.out, &value)?;
+    if let Some(link) = egm_link.as_ref().map(|m| m.report()) {
+        let c = &link.counters;
+        println!(
+            "egm: {} answers ({} late), {} malformed, {} rejected, {} link losses; answer p99 {} ms; {}",
+            c.answered,
+            c.late,
+            c.malformed,
+            c.rejected,
+            c.link_losses,
+            link.answer_latency_p99_ms
+                .map_or("n/a".to_string(), |v| format!("{v:.3}")),
+            &link.scheduling
+        );
+    }
+    if let Some(e) = failure {
+        return Err(anyhow::Error::new(e).context(format!(
+            "the run stopped after {} taps; what it recorded is in {}",
+            run.steps.len(),
+            args.out.display()
+        )));
+    }
     if run.status == RunStatus::Budget {
         eprintln!("warning: the tap budget ran out before the contour closed (raise --max-taps)");
     }
