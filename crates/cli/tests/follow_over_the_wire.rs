@@ -140,7 +140,10 @@ fn egm_run_logs_report_the_link_and_a_lost_link_keeps_the_taps_so_far() {
     let port = free_udp_port();
     let mut server = egm_controller(port);
     let out = dir.path().join("lost.json");
+    let run_dir = dir.path().join("lost-run");
     let mut follow = Command::new(bin())
+        .arg("--run-dir")
+        .arg(&run_dir)
         .args(["follow", "--object", "disk:radius=20", "--max-taps", "200"])
         .args(["--robot", &format!("egm://127.0.0.1:{port}")])
         .args(["--log", "activetouch_control=info"])
@@ -183,4 +186,22 @@ fn egm_run_logs_report_the_link_and_a_lost_link_keeps_the_taps_so_far() {
     );
     assert_eq!(run["egm"]["counters"]["link_losses"], 1);
     assert!(run["egm"]["link"]["Lost"].is_object(), "{}", run["egm"]);
+
+    // The run directory says the run failed, and still holds its log and figures.
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(run_dir.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["config"]["status"], "failed", "{manifest}");
+    assert!(
+        manifest["config"]["error"]
+            .as_str()
+            .unwrap()
+            .contains("link lost"),
+        "{manifest}"
+    );
+    assert!(run_dir.join("lost.json").exists(), "the log is copied in");
+    let figures = manifest["figures"].as_array().unwrap();
+    assert!(!figures.is_empty(), "{manifest}");
+    for file in figures.iter().flat_map(|f| f["files"].as_array().unwrap()) {
+        assert!(run_dir.join(file.as_str().unwrap()).exists(), "{file}");
+    }
 }

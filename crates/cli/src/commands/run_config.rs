@@ -235,7 +235,8 @@ pub fn begin(expanded: &Expanded) -> Result<Option<(RunDir, std::time::Instant)>
 
 /// Finishes the run directory: a copy of the output, the figures drawn from it, the setup, and
 /// the final manifest. A figure that cannot be drawn does not fail the run: the manifest says
-/// why under `figures_error`.
+/// why under `figures_error`. A failed run that still wrote its output during this run (a
+/// follow whose robot failed mid-run logs the taps so far) gets the copy and figures too.
 pub fn finish(
     expanded: &Expanded,
     run: Option<(RunDir, std::time::Instant)>,
@@ -248,7 +249,17 @@ pub fn finish(
     let elapsed = started.elapsed().as_secs_f64();
     let mut figures = Vec::new();
     let mut figures_error = None;
-    if let (Ok(()), Some(out)) = (result, &expanded.out) {
+    let started_wall = std::time::SystemTime::now() - started.elapsed();
+    let written_by_this_run = |out: &Path| {
+        std::fs::metadata(out)
+            .and_then(|m| m.modified())
+            .is_ok_and(|modified| modified >= started_wall)
+    };
+    let output = expanded
+        .out
+        .as_ref()
+        .filter(|out| result.is_ok() || written_by_this_run(out));
+    if let Some(out) = output {
         copy_into(out, run.root())?;
         let data = (expanded.command == "train")
             .then(|| find_option(&string_args(expanded), "--data").map(PathBuf::from))
