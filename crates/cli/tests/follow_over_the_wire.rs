@@ -102,6 +102,70 @@ fn egm_controller(port: u16) -> std::process::Child {
     server
 }
 
+/// Starts `follow` over EGM to `port` with per-tap logs on stderr and returns it once it has
+/// logged its first tap (with the rest of its stderr).
+// The child is handed to the caller, which waits for it.
+#[allow(clippy::zombie_processes)]
+fn follow_until_first_tap(
+    port: u16,
+    out: &std::path::Path,
+    run_dir: Option<&std::path::Path>,
+) -> (std::process::Child, BufReader<std::process::ChildStderr>) {
+    let mut command = Command::new(bin());
+    if let Some(dir) = run_dir {
+        command.arg("--run-dir").arg(dir);
+    }
+    let mut follow = command
+        .args(["follow", "--object", "disk:radius=20", "--max-taps", "200"])
+        .args(["--robot", &format!("egm://127.0.0.1:{port}")])
+        .args(["--log", "activetouch_control=info"])
+        .arg("--out")
+        .arg(out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = BufReader::new(follow.stderr.take().unwrap());
+    let mut log = String::new();
+    loop {
+        let mut line = String::new();
+        if stderr.read_line(&mut line).unwrap_or(0) == 0 {
+            let _ = follow.wait();
+            panic!("follow ended before its first tap: {log}");
+        }
+        log.push_str(&line);
+        if line.contains("tap 1 at") {
+            return (follow, stderr);
+        }
+    }
+}
+
+#[test]
+fn ctrl_c_stops_an_egm_run_between_taps_and_keeps_its_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let port = free_udp_port();
+    let mut server = egm_controller(port);
+    let out = dir.path().join("stopped.json");
+    let (mut follow, mut stderr) = follow_until_first_tap(port, &out, None);
+    let interrupt = Command::new("kill")
+        .args(["-INT", &follow.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(interrupt.success());
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
+    let status = follow.wait().unwrap();
+    let _ = server.kill();
+    let _ = server.wait();
+    assert!(!status.success(), "a stopped run is not a success");
+    assert!(rest.contains("stop requested after"), "{rest}");
+    let run: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    assert_eq!(run["status"], "stopped", "{}", run["reason"]);
+    assert!(!run["steps"].as_array().unwrap().is_empty());
+    assert!(run["error"].is_null());
+    assert_eq!(run["egm"]["counters"]["link_losses"], 0);
+}
+
 #[test]
 fn egm_run_logs_report_the_link_and_a_lost_link_keeps_the_taps_so_far() {
     let dir = tempfile::tempdir().unwrap();
@@ -141,31 +205,7 @@ fn egm_run_logs_report_the_link_and_a_lost_link_keeps_the_taps_so_far() {
     let mut server = egm_controller(port);
     let out = dir.path().join("lost.json");
     let run_dir = dir.path().join("lost-run");
-    let mut follow = Command::new(bin())
-        .arg("--run-dir")
-        .arg(&run_dir)
-        .args(["follow", "--object", "disk:radius=20", "--max-taps", "200"])
-        .args(["--robot", &format!("egm://127.0.0.1:{port}")])
-        .args(["--log", "activetouch_control=info"])
-        .arg("--out")
-        .arg(&out)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stderr = BufReader::new(follow.stderr.take().unwrap());
-    let mut log = String::new();
-    loop {
-        let mut line = String::new();
-        assert!(
-            stderr.read_line(&mut line).unwrap() > 0,
-            "follow ended before its first tap: {log}"
-        );
-        log.push_str(&line);
-        if line.contains("tap 1 at") {
-            break;
-        }
-    }
+    let (mut follow, mut stderr) = follow_until_first_tap(port, &out, Some(&run_dir));
     let _ = server.kill();
     let _ = server.wait();
     let mut rest = String::new();

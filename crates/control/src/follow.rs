@@ -31,6 +31,8 @@ pub enum RunStatus {
     /// A device or the model failed mid-run (`reason` holds the error). Only in the run
     /// that [`ControlError::Interrupted`] carries.
     Failed,
+    /// Stopped between taps on request ([`FollowHooks::stop`]).
+    Stopped,
 }
 
 /// Settings of the edge-following loop. Defaults are the project's, not per-figure tuning.
@@ -150,6 +152,9 @@ pub struct FollowHooks<'a> {
     /// Prior for a new decision episode at a sensor position, given the last decided angle;
     /// `None` (or a `None` answer) means uniform. Class order, any positive weights.
     pub prior: Option<Box<PriorFn<'a>>>,
+    /// Polled before every tap: `true` ends the run there with status
+    /// [`RunStatus::Stopped`] (Ctrl-C on a real robot, which is then left above the object).
+    pub stop: Option<&'a dyn Fn() -> bool>,
 }
 
 /// A decision recorded in the run.
@@ -299,6 +304,12 @@ where
     }
     // A failure mid-run still returns what was recorded before it (see the end).
     let outcome: Result<(RunStatus, String), ControlError> = loop {
+        if hooks.stop.is_some_and(|stop| stop()) {
+            break Ok((
+                RunStatus::Stopped,
+                format!("stop requested after {} taps", steps.len()),
+            ));
+        }
         if steps.len() >= config.max_taps {
             break Ok((
                 RunStatus::Budget,

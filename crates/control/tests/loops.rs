@@ -225,6 +225,7 @@ fn run_with(poly: Vec<[f64; 2]>, start: [f64; 2], gain: f64, config: &FollowConf
         FollowHooks {
             truth: Some(&truth),
             prior: None,
+            stop: None,
         },
     )
     .unwrap()
@@ -331,6 +332,7 @@ fn visual_prior_hook_is_used_for_each_decision_episode() {
         FollowHooks {
             truth: Some(&truth),
             prior: Some(Box::new(&mut prior)),
+            stop: None,
         },
     )
     .unwrap();
@@ -454,6 +456,7 @@ fn sharp_corners_are_passed_with_backtracking() {
         FollowHooks {
             truth: Some(&truth),
             prior: None,
+            stop: None,
         },
     )
     .unwrap();
@@ -539,6 +542,7 @@ fn a_failure_mid_run_returns_the_steps_recorded_before_it() {
         FollowHooks {
             truth: Some(&truth),
             prior: None,
+            stop: None,
         },
     );
     let Err(error) = result else {
@@ -565,4 +569,46 @@ fn a_failure_mid_run_returns_the_steps_recorded_before_it() {
         !run.decisions.is_empty(),
         "decisions before the failure are kept"
     );
+}
+
+#[test]
+fn a_stop_request_ends_the_run_between_taps() {
+    let poly = circle(30.0, 200);
+    let truth_poly = poly.clone();
+    let truth = move |p: [f64; 2]| Some(truth_of(&truth_poly, p));
+    let mut t = tapper(EdgeSensor {
+        poly,
+        noise: Noise(0x9e3779b97f4a7c15),
+    });
+    let mut perceiver = FakePerceiver::edge();
+    let config = FollowConfig {
+        threshold: 0.8,
+        start_angle_deg: Some(90.0),
+        ..FollowConfig::default()
+    };
+    let polls = Cell::new(0usize);
+    let stop = || {
+        polls.set(polls.get() + 1);
+        polls.get() > 7
+    };
+    let run = follow_edge(
+        &mut t,
+        &mut perceiver,
+        &EdgeServo::paper(0.5),
+        &config,
+        [30.0, 0.0],
+        FollowHooks {
+            truth: Some(&truth),
+            prior: None,
+            stop: Some(&stop),
+        },
+    )
+    .unwrap();
+    assert_eq!(run.status, RunStatus::Stopped);
+    assert_eq!(
+        run.steps.len(),
+        7,
+        "polled before each tap, the eighth poll stops"
+    );
+    assert!(run.reason.contains("after 7 taps"), "{}", run.reason);
 }

@@ -162,6 +162,7 @@ pub fn follow_on_physics(
         FollowHooks {
             truth: Some(&truth),
             prior,
+            stop: None,
         },
     )?;
     Ok(run)

@@ -462,6 +462,9 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
         let mut tapper = Tapper::new(robot, world.sensor(), motion)?;
         let mut perceiver = BayesPerceiver::new(model.clone());
         let truth = |p: [f64; 2]| Some(common::true_edge(&object, p));
+        // Ctrl-C stops the run between taps (the robot above the object) and keeps its log.
+        let stop_flag = super::stop_on_signal()?;
+        let stop = || stop_flag.load(std::sync::atomic::Ordering::Relaxed);
         let result = follow_edge(
             &mut tapper,
             &mut perceiver,
@@ -471,6 +474,7 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
             FollowHooks {
                 truth: Some(&truth),
                 prior: prior(),
+                stop: Some(&stop),
             },
         );
         // A robot or sensor failing mid-run still leaves its run log: the steps up to the
@@ -550,6 +554,13 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
             run.steps.len(),
             args.out.display()
         )));
+    }
+    if run.status == RunStatus::Stopped {
+        bail!(
+            "stop requested after {} taps; what the run recorded is in {}",
+            run.steps.len(),
+            args.out.display()
+        );
     }
     if run.status == RunStatus::Budget {
         eprintln!("warning: the tap budget ran out before the contour closed (raise --max-taps)");

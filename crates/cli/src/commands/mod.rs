@@ -17,6 +17,22 @@ pub fn write_output(path: &std::path::Path, bytes: impl AsRef<[u8]>) -> anyhow::
         .with_context(|| format!("writing {}", path.display()))
 }
 
+/// A flag that Ctrl-C (SIGINT) or SIGTERM raises, for runs that stop cleanly between taps. A
+/// second signal while the flag is up ends the process at once (exit status 1), for a device
+/// call that does not come back.
+pub fn stop_on_signal() -> anyhow::Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
+    use anyhow::Context;
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        // Registered first, so it sees the flag as the previous signal left it.
+        signal_hook::flag::register_conditional_shutdown(signal, 1, stop.clone())
+            .context("could not install the Ctrl-C handler")?;
+        signal_hook::flag::register(signal, stop.clone())
+            .context("could not install the Ctrl-C handler")?;
+    }
+    Ok(stop)
+}
+
 /// The error and its causes on one line, `outer: cause: …`, leaving out a cause whose message the
 /// line already holds — most of this workspace's errors quote their source in their own message
 /// (so that `to_string()` alone is complete), and `{:#}` would print it twice.

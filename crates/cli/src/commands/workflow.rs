@@ -9,8 +9,7 @@ use activetouch_workflow::{collect, CollectError, Setup, TapShape};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::atomic::Ordering;
 
 #[derive(Args, Debug)]
 pub struct CollectArgs {
@@ -66,11 +65,7 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
         .validate(&args.setup.display().to_string())
         .context("setup after command-line overrides")?;
 
-    let stop = Arc::new(AtomicBool::new(false));
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(signal, stop.clone())
-            .context("could not install the Ctrl-C handler")?;
-    }
+    let stop = super::stop_on_signal()?;
     let bar = indicatif::ProgressBar::new(0);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
