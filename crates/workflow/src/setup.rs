@@ -131,7 +131,8 @@ pub enum RobotKind {
 #[serde(deny_unknown_fields)]
 pub struct RobotSetup {
     pub kind: RobotKind,
-    /// `host:port` of the RAPID server or the EGM listening address.
+    /// `host:port` of the RAPID server or the EGM listening address, or a whole robot URL
+    /// (`egm://0.0.0.0:6510?realtime=80`); see [`RobotSetup::url`].
     #[serde(default)]
     pub address: Option<String>,
     /// Tool frame `x, y, z, qw, qx, qy, qz` (mm, scalar-first quaternion).
@@ -145,6 +146,25 @@ pub struct RobotSetup {
     /// The envelope every command is checked against (`activetouch_devices::SafetyEnvelope`).
     #[serde(default)]
     pub safety: SafetyEnvelope,
+}
+
+impl RobotSetup {
+    /// The robot URL of a hardware robot (`rapid://…`, `egm://…`), from `address` given as
+    /// `host:port` (the scheme from `kind`) or as a whole URL (kept, options such as
+    /// `?realtime=80` included); `None` for the simulated robot or without an address.
+    pub fn url(&self) -> Option<String> {
+        let scheme = match self.kind {
+            RobotKind::Sim => return None,
+            RobotKind::Rapid => "rapid",
+            RobotKind::Egm => "egm",
+        };
+        let address = self.address.as_deref()?;
+        Some(if address.contains("://") {
+            address.to_string()
+        } else {
+            format!("{scheme}://{address}")
+        })
+    }
 }
 
 fn identity_wire() -> [f64; 7] {

@@ -104,3 +104,32 @@ fn a_file_of_command_tables_alone_is_told_what_a_setup_is() {
     assert!(e.contains("a setup describes the whole rig"), "{e}");
     assert!(e.contains("fixtures/setups/"), "{e}");
 }
+
+#[test]
+fn robot_urls_come_from_the_kind_and_the_address() {
+    let url_of = |kind: &str, address: &str| {
+        let text = base().replacen(
+            "kind = \"sim\"",
+            &format!("kind = \"{kind}\"\naddress = \"{address}\""),
+            1,
+        );
+        Setup::parse(&text, "test.toml").unwrap().robot.url()
+    };
+    assert_eq!(
+        url_of("egm", "0.0.0.0:6510").as_deref(),
+        Some("egm://0.0.0.0:6510")
+    );
+    assert_eq!(
+        url_of("rapid", "192.168.125.1:5000").as_deref(),
+        Some("rapid://192.168.125.1:5000")
+    );
+    // a whole URL is kept, with its options
+    assert_eq!(
+        url_of("egm", "egm://0.0.0.0:6510?realtime=80").as_deref(),
+        Some("egm://0.0.0.0:6510?realtime=80")
+    );
+    assert_eq!(
+        Setup::parse(&base(), "test.toml").unwrap().robot.url(),
+        None
+    );
+}

@@ -16,7 +16,6 @@
 //! run: a directory that already has a manifest is refused (but `collect`, which resumes there).
 
 use activetouch_experiments::run_figures;
-use activetouch_workflow::setup::RobotKind;
 use activetouch_workflow::{RunDir, Setup};
 use anyhow::{bail, Context, Result};
 use std::ffi::OsString;
@@ -196,12 +195,8 @@ fn injected_flags(setup: &Setup, command: &str, user: &[String]) -> Result<Vec<S
         out.extend(["--seed".to_string(), setup.seed.to_string()]);
     }
     if matches!(command, "follow" | "manipulate") && !given("--robot") {
-        let robot = match (setup.robot.kind, &setup.robot.address) {
-            (RobotKind::Sim, _) => "sim".to_string(),
-            (RobotKind::Rapid, Some(a)) => format!("rapid://{a}"),
-            (RobotKind::Egm, Some(a)) => format!("egm://{a}"),
-            (_, None) => unreachable!("validated: hardware robots have an address"),
-        };
+        // validated: hardware robots have an address
+        let robot = setup.robot.url().unwrap_or_else(|| "sim".to_string());
         out.extend(["--robot".to_string(), robot]);
     }
     Ok(out)

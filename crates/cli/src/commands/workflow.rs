@@ -109,12 +109,10 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
             &should_stop,
         )
     } else {
-        let address = setup.robot.address.clone().expect("validated");
-        let url = match setup.robot.kind {
-            RobotKind::Egm => address,
-            _ if address.contains("://") => address,
-            _ => format!("rapid://{address}"),
-        };
+        let url = setup
+            .robot
+            .url()
+            .context("the setup's robot has no address")?;
         let robot = activetouch_abb::connect_robot_url(&url)
             .with_context(|| format!("connecting to the robot at {url}"))?;
         let sensor = hardware_sensor(&setup)?;
