@@ -1,6 +1,8 @@
 //! The closed loop through the real protocols: `activetouch follow --robot rapid://…` against
 //! the virtual ABB controller (`activetouch abb serve`), with the simulated TacTip tapping at the
 //! pose the controller reports. The traced contour must match the pure simulation's quality.
+//! Over EGM: the run log's link report, a link lost mid-run, Ctrl-C, and `collect` from a
+//! setup whose robot is `egm` (with a candump replay as the iCub sensor).
 
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
@@ -244,4 +246,83 @@ fn egm_run_logs_report_the_link_and_a_lost_link_keeps_the_taps_so_far() {
     for file in figures.iter().flat_map(|f| f["files"].as_array().unwrap()) {
         assert!(run_dir.join(file.as_str().unwrap()).exists(), "{file}");
     }
+}
+
+#[test]
+fn collect_over_egm_from_a_setup_records_its_taps() {
+    let dir = tempfile::tempdir().unwrap();
+    // 80 readings of board 14, triangle 0: enough for the baseline and two taps of two samples
+    let mut log = String::new();
+    for i in 0..80 {
+        let t = 100.0 + 0.02 * f64::from(i);
+        let v = 0xF5 - (i % 7) * 3;
+        log.push_str(&format!("({t:.6}) can0 4E0#40F0F5F5{v:02X}F5F5F5\n"));
+        log.push_str(&format!(
+            "({:.6}) can0 4E0#C0F5F5{v:02X}F5F50000\n",
+            t + 0.0004
+        ));
+    }
+    std::fs::write(dir.path().join("tip.log"), log).unwrap();
+    let port = free_udp_port();
+    // The setup names the robot as `egm` at host:port, as the setup format documents; the work
+    // object (turned 180° about y) is applied on this side.
+    let setup = format!(
+        r#"name = "iCub over EGM"
+seed = 1
+
+[robot]
+kind = "egm"
+address = "127.0.0.1:{port}"
+work_object = [400, 0, 100, 0, 0, 1, 0]
+speed = {{ linear_mm_s = 50, angular_deg_s = 30 }}
+
+[robot.safety]
+min_mm = [-100, -100, -20]
+max_mm = [100, 100, 50]
+z_floor_mm = -20
+max_step_mm = 1000
+max_rotation_deg = 360
+max_linear_speed_mm_s = 50
+max_angular_speed_deg_s = 360
+allow_frame_changes = true
+policy = "refuse"
+
+[sensor]
+kind = "icub-can"
+device = "{}"
+
+[grid]
+locations = {{ start_mm = 0, step_mm = 1, count = 2 }}
+identities = {{ start_deg = 0, step_deg = 5, count = 1 }}
+repeats = 1
+
+[tap]
+approach_height_mm = 3
+press_depth_mm = 1
+n_samples = 2
+"#,
+        dir.path().join("tip.log").display()
+    );
+    let setup_path = dir.path().join("setup.toml");
+    std::fs::write(&setup_path, setup).unwrap();
+    let mut server = egm_controller(port);
+    let out = dir.path().join("taps.npz");
+    let output = Command::new(bin())
+        .arg("collect")
+        .arg("--setup")
+        .arg(&setup_path)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let _ = server.kill();
+    let _ = server.wait();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(summary["recorded"], 2, "{summary}");
+    assert!(out.join("dataset.npz").exists());
 }

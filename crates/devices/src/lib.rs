@@ -22,7 +22,7 @@ mod tapper;
 
 pub use camera::{CameraIntrinsics, DepthCamera, DepthFrame};
 pub use error::DeviceError;
-pub use frame::WorkObjectOffset;
+pub use frame::LocalWorkObject;
 pub use pose::Pose;
 pub use recording::{RecordingRobot, RobotCommand};
 pub use robot::{Robot, Speed};

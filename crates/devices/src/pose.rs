@@ -73,4 +73,53 @@ impl Pose {
             orientation: self.orientation,
         }
     }
+
+    /// `self ∘ inner`: `inner`, given in the frame `self`, expressed in the frame `self` is
+    /// given in (a pose in a work object → the same pose in the robot's frame).
+    pub fn compose(&self, inner: &Pose) -> Pose {
+        Pose {
+            position_mm: self.position_mm + self.orientation * inner.position_mm,
+            orientation: self.orientation * inner.orientation,
+        }
+    }
+
+    /// The inverse transform: `self.inverse().compose(&self.compose(p)) == p`.
+    pub fn inverse(&self) -> Pose {
+        let inverse = self.orientation.inverse();
+        Pose {
+            position_mm: -(inverse * self.position_mm),
+            orientation: inverse,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pose(v: [f64; 7]) -> Pose {
+        Pose::from_wire(v).unwrap()
+    }
+
+    #[test]
+    fn compose_and_inverse_undo_each_other() {
+        let frames = [
+            pose([400.0, 0.0, 60.0, 0.0, 0.0, 1.0, 0.0]),
+            pose([-3.0, 12.5, 7.0, 0.9, 0.1, -0.3, 0.2]),
+            Pose::identity(),
+        ];
+        let p = pose([10.0, -5.0, 2.0, 0.7, 0.0, 0.7, 0.1]);
+        for f in frames {
+            let there = f.compose(&p);
+            let back = f.inverse().compose(&there);
+            assert!((back.position_mm - p.position_mm).norm() < 1e-9);
+            assert!(back.orientation.angle_to(&p.orientation) < 1e-9);
+            let identity = f.compose(&f.inverse());
+            assert!(identity.position_mm.norm() < 1e-9);
+            assert!(identity.orientation.angle() < 1e-9);
+        }
+        // a translation-only frame shifts positions and keeps orientations
+        let shifted = Pose::from_xyz_mm(400.0, 0.0, 100.0).compose(&p);
+        assert_eq!(shifted, p.translated(Vector3::new(400.0, 0.0, 100.0)));
+    }
 }

@@ -5,7 +5,7 @@ use activetouch_control::{
     RunStatus,
 };
 use activetouch_devices::{
-    Pose, Robot, SafeRobot, SafetyEnvelope, Tapper, ViolationPolicy, WorkObjectOffset,
+    LocalWorkObject, Pose, Robot, SafeRobot, SafetyEnvelope, Tapper, ViolationPolicy,
 };
 use activetouch_experiments::common::{self, BASE_SEED};
 use activetouch_experiments::{angle_position, exploration, manipulation};
@@ -416,18 +416,16 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
             args.work_object_mm[1],
             args.work_object_mm[2],
         ];
-        let work_object = Vector3::new(wx, wy, wz);
         // RAPID sets the work object on the controller; EGM's frame is fixed by EGMActPose in
-        // RAPID, so there the offset is applied on this side.
+        // RAPID, so there it is applied on this side.
         let mut robot: Box<dyn Robot + Send> = if args.robot.starts_with("egm://") {
-            Box::new(WorkObjectOffset::new(robot, work_object))
+            Box::new(LocalWorkObject::new(robot))
         } else {
-            let mut robot = robot;
-            robot
-                .set_work_object(&Pose::from_xyz_mm(wx, wy, wz))
-                .context("setting the work object")?;
             robot
         };
+        robot
+            .set_work_object(&Pose::from_xyz_mm(wx, wy, wz))
+            .context("setting the work object")?;
         let start = match args.start_mm {
             Some(p) => p,
             None => {

@@ -1,7 +1,9 @@
 //! `activetouch collect`: resumable data collection over a setup's class grid, on the simulator
 //! or on a real rig, through the same tapper.
 
-use activetouch_devices::{DeviceError, Pose, Robot, SafeRobot, TactileSensor, Tapper};
+use activetouch_devices::{
+    DeviceError, LocalWorkObject, Pose, Robot, SafeRobot, TactileSensor, Tapper,
+};
 use activetouch_perception::DatasetMetadata;
 use activetouch_sim::{geometry::Object, EdgeSetup, SimWorld};
 use activetouch_workflow::setup::{RobotKind, SensorKind};
@@ -115,6 +117,12 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
             .context("the setup's robot has no address")?;
         let robot = activetouch_abb::connect_robot_url(&url)
             .with_context(|| format!("connecting to the robot at {url}"))?;
+        // EGM's frame is fixed on the controller (EGMActPose): the work object is applied here.
+        let robot: Box<dyn Robot + Send> = if setup.robot.kind == RobotKind::Egm {
+            Box::new(LocalWorkObject::new(robot))
+        } else {
+            robot
+        };
         let sensor = hardware_sensor(&setup)?;
         let n_dims = sensor.n_dims();
         let mut tapper = make_tapper(&setup, robot, sensor)?;
@@ -201,7 +209,18 @@ fn make_tapper<R: Robot, S: TactileSensor>(
 ) -> Result<Tapper<SafeRobot<R>, S>> {
     let tool = Pose::from_wire(setup.robot.tool).expect("validated");
     let work_object = Pose::from_wire(setup.robot.work_object).expect("validated");
-    robot.set_tcp(&tool)?;
+    if setup.robot.kind == RobotKind::Egm {
+        // EGM streams the pose of the tool that EGMActPose names; it cannot be changed here.
+        if tool != Pose::identity() {
+            eprintln!(
+                "warning: over EGM the tool is the one EGMActPose sets on the controller; \
+                 robot.tool = {:?} is not sent (it must describe that same tool)",
+                setup.robot.tool
+            );
+        }
+    } else {
+        robot.set_tcp(&tool)?;
+    }
     robot.set_work_object(&work_object)?;
     robot.set_speed(setup.robot.speed)?;
     let safe = SafeRobot::try_new(robot, setup.robot.safety)?;
