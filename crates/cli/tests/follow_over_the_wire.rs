@@ -55,11 +55,11 @@ fn following_over_rapid_matches_the_pure_simulation() {
         .unwrap();
     let ready: serde_json::Value = serde_json::from_str(&line).unwrap();
     let addr = ready["rapid"].as_str().unwrap().to_string();
+    let server = Controller(server);
 
     let dir = tempfile::tempdir().unwrap();
     let wire = follow(&format!("rapid://{addr}"), &dir.path().join("wire.json"));
-    let _ = server.kill();
-    let _ = server.wait();
+    drop(server);
     let sim = follow("sim", &dir.path().join("sim.json"));
 
     assert_eq!(wire["status"], "closed", "{}", wire["reason"]);
@@ -88,8 +88,18 @@ fn free_udp_port() -> u16 {
         .port()
 }
 
+/// A virtual controller process, killed when dropped (also when a test fails part-way).
+struct Controller(std::process::Child);
+
+impl Drop for Controller {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
 /// `abb serve` sending EGM to `port`; returns once it has printed its ready line.
-fn egm_controller(port: u16) -> std::process::Child {
+fn egm_controller(port: u16) -> Controller {
     let mut server = Command::new(bin())
         .args(["abb", "serve", "--egm-to", &format!("127.0.0.1:{port}")])
         .stdout(Stdio::piped())
@@ -101,7 +111,7 @@ fn egm_controller(port: u16) -> std::process::Child {
         .read_line(&mut line)
         .unwrap();
     assert!(line.contains("egm"), "ready line: {line}");
-    server
+    Controller(server)
 }
 
 /// Starts `follow` over EGM to `port` with per-tap logs on stderr and returns it once it has
@@ -146,7 +156,7 @@ fn follow_until_first_tap(
 fn ctrl_c_stops_an_egm_run_between_taps_and_keeps_its_log() {
     let dir = tempfile::tempdir().unwrap();
     let port = free_udp_port();
-    let mut server = egm_controller(port);
+    let server = egm_controller(port);
     let out = dir.path().join("stopped.json");
     let (mut follow, mut stderr) = follow_until_first_tap(port, &out, None);
     let interrupt = Command::new("kill")
@@ -157,8 +167,7 @@ fn ctrl_c_stops_an_egm_run_between_taps_and_keeps_its_log() {
     let mut rest = String::new();
     std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
     let status = follow.wait().unwrap();
-    let _ = server.kill();
-    let _ = server.wait();
+    drop(server);
     assert!(!status.success(), "a stopped run is not a success");
     assert!(rest.contains("stop requested after"), "{rest}");
     let run: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
@@ -174,7 +183,7 @@ fn egm_run_logs_report_the_link_and_a_lost_link_keeps_the_taps_so_far() {
 
     // A short run: the log carries the link's counters and the answering thread's scheduling.
     let port = free_udp_port();
-    let mut server = egm_controller(port);
+    let server = egm_controller(port);
     let out = dir.path().join("short.json");
     let output = Command::new(bin())
         .args(["follow", "--object", "disk:radius=20", "--max-taps", "2"])
@@ -183,8 +192,7 @@ fn egm_run_logs_report_the_link_and_a_lost_link_keeps_the_taps_so_far() {
         .arg(&out)
         .output()
         .unwrap();
-    let _ = server.kill();
-    let _ = server.wait();
+    drop(server);
     assert!(
         output.status.success(),
         "{}",
@@ -204,12 +212,11 @@ fn egm_run_logs_report_the_link_and_a_lost_link_keeps_the_taps_so_far() {
     // The controller goes away after the first tap: the run fails, and its log still holds
     // that tap, the error and the lost link.
     let port = free_udp_port();
-    let mut server = egm_controller(port);
+    let server = egm_controller(port);
     let out = dir.path().join("lost.json");
     let run_dir = dir.path().join("lost-run");
     let (mut follow, mut stderr) = follow_until_first_tap(port, &out, Some(&run_dir));
-    let _ = server.kill();
-    let _ = server.wait();
+    drop(server);
     let mut rest = String::new();
     std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
     let status = follow.wait().unwrap();
@@ -248,10 +255,10 @@ fn egm_run_logs_report_the_link_and_a_lost_link_keeps_the_taps_so_far() {
     }
 }
 
-#[test]
-fn collect_over_egm_from_a_setup_records_its_taps() {
-    let dir = tempfile::tempdir().unwrap();
-    // 80 readings of board 14, triangle 0: enough for the baseline and two taps of two samples
+/// A two-tap setup for `collect` over a wire robot (`kind` at `address`), with an iCub
+/// candump replay (80 readings of board 14, triangle 0) written into `dir` as the sensor. The
+/// work object is turned 180° about y.
+fn wire_collect_setup(dir: &std::path::Path, kind: &str, address: &str) -> std::path::PathBuf {
     let mut log = String::new();
     for i in 0..80 {
         let t = 100.0 + 0.02 * f64::from(i);
@@ -262,17 +269,14 @@ fn collect_over_egm_from_a_setup_records_its_taps() {
             t + 0.0004
         ));
     }
-    std::fs::write(dir.path().join("tip.log"), log).unwrap();
-    let port = free_udp_port();
-    // The setup names the robot as `egm` at host:port, as the setup format documents; the work
-    // object (turned 180° about y) is applied on this side.
+    std::fs::write(dir.join("tip.log"), log).unwrap();
     let setup = format!(
-        r#"name = "iCub over EGM"
+        r#"name = "iCub over the wire"
 seed = 1
 
 [robot]
-kind = "egm"
-address = "127.0.0.1:{port}"
+kind = "{kind}"
+address = "{address}"
 work_object = [400, 0, 100, 0, 0, 1, 0]
 speed = {{ linear_mm_s = 50, angular_deg_s = 30 }}
 
@@ -301,22 +305,23 @@ approach_height_mm = 3
 press_depth_mm = 1
 n_samples = 2
 "#,
-        dir.path().join("tip.log").display()
+        dir.join("tip.log").display()
     );
-    let setup_path = dir.path().join("setup.toml");
-    std::fs::write(&setup_path, setup).unwrap();
-    let mut server = egm_controller(port);
-    let out = dir.path().join("taps.npz");
+    let path = dir.join(format!("{kind}.toml"));
+    std::fs::write(&path, setup).unwrap();
+    path
+}
+
+/// Runs `collect --setup setup --out out` and checks that it recorded both taps.
+fn collect_two_taps(setup: &std::path::Path, out: &std::path::Path) {
     let output = Command::new(bin())
         .arg("collect")
         .arg("--setup")
-        .arg(&setup_path)
+        .arg(setup)
         .arg("--out")
-        .arg(&out)
+        .arg(out)
         .output()
         .unwrap();
-    let _ = server.kill();
-    let _ = server.wait();
     assert!(
         output.status.success(),
         "{}",
@@ -325,4 +330,43 @@ n_samples = 2
     let summary: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
     assert_eq!(summary["recorded"], 2, "{summary}");
     assert!(out.join("dataset.npz").exists());
+}
+
+/// The setup names the robot as `egm` at host:port, as the setup format documents; the work
+/// object is applied on this side.
+#[test]
+fn collect_over_egm_from_a_setup_records_its_taps() {
+    let dir = tempfile::tempdir().unwrap();
+    let port = free_udp_port();
+    let setup = wire_collect_setup(dir.path(), "egm", &format!("127.0.0.1:{port}"));
+    let server = egm_controller(port);
+    collect_two_taps(&setup, &dir.path().join("taps.npz"));
+    drop(server);
+}
+
+#[test]
+fn collect_over_rapid_from_a_setup_records_its_taps() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut server = Command::new(bin())
+        .args([
+            "abb",
+            "serve",
+            "--rapid",
+            "127.0.0.1:0",
+            "--time-scale",
+            "100",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(server.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let ready: serde_json::Value = serde_json::from_str(&line).unwrap();
+    let server = Controller(server);
+    let setup = wire_collect_setup(dir.path(), "rapid", ready["rapid"].as_str().unwrap());
+    collect_two_taps(&setup, &dir.path().join("taps.npz"));
+    drop(server);
 }
