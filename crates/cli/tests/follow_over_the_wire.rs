@@ -255,12 +255,11 @@ fn egm_run_logs_report_the_link_and_a_lost_link_keeps_the_taps_so_far() {
     }
 }
 
-/// A two-tap setup for `collect` over a wire robot (`kind` at `address`), with an iCub
-/// candump replay (80 readings of board 14, triangle 0) written into `dir` as the sensor. The
-/// work object is turned 180° about y.
-fn wire_collect_setup(dir: &std::path::Path, kind: &str, address: &str) -> std::path::PathBuf {
+/// Writes `dir/tip.log`: a candump log of `n` readings of the iCub fingertip (board 14,
+/// triangle 0), with one taxel varying, for a replayed iCub sensor.
+fn icub_candump(dir: &std::path::Path, n: u32) -> std::path::PathBuf {
     let mut log = String::new();
-    for i in 0..80 {
+    for i in 0..n {
         let t = 100.0 + 0.02 * f64::from(i);
         let v = 0xF5 - (i % 7) * 3;
         log.push_str(&format!("({t:.6}) can0 4E0#40F0F5F5{v:02X}F5F5F5\n"));
@@ -269,7 +268,16 @@ fn wire_collect_setup(dir: &std::path::Path, kind: &str, address: &str) -> std::
             t + 0.0004
         ));
     }
-    std::fs::write(dir.join("tip.log"), log).unwrap();
+    let path = dir.join("tip.log");
+    std::fs::write(&path, log).unwrap();
+    path
+}
+
+/// A two-tap setup for `collect` over a wire robot (`kind` at `address`), with an iCub
+/// candump replay (80 readings) written into `dir` as the sensor. The work object is turned
+/// 180° about y.
+fn wire_collect_setup(dir: &std::path::Path, kind: &str, address: &str) -> std::path::PathBuf {
+    icub_candump(dir, 80);
     let setup = format!(
         r#"name = "iCub over the wire"
 seed = 1
@@ -369,4 +377,86 @@ fn collect_over_rapid_from_a_setup_records_its_taps() {
     let setup = wire_collect_setup(dir.path(), "rapid", ready["rapid"].as_str().unwrap());
     collect_two_taps(&setup, &dir.path().join("taps.npz"));
     drop(server);
+}
+
+#[test]
+fn follow_over_egm_with_a_replayed_icub_as_the_real_sensor() {
+    let dir = tempfile::tempdir().unwrap();
+    // 10 baseline readings and 100 samples per tap: three taps need 310
+    let log = icub_candump(dir.path(), 400);
+    let (train, model) = (dir.path().join("train.npz"), dir.path().join("m.bin"));
+    for args in [
+        vec![
+            "simulate",
+            "dataset",
+            "--sensor",
+            "icub-edge",
+            "--split",
+            "train",
+            "--out",
+        ],
+        vec!["train", "--data"],
+    ] {
+        let mut command = Command::new(bin());
+        command.args(&args);
+        if args[0] == "train" {
+            command.arg(&train).arg("--out").arg(&model);
+        } else {
+            command.arg(&train);
+        }
+        let output = command.output().unwrap();
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+    }
+    let follow = |robot: &str, extra: &[&str], out: &std::path::Path| {
+        Command::new(bin())
+            .args([
+                "follow",
+                "--object",
+                "disk:radius=20",
+                "--sensor",
+                "icub-edge",
+            ])
+            .args(["--robot", robot, "--max-taps", "3"])
+            .arg("--sensor-device")
+            .arg(&log)
+            .args(extra)
+            .arg("--out")
+            .arg(out)
+            .output()
+            .unwrap()
+    };
+    let refused = |output: std::process::Output, says: &str| {
+        let err = String::from_utf8_lossy(&output.stderr);
+        assert!(!output.status.success() && err.contains(says), "{err}");
+    };
+    let out = dir.path().join("run.json");
+    refused(follow("sim", &[], &out), "a real sensor needs a real robot");
+    refused(
+        follow("egm://127.0.0.1:9", &[], &out),
+        "give the --model trained on this sensor's taps",
+    );
+
+    let port = free_udp_port();
+    let server = egm_controller(port);
+    let model_arg = model.to_str().unwrap();
+    let output = follow(
+        &format!("egm://127.0.0.1:{port}"),
+        &["--model", model_arg],
+        &out,
+    );
+    drop(server);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let run: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    assert_eq!(run["status"], "budget", "{}", run["reason"]);
+    assert_eq!(run["steps"].as_array().unwrap().len(), 3);
+    assert_eq!(run["sensor_device"], log.to_str().unwrap());
+    assert!(run["egm"]["counters"]["answered"].as_u64().unwrap() > 0);
 }

@@ -207,3 +207,54 @@ fn a_second_run_into_a_run_directory_is_refused() {
     );
     assert_eq!(std::fs::read(d.join("runs/one/model.bin")).unwrap(), model);
 }
+
+#[test]
+fn follow_takes_its_sensor_from_the_setup() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("rig.toml"), SETUP).unwrap();
+    let follow = |setup: &str, extra: &[&str]| {
+        let mut args = vec![
+            "follow",
+            "--setup",
+            setup,
+            "--object",
+            "disk:radius=20",
+            "--max-taps",
+            "2",
+            "--out",
+            "f.json",
+        ];
+        args.extend(extra);
+        activetouch(d, &args)
+    };
+    let sensor_of_run = || {
+        let run: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(d.join("f.json")).unwrap()).unwrap();
+        run["sensor"].as_str().unwrap().to_string()
+    };
+    // the setup's icub-edge, not follow's tactip-edge default; the command line still wins
+    assert!(follow("rig.toml", &[]).status.success());
+    assert_eq!(sensor_of_run(), "icub-edge");
+    assert!(follow("rig.toml", &["--sensor", "tactip-edge"])
+        .status
+        .success());
+    assert_eq!(sensor_of_run(), "tactip-edge");
+
+    // a hardware sensor in the setup becomes --sensor-device, which needs a model of its own
+    let hardware = SETUP.replace(
+        "kind = \"icub-edge\"",
+        "kind = \"icub-can\"\ndevice = \"can7\"",
+    );
+    std::fs::write(d.join("hw.toml"), hardware).unwrap();
+    let out = follow("hw.toml", &["--robot", "egm://127.0.0.1:9"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(err.contains("--sensor-device can7"), "{err}");
+
+    let roller = SETUP.replace("kind = \"icub-edge\"", "kind = \"tactip-roller\"");
+    std::fs::write(d.join("roller.toml"), roller).unwrap();
+    let out = follow("roller.toml", &[]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("`follow` needs an edge sensor"));
+}

@@ -5,12 +5,13 @@ use activetouch_control::{
     RunStatus,
 };
 use activetouch_devices::{
-    LocalWorkObject, Pose, Robot, SafeRobot, SafetyEnvelope, Tapper, ViolationPolicy,
+    LocalWorkObject, Pose, Robot, SafeRobot, SafetyEnvelope, TactileSensor, Tapper, ViolationPolicy,
 };
 use activetouch_experiments::common::{self, BASE_SEED};
 use activetouch_experiments::{angle_position, exploration, manipulation};
 use activetouch_perception::HistogramModel;
 use activetouch_sim::{EdgeSetup, Object, RollerSetup, SensorKind, ShapeSpec, SimWorld};
+use activetouch_workflow::setup::SensorKind as HardwareSensor;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -27,9 +28,19 @@ pub struct FollowArgs {
     /// then taps at the pose the controller reports; the object sits at the work-object origin).
     #[arg(long, default_value = "sim")]
     pub robot: String,
-    /// Simulated sensor: `tactip-edge` (exploration paper) or `icub-edge` (angle/position paper).
+    /// Sensor: `tactip-edge` (exploration paper) or `icub-edge` (angle/position paper);
+    /// simulated unless `--sensor-device` names a real one.
     #[arg(long, default_value = "tactip-edge")]
     pub sensor: String,
+    /// A real sensor of that kind, with a real robot and a `--model` trained on its taps
+    /// (`collect`, then `train`): for `tactip-edge` a camera (`/dev/video0`; a build with
+    /// `--features opencv`) or a directory of PNG frames; for `icub-edge` a SocketCAN
+    /// interface (`can0`; `--features socketcan`) or a candump log.
+    #[arg(long)]
+    pub sensor_device: Option<String>,
+    /// With `--sensor-device`: how many TacTip pins to track (default: all that are found).
+    #[arg(long)]
+    pub sensor_elements: Option<usize>,
     /// Policy: `edge-servo` (gain g, step 3g mm) or `fixation` (2g mm steps, Δ = target − x_MAP);
     /// default: edge-servo for the TacTip, fixation for the iCub.
     #[arg(long)]
@@ -331,6 +342,23 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
     if !(args.gain.is_finite() && args.gain > 0.0) {
         bail!("--gain must be a positive number, got {}", args.gain);
     }
+    if let Some(device) = &args.sensor_device {
+        if args.robot == "sim" {
+            bail!(
+                "--sensor-device {device}: a real sensor needs a real robot \
+                 (--robot rapid://… or egm://…)"
+            );
+        }
+        if args.model.is_none() {
+            bail!(
+                "--sensor-device {device}: give the --model trained on this sensor's taps \
+                 (`activetouch collect`, then `activetouch train`); the default model is \
+                 trained on simulated taps"
+            );
+        }
+    } else if args.sensor_elements.is_some() {
+        bail!("--sensor-elements needs --sensor-device");
+    }
     if args.max_taps == 0 {
         bail!("--max-taps must be at least 1");
     }
@@ -408,6 +436,29 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
         )?;
         (run, None)
     } else {
+        // The sensor first: a real one calibrates in the air, before the robot moves.
+        let sensor: Box<dyn TactileSensor> = match &args.sensor_device {
+            Some(device) => {
+                let hardware = match kind {
+                    SensorKind::IcubEdge => HardwareSensor::IcubCan,
+                    _ => HardwareSensor::TactipCamera,
+                };
+                let sensor = super::hardware::open_sensor(hardware, device, args.sensor_elements)
+                    .with_context(|| format!("--sensor-device {device}"))?;
+                if sensor.n_dims() != model.n_dims() {
+                    bail!(
+                        "--sensor-device {device} gives taps of {} dims, but the model was \
+                         trained on {} (another sensor, or another --sensor-elements?)",
+                        sensor.n_dims(),
+                        model.n_dims()
+                    );
+                }
+                sensor
+            }
+            None => {
+                Box::new(SimWorld::physics_edge(setup.clone(), object.clone(), args.seed).sensor())
+            }
+        };
         let (robot, monitor) = activetouch_abb::connect_robot_url_with_monitor(&args.robot)
             .with_context(|| format!("--robot {}", args.robot))?;
         egm_link = monitor;
@@ -456,8 +507,7 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
         envelope.max_step_mm = 40.0;
         envelope.policy = ViolationPolicy::Refuse;
         let robot: SafeRobot<Box<dyn Robot + Send>> = SafeRobot::try_new(robot, envelope)?;
-        let world = SimWorld::physics_edge(setup.clone(), object.clone(), args.seed);
-        let mut tapper = Tapper::new(robot, world.sensor(), motion)?;
+        let mut tapper = Tapper::new(robot, sensor, motion)?;
         let mut perceiver = BayesPerceiver::new(model.clone());
         let truth = |p: [f64; 2]| Some(common::true_edge(&object, p));
         // Ctrl-C stops the run between taps (the robot above the object) and keeps its log.
@@ -507,6 +557,7 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
     let value = serde_json::json!({
         "object": object.name(),
         "sensor": kind.as_str(),
+        "sensor_device": args.sensor_device,
         "robot": args.robot,
         "policy": policy_name,
         "gain": args.gain,

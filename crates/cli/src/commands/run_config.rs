@@ -16,6 +16,7 @@
 //! run: a directory that already has a manifest is refused (but `collect`, which resumes there).
 
 use activetouch_experiments::run_figures;
+use activetouch_workflow::setup::SensorKind;
 use activetouch_workflow::{RunDir, Setup};
 use anyhow::{bail, Context, Result};
 use std::ffi::OsString;
@@ -198,6 +199,25 @@ fn injected_flags(setup: &Setup, command: &str, user: &[String]) -> Result<Vec<S
         // validated: hardware robots have an address
         let robot = setup.robot.url().unwrap_or_else(|| "sim".to_string());
         out.extend(["--robot".to_string(), robot]);
+    }
+    if command == "follow" && !given("--sensor") && !given("--sensor-device") {
+        // The setup's sensor: simulated by kind, or a real device of the same paper's kind.
+        let (kind, device) = match setup.sensor.kind {
+            SensorKind::TactipEdge => ("tactip-edge", None),
+            SensorKind::IcubEdge => ("icub-edge", None),
+            SensorKind::TactipCamera => ("tactip-edge", setup.sensor.device.as_ref()),
+            SensorKind::IcubCan => ("icub-edge", setup.sensor.device.as_ref()),
+            SensorKind::TactipRoller => {
+                bail!("the setup's sensor is the roller TacTip, which `manipulate` uses; `follow` needs an edge sensor")
+            }
+        };
+        out.extend(["--sensor".to_string(), kind.to_string()]);
+        if let Some(device) = device {
+            out.extend(["--sensor-device".to_string(), device.clone()]);
+            if let Some(n) = setup.sensor.elements {
+                out.extend(["--sensor-elements".to_string(), n.to_string()]);
+            }
+        }
     }
     Ok(out)
 }
