@@ -320,8 +320,9 @@ n_samples = 2
     path
 }
 
-/// Runs `collect --setup setup --out out` and checks that it recorded both taps.
-fn collect_two_taps(setup: &std::path::Path, out: &std::path::Path) {
+/// Runs `collect --setup setup --out out`, checks that it recorded both taps and returns its
+/// summary.
+fn collect_two_taps(setup: &std::path::Path, out: &std::path::Path) -> serde_json::Value {
     let output = Command::new(bin())
         .arg("collect")
         .arg("--setup")
@@ -338,6 +339,7 @@ fn collect_two_taps(setup: &std::path::Path, out: &std::path::Path) {
     let summary: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
     assert_eq!(summary["recorded"], 2, "{summary}");
     assert!(out.join("dataset.npz").exists());
+    summary
 }
 
 /// The setup names the robot as `egm` at host:port, as the setup format documents; the work
@@ -348,8 +350,14 @@ fn collect_over_egm_from_a_setup_records_its_taps() {
     let port = free_udp_port();
     let setup = wire_collect_setup(dir.path(), "egm", &format!("127.0.0.1:{port}"));
     let server = egm_controller(port);
-    collect_two_taps(&setup, &dir.path().join("taps.npz"));
+    let summary = collect_two_taps(&setup, &dir.path().join("taps.npz"));
     drop(server);
+    let egm = &summary["egm"];
+    assert!(
+        egm["counters"]["answered"].as_u64().unwrap() > 0,
+        "{summary}"
+    );
+    assert_eq!(egm["link"], "Alive", "{summary}");
 }
 
 #[test]
@@ -375,8 +383,12 @@ fn collect_over_rapid_from_a_setup_records_its_taps() {
     let ready: serde_json::Value = serde_json::from_str(&line).unwrap();
     let server = Controller(server);
     let setup = wire_collect_setup(dir.path(), "rapid", ready["rapid"].as_str().unwrap());
-    collect_two_taps(&setup, &dir.path().join("taps.npz"));
+    let summary = collect_two_taps(&setup, &dir.path().join("taps.npz"));
     drop(server);
+    assert!(
+        summary["egm"].is_null(),
+        "no EGM link over RAPID: {summary}"
+    );
 }
 
 #[test]

@@ -102,6 +102,24 @@ pub struct EgmLinkReport {
     pub scheduling: RealtimeStatus,
 }
 
+/// One line for people: `1331 answers (0 late), 0 malformed, 0 rejected, 0 link losses;
+/// answer p99 0.140 ms; SCHED_FIFO 20`.
+impl std::fmt::Display for EgmLinkReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let c = &self.counters;
+        write!(
+            f,
+            "{} answers ({} late), {} malformed, {} rejected, {} link losses; answer p99 ",
+            c.answered, c.late, c.malformed, c.rejected, c.link_losses
+        )?;
+        match self.answer_latency_p99_ms {
+            Some(ms) => write!(f, "{ms:.3} ms")?,
+            None => write!(f, "n/a")?,
+        }
+        write!(f, "; {}", self.scheduling)
+    }
+}
+
 /// A handle that reads an [`EgmClient`]'s counters and link state from anywhere, also after
 /// the client has been moved into a robot stack (decorators, `Box<dyn Robot>`). Cheap to
 /// clone; reading it never blocks the answering thread for longer than a copy.

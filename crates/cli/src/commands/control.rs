@@ -583,19 +583,8 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
         "egm": egm_link.as_ref().map(|m| m.report()),
     });
     write_json(&args.out, &value)?;
-    if let Some(link) = egm_link.as_ref().map(|m| m.report()) {
-        let c = &link.counters;
-        println!(
-            "egm: {} answers ({} late), {} malformed, {} rejected, {} link losses; answer p99 {} ms; {}",
-            c.answered,
-            c.late,
-            c.malformed,
-            c.rejected,
-            c.link_losses,
-            link.answer_latency_p99_ms
-                .map_or("n/a".to_string(), |v| format!("{v:.3}")),
-            &link.scheduling
-        );
+    if let Some(monitor) = &egm_link {
+        println!("egm: {}", monitor.report());
     }
     if let Some(e) = failure {
         return Err(anyhow::Error::new(e).context(format!(

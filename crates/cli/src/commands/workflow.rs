@@ -90,6 +90,7 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
         extra: serde_json::json!({ "setup": setup.name, "robot": format!("{:?}", setup.robot.kind) }),
     };
 
+    let mut egm_link = None;
     let result = if simulate {
         let (world, n_dims) = simulated_world(&setup)?;
         let mut tapper = make_tapper(&setup, world.robot(), world.sensor())?;
@@ -115,8 +116,9 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
             .robot
             .url()
             .context("the setup's robot has no address")?;
-        let robot = activetouch_abb::connect_robot_url(&url)
+        let (robot, monitor) = activetouch_abb::connect_robot_url_with_monitor(&url)
             .with_context(|| format!("connecting to the robot at {url}"))?;
+        egm_link = monitor;
         // EGM's frame is fixed on the controller (EGMActPose): the work object is applied here.
         let robot: Box<dyn Robot + Send> = if setup.robot.kind == RobotKind::Egm {
             Box::new(LocalWorkObject::new(robot))
@@ -144,6 +146,11 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
         )
     };
     bar.finish_and_clear();
+    // The EGM link's report: a digest for people on stderr, the whole of it in the summary.
+    let egm = egm_link.as_ref().map(|m| m.report());
+    if let Some(report) = &egm {
+        eprintln!("egm: {report}");
+    }
     match result {
         Ok(summary) => {
             println!(
@@ -153,6 +160,7 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
                     "taps": summary.total,
                     "resumed_from": summary.resumed_from,
                     "recorded": summary.recorded,
+                    "egm": egm,
                 })
             );
             Ok(())
@@ -162,7 +170,7 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
         {
             println!(
                 "{}",
-                serde_json::json!({ "paused": true, "taps_done": done, "taps": total })
+                serde_json::json!({ "paused": true, "taps_done": done, "taps": total, "egm": egm })
             );
             Ok(())
         }
