@@ -139,8 +139,11 @@ impl std::fmt::Debug for EgmMonitor {
 
 impl EgmMonitor {
     pub fn report(&self) -> EgmLinkReport {
-        let inner = self.shared.lock();
-        let (latency, counters, link) = (&inner.latency, inner.counters, inner.link.clone());
+        // Copied under the lock, summarised outside it.
+        let (latency, counters, link) = {
+            let inner = self.shared.lock();
+            (inner.latency.clone(), inner.counters, inner.link.clone())
+        };
         let ms = |us: Option<u64>| us.map(|u| u as f64 / 1000.0);
         let answered = latency.count() > 0;
         EgmLinkReport {
