@@ -117,6 +117,10 @@ fn soak() {
         i += 1;
     }
     let elapsed = t0.elapsed().as_secs_f64();
+    // Stop sending and let the last answer arrive, so that a message still in flight when the
+    // soak ends is not counted as a missed cycle (the client's link timeout is far longer).
+    vc.pause_egm(Duration::from_secs(1));
+    std::thread::sleep(Duration::from_millis(50));
     let stats = vc.egm_stats();
     let counters = robot.client().counters();
     let client_latency = robot.client().answer_latency();
