@@ -36,26 +36,7 @@ fn follow(robot: &str, out: &std::path::Path) -> serde_json::Value {
 
 #[test]
 fn following_over_rapid_matches_the_pure_simulation() {
-    let mut server = Command::new(bin())
-        .args([
-            "abb",
-            "serve",
-            "--rapid",
-            "127.0.0.1:0",
-            "--time-scale",
-            "100",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(server.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let ready: serde_json::Value = serde_json::from_str(&line).unwrap();
-    let addr = ready["rapid"].as_str().unwrap().to_string();
-    let server = Controller(server);
+    let (server, addr) = rapid_controller();
 
     let dir = tempfile::tempdir().unwrap();
     let wire = follow(&format!("rapid://{addr}"), &dir.path().join("wire.json"));
@@ -98,10 +79,12 @@ impl Drop for Controller {
     }
 }
 
-/// `abb serve` sending EGM to `port`; returns once it has printed its ready line.
-fn egm_controller(port: u16) -> Controller {
+/// `abb serve` with `args`; returns once it has printed its ready line (JSON, the bound
+/// addresses).
+fn controller(args: &[&str]) -> (Controller, serde_json::Value) {
     let mut server = Command::new(bin())
-        .args(["abb", "serve", "--egm-to", &format!("127.0.0.1:{port}")])
+        .args(["abb", "serve"])
+        .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
@@ -110,8 +93,21 @@ fn egm_controller(port: u16) -> Controller {
     BufReader::new(server.stdout.take().unwrap())
         .read_line(&mut line)
         .unwrap();
-    assert!(line.contains("egm"), "ready line: {line}");
-    Controller(server)
+    let server = Controller(server);
+    (server, serde_json::from_str(&line).unwrap())
+}
+
+/// The RAPID server on a free port, 100× faster than real time, and its address.
+fn rapid_controller() -> (Controller, String) {
+    let (server, ready) = controller(&["--rapid", "127.0.0.1:0", "--time-scale", "100"]);
+    (server, ready["rapid"].as_str().unwrap().to_string())
+}
+
+/// `abb serve` sending EGM to `port`.
+fn egm_controller(port: u16) -> Controller {
+    let (server, ready) = controller(&["--egm-to", &format!("127.0.0.1:{port}")]);
+    assert!(ready["egm_to"].is_string(), "ready line: {ready}");
+    server
 }
 
 /// Starts `follow` over EGM to `port` with per-tap logs on stderr and returns it once it has
@@ -363,26 +359,8 @@ fn collect_over_egm_from_a_setup_records_its_taps() {
 #[test]
 fn collect_over_rapid_from_a_setup_records_its_taps() {
     let dir = tempfile::tempdir().unwrap();
-    let mut server = Command::new(bin())
-        .args([
-            "abb",
-            "serve",
-            "--rapid",
-            "127.0.0.1:0",
-            "--time-scale",
-            "100",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(server.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let ready: serde_json::Value = serde_json::from_str(&line).unwrap();
-    let server = Controller(server);
-    let setup = wire_collect_setup(dir.path(), "rapid", ready["rapid"].as_str().unwrap());
+    let (server, addr) = rapid_controller();
+    let setup = wire_collect_setup(dir.path(), "rapid", &addr);
     let summary = collect_two_taps(&setup, &dir.path().join("taps.npz"));
     drop(server);
     assert!(
