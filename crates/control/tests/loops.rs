@@ -514,8 +514,11 @@ impl Perceiver for FailingPerceiver {
     }
 }
 
-#[test]
-fn a_failure_mid_run_returns_the_steps_recorded_before_it() {
+/// Follows a 30 mm disk from its rightmost point with `perceiver` and the `stop` hook.
+fn disk_run(
+    perceiver: &mut dyn Perceiver,
+    stop: Option<&dyn Fn() -> bool>,
+) -> Result<FollowRun, ControlError> {
     let poly = circle(30.0, 200);
     let truth_poly = poly.clone();
     let truth = move |p: [f64; 2]| Some(truth_of(&truth_poly, p));
@@ -523,28 +526,33 @@ fn a_failure_mid_run_returns_the_steps_recorded_before_it() {
         poly,
         noise: Noise(0x9e3779b97f4a7c15),
     });
-    let mut perceiver = FailingPerceiver {
-        inner: FakePerceiver::edge(),
-        observed: 0,
-        fail_at: 13,
-    };
     let config = FollowConfig {
         threshold: 0.8,
         start_angle_deg: Some(90.0),
         ..FollowConfig::default()
     };
-    let result = follow_edge(
+    follow_edge(
         &mut t,
-        &mut perceiver,
+        perceiver,
         &EdgeServo::paper(0.5),
         &config,
         [30.0, 0.0],
         FollowHooks {
             truth: Some(&truth),
             prior: None,
-            stop: None,
+            stop,
         },
-    );
+    )
+}
+
+#[test]
+fn a_failure_mid_run_returns_the_steps_recorded_before_it() {
+    let mut perceiver = FailingPerceiver {
+        inner: FakePerceiver::edge(),
+        observed: 0,
+        fail_at: 13,
+    };
+    let result = disk_run(&mut perceiver, None);
     let Err(error) = result else {
         panic!("the failure was not reported")
     };
@@ -573,37 +581,12 @@ fn a_failure_mid_run_returns_the_steps_recorded_before_it() {
 
 #[test]
 fn a_stop_request_ends_the_run_between_taps() {
-    let poly = circle(30.0, 200);
-    let truth_poly = poly.clone();
-    let truth = move |p: [f64; 2]| Some(truth_of(&truth_poly, p));
-    let mut t = tapper(EdgeSensor {
-        poly,
-        noise: Noise(0x9e3779b97f4a7c15),
-    });
-    let mut perceiver = FakePerceiver::edge();
-    let config = FollowConfig {
-        threshold: 0.8,
-        start_angle_deg: Some(90.0),
-        ..FollowConfig::default()
-    };
     let polls = Cell::new(0usize);
     let stop = || {
         polls.set(polls.get() + 1);
         polls.get() > 7
     };
-    let run = follow_edge(
-        &mut t,
-        &mut perceiver,
-        &EdgeServo::paper(0.5),
-        &config,
-        [30.0, 0.0],
-        FollowHooks {
-            truth: Some(&truth),
-            prior: None,
-            stop: Some(&stop),
-        },
-    )
-    .unwrap();
+    let run = disk_run(&mut FakePerceiver::edge(), Some(&stop)).unwrap();
     assert_eq!(run.status, RunStatus::Stopped);
     assert_eq!(
         run.steps.len(),
