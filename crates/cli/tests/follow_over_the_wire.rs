@@ -4,6 +4,9 @@
 //! Over EGM: the run log's link report, a link lost mid-run, Ctrl-C, and `collect` from a
 //! setup whose robot is `egm` (with a candump replay as the iCub sensor).
 
+mod common;
+
+use common::ok;
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 
@@ -374,33 +377,22 @@ fn follow_over_egm_with_a_replayed_icub_as_the_real_sensor() {
     let dir = tempfile::tempdir().unwrap();
     // 10 baseline readings and 100 samples per tap: three taps need 310
     let log = icub_candump(dir.path(), 400);
-    let (train, model) = (dir.path().join("train.npz"), dir.path().join("m.bin"));
-    for args in [
-        vec![
-            "simulate",
-            "dataset",
-            "--sensor",
-            "icub-edge",
-            "--split",
-            "train",
-            "--out",
-        ],
-        vec!["train", "--data"],
-    ] {
-        let mut command = Command::new(bin());
-        command.args(&args);
-        if args[0] == "train" {
-            command.arg(&train).arg("--out").arg(&model);
-        } else {
-            command.arg(&train);
-        }
-        let output = command.output().unwrap();
-        assert!(
-            output.status.success(),
-            "{}",
-            String::from_utf8_lossy(&output.stderr)
-        );
-    }
+    let simulate = [
+        "simulate",
+        "dataset",
+        "--sensor",
+        "icub-edge",
+        "--split",
+        "train",
+        "--out",
+        "train.npz",
+    ];
+    ok(dir.path(), &simulate);
+    ok(
+        dir.path(),
+        &["train", "--data", "train.npz", "--out", "m.bin"],
+    );
+    let model = dir.path().join("m.bin");
     let follow = |robot: &str, extra: &[&str], out: &std::path::Path| {
         Command::new(bin())
             .args([
