@@ -193,6 +193,34 @@ pub enum SensorKind {
     IcubCan,
 }
 
+impl SensorKind {
+    /// The name setup files use (`tactip-edge`, …, `icub-can`).
+    pub fn name(self) -> &'static str {
+        match self {
+            SensorKind::TactipEdge => "tactip-edge",
+            SensorKind::IcubEdge => "icub-edge",
+            SensorKind::TactipRoller => "tactip-roller",
+            SensorKind::TactipCamera => "tactip-camera",
+            SensorKind::IcubCan => "icub-can",
+        }
+    }
+
+    /// A device rather than a simulated sensor.
+    pub fn is_hardware(self) -> bool {
+        matches!(self, SensorKind::TactipCamera | SensorKind::IcubCan)
+    }
+
+    /// The simulated sensor of the same kind: a device's simulated counterpart, a simulated
+    /// sensor itself.
+    pub fn simulated(self) -> SensorKind {
+        match self {
+            SensorKind::TactipCamera => SensorKind::TactipEdge,
+            SensorKind::IcubCan => SensorKind::IcubEdge,
+            other => other,
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SensorSetup {

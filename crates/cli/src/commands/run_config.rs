@@ -202,16 +202,16 @@ fn injected_flags(setup: &Setup, command: &str, user: &[String]) -> Result<Vec<S
     }
     if command == "follow" && !given("--sensor") && !given("--sensor-device") {
         // The setup's sensor: simulated by kind, or a real device of the same paper's kind.
-        let (kind, device) = match setup.sensor.kind {
-            SensorKind::TactipEdge => ("tactip-edge", None),
-            SensorKind::IcubEdge => ("icub-edge", None),
-            SensorKind::TactipCamera => ("tactip-edge", setup.sensor.device.as_ref()),
-            SensorKind::IcubCan => ("icub-edge", setup.sensor.device.as_ref()),
-            SensorKind::TactipRoller => {
-                bail!("the setup's sensor is the roller TacTip, which `manipulate` uses; `follow` needs an edge sensor")
-            }
-        };
-        out.extend(["--sensor".to_string(), kind.to_string()]);
+        let kind = setup.sensor.kind.simulated();
+        if kind == SensorKind::TactipRoller {
+            bail!("the setup's sensor is the roller TacTip, which `manipulate` uses; `follow` needs an edge sensor")
+        }
+        let device = setup
+            .sensor
+            .device
+            .as_ref()
+            .filter(|_| setup.sensor.kind.is_hardware());
+        out.extend(["--sensor".to_string(), kind.name().to_string()]);
         if let Some(device) = device {
             out.extend(["--sensor-device".to_string(), device.clone()]);
             if let Some(n) = setup.sensor.elements {

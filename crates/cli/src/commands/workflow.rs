@@ -56,11 +56,7 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
     if simulate {
         setup.robot.kind = RobotKind::Sim;
         setup.robot.address = None;
-        setup.sensor.kind = match setup.sensor.kind {
-            SensorKind::TactipCamera => SensorKind::TactipEdge,
-            SensorKind::IcubCan => SensorKind::IcubEdge,
-            other => other,
-        };
+        setup.sensor.kind = setup.sensor.kind.simulated();
         setup.sensor.device = None;
     }
     setup
@@ -83,7 +79,7 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
     let limit_reached = || args.max_taps.is_some_and(|limit| recorded.get() >= limit);
     let should_stop = || stop.load(Ordering::Relaxed) || limit_reached();
     let metadata = DatasetMetadata {
-        sensor: sensor_name(setup.sensor.kind).into(),
+        sensor: setup.sensor.kind.name().into(),
         seed: Some(setup.seed),
         units: "pin displacements in mm (TacTip) or taxel pressures (iCub)".into(),
         generator: format!("activetouch collect {}", env!("CARGO_PKG_VERSION")),
@@ -179,16 +175,6 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
     }
 }
 
-fn sensor_name(kind: SensorKind) -> &'static str {
-    match kind {
-        SensorKind::TactipEdge => "tactip-edge",
-        SensorKind::IcubEdge => "icub-edge",
-        SensorKind::TactipRoller => "tactip-roller",
-        SensorKind::TactipCamera => "tactip-camera",
-        SensorKind::IcubCan => "icub-can",
-    }
-}
-
 /// The setup's rig in the simulator: the straight training edge through the rig origin, with its
 /// tangent at `edge_normal − 90°` so the object lies on the side the location axis grows into.
 fn simulated_world(setup: &Setup) -> Result<(SimWorld, usize)> {
@@ -247,7 +233,7 @@ fn hardware_sensor(setup: &Setup) -> Result<Box<dyn TactileSensor>> {
             command: "collect".into(),
             reason: format!(
                 "sensor.kind = \"{}\" is simulated; use --robot sim, or a hardware sensor kind",
-                sensor_name(other)
+                other.name()
             ),
         }
         .into()),
