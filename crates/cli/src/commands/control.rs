@@ -554,6 +554,7 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
             );
         }
     }
+    let egm = egm_link.as_ref().map(|m| m.report());
     let value = serde_json::json!({
         "object": object.name(),
         "sensor": kind.as_str(),
@@ -580,11 +581,11 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
         "decisions": run.decisions,
         "steps": run.steps,
         "error": failure.as_ref().map(|e| e.to_string()),
-        "egm": egm_link.as_ref().map(|m| m.report()),
+        "egm": egm,
     });
     write_json(&args.out, &value)?;
-    if let Some(monitor) = &egm_link {
-        println!("egm: {}", monitor.report());
+    if let Some(report) = &egm {
+        println!("egm: {report}");
     }
     if let Some(e) = failure {
         return Err(anyhow::Error::new(e).context(format!(
