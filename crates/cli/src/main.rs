@@ -114,7 +114,7 @@ fn main() -> std::process::ExitCode {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(error) => {
             eprintln!("error: {}", commands::error_report(&error));
-            std::process::ExitCode::FAILURE
+            std::process::ExitCode::from(commands::exit::exit_kind(&error).code())
         }
     }
 }

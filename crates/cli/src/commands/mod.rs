@@ -1,6 +1,7 @@
 //! One module per area of the command line.
 pub mod abb;
 pub mod control;
+pub mod exit;
 pub mod hardware;
 pub mod perception;
 pub mod run_config;
