@@ -12,6 +12,7 @@
 //!   single-tap and batch (cache-blocked; or as a faer matrix product) evaluation from compact
 //!   f32 tables within [`HistogramModel::tolerance`] of the f64 definition, versioned bincode
 //!   files.
+//! * [`simd`] — the kernel's SIMD level (AVX-512, AVX2, portable, scalar), chosen once.
 //! * [`Belief`], [`ShiftFill`], [`Decision`], [`Prior`] — recursive Bayes, marginals, decisions,
 //!   belief shifting, uniform / visual Gaussian / power-law priors.
 //! * [`EvidenceAccumulator`] — tap → update → decide, with reaction time.
@@ -53,3 +54,9 @@ pub use model::{
 };
 pub use prior::Prior;
 pub use tap::Tap;
+
+/// The SIMD level of the likelihood kernel: which levels this CPU can run, which one models
+/// are built for (chosen once per process; `ACTIVETOUCH_SIMD` forces it), and forcing one.
+pub mod simd {
+    pub use crate::model::arch::{current, force, Level, ENV_VAR};
+}

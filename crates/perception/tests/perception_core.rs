@@ -294,3 +294,37 @@ fn temper_interpolates_between_flat_and_posterior() {
     assert!((half.probabilities()[0] - 0.7f64.sqrt() / s).abs() < 1e-12);
     assert!(half.temper(-1.0).is_err());
 }
+
+/// A model file written before the evaluation tables moved into per-level plans loads and
+/// saves to the same bytes, and training on the same data writes them again.
+#[test]
+fn model_files_are_unchanged_byte_for_byte() {
+    use activetouch_perception::synthetic::synthetic_contact_dataset;
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/model_format_v1.athm"
+    );
+    let bytes = std::fs::read(path).unwrap();
+    let loaded = HistogramModel::from_bytes(&bytes).unwrap();
+    assert_eq!(loaded.to_bytes().unwrap(), bytes);
+    let grid = ClassGrid::regular(-2.0, 1.0, 5, 0.0, 30.0, 3).unwrap();
+    let spec = SyntheticSpec {
+        n_samples: 12,
+        n_dims: 9,
+        taps_per_class: 3,
+        noise: 0.05,
+        seed: 19,
+    };
+    let data = synthetic_contact_dataset(&grid, &spec).unwrap();
+    let config = HistogramConfig {
+        n_bins: 40,
+        epsilon: 0.01,
+    };
+    let trained = HistogramModel::train(&data, &config).unwrap();
+    assert_eq!(trained.to_bytes().unwrap(), bytes);
+    let tap = &data.taps()[7];
+    assert_eq!(
+        loaded.log_likelihood(tap).unwrap(),
+        trained.log_likelihood(tap).unwrap()
+    );
+}

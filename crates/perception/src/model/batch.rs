@@ -3,13 +3,11 @@
 
 use rayon::prelude::*;
 
+use super::arch::Kernel;
 use super::binning::BinScratch;
 use super::evaluate::prefetch_slice;
 #[cfg(target_arch = "x86_64")]
-use super::{
-    evaluate::{CodedRuns, Scratch, SCRATCH},
-    fixed,
-};
+use super::evaluate::{CodedRuns, Scratch, SCRATCH};
 use super::{HistogramModel, Line, CLASS_BLOCK};
 use crate::{PerceptionError, Tap};
 
@@ -124,7 +122,11 @@ impl HistogramModel {
     ) {
         let n_classes = self.grid.n_classes();
         assert_eq!(out.len(), taps.len() * n_classes);
-        let coded = kernel == BatchKernel::Auto && !self.dense_code.is_empty();
+        // Per tap with the level's single-tap kernel, except at the portable level, whose
+        // single-tap path reads f32 rows and gains from sharing them between taps (blocked).
+        let coded = kernel == BatchKernel::Auto
+            && !self.plan.dense_code.is_empty()
+            && !matches!(self.plan.kernel, Kernel::Portable);
         let block = if coded {
             CODED_BATCH_BLOCK
         } else {
@@ -172,7 +174,11 @@ impl HistogramModel {
     /// stay there while each tap adds them (iCub, roller: about 20% faster than tap by tap);
     /// a model with many columns (TacTip) gains nothing from it.
     pub(super) fn batches_by_line(&self) -> bool {
-        self.column_code.len() * 64 <= LINE_SLICE_BYTES
+        #[cfg(target_arch = "x86_64")]
+        let avx512 = matches!(self.plan.kernel, Kernel::Avx512(_));
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx512 = false;
+        avx512 && self.plan.column_code.len() * 64 <= LINE_SLICE_BYTES
     }
 
     /// [`HistogramModel::evaluate_by_line_uninit`] into an initialised `out` (for tests).
@@ -185,7 +191,7 @@ impl HistogramModel {
     }
 
     /// The log-likelihoods of at most [`LINE_TAPS`] taps (`out`: one row per tap) from the
-    /// byte-coded columns, line by line over all of them ([`fixed::dense_sums_by_line`]); tap
+    /// byte-coded columns, line by line over all of them (the AVX-512 level's `dense_sums_by_line`); tap
     /// by tap when a tap cannot be sorted while binning. Equal to
     /// [`HistogramModel::evaluate_into`] bit for bit. `out` may start uninitialised; every
     /// entry is initialised: the kernel writes each one, so there is no zero fill before it.
@@ -197,7 +203,10 @@ impl HistogramModel {
         assert!(taps.len() <= LINE_TAPS);
         let n_classes = self.grid.n_classes();
         #[cfg(target_arch = "x86_64")]
-        if taps.iter().all(|t| self.sorts_while_binning(t)) {
+        if let (Kernel::Avx512(t), true) = (
+            self.plan.kernel,
+            taps.iter().all(|t| self.sorts_while_binning(t)),
+        ) {
             SCRATCH.with(|scratch| {
                 let mut scratch = scratch.borrow_mut();
                 let Scratch { bins, by_line, .. } = &mut *scratch;
@@ -214,17 +223,14 @@ impl HistogramModel {
                 for (scale, t) in scales.iter_mut().zip(taps) {
                     *scale = 1.0 / (t.n_samples() * t.n_dims()) as f64;
                 }
-                // SAFETY: every tap sorts while binning, so the CPU has the kernel and the
-                // counts fit it; the kernel checks the rows against their tables.
-                unsafe {
-                    fixed::dense_sums_by_line(
-                        &tables,
-                        &self.code_planes,
-                        runs,
-                        out,
-                        (&self.base, self.fixed_unit, &scales[..taps.len()]),
-                    )
-                };
+                // the kernel checks the counts and the rows against their tables
+                t.dense_sums_by_line(
+                    &tables,
+                    &self.plan.code_planes,
+                    runs,
+                    out,
+                    (&self.base, self.plan.fixed_unit, &scales[..taps.len()]),
+                );
             });
             return;
         }
@@ -307,7 +313,7 @@ impl HistogramModel {
             row.fill(0.0);
             let mut d = DenseRuns::default();
             for &(col, count) in runs {
-                let r = self.rows[col as usize];
+                let r = self.plan.rows[col as usize];
                 if r.is_dense() {
                     let dense_row = r.start;
                     if count == 1 {
@@ -321,7 +327,9 @@ impl HistogramModel {
             }
             dense_runs.push(d);
         }
-        add_blocked(blocked, n_dense, n_classes, &dense_runs, out);
+        self.plan
+            .kernel
+            .vectorize(|| add_blocked_generic(blocked, n_dense, n_classes, &dense_runs, out));
         for (tap, row) in taps.iter().zip(out.chunks_exact_mut(n_classes)) {
             let scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
             row.iter_mut()
@@ -332,54 +340,7 @@ impl HistogramModel {
 }
 
 /// `out[t] += Σ w · dense row` over each tap's dense runs, class block by class block (see
-/// [`HistogramModel::batch_block_blocked`]); dispatched like [`HistogramModel::accumulate_f32_rows`].
-pub(super) fn add_blocked(
-    blocked: &[Line],
-    n_dense: usize,
-    n_classes: usize,
-    runs: &[DenseRuns],
-    out: &mut [f64],
-) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F (checked just above).
-            unsafe { add_blocked_avx512(blocked, n_dense, n_classes, runs, out) };
-            return;
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { add_blocked_avx2(blocked, n_dense, n_classes, runs, out) };
-            return;
-        }
-    }
-    add_blocked_generic(blocked, n_dense, n_classes, runs, out);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-pub(super) unsafe fn add_blocked_avx512(
-    blocked: &[Line],
-    n_dense: usize,
-    n_classes: usize,
-    runs: &[DenseRuns],
-    out: &mut [f64],
-) {
-    add_blocked_generic(blocked, n_dense, n_classes, runs, out);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-pub(super) unsafe fn add_blocked_avx2(
-    blocked: &[Line],
-    n_dense: usize,
-    n_classes: usize,
-    runs: &[DenseRuns],
-    out: &mut [f64],
-) {
-    add_blocked_generic(blocked, n_dense, n_classes, runs, out);
-}
-
+/// [`HistogramModel::batch_block_blocked`]); compiled for the plan's level by its caller.
 #[inline(always)]
 pub(super) fn add_blocked_generic(
     blocked: &[Line],
@@ -461,10 +422,10 @@ pub(super) fn add_blocked_generic(
     }
 }
 
-/// Dense rows per tile of [`add_blocked`] (256 lines = 16 KiB, half an L1 data cache).
+/// Dense rows per tile of [`add_blocked_generic`] (256 lines = 16 KiB, half an L1 data cache).
 pub(super) const ROW_TILE: usize = 256;
 
-/// One tap's dense runs for [`add_blocked`]: rows with count 1, and rows with their counts.
+/// One tap's dense runs for [`add_blocked_generic`]: rows with count 1, and rows with their counts.
 #[derive(Default)]
 pub(super) struct DenseRuns {
     pub(super) ones: Vec<u32>,

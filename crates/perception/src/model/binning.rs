@@ -1,10 +1,14 @@
 //! Binning a tap exactly as the definition does, and counting its samples per (dim, bin)
 //! column into runs — plain, or sorted by how the columns are coded while binning.
 
+#[cfg(target_arch = "x86_64")]
+use super::arch::{avx512::Avx512Sort, Kernel};
 use super::evaluate::prefetch_slice;
 #[cfg(target_arch = "x86_64")]
-use super::{evaluate::CodedRuns, fixed};
-use super::{ColumnCode, HistogramModel};
+use super::evaluate::CodedRuns;
+#[cfg(target_arch = "x86_64")]
+use super::ColumnCode;
+use super::HistogramModel;
 use crate::Tap;
 
 /// Buffers of [`HistogramModel::tap_runs`]; the cell tables are all zero between calls.
@@ -63,34 +67,9 @@ impl HistogramModel {
     /// Samples are counted in a per-cell table (no sort)
     /// whose occupied cells are read back 64 at a time and cleared (see `count_runs`).
     pub(super) fn tap_runs(&self, tap: &Tap, scratch: &mut BinScratch) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f")
-                && std::arch::is_x86_feature_detected!("avx512dq")
-            {
-                // SAFETY: the CPU supports AVX-512F/DQ (checked just above).
-                unsafe { self.tap_runs_avx512(tap, scratch) };
-                return;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2 (checked just above).
-                unsafe { self.tap_runs_avx2(tap, scratch) };
-                return;
-            }
-        }
-        self.tap_runs_generic(tap, scratch);
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,avx512dq")]
-    pub(super) unsafe fn tap_runs_avx512(&self, tap: &Tap, scratch: &mut BinScratch) {
-        self.tap_runs_generic(tap, scratch);
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn tap_runs_avx2(&self, tap: &Tap, scratch: &mut BinScratch) {
-        self.tap_runs_generic(tap, scratch);
+        self.plan
+            .kernel
+            .vectorize(|| self.tap_runs_generic(tap, scratch));
     }
 
     #[inline(always)]
@@ -115,18 +94,24 @@ impl HistogramModel {
     /// the kernel and the sorting instructions, and counts that fit the kernel (at most 127
     /// samples, and `255 · samples · dims < 2³¹`).
     pub(super) fn sorts_while_binning(&self, tap: &Tap) -> bool {
-        #[cfg(target_arch = "x86_64")]
-        {
-            !self.dense_code.is_empty()
-                && tap.n_samples() <= 127
-                && 255 * (tap.n_samples() as u64) * (tap.n_dims() as u64) < i32::MAX as u64
-                && fixed::sorting_available()
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            let _ = tap;
-            false
-        }
+        self.sorter(tap).is_some()
+    }
+
+    /// The sorting witness, when [`HistogramModel::sorts_while_binning`] holds.
+    #[cfg(target_arch = "x86_64")]
+    pub(super) fn sorter(&self, tap: &Tap) -> Option<Avx512Sort> {
+        let Kernel::Avx512(t) = self.plan.kernel else {
+            return None;
+        };
+        let fits = !self.plan.dense_code.is_empty()
+            && tap.n_samples() <= 127
+            && 255 * (tap.n_samples() as u64) * (tap.n_dims() as u64) < i32::MAX as u64;
+        fits.then(|| t.sorter()).flatten()
+    }
+
+    #[cfg(not(target_arch = "x86_64"))]
+    pub(super) fn sorter(&self, _tap: &Tap) -> Option<std::convert::Infallible> {
+        None
     }
 
     /// The tap's runs as [`HistogramModel::tap_runs`] finds them, sorted by their columns'
@@ -140,29 +125,26 @@ impl HistogramModel {
         scratch: &mut BinScratch,
         coded: &mut CodedRuns,
     ) {
-        assert!(self.sorts_while_binning(tap));
-        // SAFETY: the CPU has the features (checked by `sorts_while_binning`).
-        unsafe { self.tap_runs_sorted_avx512(tap, scratch, coded) }
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vbmi,avx512vbmi2")]
-    pub(super) unsafe fn tap_runs_sorted_avx512(
-        &self,
-        tap: &Tap,
-        scratch: &mut BinScratch,
-        coded: &mut CodedRuns,
-    ) {
+        let sorter = self
+            .sorter(tap)
+            .expect("only called where the runs can be sorted while binning");
         coded.start(tap.n_dims() * tap.n_samples().min(self.config.n_bins));
-        let row_bytes =
-            [self.nibble_lines, self.code_lines, self.code_lines].map(|l| 64 * l as u32);
+        let row_bytes = [
+            self.plan.nibble_lines,
+            self.plan.code_lines,
+            self.plan.code_lines,
+        ]
+        .map(|l| 64 * l as u32);
         let mut sink = SortedRuns {
+            sorter,
             runs: coded,
-            codes: &self.column_code,
+            codes: &self.plan.column_code,
             row_bytes,
         };
-        self.count_runs(tap, &mut scratch.cells, &mut scratch.pass_cells, &mut sink);
-        coded.finish(&self.raw_first_line);
+        sorter.vectorize(|| {
+            self.count_runs(tap, &mut scratch.cells, &mut scratch.pass_cells, &mut sink)
+        });
+        coded.finish(&self.plan.raw_first_line);
     }
 
     /// Dims are binned a block of [`DIM_BLOCK`] at a time over all samples, so the block's
@@ -177,7 +159,7 @@ impl HistogramModel {
         sink: &mut S,
     ) {
         let (n_d, nb) = (tap.n_dims(), self.config.n_bins);
-        let stride = self.cell_stride;
+        let stride = self.plan.cell_stride;
         if cells.len() < DIM_BLOCK * stride {
             cells.resize(DIM_BLOCK * stride, C::default());
         }
@@ -189,7 +171,7 @@ impl HistogramModel {
         // When a whole sample row fits a block, `rows_per_pass` rows are binned per pass over
         // the plan (tiled to that length): short rows vectorise poorly one at a time.
         let rows_per_pass = if n_d <= DIM_BLOCK {
-            self.rows_per_pass
+            self.plan.rows_per_pass
         } else {
             1
         };
@@ -201,8 +183,9 @@ impl HistogramModel {
             } else {
                 block..block + width
             };
-            let (all_lows, all_ranges) = (&self.bin_lo[plan.clone()], &self.bin_range[plan]);
-            let all_offsets = &self.cell_offset[..pass];
+            let (all_lows, all_ranges) =
+                (&self.plan.bin_lo[plan.clone()], &self.plan.bin_range[plan]);
+            let all_offsets = &self.plan.cell_offset[..pass];
             let cells = &mut cells[..width * stride];
             let values = tap.values();
             let passes = (0..values.len()).step_by(n_d * rows_per_pass).map(|start| {
@@ -280,10 +263,11 @@ impl<C: CellCount> RunSink<C> for PlainRuns {
     }
 }
 
-/// Runs sorted by their columns' codes while binning ([`fixed::sort_chunk`]); only made when
+/// Runs sorted by their columns' codes while binning (the AVX-512 level's `sort_chunk`); only made when
 /// the CPU has it ([`HistogramModel::tap_runs_sorted`]).
 #[cfg(target_arch = "x86_64")]
 pub(super) struct SortedRuns<'a> {
+    pub(super) sorter: Avx512Sort,
     pub(super) runs: &'a mut CodedRuns,
     pub(super) codes: &'a [ColumnCode],
     /// Bytes per row of each list's table.
@@ -294,25 +278,21 @@ pub(super) struct SortedRuns<'a> {
 impl RunSink<u8> for SortedRuns<'_> {
     #[inline(always)]
     fn chunk(&mut self, col0: u32, chunk: &[u8], occupied: u64) {
-        // SAFETY: a `SortedRuns` exists only where `fixed::sorting_available()` holds, its
-        // lists were started with room for every run of the tap (plus the slack), and
-        // `count_runs` passes whole 64-cell chunks of real columns.
-        unsafe {
-            fixed::sort_chunk(
-                self.runs,
-                self.codes,
-                &self.row_bytes,
-                col0,
-                chunk,
-                occupied,
-            )
-        };
+        // the lists were started with room for every run of the tap (plus the slack), and
+        // `count_runs` passes whole 64-cell chunks of real columns
+        self.sorter.sort_chunk(
+            self.runs,
+            self.codes,
+            &self.row_bytes,
+            col0,
+            chunk,
+            occupied,
+        );
     }
 
     #[inline(always)]
     fn occupied(&self, chunk: &[u8]) -> u64 {
-        // SAFETY: as above (the CPU has AVX-512BW).
-        unsafe { fixed::occupied(chunk) }
+        self.sorter.occupied(chunk)
     }
 }
 

@@ -1,9 +1,13 @@
 //! Single-tap evaluation: the f32-row paths, the fixed-point sums of the byte-coded columns
 //! (the scalar reference of the AVX-512 kernel) and the per-thread buffers they reuse.
 
-use super::binning::BinScratch;
 #[cfg(target_arch = "x86_64")]
-use super::fixed;
+use super::arch::{
+    avx2::{Avx2, PairedRuns},
+    avx512::Avx512,
+    Kernel,
+};
+use super::binning::BinScratch;
 use super::{code_pos, ColumnCode, HistogramModel, Row, CODE_LUT};
 
 impl HistogramModel {
@@ -11,44 +15,22 @@ impl HistogramModel {
     #[inline(always)]
     pub(super) fn add_sparse_row(&self, out: &mut [f64], row: Row, w: f64) {
         let range = row.start as usize..row.start as usize + row.len as usize;
-        for (&c, &v) in self.sparse_class[range.clone()]
+        for (&c, &v) in self.plan.sparse_class[range.clone()]
             .iter()
-            .zip(&self.sparse_delta[range])
+            .zip(&self.plan.sparse_delta[range])
         {
             out[usize::from(c)] += w * f64::from(v);
         }
     }
 
-    /// `out += count · deltas[col]` for every run, from the f32 rows. Dispatches once to an
-    /// AVX-512 or AVX2 build of the same code when the CPU has it (no FMA, and every class's sum
-    /// is formed in the same order in every build, so the results are identical).
+    /// `out += count · deltas[col]` for every run, from the f32 rows, compiled for the plan's
+    /// level (no FMA in the source, and every class's sum is formed in the same order at every
+    /// level; the sums are exact anyway: every stored delta is a multiple of the fixed-point
+    /// unit).
     pub(super) fn accumulate_f32_rows(&self, out: &mut [f64], runs: &[(u32, u32)]) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the CPU supports AVX-512F (checked just above).
-                unsafe { self.accumulate_runs_avx512(out, runs) };
-                return;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2 (checked just above).
-                unsafe { self.accumulate_runs_avx2(out, runs) };
-                return;
-            }
-        }
-        self.accumulate_runs_generic(out, runs);
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn accumulate_runs_avx512(&self, out: &mut [f64], runs: &[(u32, u32)]) {
-        self.accumulate_runs_generic(out, runs);
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn accumulate_runs_avx2(&self, out: &mut [f64], runs: &[(u32, u32)]) {
-        self.accumulate_runs_generic(out, runs);
+        self.plan
+            .kernel
+            .vectorize(|| self.accumulate_runs_generic(out, runs));
     }
 
     /// Sparse rows are scattered as they come; dense rows are added four at a time
@@ -60,14 +42,14 @@ impl HistogramModel {
         let n = out.len();
         let mut dense: Vec<(usize, f64)> = Vec::with_capacity(runs.len());
         for &(col, count) in runs {
-            let row = self.rows[col as usize];
+            let row = self.plan.rows[col as usize];
             if row.is_dense() {
                 dense.push((row.start as usize * n, f64::from(count)));
             } else if row.len > 0 {
                 self.add_sparse_row(out, row, f64::from(count));
             }
         }
-        let row = |offset: usize| &self.dense[offset..offset + n];
+        let row = |offset: usize| &self.plan.dense[offset..offset + n];
         let mut groups = dense.chunks_exact(4);
         let mut ahead = dense.get(4 * PREFETCH_GROUPS..).unwrap_or(&[]).iter();
         for g in groups.by_ref() {
@@ -103,12 +85,15 @@ impl HistogramModel {
         sums: &mut SumScratch,
         scale: f64,
     ) {
-        if kernel_fits(runs) && coded_kernel_available() {
-            self.sort_runs(runs, &mut sums.coded);
-            let coded = std::mem::take(&mut sums.coded);
-            self.evaluate_coded(out, &coded, sums, scale);
-            sums.coded = coded;
-            return;
+        #[cfg(target_arch = "x86_64")]
+        if let Kernel::Avx512(t) = self.plan.kernel {
+            if kernel_fits(runs) {
+                self.sort_runs(runs, &mut sums.coded);
+                let coded = std::mem::take(&mut sums.coded);
+                self.evaluate_coded(t, out, &coded, sums, scale);
+                sums.coded = coded;
+                return;
+            }
         }
         let SumScratch {
             coded_list,
@@ -134,14 +119,17 @@ impl HistogramModel {
     }
 
     /// The log-likelihoods from a tap's sorted runs: `Σ count · q` is formed exactly in integers
-    /// by the AVX-512 kernel ([`fixed::dense_sums`]; the few uncoded columns through their
+    /// by the AVX-512 kernel (its `dense_sums`; the few uncoded columns through their
     /// byte planes), and one pass writes `base + Σ count · q · 2^−s · scale`. Integer sums do
     /// not depend on order, and the scalar path's f64 sums of the same multiples of `2^−s`
     /// are exact too, so every build and kernel gives the same result bit for bit.
     ///
-    /// Only called when [`coded_kernel_available`] and the runs' counts fit the kernel.
+    /// The kernel checks that the runs' counts fit it and that every row lies inside its
+    /// table.
+    #[cfg(target_arch = "x86_64")]
     pub(super) fn evaluate_coded(
         &self,
+        t: Avx512,
         out: &mut [f64],
         coded: &CodedRuns,
         sums: &mut SumScratch,
@@ -150,27 +138,51 @@ impl HistogramModel {
         let SumScratch { total, partial, .. } = sums;
         // every entry is assigned by the kernel
         total.resize(out.len(), 0);
-        #[cfg(target_arch = "x86_64")]
-        {
-            let tables = self.code_tables();
-            // SAFETY: the caller checked that the CPU has the kernel and the counts fit it;
-            // `dense_sums` checks that every row lies inside its table.
-            unsafe { fixed::dense_sums(&tables, &self.code_planes, coded, total, partial) };
-        }
-        self.finish_coded(out, total, scale);
+        let tables = self.code_tables();
+        t.dense_sums(&tables, &self.plan.code_planes, coded, total, partial);
+        // `finish_fixed` without an f32 part, vectorised (the same bits)
+        t.finish(out, total, &self.base, self.plan.fixed_unit, scale);
     }
 
-    /// [`HistogramModel::finish_fixed`] without an f32 part, vectorised (the same bits). Only
-    /// where the coded kernel runs ([`coded_kernel_available`]).
-    pub(super) fn finish_coded(&self, out: &mut [f64], total: &[u64], scale: f64) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            // SAFETY: the kernel's CPU has AVX-512 F/DQ (`fixed::available`); `total` has one
-            // entry per class, as `out` and `base` do.
-            unsafe { fixed::finish(out, total, &self.base, self.fixed_unit, scale) };
+    /// The AVX2 level's log-likelihoods of a tap's runs: the nibble-coded columns' exact
+    /// integer sums from [`Avx2::nibble_sums`], the other columns from their f32 rows in f64
+    /// (exact as well), finished as [`HistogramModel::finish_fixed`] does.
+    #[cfg(target_arch = "x86_64")]
+    pub(super) fn evaluate_avx2(
+        &self,
+        t: Avx2,
+        out: &mut [f64],
+        runs: &[(u32, u32)],
+        sums: &mut SumScratch,
+        scale: f64,
+    ) {
+        let SumScratch {
+            coded_list,
+            uncoded,
+            total,
+            paired,
+            ..
+        } = sums;
+        coded_list.clear();
+        uncoded.clear();
+        for &(col, count) in runs {
+            if self.plan.column_code[col as usize] == ColumnCode::Nibble {
+                coded_list.push((col, count));
+            } else {
+                uncoded.push((col, count));
+            }
         }
-        #[cfg(not(target_arch = "x86_64"))]
-        self.finish_fixed(out, total, false, scale);
+        paired.prepare(coded_list);
+        out.fill(0.0);
+        total.clear();
+        total.resize(out.len(), 0);
+        if paired.fit() {
+            t.nibble_sums(&self.plan.avx2, &self.plan.code_q, paired, total);
+        } else {
+            self.dense_sums_generic(coded_list, total);
+        }
+        self.accumulate_f32_rows(out, uncoded);
+        self.finish_fixed(out, total, !uncoded.is_empty(), scale);
     }
 
     /// `out = base + (out + total · 2^−s) · scale` (`out` ignored unless `has_f32_part`).
@@ -181,7 +193,7 @@ impl HistogramModel {
         has_f32_part: bool,
         scale: f64,
     ) {
-        let unit = self.fixed_unit;
+        let unit = self.plan.fixed_unit;
         let rows = out.iter_mut().zip(total.iter()).zip(&self.base);
         if has_f32_part {
             rows.for_each(|((o, &t), b)| *o = b + (*o + t as f64 * unit) * scale);
@@ -196,12 +208,12 @@ impl HistogramModel {
     /// advances.
     pub(super) fn sort_runs(&self, runs: &[(u32, u32)], coded: &mut CodedRuns) {
         coded.start(runs.len());
-        let (lines, nibble_lines) = (self.code_lines, self.nibble_lines);
+        let (lines, nibble_lines) = (self.plan.code_lines, self.plan.nibble_lines);
         let mut len = [0usize; 3];
         let [nibble_at, narrow_at, wide_at, ..] = &mut coded.at;
         let [nibble_w, narrow_w, wide_w, ..] = &mut coded.weight;
         for &(col, count) in runs {
-            let code = self.column_code[col as usize];
+            let code = self.plan.column_code[col as usize];
             let w = u8::try_from(count).expect("counts are checked to fit a byte");
             // byte offsets in a coded table fit u32 (it is at most MAX_CODE_BYTES)
             let (at_byte, at_nibble) = (
@@ -219,18 +231,19 @@ impl HistogramModel {
             }
         }
         coded.len[..3].copy_from_slice(&len);
-        coded.finish(&self.raw_first_line);
+        coded.finish(&self.plan.raw_first_line);
     }
 
     /// `total[c] += Σ count · q(code of class c in column r)` over `(r, count)` of coded
     /// columns: the scalar loop, the reference of the AVX-512 kernel.
     pub(super) fn dense_sums_generic(&self, coded: &[(u32, u32)], total: &mut [u64]) {
         for &(r, w) in coded {
-            let start = r as usize * self.code_lines;
-            let lines = &self.dense_code[start..start + self.code_lines];
+            let start = r as usize * self.plan.code_lines;
+            let lines = &self.plan.dense_code[start..start + self.plan.code_lines];
             for (c, t) in total.iter_mut().enumerate() {
                 let code = lines[c / 64].0[code_pos(c % 64)];
-                *t += u64::from(w) * u64::from(self.code_q[usize::from(code) & (CODE_LUT - 1)]);
+                *t +=
+                    u64::from(w) * u64::from(self.plan.code_q[usize::from(code) & (CODE_LUT - 1)]);
             }
         }
     }
@@ -328,14 +341,6 @@ impl CodedRuns {
     }
 }
 
-/// Whether this CPU has the AVX-512 byte-code kernel.
-pub(super) fn coded_kernel_available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    return fixed::available();
-    #[cfg(not(target_arch = "x86_64"))]
-    false
-}
-
 /// Whether `(row, count)` runs fit the AVX-512 kernel: counts in its signed-byte weights, and
 /// the sums in its i32 lanes.
 #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
@@ -360,6 +365,9 @@ pub(super) struct SumScratch {
     pub(super) coded_list: Vec<(u32, u32)>,
     pub(super) uncoded: Vec<(u32, u32)>,
     pub(super) total: Vec<u64>,
+    /// The AVX2 kernel's paired runs.
+    #[cfg(target_arch = "x86_64")]
+    pub(super) paired: PairedRuns,
     /// The kernel's per-line lane sums.
     pub(super) partial: Vec<[i32; 16]>,
 }

@@ -135,7 +135,7 @@ impl HistogramModel {
                 "inconsistent model payload (sizes or values do not agree)".into(),
             ));
         }
-        Ok(Self::from_parts(
+        Self::from_parts(
             grid,
             HistogramConfig {
                 n_bins,
@@ -147,7 +147,7 @@ impl HistogramModel {
             file.maxs,
             file.taps_per_class,
             file.counts,
-        ))
+        )
     }
 
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), PerceptionError> {

@@ -39,8 +39,9 @@
 //! whose counts are all below 16: the single-tap kernel reads those codes (a quarter or an
 //! eighth of an f32 row, no per-column lookup, no sparse scatter), maps them to their
 //! fixed-point deltas with in-register lookups and sums `count · q` exactly in integers
-//! (AVX-512 VBMI + VNNI, 64 entries per instruction; a scalar loop elsewhere gives the same
-//! integers), so results are identical on every CPU. With AVX-512 VBMI2 the tap's runs are
+//! (AVX-512 VBMI + VNNI, 64 entries per instruction; AVX2 `vpshufb` + `vpmaddubsw` for the
+//! nibble-coded columns; a scalar loop gives the same integers), so results are identical on
+//! every CPU and at every SIMD level. With AVX-512 VBMI2 the tap's runs are
 //! sorted by how their columns are coded (nibbles, bytes below 64, bytes below 128, uncoded)
 //! while they are binned, 64 cells per compress instruction. The evaluated log-likelihoods are within
 //! [`HistogramModel::tolerance`] (`max δ · 2⁻²⁴ + 1e-10`, below 1e-6 in practice) of the f64
@@ -51,22 +52,30 @@
 //! taps, table rows and classes (cache-resident tiles), which is faster. All paths agree to within [`BATCH_TOLERANCE`] (they use the same
 //! stored deltas; only the f64 summation order differs), and with the f64 numpy implementation
 //! `scripts/numpy_likelihood.py` within the model's tolerance and `numpy.allclose` (tested).
+//!
+//! The model is its definition (grid, binning, counts, `base`, the file format of `file`)
+//! plus an evaluation *plan* (`plan`): every table above, built from the counts for one SIMD
+//! level of `arch` (AVX-512, AVX2, portable, scalar; chosen once per process, see
+//! [`crate::simd`]). A model file holds only the definition; [`HistogramModel::with_level`]
+//! rebuilds the plan for another level, and every level returns the same bits.
 
 use serde::{Deserialize, Serialize};
 
 use crate::{ClassGrid, Dataset, PerceptionError, Tap};
 
+pub(crate) mod arch;
 mod batch;
 mod binning;
 mod evaluate;
 mod file;
-#[cfg(target_arch = "x86_64")]
-mod fixed;
+mod plan;
 #[cfg(test)]
 mod tests;
 
-use binning::{Binner, DIM_BLOCK, PASS_VALUES};
+use arch::{Kernel, Level};
+use binning::Binner;
 use evaluate::SCRATCH;
+use plan::{Definition, Plan};
 
 /// Bytes per table entry a model can need at most while it is built: the u32 count, an f32
 /// delta, a byte code and half a nibble code (all columns coded and dense).
@@ -225,70 +234,11 @@ pub struct HistogramModel {
     counts: Vec<u32>,
     /// `ln ε − ln Σ_b n_kc(b)` per class: `log P_k(b|c)` of an empty bin.
     base: Vec<f64>,
-    /// Per (dim, bin) column `k * n_bins + b`: where its deltas live.
-    rows: Vec<Row>,
-    /// Deltas `ln(n_kc(b) + ε) − ln ε` of dense rows (every class, in class order), rounded to
-    /// f32 (see [`HistogramModel::tolerance`]).
-    dense: Vec<f32>,
-    /// Classes and f32 deltas of sparse rows (only classes with `n_kc(b) > 0`); u16 classes, so
-    /// a grid of more than 65536 classes stores every non-empty row densely.
-    sparse_class: Vec<u16>,
-    sparse_delta: Vec<f32>,
-    /// Every (dim, bin) column again as its training counts `n_kc(b)`, one byte per class,
-    /// padded to whole 64-class lines (column `k · n_bins + b` at lines `col · code_lines ..`;
-    /// class `64 L + c` at byte [`code_pos`]`(c)` of line `L`, as in the nibble and plane
-    /// tables), when the table is at most [`MAX_CODE_BYTES`] and at most an eighth of the columns have a
-    /// count ≥ [`CODE_LUT`] (those stay zero here and are marked [`ColumnCode::Uncoded`] in `column_code`); empty
-    /// otherwise. Every stored delta is a function of its count only, so
-    /// [`HistogramModel::code_q`] recovers it exactly from a quarter of the bytes of an f32 row:
-    /// the single-tap kernel reads these (see [`HistogramModel::evaluate_coded`]) and needs no
-    /// per-column lookup.
-    dense_code: Vec<CodeLine>,
-    /// 64-byte lines per coded column.
-    code_lines: usize,
-    /// The columns whose counts are all below 16 again, two per byte (half the bytes the
-    /// single-tap kernel reads for them): column `col` at lines `col · nibble_lines ..`; line
-    /// `L`, byte `code_pos(j)` holds class `128 L + j` in its low nibble and class
-    /// `128 L + 64 + j` in its high nibble (so its two nibble halves are lines `2 L` and `2 L + 1` of `dense_code`).
-    /// Zero for the other columns; empty when `dense_code` is.
-    nibble_code: Vec<CodeLine>,
-    /// 64-byte lines per column of `nibble_code`.
-    nibble_lines: usize,
-    /// Per column of a coded model: how its counts are coded (empty when `dense_code` is).
-    column_code: Vec<ColumnCode>,
-    /// The uncoded columns' fixed-point deltas `q` (below 2²⁴) as three byte planes, one
-    /// per class (`raw_planes[(3 s + p) · code_lines ..]`: byte `p` of the `s`-th uncoded
-    /// column), so that the kernel adds them exactly with the byte-coded columns, without a
-    /// lookup.
-    raw_planes: Vec<CodeLine>,
-    /// Per column: the first line of its planes in `raw_planes` (uncoded columns only).
-    raw_first_line: Vec<u32>,
-    /// `q(n) = round(δ(n) · 2^fixed_shift)` for `n < CODE_LUT` (`q(0)` = 0): the dense deltas
-    /// are exactly `q · 2^−fixed_shift` (below 2²⁴, so also exact in f32).
-    code_q: [u32; CODE_LUT],
-    /// Byte `j` of `code_q`, per `j` (the in-register lookup tables of the AVX-512 kernel).
-    code_planes: [[u8; CODE_LUT]; 3],
-    /// `2^−fixed_shift`: the unit of the fixed-point dense deltas.
-    fixed_unit: f64,
     /// The largest delta (of the f64 definition).
     max_delta: f64,
-    /// The dense rows again (the same f32-rounded values, widened to f64), class-blocked for
-    /// batches: `[class block][dense row][CLASS_BLOCK]` (last block zero-padded), built on the
-    /// first batch call. One class block of every dense
-    /// row is small enough to stay in L2 while a whole block of taps is evaluated against it.
-    blocked: std::sync::OnceLock<Vec<Line>>,
-    /// Per dim: `f64(min_k)` and `max_k − min_k` (+∞ for a constant dim, so that its values
-    /// divide to 0: bin 0), for the vectorised bin definition of [`HistogramModel::tap_runs`]
-    /// (two arrays, so a block of dims loads each with contiguous vector loads).
-    /// When the dims fit one block of [`DIM_BLOCK`], both are tiled `rows_per_pass` times, so
-    /// that many sample rows are binned in one vectorised pass.
-    bin_lo: Vec<f64>,
-    bin_range: Vec<f64>,
-    rows_per_pass: usize,
-    /// Cells per dim in the binning table: `n_bins` rounded up to whole 64-cell chunks.
-    cell_stride: usize,
-    /// Per value of a binning pass: where its dim's cells start (`dim in block · cell_stride`).
-    cell_offset: Vec<u32>,
+    /// How this model is evaluated at its level: the tables the level's kernels read, all
+    /// built from `counts` (see [`plan::Plan`]).
+    plan: Plan,
 }
 
 /// One class block of one dense row, in f64 (the batch kernel then needs no conversions): a cache
@@ -366,7 +316,7 @@ impl HistogramModel {
                 }
             }
         }
-        Ok(Self::from_parts(
+        Self::from_parts(
             grid,
             *config,
             n_dims,
@@ -375,9 +325,11 @@ impl HistogramModel {
             maxs,
             taps_per_class,
             counts,
-        ))
+        )
     }
 
+    /// The model of these training counts, evaluated at the process's level
+    /// ([`crate::simd::current`]).
     #[allow(clippy::too_many_arguments)]
     fn from_parts(
         grid: ClassGrid,
@@ -388,160 +340,30 @@ impl HistogramModel {
         maxs: Vec<f32>,
         taps_per_class: Vec<u32>,
         counts: Vec<u32>,
-    ) -> Self {
-        let (n_classes, n_bins) = (grid.n_classes(), config.n_bins);
+    ) -> Result<Self, PerceptionError> {
+        let kernel = arch::current()?.kernel()?;
         let ln_eps = config.epsilon.ln();
         let base = taps_per_class
             .iter()
             .map(|&t| ln_eps - (f64::from(t) * n_samples as f64).ln())
             .collect();
-        let (mut rows, mut dense, mut sparse_class, mut sparse_delta) = (
-            Vec::with_capacity(n_dims * n_bins),
-            Vec::new(),
-            Vec::new(),
-            Vec::new(),
-        );
-        let mut column = vec![0u32; n_classes];
-        let sparse_allowed = n_classes <= usize::from(u16::MAX) + 1;
         let delta = |n: u32| (f64::from(n) + config.epsilon).ln() - ln_eps;
         // δ increases with the count, so the largest delta is that of the largest count.
         let max_delta = delta(counts.iter().copied().max().unwrap_or(0));
-        let shift = fixed_shift(max_delta);
-        let (scale, fixed_unit) = (2f64.powi(shift), 2f64.powi(-shift));
-        let quant = |n: u32| {
-            if n > 0 {
-                (delta(n) * scale).round() as u32
-            } else {
-                0
-            }
-        };
-        let code_lines = n_classes.div_ceil(64);
-        let n_columns = n_dims * n_bins;
-        let column_max = |col: usize| {
-            let (k, b) = (col / n_bins, col % n_bins);
-            (0..n_classes)
-                .map(|c| counts[(c * n_dims + k) * n_bins + b])
-                .max()
-                .unwrap_or(0)
-        };
-        let uncodable = (0..n_columns)
-            .filter(|&col| column_max(col) as usize >= CODE_LUT)
-            .count();
-        let coded = n_columns
-            .checked_mul(code_lines * 64)
-            .is_some_and(|bytes| bytes <= MAX_CODE_BYTES)
-            && uncodable * 8 <= n_columns;
-        let nibble_lines = n_classes.div_ceil(128);
-        let (mut dense_code, mut nibble_code, mut column_code) =
-            (Vec::new(), Vec::new(), Vec::new());
-        let (mut raw_planes, mut raw_first_line) = (Vec::new(), Vec::new());
-        if coded {
-            dense_code = vec![CodeLine([0; 64]); n_columns * code_lines];
-            nibble_code = vec![CodeLine([0; 64]); n_columns * nibble_lines];
-            column_code = Vec::with_capacity(n_columns);
-            raw_planes = vec![CodeLine([0; 64]); uncodable * 3 * code_lines];
-            raw_first_line = vec![u32::MAX; n_columns];
-        }
-        let mut n_raw = 0;
-        let wide = |nnz: usize| nnz > 0 && (nnz * DENSE_FRACTION > n_classes || !sparse_allowed);
-        for k in 0..n_dims {
-            for b in 0..n_bins {
-                let col = k * n_bins + b;
-                for (c, n) in column.iter_mut().enumerate() {
-                    *n = counts[(c * n_dims + k) * n_bins + b];
-                }
-                let nnz = column.iter().filter(|&&n| n > 0).count();
-                let max = column.iter().copied().max().unwrap_or(0);
-                if coded {
-                    let code = ColumnCode::of_max_count(max);
-                    column_code.push(code);
-                    if code != ColumnCode::Uncoded {
-                        let lines = &mut dense_code[col * code_lines..(col + 1) * code_lines];
-                        for (c, &n) in column.iter().enumerate() {
-                            lines[c / 64].0[code_pos(c % 64)] = n as u8;
-                        }
-                    }
-                    if code == ColumnCode::Nibble {
-                        let lines = &mut nibble_code[col * nibble_lines..(col + 1) * nibble_lines];
-                        for (c, &n) in column.iter().enumerate() {
-                            let (line, half, j) = (c / 128, (c / 64) % 2, c % 64);
-                            lines[line].0[code_pos(j)] |= (n as u8) << (4 * half);
-                        }
-                    }
-                    if code == ColumnCode::Uncoded {
-                        let first = 3 * n_raw * code_lines;
-                        raw_first_line[col] = first as u32;
-                        let planes = &mut raw_planes[first..first + 3 * code_lines];
-                        for (c, &n) in column.iter().enumerate() {
-                            let q = quant(n);
-                            for p in 0..3 {
-                                let at = code_pos(c % 64);
-                                planes[p * code_lines + c / 64].0[at] = (q >> (8 * p)) as u8;
-                            }
-                        }
-                        n_raw += 1;
-                    }
-                }
-                // Dense rows add with contiguous SIMD; sparse rows touch only occupied classes.
-                // Both store the fixed-point deltas `q · 2^−s` (exact in f32).
-                if wide(nnz) {
-                    rows.push(Row {
-                        start: (dense.len() / n_classes) as u32,
-                        len: DENSE,
-                    });
-                    dense.extend(
-                        column
-                            .iter()
-                            .map(|&n| (f64::from(quant(n)) * fixed_unit) as f32),
-                    );
-                } else {
-                    rows.push(Row {
-                        start: sparse_class.len() as u32,
-                        len: nnz as u32,
-                    });
-                    for (c, &n) in column.iter().enumerate().filter(|(_, &n)| n > 0) {
-                        sparse_class.push(c as u16);
-                        sparse_delta.push((f64::from(quant(n)) * fixed_unit) as f32);
-                    }
-                }
-            }
-        }
-        let rows_per_pass = if n_dims <= DIM_BLOCK {
-            (PASS_VALUES / n_dims).max(1)
-        } else {
-            1
-        };
-        let cell_stride = n_bins.div_ceil(64) * 64;
-        let pass_dims = if n_dims <= DIM_BLOCK {
-            n_dims
-        } else {
-            DIM_BLOCK
-        };
-        let cell_offset = (0..pass_dims * rows_per_pass)
-            .map(|i| ((i % pass_dims) * cell_stride) as u32)
-            .collect();
-        let bin_lo: Vec<f64> = mins.iter().map(|&lo| f64::from(lo)).collect();
-        let bin_range: Vec<f64> = mins
-            .iter()
-            .zip(&maxs)
-            .map(|(&lo, &hi)| {
-                let range = f64::from(hi) - f64::from(lo);
-                if range > 0.0 {
-                    range
-                } else {
-                    f64::INFINITY
-                }
-            })
-            .collect();
-        let mut code_q = [0u32; CODE_LUT];
-        let mut code_planes = [[0u8; CODE_LUT]; 3];
-        for (n, q) in code_q.iter_mut().enumerate() {
-            *q = quant(n as u32);
-            for (j, plane) in code_planes.iter_mut().enumerate() {
-                plane[n] = (*q >> (8 * j)) as u8;
-            }
-        }
-        Self {
+        let plan = Plan::build(
+            &Definition {
+                n_classes: grid.n_classes(),
+                n_bins: config.n_bins,
+                epsilon: config.epsilon,
+                n_dims,
+                mins: &mins,
+                maxs: &maxs,
+                counts: &counts,
+                max_delta,
+            },
+            kernel,
+        );
+        Ok(Self {
             grid,
             config,
             n_dims,
@@ -551,66 +373,77 @@ impl HistogramModel {
             taps_per_class,
             counts,
             base,
-            rows,
-            dense,
-            sparse_class,
-            sparse_delta,
-            dense_code,
-            code_lines,
-            nibble_code,
-            nibble_lines,
-            column_code,
-            raw_planes,
-            raw_first_line,
-            code_q,
-            code_planes,
-            fixed_unit,
             max_delta,
-            blocked: std::sync::OnceLock::new(),
-            bin_lo: bin_lo.repeat(rows_per_pass),
-            bin_range: bin_range.repeat(rows_per_pass),
-            rows_per_pass,
-            cell_stride,
-            cell_offset,
+            plan,
+        })
+    }
+
+    /// The definition's parts a [`Plan`] is built from.
+    fn definition(&self) -> Definition<'_> {
+        Definition {
+            n_classes: self.grid.n_classes(),
+            n_bins: self.config.n_bins,
+            epsilon: self.config.epsilon,
+            n_dims: self.n_dims,
+            mins: &self.mins,
+            maxs: &self.maxs,
+            counts: &self.counts,
+            max_delta: self.max_delta,
         }
+    }
+
+    /// The level this model is evaluated at.
+    pub fn level(&self) -> Level {
+        self.plan.kernel.level()
+    }
+
+    /// This model evaluated at `level` (the same numbers, bit for bit, at every level; the
+    /// evaluation tables are rebuilt for it). Errors: a level this CPU lacks (named).
+    pub fn with_level(mut self, level: Level) -> Result<Self, PerceptionError> {
+        let kernel = level.kernel()?;
+        if kernel.level() != self.level() {
+            self.plan = Plan::build(&self.definition(), kernel);
+        }
+        Ok(self)
     }
 
     /// The coded tables as the AVX-512 kernel reads them.
     #[cfg(target_arch = "x86_64")]
-    fn code_tables(&self) -> fixed::Tables<'_> {
-        fixed::Tables {
-            bytes: &self.dense_code,
-            lines: self.code_lines,
-            nibbles: &self.nibble_code,
-            nibble_lines: self.nibble_lines,
-            raw: &self.raw_planes,
+    fn code_tables(&self) -> arch::avx512::Tables<'_> {
+        arch::avx512::Tables {
+            bytes: &self.plan.dense_code,
+            lines: self.plan.code_lines,
+            nibbles: &self.plan.nibble_code,
+            nibble_lines: self.plan.nibble_lines,
+            raw: &self.plan.raw_planes,
         }
     }
 
     /// Whether column `col` of a byte-coded model is [`ColumnCode::Uncoded`].
     #[inline(always)]
     fn is_uncoded_column(&self, col: u32) -> bool {
-        self.column_code[col as usize] == ColumnCode::Uncoded
+        self.plan.column_code[col as usize] == ColumnCode::Uncoded
     }
 
     #[cfg(test)]
     fn n_uncoded_columns(&self) -> usize {
-        self.column_code
+        self.plan
+            .column_code
             .iter()
             .filter(|&&c| c == ColumnCode::Uncoded)
             .count()
     }
 
     fn n_dense_rows(&self) -> usize {
-        self.dense.len() / self.grid.n_classes()
+        self.plan.dense.len() / self.grid.n_classes()
     }
 
     fn blocked_table(&self) -> &[Line] {
-        self.blocked.get_or_init(|| {
+        self.plan.blocked.get_or_init(|| {
             let (n_classes, n_dense) = (self.grid.n_classes(), self.n_dense_rows());
             let n_blocks = n_classes.div_ceil(CLASS_BLOCK);
             let mut t = vec![Line([0.0; CLASS_BLOCK]); n_blocks * n_dense];
-            for (r, row) in self.dense.chunks_exact(n_classes).enumerate() {
+            for (r, row) in self.plan.dense.chunks_exact(n_classes).enumerate() {
                 for (cb, seg) in row.chunks(CLASS_BLOCK).enumerate() {
                     for (d, &v) in t[cb * n_dense + r].0.iter_mut().zip(seg) {
                         *d = f64::from(v);
@@ -624,10 +457,10 @@ impl HistogramModel {
     /// Adds `w ·` the deltas of column `col` into `out` (length `n_classes`).
     #[inline(always)]
     fn add_row(&self, out: &mut [f64], col: usize, w: f64) {
-        let row = self.rows[col];
+        let row = self.plan.rows[col];
         if row.is_dense() {
             let start = row.start as usize * out.len();
-            let vals = &self.dense[start..start + out.len()];
+            let vals = &self.plan.dense[start..start + out.len()];
             out.iter_mut()
                 .zip(vals)
                 .for_each(|(o, &v)| *o += w * f64::from(v));
@@ -735,32 +568,42 @@ impl HistogramModel {
         Ok(())
     }
 
-    /// [`HistogramModel::log_likelihood_into`] after its checks.
+    /// [`HistogramModel::log_likelihood_into`] after its checks, at the plan's level.
     fn evaluate_into(&self, tap: &Tap, out: &mut [f64]) {
         let scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
         SCRATCH.with(|scratch| {
             let mut scratch = scratch.borrow_mut();
             let scratch = &mut *scratch;
             #[cfg(target_arch = "x86_64")]
-            if self.sorts_while_binning(tap) {
-                let mut coded = std::mem::take(&mut scratch.sums.coded);
-                self.tap_runs_sorted(tap, &mut scratch.bins, &mut coded);
-                self.evaluate_coded(out, &coded, &mut scratch.sums, scale);
-                scratch.sums.coded = coded;
-                return;
+            if let Kernel::Avx512(t) = self.plan.kernel {
+                if self.sorts_while_binning(tap) {
+                    let mut coded = std::mem::take(&mut scratch.sums.coded);
+                    self.tap_runs_sorted(tap, &mut scratch.bins, &mut coded);
+                    self.evaluate_coded(t, out, &coded, &mut scratch.sums, scale);
+                    scratch.sums.coded = coded;
+                    return;
+                }
             }
             self.tap_runs(tap, &mut scratch.bins);
             let runs = std::mem::take(&mut scratch.bins.runs);
-            if self.dense_code.is_empty() {
-                out.fill(0.0);
-                self.accumulate_f32_rows(out, &runs);
-                out.iter_mut()
-                    .zip(&self.base)
-                    .for_each(|(o, b)| *o = b + *o * scale);
-            } else {
-                self.evaluate_fixed(out, &runs, &mut scratch.sums, scale);
+            match self.plan.kernel {
+                _ if self.plan.dense_code.is_empty() => self.evaluate_f32(out, &runs, scale),
+                #[cfg(target_arch = "x86_64")]
+                Kernel::Avx2(t) => self.evaluate_avx2(t, out, &runs, &mut scratch.sums, scale),
+                Kernel::Portable => self.evaluate_f32(out, &runs, scale),
+                _ => self.evaluate_fixed(out, &runs, &mut scratch.sums, scale),
             }
             scratch.bins.runs = runs;
         });
+    }
+
+    /// The log-likelihoods of a tap's runs from the f32 rows alone (summed in f64: exactly
+    /// the integer sums times the fixed-point unit, so the same bits as the integer paths).
+    fn evaluate_f32(&self, out: &mut [f64], runs: &[(u32, u32)], scale: f64) {
+        out.fill(0.0);
+        self.accumulate_f32_rows(out, runs);
+        out.iter_mut()
+            .zip(&self.base)
+            .for_each(|(o, b)| *o = b + *o * scale);
     }
 }

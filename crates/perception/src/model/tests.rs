@@ -146,8 +146,8 @@ fn batch_tiles_padding_and_blocks_agree_with_single_taps() {
     // tiles of dense rows plus sparse rows; 599 taps: three tap blocks
     let (m, test) = synthetic_model(599, (8, 40, 0.6), (20, 0.01), 4);
     assert!(m.n_dense_rows() > 2 * ROW_TILE, "{}", m.n_dense_rows());
-    assert!(!m.sparse_class.is_empty());
-    assert!(!m.dense_code.is_empty());
+    assert!(!m.plan.sparse_class.is_empty());
+    assert!(!m.plan.dense_code.is_empty());
     let auto = m.log_likelihood_batch(test.taps()).unwrap();
     let batch = m.batch(test.taps(), BatchKernel::Blocked).unwrap();
     let matmul = m.log_likelihood_batch_matmul(test.taps()).unwrap();
@@ -186,7 +186,7 @@ fn fixed_point_dense_kernel_is_exact_and_matches_the_scalar_sums() {
     // them half full); 80 training samples per class and dim in 16 bins: counts below
     // and above 16
     let (m, test) = synthetic_model(150, (20, 30, 0.5), (16, 0.01), 4);
-    assert!(!m.dense_code.is_empty() && m.n_dense_rows() > 8);
+    assert!(!m.plan.dense_code.is_empty() && m.n_dense_rows() > 8);
     assert_eq!(m.n_uncoded_columns(), 0);
     let used = check_coded_rows_and_sums(&m, &test);
     assert!(
@@ -201,7 +201,7 @@ fn partly_used_last_lines_need_only_their_first_vectors() {
     // 2 and 1 of its vectors there, and still equals the scalar sums
     for n_classes in [128, 112, 100, 84, 65] {
         let (m, test) = synthetic_model(n_classes, (20, 30, 0.5), (16, 0.01), 2);
-        assert!(!m.dense_code.is_empty());
+        assert!(!m.plan.dense_code.is_empty());
         let used = check_coded_rows_and_sums(&m, &test);
         assert!(used[0] + used[1] > 0, "{n_classes} classes: {used:?}");
     }
@@ -221,13 +221,16 @@ fn check_coded_rows_and_sums(m: &HistogramModel, test: &Dataset) -> [usize; 4] {
         m.add_row(&mut row, col, 1.0);
         row
     };
-    for col in 0..m.rows.len() {
+    for col in 0..m.plan.rows.len() {
         if m.is_uncoded_column(col as u32) {
             continue;
         }
         for (c, v) in stored(col).into_iter().enumerate() {
-            let n = m.dense_code[col * m.code_lines + c / 64].0[code_pos(c % 64)];
-            assert_eq!(v, f64::from(m.code_q[usize::from(n)]) * m.fixed_unit);
+            let n = m.plan.dense_code[col * m.plan.code_lines + c / 64].0[code_pos(c % 64)];
+            assert_eq!(
+                v,
+                f64::from(m.plan.code_q[usize::from(n)]) * m.plan.fixed_unit
+            );
             let exact = if n > 0 {
                 (f64::from(n) + eps).ln() - eps.ln()
             } else {
@@ -236,27 +239,30 @@ fn check_coded_rows_and_sums(m: &HistogramModel, test: &Dataset) -> [usize; 4] {
             assert!((v - exact).abs() <= m.tolerance());
         }
     }
-    for col in 0..m.rows.len() {
-        if m.column_code[col] == ColumnCode::Uncoded {
+    for col in 0..m.plan.rows.len() {
+        if m.plan.column_code[col] == ColumnCode::Uncoded {
             // its byte planes hold the fixed-point deltas of its f32 row
-            let first = m.raw_first_line[col] as usize;
+            let first = m.plan.raw_first_line[col] as usize;
             for (c, v) in stored(col).into_iter().enumerate() {
                 let q: u32 = (0..3)
                     .map(|p| {
-                        let line = first + p * m.code_lines + c / 64;
-                        let byte = m.raw_planes[line].0[code_pos(c % 64)];
+                        let line = first + p * m.plan.code_lines + c / 64;
+                        let byte = m.plan.raw_planes[line].0[code_pos(c % 64)];
                         u32::from(byte) << (8 * p)
                     })
                     .sum();
-                assert_eq!(f64::from(q) * m.fixed_unit, v);
+                assert_eq!(f64::from(q) * m.plan.fixed_unit, v);
             }
         }
-        if m.column_code[col] == ColumnCode::Nibble {
+        if m.plan.column_code[col] == ColumnCode::Nibble {
             for c in 0..n_classes {
                 let at = code_pos(c % 64);
-                let byte = m.nibble_code[col * m.nibble_lines + c / 128].0[at];
+                let byte = m.plan.nibble_code[col * m.plan.nibble_lines + c / 128].0[at];
                 let nibble = (byte >> (4 * ((c / 64) % 2))) & 15;
-                assert_eq!(nibble, m.dense_code[col * m.code_lines + c / 64].0[at]);
+                assert_eq!(
+                    nibble,
+                    m.plan.dense_code[col * m.plan.code_lines + c / 64].0[at]
+                );
             }
         }
     }
@@ -288,10 +294,14 @@ fn check_coded_rows_and_sums(m: &HistogramModel, test: &Dataset) -> [usize; 4] {
             .into_iter()
             .enumerate()
         {
-            let lines = if v == 0 { m.nibble_lines } else { m.code_lines };
+            let lines = if v == 0 {
+                m.plan.nibble_lines
+            } else {
+                m.plan.code_lines
+            };
             let want: Vec<(u32, u8)> = runs
                 .iter()
-                .filter(|&&(col, _)| m.column_code[col as usize] == code)
+                .filter(|&&(col, _)| m.plan.column_code[col as usize] == code)
                 .map(|&(col, w)| ((64 * col as usize * lines) as u32, w as u8))
                 .collect();
             let (at, weight) = sorted.rows(v);
@@ -321,20 +331,48 @@ fn check_coded_rows_and_sums(m: &HistogramModel, test: &Dataset) -> [usize; 4] {
         let mut with_uncoded = scalar.clone();
         for &(col, w) in &uncoded {
             for (t, v) in with_uncoded.iter_mut().zip(stored(col as usize)) {
-                *t += u64::from(w) * (v / m.fixed_unit) as u64;
+                *t += u64::from(w) * (v / m.plan.fixed_unit) as u64;
             }
         }
         for (&t, &f) in scalar.iter().zip(&f64_sum) {
-            assert!((t as f64 * m.fixed_unit - f).abs() <= 1e-9 * f.abs().max(1.0));
+            assert!((t as f64 * m.plan.fixed_unit - f).abs() <= 1e-9 * f.abs().max(1.0));
         }
         #[cfg(target_arch = "x86_64")]
-        if fixed::available() {
+        if let Some(t) = super::arch::avx512::Avx512::new() {
             let tables = m.code_tables();
             let mut fast = vec![0u64; n_classes];
-            // SAFETY: the CPU has the kernel; the counts are at most 127 (checked above)
-            // and their sum is the tap's sample count, far below 2³¹ / 255.
-            unsafe { fixed::dense_sums(&tables, &m.code_planes, &sorted, &mut fast, &mut partial) };
+            t.dense_sums(
+                &tables,
+                &m.plan.code_planes,
+                &sorted,
+                &mut fast,
+                &mut partial,
+            );
             assert_eq!(fast, with_uncoded);
+        } else {
+            eprintln!("AVX-512 kernel sums not checked: this CPU lacks AVX-512 (VBMI/VNNI)");
+        }
+        #[cfg(target_arch = "x86_64")]
+        if let Some(t) = super::arch::avx2::Avx2::new() {
+            let nibble: Vec<(u32, u32)> = runs
+                .iter()
+                .filter(|&&(col, _)| m.plan.column_code[col as usize] == ColumnCode::Nibble)
+                .copied()
+                .collect();
+            let table = super::arch::avx2::NibbleTable::build(
+                &m.plan.column_code,
+                &m.plan.dense_code,
+                m.plan.code_lines,
+                n_classes,
+            );
+            let mut paired = super::arch::avx2::PairedRuns::default();
+            paired.prepare(&nibble);
+            let (mut fast, mut want) = (vec![0u64; n_classes], vec![0u64; n_classes]);
+            t.nibble_sums(&table, &m.plan.code_q, &paired, &mut fast);
+            m.dense_sums_generic(&nibble, &mut want);
+            assert_eq!(fast, want);
+        } else {
+            eprintln!("AVX2 kernel sums not checked: this CPU lacks AVX2/FMA/BMI2");
         }
         // the kernel path (uncoded columns through their planes) and the scalar path
         // (uncoded columns from f32 rows, summed in f64) agree bit for bit
@@ -375,6 +413,7 @@ fn wide_codes_and_uncoded_columns_match_the_definition() {
     // 150 samples per tap and narrow noise: training counts above 127 in some bins
     let (m, test) = synthetic_model(130, (150, 6, 0.05), (12, 1e-9), 1);
     let max_coded = m
+        .plan
         .dense_code
         .iter()
         .flat_map(|l| l.0.iter())
@@ -382,10 +421,10 @@ fn wide_codes_and_uncoded_columns_match_the_definition() {
         .max()
         .unwrap();
     assert!(
-        max_coded >= 64 && m.column_code.contains(&ColumnCode::Wide),
+        max_coded >= 64 && m.plan.column_code.contains(&ColumnCode::Wide),
         "{max_coded}"
     );
-    assert!(m.n_uncoded_columns() > 0 && !m.dense_code.is_empty());
+    assert!(m.n_uncoded_columns() > 0 && !m.plan.dense_code.is_empty());
     let used = check_coded_rows_and_sums(&m, &test);
     assert!(
         used[2] > 0 && used[3] > 0,
@@ -539,8 +578,8 @@ fn bytes_round_trip_and_refusals() {
     let bytes = m.to_bytes().unwrap();
     let back = HistogramModel::from_bytes(&bytes).unwrap();
     assert_eq!(back.base, m.base);
-    assert_eq!(back.dense, m.dense);
-    assert_eq!(back.sparse_delta, m.sparse_delta);
+    assert_eq!(back.plan.dense, m.plan.dense);
+    assert_eq!(back.plan.sparse_delta, m.plan.sparse_delta);
     let e = HistogramModel::from_bytes(&bytes[..bytes.len() - 5])
         .unwrap_err()
         .to_string();
@@ -611,4 +650,97 @@ fn a_model_larger_than_the_available_memory_is_refused_before_it_is_built() {
     if cfg!(target_os = "linux") {
         assert!(super::available_memory_bytes().is_some_and(|b| b > 1 << 20));
     }
+}
+
+/// Every level the CPU has gives the scalar reference's log-likelihoods bit for bit, single
+/// taps and batches, on models with nibble, narrow, wide and uncoded columns, dense and
+/// sparse rows and a partly used last class chunk; a level it lacks is refused by name.
+#[test]
+fn every_level_gives_the_scalar_references_bits() {
+    let models = [
+        synthetic_model(150, (20, 30, 0.5), (16, 0.01), 4),
+        synthetic_model(599, (25, 40, 0.15), (20, 0.01), 2),
+        synthetic_model(130, (150, 6, 0.05), (12, 1e-9), 1),
+        synthetic_model(33, (30, 70, 0.3), (100, 0.01), 3),
+    ];
+    for (m, test) in models {
+        let scalar = m.clone().with_level(Level::Scalar).unwrap();
+        let taps: Vec<Tap> = test.taps().iter().step_by(3).cloned().collect();
+        let want_single: Vec<Vec<f64>> = taps
+            .iter()
+            .map(|t| scalar.log_likelihood(t).unwrap())
+            .collect();
+        let want_batch = scalar.log_likelihood_batch(&taps).unwrap();
+        assert_eq!(want_batch, want_single.concat());
+        for level in Level::ALL {
+            if !level.is_supported() {
+                let e = m.clone().with_level(level).unwrap_err().to_string();
+                let missing = level.missing_features();
+                assert!(e.contains(level.name()) && e.contains(missing[0]), "{e}");
+                eprintln!(
+                    "level {level} not checked: this CPU lacks {}",
+                    missing.join(", ")
+                );
+                continue;
+            }
+            let at = m.clone().with_level(level).unwrap();
+            assert_eq!(at.level(), level);
+            for (tap, want) in taps.iter().zip(&want_single) {
+                let got = at.log_likelihood(tap).unwrap();
+                let same = got
+                    .iter()
+                    .zip(want)
+                    .all(|(g, w)| g.to_bits() == w.to_bits());
+                assert!(
+                    same,
+                    "level {level}: single tap differs from the scalar reference"
+                );
+            }
+            let got = at.log_likelihood_batch(&taps).unwrap();
+            let same = got
+                .iter()
+                .zip(&want_batch)
+                .all(|(g, w)| g.to_bits() == w.to_bits());
+            assert!(
+                same,
+                "level {level}: batch differs from the scalar reference"
+            );
+            for (g, r) in got
+                .chunks_exact(m.n_classes())
+                .zip(taps.iter().map(|t| reference_loglik(&m, t)))
+            {
+                for (g, r) in g.iter().zip(&r) {
+                    assert!((g - r).abs() <= m.tolerance(), "level {level}: {g} vs {r}");
+                }
+            }
+        }
+    }
+}
+
+/// `ACTIVETOUCH_SIMD` (as `.ci/run` sets it for each level) is the level models are built
+/// for; without it, the best level the CPU has.
+#[test]
+fn models_are_built_for_the_chosen_level() {
+    let m = HistogramModel::train(&tiny(), &HistogramConfig::default()).unwrap();
+    let chosen = crate::simd::current().unwrap();
+    assert_eq!(m.level(), chosen);
+    match std::env::var(crate::simd::ENV_VAR) {
+        Ok(name) => assert_eq!(chosen, Level::parse(&name).unwrap()),
+        Err(_) => assert_eq!(chosen, Level::detect()),
+    }
+    // forcing the chosen level again is fine; another one is refused (it was read once)
+    assert_eq!(crate::simd::force(chosen).unwrap(), chosen);
+    let other = if chosen == Level::Scalar {
+        Level::Portable
+    } else {
+        Level::Scalar
+    };
+    let e = crate::simd::force(other).unwrap_err().to_string();
+    assert!(e.contains("already chosen"), "{e}");
+    assert!(Level::parse("avx3")
+        .unwrap_err()
+        .to_string()
+        .contains("avx3"));
+    assert_eq!(Level::parse("AVX2").unwrap(), Level::Avx2);
+    assert!(Level::supported().contains(&Level::Scalar) && Level::Portable.is_supported());
 }

@@ -1,25 +1,168 @@
-//! The AVX-512 kernel of [`HistogramModel::evaluate_coded`](super::HistogramModel::evaluate_coded). Per 64-class line and four coded
+//! The AVX-512 level: the byte-code kernel of `HistogramModel::evaluate_coded`. Per 64-class line and four coded
 //! rows: the rows' counts (bytes, or one nibble half of a nibble line) are interleaved
 //! (unpacks: one dword per class holding its four rows' counts), each byte is mapped to one
 //! byte of its fixed-point delta by an in-register lookup (`vpermb` over 64 entries, or
 //! `vpermt2b` over 128, one per delta byte), and `vpdpbusd` adds `Σ_rows count · byte` into
 //! i32 lanes — 64 table entries per instruction, exact.
-use super::evaluate::CodedRuns;
-use super::{CodeLine, ColumnCode, CODE_LUT};
+//!
+//! Every entry point is a safe method of the witness [`Avx512`] (or [`Avx512Sort`]), which
+//! exists only where the CPU has the features.
+use crate::model::evaluate::CodedRuns;
+use crate::model::{CodeLine, ColumnCode, CODE_LUT};
 use std::arch::x86_64::*;
 use std::mem::MaybeUninit;
 
-pub(super) fn available() -> bool {
-    std::arch::is_x86_feature_detected!("avx512f")
-        && std::arch::is_x86_feature_detected!("avx512bw")
-        && std::arch::is_x86_feature_detected!("avx512dq")
-        && std::arch::is_x86_feature_detected!("avx512vbmi")
-        && std::arch::is_x86_feature_detected!("avx512vnni")
+/// The features of the level, as `is_x86_feature_detected!` names them.
+fn features() -> [(&'static str, bool); 5] {
+    [
+        ("avx512f", std::arch::is_x86_feature_detected!("avx512f")),
+        ("avx512bw", std::arch::is_x86_feature_detected!("avx512bw")),
+        ("avx512dq", std::arch::is_x86_feature_detected!("avx512dq")),
+        (
+            "avx512vbmi",
+            std::arch::is_x86_feature_detected!("avx512vbmi"),
+        ),
+        (
+            "avx512vnni",
+            std::arch::is_x86_feature_detected!("avx512vnni"),
+        ),
+    ]
 }
 
-/// Whether the CPU can also sort runs while binning ([`sort_chunk`]).
-pub(super) fn sorting_available() -> bool {
-    available() && std::arch::is_x86_feature_detected!("avx512vbmi2")
+/// The features of the level this CPU lacks.
+pub(super) fn missing_features() -> Vec<&'static str> {
+    features()
+        .into_iter()
+        .filter(|&(_, has)| !has)
+        .map(|(name, _)| name)
+        .collect()
+}
+
+/// Witness that the CPU has AVX-512 F/BW/DQ/VBMI/VNNI (zero-sized; only [`Avx512::new`]
+/// makes one).
+#[derive(Debug, Clone, Copy)]
+pub(in crate::model) struct Avx512(());
+
+/// Witness that the CPU also has AVX-512 VBMI2 (sorting runs while binning, [`sort_chunk`]).
+#[derive(Debug, Clone, Copy)]
+pub(in crate::model) struct Avx512Sort(());
+
+impl Avx512 {
+    pub(in crate::model) fn new() -> Option<Self> {
+        missing_features().is_empty().then_some(Avx512(()))
+    }
+
+    /// The sorting witness, where the CPU has VBMI2.
+    pub(in crate::model) fn sorter(self) -> Option<Avx512Sort> {
+        std::arch::is_x86_feature_detected!("avx512vbmi2").then_some(Avx512Sort(()))
+    }
+
+    /// Runs `f` compiled with AVX-512 F/BW/DQ (inlined into a function with those features).
+    #[inline(always)]
+    pub(in crate::model) fn vectorize<R>(self, f: impl FnOnce() -> R) -> R {
+        #[target_feature(enable = "avx512f,avx512bw,avx512dq")]
+        #[inline]
+        unsafe fn call<R>(f: impl FnOnce() -> R) -> R {
+            f()
+        }
+        // SAFETY: the witness exists only where the CPU has the features.
+        unsafe { call(f) }
+    }
+
+    /// [`dense_sums`]; panics where a row lies outside its table or a count does not fit.
+    pub(in crate::model) fn dense_sums(
+        self,
+        tables: &Tables,
+        planes: &[[u8; CODE_LUT]; 3],
+        runs: &CodedRuns,
+        total: &mut [u64],
+        partial: &mut Vec<[i32; 16]>,
+    ) {
+        check_weights(runs);
+        // SAFETY: the witness proves the CPU features; counts were checked just above.
+        unsafe { dense_sums(tables, planes, runs, total, partial) }
+    }
+
+    /// [`dense_sums_by_line`]; panics as [`Avx512::dense_sums`] does.
+    pub(in crate::model) fn dense_sums_by_line(
+        self,
+        tables: &Tables,
+        planes: &[[u8; CODE_LUT]; 3],
+        runs: &[CodedRuns],
+        out: &mut [MaybeUninit<f64>],
+        finish: (&[f64], f64, &[f64]),
+    ) {
+        runs.iter().for_each(check_weights);
+        // SAFETY: the witness proves the CPU features; counts were checked just above.
+        unsafe { dense_sums_by_line(tables, planes, runs, out, finish) }
+    }
+
+    /// [`finish`].
+    pub(in crate::model) fn finish(
+        self,
+        out: &mut [f64],
+        total: &[u64],
+        base: &[f64],
+        unit: f64,
+        scale: f64,
+    ) {
+        // SAFETY: the witness proves the CPU features; `finish` asserts the lengths.
+        unsafe { finish(out, total, base, unit, scale) }
+    }
+}
+
+impl Avx512Sort {
+    /// Runs `f` compiled with AVX-512 F/BW/DQ/VBMI/VBMI2.
+    #[inline(always)]
+    pub(in crate::model) fn vectorize<R>(self, f: impl FnOnce() -> R) -> R {
+        #[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vbmi,avx512vbmi2")]
+        #[inline]
+        unsafe fn call<R>(f: impl FnOnce() -> R) -> R {
+            f()
+        }
+        // SAFETY: the witness exists only where the CPU has the features.
+        unsafe { call(f) }
+    }
+
+    /// [`sort_chunk`]; panics unless `cells` has 64 entries, `col0` is a column of `codes`
+    /// and every list of `runs` has room for 64 more entries.
+    pub(in crate::model) fn sort_chunk(
+        self,
+        runs: &mut CodedRuns,
+        codes: &[ColumnCode],
+        row_bytes: &[u32; 3],
+        col0: u32,
+        cells: &[u8],
+        occupied: u64,
+    ) {
+        // SAFETY: the witness proves the CPU features; `sort_chunk` asserts the rest.
+        unsafe { sort_chunk(runs, codes, row_bytes, col0, cells, occupied) }
+    }
+
+    /// [`occupied`].
+    pub(in crate::model) fn occupied(self, cells: &[u8]) -> u64 {
+        // SAFETY: the witness proves the CPU features; `occupied` asserts the length.
+        unsafe { occupied(cells) }
+    }
+}
+
+/// Asserts what the kernel's signed-byte weights and i32 lanes need: every count ≤ 127 and
+/// `255 · Σ counts < 2³¹`.
+fn check_weights(runs: &CodedRuns) {
+    let mut sum = 0u64;
+    for v in 0..4 {
+        for &w in runs.rows(v).1 {
+            assert!(
+                w <= 127,
+                "a count above 127 does not fit the AVX-512 kernel"
+            );
+            sum += u64::from(w);
+        }
+    }
+    assert!(
+        sum * 255 < i32::MAX as u64,
+        "too many samples for the AVX-512 kernel"
+    );
 }
 
 /// The occupied cells of one 64-cell chunk of a dim (`occupied`: bit `j` set where
@@ -29,11 +172,11 @@ pub(super) fn sorting_available() -> bool {
 /// of the rows (`(col0 + j) · row_bytes[v]`, 16 per instruction) and both are stored whole.
 ///
 /// # Safety
-/// The CPU must have what [`sorting_available`] checks; `cells` has 64 entries; `col0` is
+/// The CPU must have what [`Avx512::sorter`] checks; `cells` has 64 entries; `col0` is
 /// a column of `codes`; every list of `runs` has room for 64 more entries.
 #[inline]
 #[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vbmi,avx512vbmi2")]
-pub(super) unsafe fn sort_chunk(
+unsafe fn sort_chunk(
     runs: &mut CodedRuns,
     codes: &[ColumnCode],
     row_bytes: &[u32; 3],
@@ -114,7 +257,7 @@ pub(super) unsafe fn sort_chunk(
 /// The CPU must have AVX-512BW.
 #[inline]
 #[target_feature(enable = "avx512f,avx512bw")]
-pub(super) unsafe fn occupied(cells: &[u8]) -> u64 {
+unsafe fn occupied(cells: &[u8]) -> u64 {
     assert!(cells.len() == 64);
     // SAFETY: 64 bytes.
     let v = unsafe { _mm512_loadu_si512(cells.as_ptr().cast()) };
@@ -195,7 +338,7 @@ const WIDE: u8 = 3;
 
 /// `Σ_rows count · byte p of q(code)` of one 64-class line over the groups of four rows
 /// (`at`, `weight`): `acc[p][q]` holds classes `16 q .. 16 q + 16` of the line, in order
-/// ([`super::code_pos`]), for the first `V` vectors `q` (the others stay zero: a line
+/// ([`code_pos`](crate::model)), for the first `V` vectors `q` (the others stay zero: a line
 /// whose classes end before `16 V` needs no more). `MODE`: byte rows (`NARROW`, `WIDE`:
 /// codes below 64 or 128) or the low or high nibbles of nibble line `line / 2` (with the
 /// nibble lookup tables).
@@ -361,7 +504,7 @@ unsafe fn line_sums_of<const MODE: u8>(
 
 /// The 64 class sums `Σ count · q` of one line from its per-plane lane sums (`sums[4 p + q]`:
 /// plane `p`, vector `q` of [`line_sums`], classes `16 q .. 16 q + 16` in order, as
-/// [`super::code_pos`] stores them): `plane 0 + plane 1 · 2⁸ + plane 2 · 2¹⁶` in 64-bit lanes
+/// [`code_pos`](crate::model) stores them): `plane 0 + plane 1 · 2⁸ + plane 2 · 2¹⁶` in 64-bit lanes
 /// (the sums are non-negative).
 #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
 fn line_totals(sums: &[[i32; 16]]) -> [u64; 64] {
@@ -409,7 +552,7 @@ fn vector_totals(v: [__m512i; 3]) -> [__m512i; 2] {
 /// # Safety
 /// The CPU must have AVX-512 F/DQ; the three slices have the same length.
 #[target_feature(enable = "avx512f,avx512dq")]
-pub(super) unsafe fn finish(out: &mut [f64], total: &[u64], base: &[f64], unit: f64, scale: f64) {
+unsafe fn finish(out: &mut [f64], total: &[u64], base: &[f64], unit: f64, scale: f64) {
     assert!(total.len() == out.len() && base.len() == out.len());
     let (u, s) = (_mm512_set1_pd(unit), _mm512_set1_pd(scale));
     let mut chunks = out.chunks_exact_mut(8);
@@ -436,12 +579,12 @@ pub(super) unsafe fn finish(out: &mut [f64], total: &[u64], base: &[f64], unit: 
 
 /// The byte-coded table and its nibble-coded copy, with their lines per column, and the
 /// uncoded columns' byte planes (`lines` per plane).
-pub(super) struct Tables<'a> {
-    pub(super) bytes: &'a [CodeLine],
-    pub(super) lines: usize,
-    pub(super) nibbles: &'a [CodeLine],
-    pub(super) nibble_lines: usize,
-    pub(super) raw: &'a [CodeLine],
+pub(in crate::model) struct Tables<'a> {
+    pub(in crate::model) bytes: &'a [CodeLine],
+    pub(in crate::model) lines: usize,
+    pub(in crate::model) nibbles: &'a [CodeLine],
+    pub(in crate::model) nibble_lines: usize,
+    pub(in crate::model) raw: &'a [CodeLine],
 }
 
 /// Adds the rows (`at`, `weight`; all of one `MODE`: `NIBBLE_LOW` for nibble rows, `NARROW`
@@ -505,10 +648,10 @@ unsafe fn add_chunks<const MODE: u8>(
 /// wide rows, and the uncoded columns' plane rows).
 ///
 /// # Safety
-/// The CPU must have what [`available`] checks; every count must be ≤ 127 and
+/// The CPU must have what [`Avx512::new`] checks; every count must be ≤ 127 and
 /// `255 · Σ counts < 2³¹`; `total.len() ≤ 64 · lines`. Rows outside their table panic.
 #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
-pub(super) unsafe fn dense_sums(
+unsafe fn dense_sums(
     tables: &Tables,
     planes: &[[u8; CODE_LUT]; 3],
     runs: &CodedRuns,
@@ -551,7 +694,7 @@ pub(super) unsafe fn dense_sums(
 /// # Safety
 /// As [`dense_sums`], for every tap.
 #[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vbmi,avx512vnni")]
-pub(super) unsafe fn dense_sums_by_line(
+unsafe fn dense_sums_by_line(
     tables: &Tables,
     planes: &[[u8; CODE_LUT]; 3],
     runs: &[CodedRuns],
