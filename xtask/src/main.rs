@@ -68,15 +68,9 @@ fn reproduce(args: &[String]) -> Result<()> {
         }
         i += 1;
     }
+    // Not `--quiet`: the first release build takes minutes and should be seen as such.
     run(Command::new(cargo())
-        .args([
-            "run",
-            "--release",
-            "--quiet",
-            "--package",
-            "activetouch",
-            "--",
-        ])
+        .args(["run", "--release", "--package", "activetouch", "--"])
         .arg("reproduce")
         .arg("--out")
         .arg(&out)

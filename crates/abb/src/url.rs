@@ -41,15 +41,19 @@ impl RobotUrl {
             )));
         }
         let with_port = |default: u16| {
-            let has_port = match rest.rsplit_once(':') {
+            let port = match rest.rsplit_once(':') {
                 // `[::1]:5000` or `host:5000`; a bare IPv6 `[::1]` has no port.
-                Some((_, p)) => !rest.ends_with(']') && p.parse::<u16>().is_ok(),
-                None => false,
+                Some((_, p)) if !rest.ends_with(']') && !p.is_empty() => {
+                    p.bytes().all(|b| b.is_ascii_digit()).then_some(p)
+                }
+                _ => None,
             };
-            if has_port {
-                rest.to_string()
-            } else {
-                format!("{rest}:{default}")
+            match port {
+                Some(p) if p.parse::<u16>().is_err() => Err(bad(format!(
+                    "`{url}`: port {p} is out of range (a port is 1–65535)"
+                ))),
+                Some(_) => Ok(rest.to_string()),
+                None => Ok(format!("{rest}:{default}")),
             }
         };
         let mut realtime_priority = None;
@@ -81,10 +85,10 @@ impl RobotUrl {
         }
         match scheme {
             "rapid" => Ok(RobotUrl::Rapid {
-                addr: with_port(5000),
+                addr: with_port(5000)?,
             }),
             "egm" => Ok(RobotUrl::Egm {
-                bind: with_port(6510),
+                bind: with_port(6510)?,
                 realtime_priority,
             }),
             other => Err(bad(format!(
@@ -141,6 +145,16 @@ pub fn connect_robot_url_with_monitor(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_port_out_of_range_is_named() {
+        let error = RobotUrl::parse("rapid://127.0.0.1:99999").unwrap_err();
+        assert!(
+            error.to_string().contains("port 99999 is out of range"),
+            "{error}"
+        );
+        assert!(RobotUrl::parse("egm://0.0.0.0:70000").is_err());
+    }
 
     #[test]
     fn parses_both_schemes_with_default_ports() {

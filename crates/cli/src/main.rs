@@ -31,13 +31,23 @@ struct Cli {
 enum Command {
     // -- perception: train, likelihood, validate
     /// Train a histogram likelihood model from a dataset (.npz).
+    #[command(after_help = "Example:\n  activetouch train --data train.npz --out model.bin")]
     Train(commands::perception::TrainArgs),
     /// Evaluate a model on a dataset: log-likelihoods of every tap (.npz).
+    #[command(
+        after_help = "Example:\n  activetouch likelihood --model model.bin --data test.npz --out loglik.npz"
+    )]
     Likelihood(commands::perception::LikelihoodArgs),
     /// Offline Monte Carlo validation, passive or active (JSON).
+    #[command(
+        after_help = "Example:\n  activetouch validate --model model.bin --data test.npz --mode active \\\n      --thresholds 0.5,0.8,0.95 --iterations 2000 --seed 3 --out active.json"
+    )]
     Validate(commands::perception::ValidateArgs),
     // -- simulation: simulate
     /// Simulated sensors: generate datasets, example taps, single physics taps.
+    #[command(
+        after_help = "Example:\n  activetouch simulate dataset --sensor icub-edge --split train --seed 1 --out train.npz"
+    )]
     Simulate(commands::simulate::SimulateArgs),
     // -- control and experiments: follow, manipulate, reproduce
     /// Follow an object's edge with active touch (JSON run log: status, trajectory, errors).
@@ -45,17 +55,34 @@ enum Command {
     /// Roll the cylinder along the paper's trajectory with tactile feedback (JSON run log).
     Manipulate(commands::control::ManipulateArgs),
     /// Reproduce the papers' figures and write REPORT.md (claim · paper · ours · holds).
+    #[command(
+        after_help = "Example (or `cargo xtask reproduce --quick`, which builds it first):\n  activetouch reproduce --quick --out target/reproduce",
+        mut_arg("quick", |a| a.help("Fewer Monte Carlo iterations and runs (what CI runs); the same claims are checked")),
+        mut_arg("out", |a| a.help("Directory for REPORT.md, report.json and every figure (SVG + PNG) and CSV"))
+    )]
     Reproduce(commands::control::ReproduceArgs),
     // -- vision: vision
     /// Depth-camera vision: contour from a depth frame, simulated Kinect frames, normals.
+    #[command(
+        after_help = "Example:\n  activetouch vision render --object disk:radius=50 --write-extrinsics cam.toml --out depth.png\n  activetouch vision contour depth.png --extrinsics cam.toml --out contour.json"
+    )]
     Vision(commands::vision::VisionArgs),
     // -- abb: abb
     /// ABB robot tools: `abb serve` runs a virtual ABB controller (RAPID server + EGM).
+    #[command(
+        after_help = "Example:\n  activetouch abb serve --rapid 127.0.0.1:5000 --egm-to 127.0.0.1:6510 --time-scale 4"
+    )]
     Abb(commands::abb::AbbArgs),
     // -- sensors: pins, icub
     /// TacTip pins: `pins detect frame.png`, `pins track frames/ --reference ref.png`.
+    #[command(
+        after_help = "Example:\n  activetouch pins render --out-dir press/\n  activetouch pins detect press/reference.png --out pins.json\n  activetouch pins track press/frames --reference press/reference.png --out track.npz"
+    )]
     Pins(commands::sensors::PinsArgs),
     /// iCub fingertip over CAN: `icub dump --candump file.log --out taps.npz`.
+    #[command(
+        after_help = "Example:\n  activetouch icub dump --candump fingertip.log --out taps.npz"
+    )]
     Icub(commands::sensors::IcubArgs),
     // -- workflow: collect
     /// Collect a dataset over a setup's class grid (resumable; simulated or real rig).
@@ -65,22 +92,17 @@ enum Command {
 fn main() -> std::process::ExitCode {
     let expanded = match commands::run_config::expand(std::env::args_os().collect()) {
         Ok(expanded) => expanded,
-        Err(error) => {
-            eprintln!("error: {}", commands::error_report(&error));
-            return std::process::ExitCode::FAILURE;
-        }
+        // The setup file named by --setup: unreadable or invalid is bad input.
+        Err(error) => return exit_with(&error, commands::exit::ExitKind::BadInput),
     };
     let cli = Cli::parse_from(&expanded.argv);
     if let Err(error) = init_logging(&cli.log) {
         eprintln!("error: --log (or ACTIVETOUCH_LOG) `{}`: {error}", cli.log);
-        return std::process::ExitCode::FAILURE;
+        return std::process::ExitCode::from(commands::exit::ExitKind::BadInput.code());
     }
     let run = match commands::run_config::begin(&expanded) {
         Ok(run) => run,
-        Err(error) => {
-            eprintln!("error: {}", commands::error_report(&error));
-            return std::process::ExitCode::FAILURE;
-        }
+        Err(error) => return exit_with(&error, commands::exit::ExitKind::Error),
     };
     let result: anyhow::Result<()> = match cli.command {
         // -- perception
@@ -112,19 +134,33 @@ fn main() -> std::process::ExitCode {
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(error) => {
-            eprintln!("error: {}", commands::error_report(&error));
-            std::process::ExitCode::from(commands::exit::exit_kind(&error).code())
-        }
+        Err(error) => exit_with(&error, commands::exit::ExitKind::Error),
     }
 }
 
-/// A filter that does not parse is an error, not a silent fallback to the default.
+/// Prints `error: …` and ends with the error's exit kind ([`commands::exit::exit_kind`]), or
+/// `unclassified` when neither a `Failure` nor a known library error says which kind it is.
+fn exit_with(
+    error: &anyhow::Error,
+    unclassified: commands::exit::ExitKind,
+) -> std::process::ExitCode {
+    eprintln!("error: {}", commands::error_report(error));
+    let kind = match commands::exit::exit_kind(error) {
+        commands::exit::ExitKind::Error => unclassified,
+        kind => kind,
+    };
+    std::process::ExitCode::from(kind.code())
+}
+
+/// A filter that does not parse is an error, not a silent fallback to the default. Colour
+/// codes only when stderr is a terminal: a piped or redirected log stays plain text.
 fn init_logging(filter: &str) -> Result<(), tracing_subscriber::filter::ParseError> {
+    use std::io::IsTerminal;
     let filter = tracing_subscriber::EnvFilter::try_new(filter)?;
     tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::stderr().is_terminal())
         .init();
     Ok(())
 }

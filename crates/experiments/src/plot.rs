@@ -136,11 +136,108 @@ fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
     (pad(x), pad(y))
 }
 
-/// Draws a chart into an area.
+/// A tick label with as many decimals as the axis needs and no more: `span` is the axis length;
+/// ticks are about a tenth of it apart (`20`, not `20.0`; `0.12`, not `0.12000000000000001`).
+pub fn tick_label(value: f64, span: f64) -> String {
+    let step = (span.abs() / 10.0).max(f64::MIN_POSITIVE);
+    let decimals = (-step.log10().floor()).clamp(0.0, 9.0) as usize;
+    let text = format!("{value:.decimals$}");
+    match text.trim_start_matches('-').trim_matches(['0', '.']) {
+        "" => "0".into(),
+        _ => text,
+    }
+}
+
+/// A tick label on a log axis: two significant digits (`1e-5`, not `9.99999999e-06`; `0.001`).
+pub fn log_tick_label(value: f64) -> String {
+    if value == 0.0 || !value.is_finite() {
+        return format!("{value}");
+    }
+    if (1e-3..1e5).contains(&value.abs()) {
+        let digits = value.abs().log10().floor() as i32;
+        let decimals = (1 - digits).max(0) as usize;
+        let text = format!("{value:.decimals$}");
+        if text.contains('.') {
+            text.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            text
+        }
+    } else {
+        let text = format!("{value:.1e}");
+        let (mantissa, exponent) = text.split_once('e').unwrap_or((&text, "0"));
+        let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
+        format!("{mantissa}e{exponent}")
+    }
+}
+
+/// An axis that counts things (taps, decisions, steps): only whole-number ticks are labelled.
+fn counts_things(label: &str) -> bool {
+    let word = label.split_whitespace().next().unwrap_or("").to_lowercase();
+    matches!(
+        word.as_str(),
+        "tap" | "taps" | "decision" | "decisions" | "step" | "steps" | "trial" | "trials"
+    ) || label.to_lowercase().starts_with("number of")
+}
+
+/// Width in pixels of the legend column for these series (0 when none is named).
+fn legend_width(series: &[Series], area_width: u32) -> u32 {
+    let longest = series
+        .iter()
+        .map(|s| s.name.chars().count())
+        .max()
+        .unwrap_or(0);
+    if longest == 0 {
+        return 0;
+    }
+    ((longest as u32) * 7 + 40).clamp(80, (area_width as f64 * 0.4) as u32)
+}
+
+/// The caption's font size: 18 px unless the title needs smaller to fit `width`.
+pub fn caption_size(title: &str, width: u32) -> u32 {
+    let chars = title.chars().count().max(1) as f64;
+    // DejaVu Sans averages about 0.6 em per character.
+    ((width.saturating_sub(20) as f64 / (0.6 * chars)).floor() as u32).clamp(9, 18)
+}
+
+/// The legend, drawn in its own column right of the plot so that it never covers data.
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    series: &[Series],
+) -> Result<(), String> {
+    let e = |x: &dyn std::fmt::Display| x.to_string();
+    let mut y = 40;
+    for s in series.iter().filter(|s| !s.name.is_empty()) {
+        let color = s.color;
+        if s.markers {
+            area.draw(&Circle::new((14, y), 3, color.filled()))
+                .map_err(|x| e(&x))?;
+        } else {
+            area.draw(&PathElement::new(
+                vec![(4, y), (24, y)],
+                color.stroke_width(2),
+            ))
+            .map_err(|x| e(&x))?;
+        }
+        area.draw(&Text::new(
+            s.name.clone(),
+            (30, y - 7),
+            (FAMILY, 12).into_font().color(&BLACK),
+        ))
+        .map_err(|x| e(&x))?;
+        y += 18;
+    }
+    Ok(())
+}
+
+/// Draws a chart into an area: the legend (if any series is named) in a column at its right,
+/// tick labels rounded to the axis' scale, whole numbers only on axes that count things.
 pub fn draw_chart<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     chart: &Chart,
 ) -> Result<(), String> {
+    let (full_width, _) = area.dim_in_pixel();
+    let legend = legend_width(&chart.series, full_width);
+    let (area, legend_area) = area.split_horizontally(full_width - legend);
     let ((mut x0, mut x1), (mut y0, mut y1)) = bounds(&chart.series);
     if let Some(r) = chart.x_range {
         (x0, x1) = r;
@@ -160,19 +257,47 @@ pub fn draw_chart<DB: DrawingBackend>(
         (x0, x1) = (cx - s * w / 2.0, cx + s * w / 2.0);
         (y0, y1) = (cy - s * h / 2.0, cy + s * h / 2.0);
     }
+    let (x_span, y_span) = (x1 - x0, y1 - y0);
+    let (x_counts, y_counts) = (counts_things(&chart.x_label), counts_things(&chart.y_label));
+    let whole = |v: f64| (v - v.round()).abs() < 1e-9;
+    let x_tick = move |v: &f64| {
+        if x_counts && !whole(*v) {
+            String::new()
+        } else if x_counts {
+            format!("{}", v.round())
+        } else {
+            tick_label(*v, x_span)
+        }
+    };
+    let y_tick = move |v: &f64| {
+        if y_counts && !whole(*v) {
+            String::new()
+        } else if y_counts {
+            format!("{}", v.round())
+        } else {
+            tick_label(*v, y_span)
+        }
+    };
+    let log_tick = |v: &f64| log_tick_label(*v);
     let e = |e: &dyn std::fmt::Display| e.to_string();
-    let mut builder = ChartBuilder::on(area);
+    let (plot_width, _) = area.dim_in_pixel();
+    let mut builder = ChartBuilder::on(&area);
     builder
-        .caption(&chart.title, (FAMILY, 18))
+        .caption(
+            &chart.title,
+            (FAMILY, caption_size(&chart.title, plot_width)),
+        )
         .margin(10)
         .x_label_area_size(40)
         .y_label_area_size(55);
     macro_rules! finish {
-        ($ctx:expr) => {{
+        ($ctx:expr, $x_format:expr) => {{
             let mut ctx = $ctx;
             ctx.configure_mesh()
                 .x_desc(chart.x_label.as_str())
                 .y_desc(chart.y_label.as_str())
+                .x_label_formatter($x_format)
+                .y_label_formatter(&y_tick)
                 .label_style((FAMILY, 12))
                 .light_line_style(RGBColor(235, 235, 235))
                 .draw()
@@ -187,30 +312,14 @@ pub fn draw_chart<DB: DrawingBackend>(
                 let color = s.color;
                 if s.markers {
                     ctx.draw_series(pts.iter().map(|&p| Circle::new(p, 2, color.filled())))
-                        .map_err(|x| e(&x))?
-                        .label(s.name.as_str())
-                        .legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled()));
+                        .map_err(|x| e(&x))?;
                 } else if s.dashed {
                     ctx.draw_series(DashedLineSeries::new(pts, 6, 4, color.stroke_width(2)))
-                        .map_err(|x| e(&x))?
-                        .label(s.name.as_str())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+                        .map_err(|x| e(&x))?;
                 } else {
                     ctx.draw_series(LineSeries::new(pts, color.stroke_width(2)))
-                        .map_err(|x| e(&x))?
-                        .label(s.name.as_str())
-                        .legend(move |(x, y)| {
-                            PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                        });
+                        .map_err(|x| e(&x))?;
                 }
-            }
-            if chart.series.iter().any(|s| !s.name.is_empty()) {
-                ctx.configure_series_labels()
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(BLACK)
-                    .label_font((FAMILY, 12))
-                    .draw()
-                    .map_err(|x| e(&x))?;
             }
         }};
     }
@@ -218,12 +327,15 @@ pub fn draw_chart<DB: DrawingBackend>(
         let ctx = builder
             .build_cartesian_2d((x0.max(1e-9)..x1).log_scale(), y0..y1)
             .map_err(|x| e(&x))?;
-        finish!(ctx);
+        finish!(ctx, &log_tick);
     } else {
         let ctx = builder
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(|x| e(&x))?;
-        finish!(ctx);
+        finish!(ctx, &x_tick);
+    }
+    if legend > 0 {
+        draw_legend(&legend_area, &chart.series)?;
     }
     Ok(())
 }
@@ -291,7 +403,10 @@ impl Drawing for Ring<'_> {
     fn draw<DB: DrawingBackend>(&self, a: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let e = |x: &dyn std::fmt::Display| x.to_string();
         let mut ctx = ChartBuilder::on(a)
-            .caption(self.title, (FAMILY, 18))
+            .caption(
+                self.title,
+                (FAMILY, caption_size(self.title, a.dim_in_pixel().0)),
+            )
             .margin(20)
             .build_cartesian_2d(-1.1f64..1.1, -1.1f64..1.1)
             .map_err(|x| e(&x))?;
@@ -332,5 +447,24 @@ impl Drawing for Ring<'_> {
         )))
         .map_err(|x| e(&x))?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tick_tests {
+    use super::*;
+
+    #[test]
+    fn tick_labels_have_the_decimals_the_axis_needs() {
+        assert_eq!(tick_label(20.0, 180.0), "20");
+        assert_eq!(tick_label(0.12000000000000001, 0.14), "0.12");
+        assert_eq!(tick_label(-0.0, 10.0), "0");
+        assert_eq!(tick_label(2.5, 5.0), "2.5");
+        assert_eq!(log_tick_label(9.99999999e-06), "1e-5");
+        assert_eq!(log_tick_label(0.001), "0.001");
+        assert_eq!(log_tick_label(250.0), "250");
+        assert_eq!(log_tick_label(0.0300000001), "0.03");
+        assert!(counts_things("tap") && counts_things("decision"));
+        assert!(!counts_things("angle (deg)"));
     }
 }

@@ -13,12 +13,24 @@ pub fn reproduce(out: &Path, quick: bool) -> Result<Vec<PaperSection>, Experimen
     let effort = Effort { quick };
     let start = Instant::now();
     let mut sections = Vec::new();
-    tracing::info!("angle/position paper");
-    sections.push(crate::angle_position::run(out, effort)?);
-    tracing::info!("manipulation paper");
-    sections.push(crate::manipulation::run(out, effort)?);
-    tracing::info!("exploration paper");
-    sections.push(crate::exploration::run(out, effort)?);
+    type Runner = fn(&Path, Effort) -> Result<PaperSection, ExperimentError>;
+    let papers: [(&str, Runner); 3] = [
+        ("angle/position paper", crate::angle_position::run),
+        ("manipulation paper", crate::manipulation::run),
+        ("exploration paper", crate::exploration::run),
+    ];
+    // One line per paper on stderr, terminal or not: each takes from seconds to minutes.
+    for (k, (name, run)) in papers.iter().enumerate() {
+        eprintln!("reproduce [{}/{}]: {name} …", k + 1, papers.len());
+        let paper_start = Instant::now();
+        sections.push(run(out, effort)?);
+        eprintln!(
+            "reproduce [{}/{}]: {name} done in {:.0} s",
+            k + 1,
+            papers.len(),
+            paper_start.elapsed().as_secs_f64()
+        );
+    }
     let elapsed = start.elapsed().as_secs_f64();
     json(out, "report", &sections)?;
     let path = out.join("REPORT.md");

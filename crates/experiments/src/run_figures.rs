@@ -795,15 +795,23 @@ impl Drawing for Heatmap<'_> {
         let (x0, x1) = (xe[0].min(xe[xe.len() - 1]), xe[0].max(xe[xe.len() - 1]));
         let (y0, y1) = (ye[0].min(ye[ye.len() - 1]), ye[0].max(ye[ye.len() - 1]));
         let uniform = lo.is_finite() && hi - lo <= 1e-12 * lo.abs().max(1.0);
+        let span = hi - lo;
         let title = if uniform {
-            format!("{} (all {lo:.3})", self.title)
+            format!("{} (all {})", self.title, plot::tick_label(lo, lo.abs()))
         } else if lo.is_finite() {
-            format!("{} (white {lo:.3} → red {hi:.3})", self.title)
+            format!(
+                "{} (white {} → red {})",
+                self.title,
+                plot::tick_label(lo, span),
+                plot::tick_label(hi, span)
+            )
         } else {
             self.title.clone()
         };
+        let (x_span, y_span) = (x1 - x0, y1 - y0);
+        let size = plot::caption_size(&title, a.dim_in_pixel().0).min(16);
         let mut ctx = ChartBuilder::on(a)
-            .caption(title, (FONT, 16))
+            .caption(title, (FONT, size))
             .margin(10)
             .x_label_area_size(40)
             .y_label_area_size(55)
@@ -813,6 +821,8 @@ impl Drawing for Heatmap<'_> {
             .disable_mesh()
             .x_desc(self.x_label)
             .y_desc(self.y_label)
+            .x_label_formatter(&|v| plot::tick_label(*v, x_span))
+            .y_label_formatter(&|v| plot::tick_label(*v, y_span))
             .label_style((FONT, 12))
             .draw()
             .map_err(|x| e(&x))?;
@@ -856,6 +866,13 @@ impl Drawing for Row<'_> {
     }
 }
 
+/// The tap count shared by every class, when they all have the same.
+fn uniform_count(taps: &[Vec<f64>]) -> Option<u64> {
+    let mut counts = taps.iter().flatten().filter(|v| v.is_finite());
+    let first = *counts.next()?;
+    counts.all(|&v| v == first).then_some(first.round() as u64)
+}
+
 /// The `train` figure: per-class training taps and own-class log-likelihood ([`class_summary`]).
 pub fn train_figures(
     model: &HistogramModel,
@@ -864,18 +881,27 @@ pub fn train_figures(
 ) -> Result<Vec<RunFigure>, ExperimentError> {
     let s = class_summary(model, data);
     let title = "per class: training taps and mean own-class log-likelihood of the training taps";
+    // The same number of taps in every class (a simulated or planned collection) is one number,
+    // not a solid block of colour: it goes into the log-likelihood map's title instead.
+    let taps_per_class = uniform_count(&s.taps);
     let figure = if s.identities_deg.len() > 1 {
-        let mut maps = vec![Heatmap {
-            title: "training taps".into(),
-            x_label: "edge angle (deg)",
-            y_label: "location (mm)",
-            columns: &s.identities_deg,
-            rows: &s.locations_mm,
-            values: &s.taps,
-        }];
+        let mut maps = Vec::new();
+        if taps_per_class.is_none() || s.own_class_loglik.is_none() {
+            maps.push(Heatmap {
+                title: "training taps".into(),
+                x_label: "edge angle (deg)",
+                y_label: "location (mm)",
+                columns: &s.identities_deg,
+                rows: &s.locations_mm,
+                values: &s.taps,
+            });
+        }
         if let Some(own) = &s.own_class_loglik {
             maps.push(Heatmap {
-                title: "own-class log-likelihood".into(),
+                title: match taps_per_class {
+                    Some(n) => format!("own-class log-likelihood, {n} taps per class"),
+                    None => "own-class log-likelihood".into(),
+                },
                 x_label: "edge angle (deg)",
                 y_label: "location (mm)",
                 columns: &s.identities_deg,

@@ -437,6 +437,16 @@ pub fn run_validation(
     table: &LikelihoodTable,
     config: &ValidationConfig,
 ) -> Result<ValidationResult, PerceptionError> {
+    run_validation_with_progress(table, config, &|_, _| {})
+}
+
+/// As [`run_validation`], calling `on_trial(done, total)` after each trial (from the worker
+/// threads, in no particular order), for a progress display; the results are the same.
+pub fn run_validation_with_progress(
+    table: &LikelihoodTable,
+    config: &ValidationConfig,
+    on_trial: &(dyn Fn(usize, usize) + Sync),
+) -> Result<ValidationResult, PerceptionError> {
     if config.thresholds.is_empty() {
         return Err(PerceptionError::InvalidArgument(
             "at least one threshold is needed".into(),
@@ -479,6 +489,7 @@ pub fn run_validation(
         max_taps: config.max_taps,
     };
     // One trajectory per iteration serves every threshold (common random numbers).
+    let done = std::sync::atomic::AtomicUsize::new(0);
     let outcomes: Vec<Vec<Outcome>> = (0..iterations)
         .into_par_iter()
         .with_min_len(16)
@@ -486,6 +497,10 @@ pub fn run_validation(
             let mut rng = trial_rng(config.seed, 0, it as u64, config.mode.tag());
             let start = rng.random_range(0..n_classes);
             run_trajectory(&spec, start, &mut rng, buf);
+            on_trial(
+                done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
+                iterations,
+            );
             buf.clone()
         })
         .collect();

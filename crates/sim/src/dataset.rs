@@ -10,6 +10,7 @@ use crate::SimError;
 use activetouch_perception::{ClassGrid, Dataset, DatasetMetadata, Tap};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::Ordering;
 
 /// Which of the two data collections.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -126,17 +127,36 @@ fn metadata(
 
 /// Generates the named paper setup.
 pub fn generate(kind: SensorKind, options: &GenerateOptions) -> Result<Dataset, SimError> {
+    generate_with_progress(kind, options, &|_, _| {})
+}
+
+/// As [`generate`], calling `on_tap(done, total)` after each tap (from the worker threads, in
+/// no particular order), for a progress display.
+pub fn generate_with_progress(
+    kind: SensorKind,
+    options: &GenerateOptions,
+    on_tap: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Dataset, SimError> {
     match kind {
-        SensorKind::TactipEdge => generate_edge(&EdgeSetup::tactip_edge(), options),
-        SensorKind::IcubEdge => generate_edge(&EdgeSetup::icub_edge(), options),
-        SensorKind::TactipRoller => generate_roller(&RollerSetup::tactip_roller(), options),
+        SensorKind::TactipEdge => edge(&EdgeSetup::tactip_edge(), options, on_tap),
+        SensorKind::IcubEdge => edge(&EdgeSetup::icub_edge(), options, on_tap),
+        SensorKind::TactipRoller => roller(&RollerSetup::tactip_roller(), options, on_tap),
     }
 }
 
 /// Edge data: for every angle class the straight edge is turned to that angle, and the sensor
 /// taps at every location class (at each of the setup's tap offsets), `repeats` times.
 pub fn generate_edge(setup: &EdgeSetup, options: &GenerateOptions) -> Result<Dataset, SimError> {
+    edge(setup, options, &|_, _| {})
+}
+
+fn edge(
+    setup: &EdgeSetup,
+    options: &GenerateOptions,
+    on_tap: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Dataset, SimError> {
     options.validate()?;
+    let done = std::sync::atomic::AtomicUsize::new(0);
     let identities = match options.n_angles {
         Some(n) => (0..n).map(|i| 360.0 * i as f64 / n as f64).collect(),
         None => setup.grid().identities_deg().to_vec(),
@@ -158,6 +178,7 @@ pub fn generate_edge(setup: &EdgeSetup, options: &GenerateOptions) -> Result<Dat
             let (object, pose) = setup.training_scene(location, grid.identities_deg()[i])?;
             let mut rng = stream(options.seed, options.split.id(), PURPOSE_TAP, index as u64);
             let tap = setup.tap(&object, &pose, setup.press_depth_mm(), n_samples, &mut rng)?;
+            on_tap(done.fetch_add(1, Ordering::Relaxed) + 1, n_taps);
             Ok((tap, l, i))
         })
         .collect::<Result<_, SimError>>()?;
@@ -188,7 +209,16 @@ pub fn generate_roller(
     setup: &RollerSetup,
     options: &GenerateOptions,
 ) -> Result<Dataset, SimError> {
+    roller(setup, options, &|_, _| {})
+}
+
+fn roller(
+    setup: &RollerSetup,
+    options: &GenerateOptions,
+    on_tap: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Dataset, SimError> {
     options.validate()?;
+    let done = std::sync::atomic::AtomicUsize::new(0);
     if options.n_angles.is_some_and(|n| n != 1) {
         return Err(SimError::InvalidArgument(
             "the roller grid is location-only; --angles does not apply".into(),
@@ -206,13 +236,15 @@ pub fn generate_roller(
             let l = index / repeats;
             let x = grid.locations_mm()[l];
             let mut rng = stream(options.seed, options.split.id(), PURPOSE_TAP, index as u64);
-            setup.sensor().increment(
+            let tap = setup.sensor().increment(
                 offset_of_location_mm(x),
                 offset_of_location_mm(x + step),
                 setup.depth_mm(),
                 n_samples,
                 &mut rng,
-            )
+            );
+            on_tap(done.fetch_add(1, Ordering::Relaxed) + 1, n_taps);
+            tap
         })
         .collect::<Result<_, SimError>>()?;
     let li: Vec<usize> = (0..n_taps).map(|i| i / repeats).collect();

@@ -29,7 +29,9 @@ pub mod setup;
 pub mod tactip;
 pub mod world;
 
-pub use dataset::{generate, generate_edge, generate_roller, GenerateOptions, Split};
+pub use dataset::{
+    generate, generate_edge, generate_roller, generate_with_progress, GenerateOptions, Split,
+};
 pub use geometry::{BoundaryQuery, GeometryError, Object, ShapeSpec};
 pub use setup::{EdgeRelative, EdgeSetup, PlanarPose, RollerSetup, SensorKind};
 pub use world::{SimRobot, SimSensor, SimWorld};

@@ -40,8 +40,9 @@ pub fn read_depth_png(path: &Path) -> Result<DepthImage> {
         return Err(fmt_err(
             path,
             format!(
-                "depth PNG must be 16-bit grayscale (mm), found {:?} {:?}",
-                info.color_type, info.bit_depth
+                "depth PNG must be 16-bit grayscale (mm), found {} at {} bits per sample",
+                format!("{:?}", info.color_type).to_lowercase(),
+                info.bit_depth as u8
             ),
         ));
     }

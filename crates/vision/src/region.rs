@@ -97,6 +97,17 @@ pub struct PixelRect {
     pub v1: usize,
 }
 
+impl std::fmt::Display for PixelRect {
+    /// `u 10..20, v 5..15 px` (exclusive ends), in the words of `--roi U0,V0,U1,V1`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "u {}..{}, v {}..{} px",
+            self.u0, self.u1, self.v0, self.v1
+        )
+    }
+}
+
 impl PixelRect {
     /// The central `fraction` of an image of the given size (e.g. 0.5 = the middle half).
     pub fn central(width: usize, height: usize, fraction: f64) -> Self {
@@ -327,7 +338,7 @@ pub fn grow_region(
             });
             if roi.u0 >= roi.u1 || roi.v0 >= roi.v1 || roi.u1 > w || roi.v1 > h {
                 return Err(VisionError::Seed(format!(
-                    "region of interest {roi:?} is empty or outside the {w}x{h} image"
+                    "region of interest ({roi}) is empty or outside the {w}x{h} image"
                 )));
             }
             let mut candidates: Vec<(f64, usize)> = (roi.v0..roi.v1)
@@ -337,7 +348,7 @@ pub fn grow_region(
                 .collect();
             if candidates.is_empty() {
                 return Err(VisionError::Seed(format!(
-                    "no pixel in the region of interest {roi:?} has curvature below λ0 = {}",
+                    "no pixel in the region of interest ({roi}) has curvature below λ0 = {}",
                     params.curvature_max
                 )));
             }
@@ -375,7 +386,7 @@ pub fn grow_region(
             best.map(|(seed, pixels)| region_of(w, h, &pixels, vec![seed]))
                 .ok_or_else(|| {
                     VisionError::RegionNotClosed(format!(
-                    "no closed region from {attempts} automatic seed(s) in {roi:?} (give a seed or \
+                    "no closed region from {attempts} automatic seed(s) in ({roi}) (give a seed or \
                      a tighter region of interest); first failures: {}",
                     reasons.join("; ")
                 ))

@@ -32,6 +32,27 @@ pub struct JournalHeader {
     pub setup_fingerprint: String,
 }
 
+/// What differs between the journal on disk and this run, in the setup's words.
+fn header_difference(existing: &JournalHeader, run: &JournalHeader) -> String {
+    let mut differences = Vec::new();
+    if (existing.n_samples, existing.n_dims) != (run.n_samples, run.n_dims) {
+        differences.push(format!(
+            "taps of {} samples × {} dims on disk, {} × {} in this run",
+            existing.n_samples, existing.n_dims, run.n_samples, run.n_dims
+        ));
+    }
+    if existing.planned_taps != run.planned_taps {
+        differences.push(format!(
+            "{} planned taps on disk, {} in this run",
+            existing.planned_taps, run.planned_taps
+        ));
+    }
+    if existing.setup_fingerprint != run.setup_fingerprint {
+        differences.push("the setup's robot, sensor, grid or tap settings changed".into());
+    }
+    differences.join("; ")
+}
+
 /// One recorded tap with its class labels.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JournalRecord {
@@ -124,7 +145,7 @@ impl Journal {
         if existing != *header {
             return Err(JournalError::Mismatch {
                 path: path.to_path_buf(),
-                reason: format!("journal has {existing:?}, this run has {header:?}"),
+                reason: header_difference(&existing, header),
             });
         }
         let record_len = record_len(header);

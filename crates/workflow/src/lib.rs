@@ -7,6 +7,7 @@
 
 pub mod collect;
 pub mod journal;
+pub mod progress;
 pub mod run_dir;
 pub mod setup;
 

@@ -730,7 +730,7 @@ impl EgmRobot {
     fn lost(&self, command: &str, reason: &str) -> DeviceError {
         DeviceError::Disconnected {
             device: self.client.name.clone(),
-            reason: format!("EGM link lost during `{command}`: {reason}; call reconnect()"),
+            reason: format!("EGM link lost during `{command}`: {reason}; reconnect the robot before the next command"),
         }
     }
 

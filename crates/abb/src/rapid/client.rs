@@ -238,7 +238,10 @@ impl RapidClient {
         self.stream = None;
         DeviceError::Disconnected {
             device: self.name.clone(),
-            reason: format!("during `{}`: {reason}; call reconnect()", command.name()),
+            reason: format!(
+                "during `{}`: {reason}; reconnect the robot before the next command",
+                command.name()
+            ),
         }
     }
 
@@ -248,7 +251,7 @@ impl RapidClient {
             return Err(DeviceError::Disconnected {
                 device: self.name.clone(),
                 reason: format!(
-                    "not connected (`{}` not sent); call reconnect()",
+                    "not connected (`{}` not sent); reconnect the robot before the next command",
                     command.name()
                 ),
             });
@@ -316,7 +319,9 @@ impl RapidClient {
                 self.stream = None;
                 DeviceError::Malformed {
                     device: self.name.clone(),
-                    reason: format!("{other}; connection closed, call reconnect()"),
+                    reason: format!(
+                        "{other}; connection closed, reconnect the robot before the next command"
+                    ),
                 }
             }
         }

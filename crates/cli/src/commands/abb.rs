@@ -6,8 +6,9 @@ use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
+use super::bad_input;
 use activetouch_abb::{RapidCommand, VirtualController, VirtualControllerConfig, ZoneViolation};
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
 
 /// ABB robot tools.
@@ -36,8 +37,10 @@ pub enum ZoneViolationArg {
 
 #[derive(Args, Debug)]
 pub struct ServeArgs {
-    /// TOML file with the controller configuration (keys of `VirtualControllerConfig`); the
-    /// flags below override it.
+    /// TOML file with the controller configuration: rapid, egm_to, egm_bind, egm_period_ms,
+    /// egm_max_speed_mm_s, egm_max_angular_speed_deg_s, egm_comm_timeout_ms, time_scale,
+    /// world_zones, start_joints_deg, serial, … and the [rapid_faults] and [egm_faults] tables;
+    /// the flags below override it.
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// RAPID server address (default 127.0.0.1:5000 when neither --rapid nor --egm-to is given;
@@ -50,7 +53,8 @@ pub struct ServeArgs {
     /// Local address of the EGM socket.
     #[arg(long)]
     pub egm_bind: Option<String>,
-    /// RAPID moves run this many times faster than real time.
+    /// RAPID moves run this many times faster than real time (default 1: as slow as a real
+    /// arm; 10 makes a RAPID `follow` of a disk take seconds instead of minutes).
     #[arg(long)]
     pub time_scale: Option<f64>,
     /// Do not enforce the server's world zones.
@@ -86,6 +90,7 @@ pub struct ServeArgs {
     /// Probability of delaying each EGM datagram by --egm-delay-ms.
     #[arg(long)]
     pub egm_delay: Option<f64>,
+    /// How long a delayed EGM datagram is held back (ms).
     #[arg(long)]
     pub egm_delay_ms: Option<u64>,
     /// Stop sending EGM datagrams this many seconds after start...
@@ -126,7 +131,7 @@ fn parse_commands(names: &[String], flag: &str) -> Result<Vec<RapidCommand>> {
 fn probability(flag: &str, v: Option<f64>, into: &mut f64) -> Result<()> {
     if let Some(p) = v {
         if !(0.0..=1.0).contains(&p) {
-            bail!("{flag} must be a probability within 0..=1, got {p}");
+            bad_input!("{flag} must be a probability within 0..=1, got {p}");
         }
         *into = p;
     }
@@ -158,7 +163,7 @@ pub fn build_config(a: &ServeArgs) -> Result<VirtualControllerConfig> {
     }
     if let Some(t) = a.time_scale {
         if !(t.is_finite() && t > 0.0) {
-            bail!("--time-scale must be a positive number, got {t}");
+            bad_input!("--time-scale must be a positive number, got {t}");
         }
         c.time_scale = t;
     }
@@ -225,7 +230,7 @@ fn serve(a: ServeArgs) -> Result<()> {
     match a.duration_s {
         Some(s) => {
             if !(s.is_finite() && s >= 0.0) {
-                bail!("--duration-s must be a non-negative number, got {s}");
+                bad_input!("--duration-s must be a non-negative number, got {s}");
             }
             let end = Instant::now() + Duration::from_secs_f64(s);
             while Instant::now() < end {

@@ -80,16 +80,109 @@ pub fn failure(kind: ExitKind, message: impl Into<String>) -> anyhow::Error {
 }
 
 /// The exit kind of an error: the outermost [`Failure`] in its chain (a `Failure` given as
-/// `anyhow` context counts too), else [`ExitKind::Error`].
+/// `anyhow` context counts too); else the kind of the outermost library error in the chain that
+/// [`library_kind`] knows (a refused dataset is bad input, a lost RAPID link a device failure);
+/// else [`ExitKind::Error`].
 pub fn exit_kind(error: &anyhow::Error) -> ExitKind {
+    if let Some(failure) = error.downcast_ref::<Failure>().or_else(|| {
+        error
+            .chain()
+            .find_map(|cause| cause.downcast_ref::<Failure>())
+    }) {
+        return failure.kind;
+    }
     error
-        .downcast_ref::<Failure>()
-        .or_else(|| {
-            error
-                .chain()
-                .find_map(|cause| cause.downcast_ref::<Failure>())
-        })
-        .map_or(ExitKind::Error, |failure| failure.kind)
+        .chain()
+        .find_map(library_kind)
+        .unwrap_or(ExitKind::Error)
+}
+
+/// The kind of one error of the library crates, by its type: the one place where the
+/// libraries' errors are sorted into "fix the input" and "the device failed".
+pub fn library_kind(error: &(dyn std::error::Error + 'static)) -> Option<ExitKind> {
+    use activetouch_control::ControlError;
+    use activetouch_devices::DeviceError;
+    use activetouch_experiments::ExperimentError;
+    use activetouch_hal::HalError;
+    use activetouch_perception::PerceptionError;
+    use activetouch_sim::{GeometryError, SimError};
+    use activetouch_vision::VisionError;
+    use activetouch_workflow::{CollectError, JournalError, SetupError};
+
+    fn device(error: &DeviceError) -> ExitKind {
+        match error {
+            DeviceError::InvalidArgument { .. } => ExitKind::BadInput,
+            _ => ExitKind::DeviceFailure,
+        }
+    }
+    fn control(error: &ControlError) -> ExitKind {
+        match error {
+            ControlError::Device(e) => device(e),
+            ControlError::Perception(_) | ControlError::InvalidConfig(_) => ExitKind::BadInput,
+            ControlError::Interrupted { source, .. } => control(source),
+        }
+    }
+    fn hal(error: &HalError) -> ExitKind {
+        match error {
+            HalError::Device(e) => device(e),
+            HalError::PinLost { .. } => ExitKind::DeviceFailure,
+            _ => ExitKind::BadInput,
+        }
+    }
+    if let Some(e) = error.downcast_ref::<PerceptionError>() {
+        return Some(match e {
+            // Writing an output; reading a missing input is bad input.
+            PerceptionError::Io { source, .. } if source.kind() != std::io::ErrorKind::NotFound => {
+                ExitKind::Error
+            }
+            _ => ExitKind::BadInput,
+        });
+    }
+    if let Some(e) = error.downcast_ref::<DeviceError>() {
+        return Some(device(e));
+    }
+    if let Some(e) = error.downcast_ref::<ControlError>() {
+        return Some(control(e));
+    }
+    if let Some(e) = error.downcast_ref::<HalError>() {
+        return Some(hal(e));
+    }
+    if error.is::<VisionError>()
+        || error.is::<GeometryError>()
+        || error.is::<SimError>()
+        || error.is::<SetupError>()
+        || error.is::<activetouch_sim::kinect::KinectError>()
+    {
+        return Some(ExitKind::BadInput);
+    }
+    if let Some(e) = error.downcast_ref::<CollectError>() {
+        return Some(match e {
+            CollectError::Device { source, .. } => device(source),
+            CollectError::Perception(_) => ExitKind::BadInput,
+            CollectError::Journal(JournalError::Mismatch { .. }) => ExitKind::BadInput,
+            CollectError::Interrupted { .. } => ExitKind::Stopped,
+            _ => ExitKind::Error,
+        });
+    }
+    if let Some(JournalError::Mismatch { .. }) = error.downcast_ref::<JournalError>() {
+        return Some(ExitKind::BadInput);
+    }
+    if let Some(e) = error.downcast_ref::<ExperimentError>() {
+        return match e {
+            ExperimentError::Control(e) => Some(control(e)),
+            ExperimentError::Device(e) => Some(device(e)),
+            ExperimentError::Perception(_)
+            | ExperimentError::Sim(_)
+            | ExperimentError::Geometry(_) => Some(ExitKind::BadInput),
+            _ => None,
+        };
+    }
+    if let Some(activetouch_abb::VirtualControllerError::Address { .. }) =
+        error.downcast_ref::<activetouch_abb::VirtualControllerError>()
+    {
+        return Some(ExitKind::BadInput);
+    }
+    None
 }
 
 /// Extension for `Result`s: mark any error as being of `kind`, keeping its message and causes.

@@ -2,12 +2,23 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
+
+use super::bad_input;
+use activetouch_workflow::progress::{Progress, Reporter};
+
+fn mode_name(mode: Mode) -> &'static str {
+    match mode {
+        Mode::Passive => "passive",
+        Mode::Active => "active",
+    }
+}
 use clap::{Args, ValueEnum};
 
 use activetouch_perception::npy::{write_npz, NpyArray, NpyData};
 use activetouch_perception::validation::{
-    run_validation, LikelihoodTable, ValidationConfig, ValidationMode, DEFAULT_MAX_TAPS,
+    run_validation_with_progress, LikelihoodTable, ValidationConfig, ValidationMode,
+    DEFAULT_MAX_TAPS,
 };
 use activetouch_perception::{
     Dataset, HistogramConfig, HistogramModel, DEFAULT_EPSILON, DEFAULT_N_BINS,
@@ -33,8 +44,10 @@ pub struct TrainArgs {
 /// Evaluate a model on every tap of a dataset; writes loglik f64 [n_taps, n_locations, n_identities].
 #[derive(Args, Debug)]
 pub struct LikelihoodArgs {
+    /// Model written by `activetouch train` (.bin).
     #[arg(long)]
     pub model: PathBuf,
+    /// Dataset to evaluate (.npz, with the model's class grid and tap dimensions).
     #[arg(long)]
     pub data: PathBuf,
     /// Output .npz: loglik, location_index, identity_index, locations_mm, identities_deg.
@@ -53,11 +66,13 @@ pub enum Mode {
 /// Offline Monte Carlo validation (angle/position paper §III-B/C) writing JSON results.
 #[derive(Args, Debug)]
 pub struct ValidateArgs {
+    /// Model written by `activetouch train` (.bin).
     #[arg(long)]
     pub model: PathBuf,
-    /// Test dataset (every class needs at least one tap).
+    /// Test dataset (.npz; every class needs at least one tap).
     #[arg(long)]
     pub data: PathBuf,
+    /// passive: the sensor stays put; active: it moves to the fixation target after each tap.
     #[arg(long, value_enum)]
     pub mode: Mode,
     /// Comma-separated decision thresholds, each in (0, 1].
@@ -73,7 +88,8 @@ pub struct ValidateArgs {
     /// Safeguard: a trial stops and decides by MAP after this many taps.
     #[arg(long, default_value_t = DEFAULT_MAX_TAPS)]
     pub max_taps: usize,
-    #[arg(long)]
+    /// Seed of the Monte Carlo draws: the same seed gives the same results on any thread count.
+    #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Output JSON: per threshold mean angle error (deg), position error (mm), reaction time (taps).
     #[arg(long)]
@@ -82,11 +98,13 @@ pub struct ValidateArgs {
 
 pub fn train(args: &TrainArgs) -> Result<()> {
     if args.bins == 0 {
-        bail!("--bins must be at least 1");
+        bad_input!("--bins must be at least 1");
     }
     if !(args.epsilon.is_finite() && args.epsilon > 0.0) {
-        bail!("--epsilon must be a positive number, got {}", args.epsilon);
+        bad_input!("--epsilon must be a positive number, got {}", args.epsilon);
     }
+    super::refuse_same_path("--out", &args.out, &[("--data", &args.data)])?;
+    super::warn_on_extension("--out", &args.out, &["bin"], "a model (.bin)");
     let data = Dataset::load_npz(&args.data).context("loading the training data")?;
     let config = HistogramConfig {
         n_bins: args.bins,
@@ -112,7 +130,7 @@ fn load_pair(model: &PathBuf, data: &PathBuf) -> Result<(HistogramModel, Dataset
     let m = HistogramModel::load(model).context("loading the model")?;
     let d = Dataset::load_npz(data).context("loading the data")?;
     if d.n_dims() != m.n_dims() {
-        bail!(
+        bad_input!(
             "{}: taps have {} dims but the model {} was trained on {}",
             data.display(),
             d.n_dims(),
@@ -121,7 +139,7 @@ fn load_pair(model: &PathBuf, data: &PathBuf) -> Result<(HistogramModel, Dataset
         );
     }
     if d.grid() != m.grid() {
-        bail!(
+        bad_input!(
             "{}: its class grid ({} locations × {} identities) differs from the model's ({} × {})",
             data.display(),
             d.grid().n_locations(),
@@ -134,6 +152,12 @@ fn load_pair(model: &PathBuf, data: &PathBuf) -> Result<(HistogramModel, Dataset
 }
 
 pub fn likelihood(args: &LikelihoodArgs) -> Result<()> {
+    super::refuse_same_path(
+        "--out",
+        &args.out,
+        &[("--model", &args.model), ("--data", &args.data)],
+    )?;
+    super::warn_on_extension("--out", &args.out, &["npz"], "a .npz archive");
     let (model, data) = load_pair(&args.model, &args.data)?;
     let loglik = model.log_likelihood_batch(data.taps())?;
     let grid = model.grid();
@@ -183,19 +207,25 @@ pub fn likelihood(args: &LikelihoodArgs) -> Result<()> {
 
 pub fn validate(args: &ValidateArgs) -> Result<()> {
     if let Some(t) = args.thresholds.iter().find(|t| !(**t > 0.0 && **t <= 1.0)) {
-        bail!("--thresholds: {t} is outside (0, 1]");
+        bad_input!("--thresholds: {t} is outside (0, 1]");
     }
     if args.iterations == 0 {
-        bail!("--iterations must be at least 1");
+        bad_input!("--iterations must be at least 1");
     }
     if args.max_taps == 0 {
-        bail!("--max-taps must be at least 1");
+        bad_input!("--max-taps must be at least 1");
     }
     if let Some(x) = args.target_location_mm {
         if !x.is_finite() {
-            bail!("--target-location-mm must be a finite number");
+            bad_input!("--target-location-mm must be a finite number");
         }
     }
+    super::refuse_same_path(
+        "--out",
+        &args.out,
+        &[("--model", &args.model), ("--data", &args.data)],
+    )?;
+    super::warn_on_extension("--out", &args.out, &["json"], "JSON");
     let (model, data) = load_pair(&args.model, &args.data)?;
     let table = LikelihoodTable::from_model(&model, &data)
         .with_context(|| format!("preparing the test data {}", args.data.display()))?;
@@ -207,7 +237,13 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
         ValidationConfig::new(mode, args.thresholds.clone(), args.iterations, args.seed);
     config.target_location_mm = args.target_location_mm;
     config.max_taps = args.max_taps;
-    let result = run_validation(&table, &config)?;
+    let progress = Reporter::stderr(
+        &format!("validate ({})", mode_name(args.mode)),
+        Some(args.iterations as u64),
+        "trials",
+    );
+    let result = run_validation_with_progress(&table, &config, &|_, _| progress.inc(1))?;
+    progress.finish();
     let json = serde_json::to_string_pretty(&result)?;
     super::write_output(&args.out, json + "\n")?;
     // means ± their standard errors

@@ -11,7 +11,8 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use anyhow::{bail, Context, Result};
+use super::bad_input;
+use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use serde::Serialize;
 
@@ -63,7 +64,8 @@ pub struct RenderArgs {
 /// Detector options shared by `detect` and `track`.
 #[derive(Args, Debug, Clone)]
 pub struct DetectorOptions {
-    /// Detector settings as TOML (keys of `DetectorConfig`); flags below override it.
+    /// Detector settings as TOML (keys: background_window_px, threshold, min_area_px,
+    /// max_area_px, max_aspect, min_fill, min_contrast, rim_margin); flags below override it.
     #[arg(long)]
     pub detector_config: Option<PathBuf>,
     /// Local background window (px, odd).
@@ -159,7 +161,7 @@ pub fn pins(args: &PinsArgs) -> Result<()> {
 fn render(args: &RenderArgs) -> Result<()> {
     use activetouch_hal::tactip::{hex_lattice, render_frame, RenderConfig};
     if args.frames == 0 || args.rings > 30 || !(args.pitch_px > 2.0 && args.pitch_px < 100.0) {
-        bail!("need --frames ≥ 1, --rings ≤ 30 and 2 < --pitch-px < 100");
+        bad_input!("need --frames ≥ 1, --rings ≤ 30 and 2 < --pitch-px < 100");
     }
     let config = RenderConfig::default();
     let base = hex_lattice(
@@ -214,6 +216,11 @@ fn render(args: &RenderArgs) -> Result<()> {
 }
 
 fn detect(args: &DetectArgs) -> Result<()> {
+    if args.out != "-" {
+        let out = std::path::Path::new(&args.out);
+        super::refuse_same_path("--out", out, &[("the frame", &args.frame)])?;
+        super::warn_on_extension("--out", out, &["json"], "JSON");
+    }
     let frame = GrayFrame::load_png(&args.frame)?;
     let mut detector = PinDetector::new(args.detector.config()?)?;
     let dome = detector
@@ -223,7 +230,7 @@ fn detect(args: &DetectArgs) -> Result<()> {
     let pins = detector.detect(&frame)?;
     if let Some(n) = args.expected_pins {
         if pins.len() != n {
-            bail!(
+            bad_input!(
                 "{}: expected {n} pins, detected {}",
                 args.frame.display(),
                 pins.len()
@@ -249,6 +256,8 @@ fn detect(args: &DetectArgs) -> Result<()> {
 }
 
 fn track(args: &TrackArgs) -> Result<()> {
+    super::refuse_same_path("--out", &args.out, &[("--reference", &args.reference)])?;
+    super::warn_on_extension("--out", &args.out, &["npz"], "a .npz archive");
     let reference = GrayFrame::load_png(&args.reference)?;
     let mut frames = PngSequence::open(&args.frames)?;
     let names: Vec<String> = frames
@@ -360,17 +369,21 @@ pub fn icub(args: &IcubArgs) -> Result<()> {
 }
 
 fn dump(args: &DumpArgs) -> Result<()> {
+    if let Some(candump) = &args.candump {
+        super::refuse_same_path("--out", &args.out, &[("--candump", candump)])?;
+    }
+    super::warn_on_extension("--out", &args.out, &["npz"], "a .npz archive");
     let filter = args.board.zip(args.triangle);
     if let Some((b, t)) = filter {
         if b > 15 || t > 15 {
-            bail!("--board {b} / --triangle {t}: both must be in 0..15");
+            bad_input!("--board {b} / --triangle {t}: both must be in 0..15");
         }
     }
     if !(args.idle_timeout_s.is_finite() && args.idle_timeout_s > 0.0) {
-        bail!("--idle-timeout-s must be a positive number of seconds");
+        bad_input!("--idle-timeout-s must be a positive number of seconds");
     }
     if args.samples_per_tap == Some(0) {
-        bail!("--samples-per-tap must be at least 1");
+        bad_input!("--samples-per-tap must be at least 1");
     }
     let idle = Duration::from_secs_f64(args.idle_timeout_s);
     let (dump, source, corrupt, first_errors) = match (&args.candump, &args.iface) {
@@ -403,7 +416,7 @@ fn dump(args: &DumpArgs) -> Result<()> {
             let d = dump_iface(iface, filter, args, idle)?;
             (d, iface.clone(), 0, Vec::new())
         }
-        _ => bail!("give exactly one of --candump FILE or --iface NAME"),
+        _ => bad_input!("give exactly one of --candump FILE or --iface NAME"),
     };
     let stats = dump.stats;
     for e in &first_errors {
@@ -434,7 +447,7 @@ fn dump(args: &DumpArgs) -> Result<()> {
         stats.readings, stats.frames, corrupt, stats.invalid_frames, stats.orphan_tails,
     );
     if dump.readings.is_empty() {
-        bail!("{source}: no complete fingertip reading (head + tail) found: {counts}; nothing written");
+        bad_input!("{source}: no complete fingertip reading (head + tail) found: {counts}; nothing written");
     }
     write_npz(&args.out, &arrays)?;
     eprintln!("{counts} → {}", args.out.display());
@@ -465,7 +478,7 @@ fn dump_iface(
     _args: &DumpArgs,
     _idle: Duration,
 ) -> Result<icub::Dump> {
-    bail!(
+    anyhow::bail!(
         "--iface {iface}: live CAN interfaces need the `socketcan` feature \
          (cargo build --release -p activetouch --features socketcan); or record with \
          `candump -l {iface}` and pass --candump"

@@ -1,11 +1,13 @@
 //! `activetouch simulate dataset | examples | tap`: the simulated sensors from the command line.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
+use super::bad_input;
 use activetouch_sim::{
     examples, EdgeSetup, GenerateOptions, Object, PlanarPose, SensorKind, ShapeSpec, Split,
 };
-use anyhow::{bail, Context, Result};
+use activetouch_workflow::progress::{Progress, Reporter};
+use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 
 /// Simulated tactile sensors.
@@ -18,10 +20,19 @@ pub struct SimulateArgs {
 #[derive(Subcommand, Debug)]
 pub enum SimulateCommand {
     /// Generate a training or test dataset of a paper setup (.npz); prints a JSON summary.
+    #[command(
+        after_help = "Example:\n  activetouch simulate dataset --sensor icub-edge --split train --seed 1 --out train.npz"
+    )]
     Dataset(DatasetArgs),
     /// Example taps like Fig. 5 of each paper, as JSON `[{label, n_samples, n_dims, values}]`.
+    #[command(
+        after_help = "Example:\n  activetouch simulate examples --sensor tactip-edge --out examples.json"
+    )]
     Examples(ExamplesArgs),
     /// One physics tap on an object at a pose, as JSON.
+    #[command(
+        after_help = "Example:\n  activetouch simulate tap --sensor tactip-edge --object disk:radius=20 --x-mm 20 --y-mm 0 --out tap.json"
+    )]
     Tap(TapArgs),
 }
 
@@ -33,9 +44,10 @@ pub struct DatasetArgs {
     /// train | test (independent noise, as the papers collected their data twice)
     #[arg(long)]
     pub split: String,
+    /// Seed of the simulated noise: the same seed gives the same dataset.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Output .npz.
+    /// Output dataset (.npz: taps, location_index, identity_index, locations_mm, identities_deg).
     #[arg(long)]
     pub out: PathBuf,
     /// Taps per class (and per 0.2 mm step for the iCub) or sweeps for the roller (paper values by default).
@@ -54,10 +66,13 @@ pub struct DatasetArgs {
 
 #[derive(Args, Debug)]
 pub struct ExamplesArgs {
+    /// tactip-edge | icub-edge | tactip-roller
     #[arg(long)]
     pub sensor: String,
+    /// Seed of the simulated noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Output JSON file.
     #[arg(long)]
     pub out: PathBuf,
 }
@@ -70,17 +85,22 @@ pub struct TapArgs {
     /// `disk:radius=20`, `ellipse:a=40,b=25`, `rect:w=80,h=40,r=5`, `tape`, or a JSON shape file.
     #[arg(long)]
     pub object: String,
+    /// Sensor centre x in the object's frame (mm).
     #[arg(long, allow_hyphen_values = true)]
     pub x_mm: f64,
+    /// Sensor centre y in the object's frame (mm).
     #[arg(long, allow_hyphen_values = true)]
     pub y_mm: f64,
+    /// Sensor yaw (degrees).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub yaw_deg: f64,
     /// Press depth below the object's top (mm).
     #[arg(long, default_value_t = 3.0)]
     pub depth_mm: f64,
+    /// Seed of the simulated noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Output JSON file.
     #[arg(long)]
     pub out: PathBuf,
 }
@@ -103,8 +123,15 @@ fn dataset(a: &DatasetArgs) -> Result<()> {
         n_samples: a.samples,
         ..GenerateOptions::new(a.seed, split)
     };
-    let data = activetouch_sim::generate(kind, &options)
-        .with_context(|| format!("generating the {kind} {} dataset", split.as_str()))?;
+    super::warn_on_extension("--out", &a.out, &["npz"], "a .npz archive");
+    let progress = Reporter::stderr("simulate dataset", None, "taps");
+    let total_known = std::sync::Once::new();
+    let data = activetouch_sim::generate_with_progress(kind, &options, &|_, total| {
+        total_known.call_once(|| progress.set_length(total as u64));
+        progress.inc(1);
+    })
+    .with_context(|| format!("generating the {kind} {} dataset", split.as_str()))?;
+    progress.finish();
     data.save_npz(&a.out)
         .with_context(|| format!("writing {}", a.out.display()))?;
     let summary = serde_json::json!({
@@ -151,10 +178,11 @@ fn tap(a: &TapArgs) -> Result<()> {
         SensorKind::TactipEdge => EdgeSetup::tactip_edge(),
         SensorKind::IcubEdge => EdgeSetup::icub_edge(),
         SensorKind::TactipRoller => {
-            bail!("`simulate tap` takes an edge sensor; the roller has no object")
+            bad_input!("`simulate tap` takes an edge sensor; the roller has no object")
         }
     };
     let object = load_object(&a.object)?;
+    super::refuse_same_path("--out", &a.out, &[("--object", Path::new(&a.object))])?;
     let pose = PlanarPose::new(a.x_mm, a.y_mm, a.yaw_deg);
     let mut rng = activetouch_sim::rng::stream(a.seed, 0, 0, 0);
     let tap = setup.tap(&object, &pose, a.depth_mm, setup.n_samples(), &mut rng)?;

@@ -9,7 +9,8 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
+use super::bad_input;
+use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use serde::Serialize;
 
@@ -216,7 +217,7 @@ pub fn run(args: &VisionArgs) -> Result<()> {
 fn parse_list<const N: usize>(text: &str, what: &str) -> Result<[f64; N]> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     if parts.len() != N {
-        bail!("{what}: expected {N} comma-separated numbers, got {text:?}");
+        bad_input!("{what}: expected {N} comma-separated numbers, got {text:?}");
     }
     let mut out = [0.0; N];
     for (o, p) in out.iter_mut().zip(&parts) {
@@ -230,7 +231,7 @@ fn parse_list<const N: usize>(text: &str, what: &str) -> Result<[f64; N]> {
 fn parse_pixel(text: &str, what: &str) -> Result<(usize, usize)> {
     let [u, v] = parse_list::<2>(text, what)?;
     if u < 0.0 || v < 0.0 || u.fract() != 0.0 || v.fract() != 0.0 {
-        bail!("{what}: pixel coordinates must be non-negative integers, got {text:?}");
+        bad_input!("{what}: pixel coordinates must be non-negative integers, got {text:?}");
     }
     Ok((u as usize, v as usize))
 }
@@ -301,6 +302,16 @@ struct ContourReport {
 }
 
 fn contour(a: &ContourArgs) -> Result<()> {
+    let mut inputs = vec![("the depth frame", a.depth.as_path())];
+    if let Some(extrinsics) = &a.extrinsics {
+        inputs.push(("--extrinsics", extrinsics.as_path()));
+    }
+    super::refuse_same_path("--out", &a.out, &inputs)?;
+    if let Some(cloud) = &a.cloud_out {
+        super::refuse_same_path("--cloud-out", cloud, &inputs)?;
+        super::warn_on_extension("--cloud-out", cloud, &["ply"], "PLY");
+    }
+    super::warn_on_extension("--out", &a.out, &["json"], "JSON");
     let depth = read_depth_png(&a.depth)?;
     let intrinsics = load_intrinsics(&a.intrinsics)?;
     let extrinsics = match &a.extrinsics {
@@ -309,7 +320,7 @@ fn contour(a: &ContourArgs) -> Result<()> {
     };
     let seeds = if let Some(text) = &a.seed_mm {
         if !a.seed_px.is_empty() {
-            bail!("give --seed-mm or --seed-px, not both");
+            bad_input!("give --seed-mm or --seed-px, not both");
         }
         let p = parse_list::<3>(text, "--seed-mm")?;
         let px = pixel_of_robot_point(&intrinsics, &extrinsics, p).with_context(|| {
@@ -331,7 +342,7 @@ fn contour(a: &ContourArgs) -> Result<()> {
                     .iter()
                     .any(|x| *x < 0.0 || x.fract() != 0.0)
                 {
-                    bail!("--roi: pixel bounds must be non-negative integers, got {text:?}");
+                    bad_input!("--roi: pixel bounds must be non-negative integers, got {text:?}");
                 }
                 PixelRect {
                     u0: u0 as usize,
@@ -354,7 +365,7 @@ fn contour(a: &ContourArgs) -> Result<()> {
                 half_width: a.window,
             },
             "kdtree" => NeighbourSearch::KdTree { k: a.k },
-            other => bail!("--search {other:?}: expected wknn, window or kdtree"),
+            other => bad_input!("--search {other:?}: expected wknn, window or kdtree"),
         },
         ..NormalParams::default()
     };
@@ -476,6 +487,16 @@ fn sim_camera(a: &RenderArgs) -> Result<(SimKinect, Extrinsics)> {
 }
 
 fn render(a: &RenderArgs) -> Result<()> {
+    let mut inputs = vec![("--object", Path::new(&a.object))];
+    if let Some(extrinsics) = &a.extrinsics {
+        inputs.push(("--extrinsics", extrinsics.as_path()));
+    }
+    super::refuse_same_path("--out", &a.out, &inputs)?;
+    if let Some(p) = &a.write_extrinsics {
+        super::refuse_same_path("--write-extrinsics", p, &inputs)?;
+        super::refuse_same_path("--write-extrinsics", p, &[("--out", &a.out)])?;
+    }
+    super::warn_on_extension("--out", &a.out, &["png"], "a 16-bit PNG");
     let (mut cam, extrinsics) = sim_camera(a)?;
     let (frame, _) = capture_frame(&mut cam, a.frame)?;
     let valid = write_frame(&a.out, &frame)?;
@@ -516,7 +537,7 @@ pub(crate) fn open_camera(spec: &str, sim_object: &str) -> Result<Box<dyn DepthC
     let serial = match spec.strip_prefix("kinect2") {
         Some("") => None,
         Some(rest) if rest.len() > 1 && rest.starts_with(':') => Some(&rest[1..]),
-        _ => bail!("camera {spec:?}: expected `kinect2`, `kinect2:SERIAL` or `sim`"),
+        _ => bad_input!("camera {spec:?}: expected `kinect2`, `kinect2:SERIAL` or `sim`"),
     };
     open_kinect2(serial).with_context(|| format!("camera {spec:?}"))
 }
@@ -528,7 +549,7 @@ fn open_kinect2(serial: Option<&str>) -> Result<Box<dyn DepthCamera>> {
 
 #[cfg(not(feature = "kinect2"))]
 fn open_kinect2(_serial: Option<&str>) -> Result<Box<dyn DepthCamera>> {
-    bail!(
+    anyhow::bail!(
         "this activetouch was built without Kinect V2 support: rebuild with `--features kinect2` \
          (needs libfreenect2, see docs/hardware.md), or record frames as 16-bit depth PNGs"
     )
@@ -567,7 +588,7 @@ pub(crate) fn capture_frame(
     }
     let (w, h) = (frame.width as usize, frame.height as usize);
     if (w, h) != (k.width, k.height) || frame.depth_mm.len() != w * h {
-        bail!(
+        bad_input!(
             "{}: a {w}x{h} frame of {} pixels, but the camera's intrinsics are for {}x{}",
             camera.name(),
             frame.depth_mm.len(),
@@ -617,6 +638,8 @@ fn capture(a: &CaptureArgs) -> Result<()> {
 }
 
 fn normals(a: &NormalsArgs) -> Result<()> {
+    super::refuse_same_path("--out", &a.out, &[("the cloud", &a.cloud)])?;
+    super::warn_on_extension("--out", &a.out, &["ply"], "PLY");
     let points = read_ply_points(&a.cloud)?;
     let viewpoint = parse_list::<3>(&a.viewpoint_mm, "--viewpoint-mm")?;
     let res = normals_of_points(&points, a.k, viewpoint)
