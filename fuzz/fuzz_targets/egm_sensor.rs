@@ -1,15 +1,8 @@
-//! EgmSensor datagrams (sensor → controller), as the virtual controller decodes them.
+//! cargo-fuzz entry of the `egm_sensor` target; the target itself is `fuzz/targets/egm_sensor.rs`, which the
+//! stable replay tests run too.
 #![no_main]
 
-use activetouch_abb::egm::{decode_sensor, pose_from_egm};
-use libfuzzer_sys::fuzz_target;
+#[path = "../targets/egm_sensor.rs"]
+mod target;
 
-fuzz_target!(|data: &[u8]| {
-    if let Ok(msg) = decode_sensor(data) {
-        if let Some(p) = msg.planned.as_ref().and_then(|p| p.cartesian.as_ref()) {
-            if let Some(pose) = pose_from_egm(p) {
-                assert!(pose.is_finite());
-            }
-        }
-    }
-});
+libfuzzer_sys::fuzz_target!(|data: &[u8]| target::run(data));

@@ -1,18 +1,8 @@
-//! RAPID server replies as the client decodes them: the first byte picks the command the reply
-//! is read for, the rest is the reply.
+//! cargo-fuzz entry of the `rapid_reply` target; the target itself is `fuzz/targets/rapid_reply.rs`, which the
+//! stable replay tests run too.
 #![no_main]
 
-use activetouch_abb::rapid::{decode_reply, RapidCommand, RapidReply};
-use libfuzzer_sys::fuzz_target;
+#[path = "../targets/rapid_reply.rs"]
+mod target;
 
-fuzz_target!(|data: &[u8]| {
-    let Some((&pick, reply)) = data.split_first() else {
-        return;
-    };
-    let command = RapidCommand::ALL[usize::from(pick) % RapidCommand::ALL.len()];
-    match decode_reply(command, reply) {
-        Ok(RapidReply::Pose(p)) => assert!(p.iter().all(|v| v.is_finite())),
-        Ok(RapidReply::Joints(j)) => assert!(j.iter().all(|v| v.is_finite())),
-        _ => {}
-    }
-});
+libfuzzer_sys::fuzz_target!(|data: &[u8]| target::run(data));

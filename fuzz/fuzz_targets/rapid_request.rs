@@ -1,17 +1,8 @@
-//! RAPID requests as the virtual controller's server decodes them; a decoded request must
-//! encode back to the bytes it was read from.
+//! cargo-fuzz entry of the `rapid_request` target; the target itself is `fuzz/targets/rapid_request.rs`, which the
+//! stable replay tests run too.
 #![no_main]
 
-use activetouch_abb::rapid::RapidRequest;
-use libfuzzer_sys::fuzz_target;
+#[path = "../targets/rapid_request.rs"]
+mod target;
 
-fuzz_target!(|data: &[u8]| {
-    if let Ok(request) = RapidRequest::decode(data) {
-        let bytes = request.encode();
-        if request.command().is_some() {
-            assert!(data.len() >= bytes.len());
-            // Floats round-trip bit for bit except NaN payloads, which compare by bits here.
-            assert_eq!(RapidRequest::decode(&bytes).map(|r| r.encode()), Ok(bytes));
-        }
-    }
-});
+libfuzzer_sys::fuzz_target!(|data: &[u8]| target::run(data));

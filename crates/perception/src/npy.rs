@@ -318,7 +318,10 @@ impl NpyArray {
                         "{what}: only a single unicode string is supported, got shape {shape:?}"
                     ));
                     }
-                    need(4 * n)?;
+                    let width = n
+                        .checked_mul(4)
+                        .ok_or_else(|| format!("{what}: unicode dtype '{descr}' is too wide"))?;
+                    need(width)?;
                     let mut s = String::new();
                     for code in numbers(body, n, little, u32::from_le_bytes, u32::from_be_bytes) {
                         if code == 0 {
@@ -478,13 +481,28 @@ pub fn read_npz_from<R: Read + Seek>(
         let Some(key) = entry_name.strip_suffix(".npy") else {
             continue;
         };
-        // room for the entry up front (its stated size, capped, and only if it can be had:
-        // the archive may lie), instead of growing a large array by doubling
+        // The stated size is the archive's claim: refused if it cannot fit in memory, and
+        // never exceeded (a deflate stream may inflate far beyond its file).
+        let declared = entry.size();
+        if let Some(available) = crate::model::available_memory_bytes() {
+            if declared > available {
+                return Err(file_err(format!(
+                    "entry '{entry_name}' declares {declared} bytes uncompressed, more than the                      {available} bytes of memory available"
+                )));
+            }
+        }
+        // room up front (capped, and only if it can be had), instead of growing by doubling
         let mut bytes = Vec::new();
-        let _ = bytes.try_reserve_exact(entry.size().min(1 << 30) as usize);
-        entry
+        let _ = bytes.try_reserve_exact(declared.min(1 << 28) as usize);
+        (&mut entry)
+            .take(declared.saturating_add(1))
             .read_to_end(&mut bytes)
             .map_err(|e| file_err(format!("reading entry '{entry_name}': {e}")))?;
+        if bytes.len() as u64 > declared {
+            return Err(file_err(format!(
+                "entry '{entry_name}' holds more data than the {declared} bytes its header states"
+            )));
+        }
         let array =
             NpyArray::from_npy_bytes(&bytes, &format!("entry '{key}'")).map_err(file_err)?;
         out.insert(key.to_string(), array);

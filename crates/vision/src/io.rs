@@ -28,8 +28,13 @@ fn fmt_err(path: &Path, reason: impl Into<String>) -> VisionError {
 
 /// Reads a 16-bit grayscale PNG of depths in mm (0 = invalid).
 pub fn read_depth_png(path: &Path) -> Result<DepthImage> {
-    let file = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
-    let mut decoder = png::Decoder::new(BufReader::new(file));
+    let bytes = std::fs::read(path).map_err(|e| io_err(path, e))?;
+    decode_depth_png(&bytes, path)
+}
+
+/// As [`read_depth_png`], from the bytes of a PNG file; `path` names it in error messages.
+pub fn decode_depth_png(bytes: &[u8], path: &Path) -> Result<DepthImage> {
+    let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
     decoder.set_transformations(png::Transformations::IDENTITY);
     let mut reader = decoder
         .read_info()
@@ -167,9 +172,17 @@ struct Element {
 /// Reads the vertex positions `x y z` of a PLY file (ascii or binary little-endian).
 pub fn read_ply_points(path: &Path) -> Result<Vec<[f64; 3]>> {
     let file = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
-    let mut r = BufReader::new(file);
+    read_ply_points_from(BufReader::new(file), path)
+}
+
+/// As [`read_ply_points`], from the bytes of a PLY file; `path` names it in error messages.
+pub fn decode_ply_points(bytes: &[u8], path: &Path) -> Result<Vec<[f64; 3]>> {
+    read_ply_points_from(bytes, path)
+}
+
+fn read_ply_points_from<R: BufRead>(mut r: R, path: &Path) -> Result<Vec<[f64; 3]>> {
     let mut line = String::new();
-    let next_line = |r: &mut BufReader<std::fs::File>, line: &mut String| -> Result<()> {
+    let next_line = |r: &mut R, line: &mut String| -> Result<()> {
         line.clear();
         let mut bytes = Vec::new();
         let n = r
@@ -249,7 +262,8 @@ pub fn read_ply_points(path: &Path) -> Result<Vec<[f64; 3]>> {
             .ok_or_else(|| fmt_err(path, format!("vertex element has no scalar property `{n}`")))
     };
     let (cx, cy, cz) = (col("x")?, col("y")?, col("z")?);
-    let mut points = Vec::with_capacity(elements[vi].count.min(1 << 24));
+    // The count is the file's claim: reserve a little, grow with what is really read.
+    let mut points = Vec::with_capacity(elements[vi].count.min(1 << 16));
     if ascii {
         let mut text = String::new();
         r.read_to_string(&mut text).map_err(|e| io_err(path, e))?;
@@ -262,7 +276,9 @@ pub fn read_ply_points(path: &Path) -> Result<Vec<[f64; 3]>> {
                 .map_err(|_| fmt_err(path, format!("bad number `{t}` in {what}")))
         };
         for (ei, el) in elements.iter().enumerate() {
-            for _ in 0..el.count {
+            // an element without properties holds no data, whatever its count claims
+            let count = if el.props.is_empty() { 0 } else { el.count };
+            for _ in 0..count {
                 let mut vals = Vec::new();
                 for p in &el.props {
                     match p {
@@ -289,7 +305,8 @@ pub fn read_ply_points(path: &Path) -> Result<Vec<[f64; 3]>> {
         }
     } else {
         for (ei, el) in elements.iter().enumerate() {
-            for _ in 0..el.count {
+            let count = if el.props.is_empty() { 0 } else { el.count };
+            for _ in 0..count {
                 let mut xyz = [0.0; 3];
                 for (pi, p) in el.props.iter().enumerate() {
                     match p {
@@ -317,9 +334,13 @@ pub fn read_ply_points(path: &Path) -> Result<Vec<[f64; 3]>> {
                             if !(0.0..1e6).contains(&n) {
                                 return Err(fmt_err(path, format!("bad list length {n}")));
                             }
-                            let mut skip = vec![0u8; n as usize * it.size()];
-                            r.read_exact(&mut skip)
-                                .map_err(|_| fmt_err(path, "file ends inside a list"))?;
+                            let want = (n as usize * it.size()) as u64;
+                            let skipped =
+                                std::io::copy(&mut (&mut r).take(want), &mut std::io::sink())
+                                    .map_err(|e| io_err(path, e))?;
+                            if skipped != want {
+                                return Err(fmt_err(path, "file ends inside a list"));
+                            }
                         }
                     }
                 }

@@ -127,41 +127,7 @@ impl Journal {
                 reason: format!("journal has {existing:?}, this run has {header:?}"),
             });
         }
-        let record_len = record_len(header);
-        let mut records = Vec::new();
-        let mut offset = records_start;
-        while offset < bytes.len() {
-            let remaining = bytes.len() - offset;
-            let is_last_slot = remaining <= record_len;
-            let parsed = if remaining < record_len {
-                None
-            } else {
-                parse_record(&bytes[offset..offset + record_len], header)
-            };
-            match parsed {
-                Some(record) if record.index == records.len() as u64 => {
-                    records.push(record);
-                    offset += record_len;
-                }
-                Some(record) => {
-                    return Err(JournalError::Corrupt {
-                        path: path.to_path_buf(),
-                        reason: format!(
-                            "record at byte {offset} has index {}, expected {}",
-                            record.index,
-                            records.len()
-                        ),
-                    })
-                }
-                None if is_last_slot => break, // torn write at the tail: drop it below
-                None => {
-                    return Err(JournalError::Corrupt {
-                        path: path.to_path_buf(),
-                        reason: format!("bad record at byte {offset} followed by more data"),
-                    })
-                }
-            }
-        }
+        let (records, offset) = parse_records(path, &bytes, records_start, header)?;
         if offset != bytes.len() {
             file.set_len(offset as u64).map_err(io)?;
             file.sync_all().map_err(io)?;
@@ -206,7 +172,7 @@ impl Journal {
                 n_dims: self.header.n_dims,
             });
         }
-        let mut bytes = Vec::with_capacity(record_len(&self.header));
+        let mut bytes = Vec::with_capacity(record_len(&self.header).unwrap_or(0));
         bytes.extend_from_slice(RECORD_MAGIC);
         let body_start = bytes.len();
         bytes.extend_from_slice(&record.index.to_le_bytes());
@@ -228,8 +194,73 @@ impl Journal {
     }
 }
 
-fn record_len(header: &JournalHeader) -> usize {
-    4 + 8 + 4 + 4 + 4 * header.n_samples * header.n_dims + 4
+/// `None` when the header's shape does not fit in memory's address range.
+fn record_len(header: &JournalHeader) -> Option<usize> {
+    header
+        .n_samples
+        .checked_mul(header.n_dims)?
+        .checked_mul(4)?
+        .checked_add(4 + 8 + 4 + 4 + 4)
+}
+
+/// Reads a whole journal from its bytes as [`Journal::open_or_create`] does, without a file:
+/// its header, its records in order, and the length of the valid prefix (a torn last record
+/// lies beyond it). `path` names the journal in error messages.
+pub fn decode(
+    path: &Path,
+    bytes: &[u8],
+) -> Result<(JournalHeader, Vec<JournalRecord>, usize), JournalError> {
+    let (header, records_start) = parse_header(path, bytes)?;
+    let (records, valid_len) = parse_records(path, bytes, records_start, &header)?;
+    Ok((header, records, valid_len))
+}
+
+/// The records from `records_start` on, and where the valid ones end.
+fn parse_records(
+    path: &Path,
+    bytes: &[u8],
+    records_start: usize,
+    header: &JournalHeader,
+) -> Result<(Vec<JournalRecord>, usize), JournalError> {
+    let record_len = record_len(header).ok_or_else(|| JournalError::Corrupt {
+        path: path.to_path_buf(),
+        reason: "header declares a tap shape too large to store".into(),
+    })?;
+    let mut records = Vec::new();
+    let mut offset = records_start;
+    while offset < bytes.len() {
+        let remaining = bytes.len() - offset;
+        let is_last_slot = remaining <= record_len;
+        let parsed = if remaining < record_len {
+            None
+        } else {
+            parse_record(&bytes[offset..offset + record_len], header)
+        };
+        match parsed {
+            Some(record) if record.index == records.len() as u64 => {
+                records.push(record);
+                offset += record_len;
+            }
+            Some(record) => {
+                return Err(JournalError::Corrupt {
+                    path: path.to_path_buf(),
+                    reason: format!(
+                        "record at byte {offset} has index {}, expected {}",
+                        record.index,
+                        records.len()
+                    ),
+                })
+            }
+            None if is_last_slot => break, // torn write at the tail: drop it below
+            None => {
+                return Err(JournalError::Corrupt {
+                    path: path.to_path_buf(),
+                    reason: format!("bad record at byte {offset} followed by more data"),
+                })
+            }
+        }
+    }
+    Ok((records, offset))
 }
 
 fn parse_header(path: &Path, bytes: &[u8]) -> Result<(JournalHeader, usize), JournalError> {
@@ -379,7 +410,7 @@ mod tests {
         }
         drop(journal);
         let full = std::fs::read(&path).unwrap();
-        let rec = record_len(&header());
+        let rec = record_len(&header()).unwrap();
         for cut in 1..rec {
             std::fs::write(&path, &full[..full.len() - cut]).unwrap();
             let (mut journal, existing) = Journal::open_or_create(&path, &header()).unwrap();
@@ -400,7 +431,7 @@ mod tests {
         }
         drop(journal);
         let mut bytes = std::fs::read(&path).unwrap();
-        let first_record = bytes.len() - 3 * record_len(&header());
+        let first_record = bytes.len() - 3 * record_len(&header()).unwrap();
         bytes[first_record + 20] ^= 0xFF;
         std::fs::write(&path, &bytes).unwrap();
         let err = Journal::open_or_create(&path, &header()).err().unwrap();

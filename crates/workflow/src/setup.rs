@@ -457,6 +457,23 @@ impl Setup {
         if g.repeats == 0 {
             return Err(invalid("grid.repeats", "must be at least 1".into()));
         }
+        // counts are the file's claims: refuse a grid too large to plan before allocating it
+        const MAX_PLANNED_TAPS: usize = 1 << 26;
+        let taps = g
+            .locations
+            .count
+            .checked_mul(g.identities.count)
+            .and_then(|c| c.checked_mul(g.repeats));
+        if taps.is_none_or(|t| t > MAX_PLANNED_TAPS) {
+            return Err(invalid(
+                "grid",
+                format!(
+                    "{} locations × {} identities × {} repeats is more than the {MAX_PLANNED_TAPS} \
+                     taps a collection can plan",
+                    g.locations.count, g.identities.count, g.repeats
+                ),
+            ));
+        }
         self.tap
             .validate()
             .map_err(|e| invalid("tap", e.to_string()))?;

@@ -33,6 +33,9 @@ pub(super) fn run(socket: UdpSocket, to: SocketAddr, shared: Arc<Shared>) {
     let mut last_answer: Option<Instant> = None;
     let mut last_sensor_seqno: Option<u32> = None;
     let mut delayed: Vec<(Instant, Vec<u8>)> = Vec::new();
+    // datagrams still to drop in the current burst of loss
+    let mut burst_left: u32 = 0;
+    let mut previous_tcp: Option<nalgebra::Vector3<f64>> = None;
     let mut buf = vec![0u8; 65_536];
     lock(&shared.egm_stats).sessions += 1;
     while !shared.shutdown.load(Ordering::SeqCst) {
@@ -170,6 +173,16 @@ pub(super) fn run(socket: UdpSocket, to: SocketAddr, shared: Arc<Shared>) {
         let silenced = faults
             .silence_after_s
             .is_some_and(|t| elapsed_s >= t && elapsed_s < t + faults.silence_for_s);
+        let after_silence = faults
+            .silence_after_s
+            .is_some_and(|t| elapsed_s >= t + faults.silence_for_s);
+        if after_silence {
+            if let Some(previous) = previous_tcp {
+                lock(&shared.egm_stats).travel_after_silence_mm +=
+                    (tcp.position_mm - previous).norm();
+            }
+        }
+        previous_tcp = Some(tcp.position_mm);
         if paused || silenced {
             continue;
         }
@@ -228,6 +241,15 @@ pub(super) fn run(socket: UdpSocket, to: SocketAddr, shared: Arc<Shared>) {
         seqno = seqno.wrapping_add(1);
 
         let mut stats = lock(&shared.egm_stats);
+        if burst_left == 0 && faults.burst_len > 0 && rng.random_bool(faults.burst_probability) {
+            stats.bursts += 1;
+            burst_left = faults.burst_len;
+        }
+        if burst_left > 0 {
+            burst_left -= 1;
+            stats.dropped += 1;
+            continue;
+        }
         if rng.random_bool(faults.drop_probability) {
             stats.dropped += 1;
             continue;

@@ -19,6 +19,9 @@ pub struct EgmFaults {
     /// Datagram held back by `delay_ms` (so it arrives after later ones: out of order).
     pub delay_probability: f64,
     pub delay_ms: u64,
+    /// A burst of loss starts at this datagram: it and the next `burst_len − 1` are not sent.
+    pub burst_probability: f64,
+    pub burst_len: u32,
     /// Silence: no datagram at all from `silence_after_s` (since start) for `silence_for_s`.
     pub silence_after_s: Option<f64>,
     pub silence_for_s: f64,
@@ -33,6 +36,8 @@ impl Default for EgmFaults {
             corrupt_probability: 0.0,
             delay_probability: 0.0,
             delay_ms: 20,
+            burst_probability: 0.0,
+            burst_len: 10,
             silence_after_s: None,
             silence_for_s: 0.0,
             seed: 0,
@@ -47,6 +52,7 @@ impl EgmFaults {
             ("duplicate_probability", self.duplicate_probability),
             ("corrupt_probability", self.corrupt_probability),
             ("delay_probability", self.delay_probability),
+            ("burst_probability", self.burst_probability),
         ] {
             if !(0.0..=1.0).contains(&p) {
                 return Err(format!("{name} must be within 0..=1, got {p}"));

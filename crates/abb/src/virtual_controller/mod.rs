@@ -188,6 +188,11 @@ pub struct EgmServerStats {
     pub sessions: u64,
     /// Cycles in which the target was not followed because a step would enter a world zone.
     pub zone_stops: u64,
+    /// Bursts of loss injected (their datagrams are counted in `dropped`).
+    pub bursts: u64,
+    /// Path length of the TCP (mm) after an injected silence ended: a sensor that detected the
+    /// lost link during the silence must not move the robot any more.
+    pub travel_after_silence_mm: f64,
 }
 
 pub(crate) struct Shared {

@@ -135,6 +135,9 @@ impl HistogramModel {
                 "inconsistent model payload (sizes or values do not agree)".into(),
             ));
         }
+        // the tables built from the counts are several times their size
+        super::check_memory(file.counts.len() as u64, super::available_memory_bytes())
+            .map_err(|e| bad(e.to_string()))?;
         Ok(Self::from_parts(
             grid,
             HistogramConfig {

@@ -91,7 +91,7 @@ fn check_memory(entries: u64, available: Option<u64>) -> Result<(), PerceptionEr
 }
 
 /// `MemAvailable` of `/proc/meminfo` in bytes (Linux); `None` where it cannot be read.
-fn available_memory_bytes() -> Option<u64> {
+pub(crate) fn available_memory_bytes() -> Option<u64> {
     let info = std::fs::read_to_string("/proc/meminfo").ok()?;
     let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
     let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
