@@ -356,7 +356,12 @@ where
         };
         let normal = outward_normal(direction);
         let believed_edge = [sensor[0] - r_est * normal[0], sensor[1] - r_est * normal[1]];
-        let mut radial_move = policy.corrective_mm(r_est, step_mm);
+        let mut radial_move = policy.corrective_from_belief(
+            perceiver.probabilities(),
+            r_est,
+            step_mm,
+            &config.radial,
+        );
         // Clamp the episode's accumulated radial excursion, in whole classes.
         let allowed = (max_excursion - episode_excursion.abs()).max(0.0);
         if radial_move.abs() > allowed && radial_move * episode_excursion >= 0.0 {

@@ -2,7 +2,9 @@
 //! perceive–act loop that runs them against any robot and tactile sensor.
 //!
 //! - Policies ([`policy`]): [`Fixation`] (angle/position paper eqs. 8–9), [`EdgeServo`]
-//!   (exploration paper §III-B.2, eqs. 4–6), [`Trajectory`] (manipulation paper eq. 9, ±10 mm).
+//!   (exploration paper §III-B.2, eqs. 4–6), [`Trajectory`] (manipulation paper eq. 9, ±10 mm);
+//!   beyond the papers, [`InfoGain`] ([`infogain`]): the move whose next tap is expected to
+//!   reduce the entropy of the decided quantity most.
 //! - Perception interface ([`perceiver`]): the loop needs a [`Perceiver`] — a belief over the
 //!   class grid that taps update and moves shift; [`BayesPerceiver`] is the
 //!   histogram model and belief of `activetouch-perception` behind it.
@@ -19,6 +21,7 @@ mod bayes;
 mod error;
 pub mod follow;
 pub mod geometry;
+pub mod infogain;
 pub mod manipulate;
 pub mod perceiver;
 pub mod policy;
@@ -30,6 +33,7 @@ pub use follow::{
     RunStatus, TrueEdge,
 };
 pub use geometry::{outward_normal, tangent, wrap_deg, ClosureTracker, RadialAxis};
+pub use infogain::{CandidateScore, InfoGain, InfoGainConfig, InfoTarget};
 pub use manipulate::{
     manipulate, ManipulateConfig, ManipulateHooks, ManipulateRun, ManipulateStep, ManipulateSummary,
 };

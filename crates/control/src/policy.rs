@@ -16,6 +16,18 @@ use serde::{Deserialize, Serialize};
 pub trait EdgePolicy {
     /// Radial move (mm, along the outward normal) given the current radial estimate `r_est_mm`.
     fn corrective_mm(&self, r_est_mm: f64, location_step_mm: f64) -> f64;
+    /// Radial move (mm) given the whole belief (class order) as well; the follower calls this.
+    /// By default [`EdgePolicy::corrective_mm`] of the estimate; [`crate::InfoGain`] scores
+    /// the belief.
+    fn corrective_from_belief(
+        &self,
+        _belief: &[f64],
+        r_est_mm: f64,
+        location_step_mm: f64,
+        _radial: &crate::RadialAxis,
+    ) -> f64 {
+        self.corrective_mm(r_est_mm, location_step_mm)
+    }
     /// Tangential move (mm) along the decided edge angle after a decision.
     fn exploratory_mm(&self) -> f64;
 }

@@ -595,3 +595,174 @@ fn a_stop_request_ends_the_run_between_taps() {
     );
     assert!(run.reason.contains("after 7 taps"), "{}", run.reason);
 }
+
+/// As [`EdgeSensor`], but the angle reading blurs with the distance to the edge, as a real pad's
+/// does (an edge far from the sensor's centre says little about its angle): the case the
+/// information-gain policy is for.
+struct BlurredEdgeSensor {
+    poly: Vec<[f64; 2]>,
+    noise: Noise,
+}
+
+/// The blurred sensor's reading at signed distance `r` and edge angle `angle_deg`.
+fn blurred_tap(r: f64, angle_deg: f64, noise: &mut Noise) -> Tap {
+    let r = r.clamp(-12.0, 12.0);
+    let a = angle_deg.to_radians() + (0.15 + 0.3 * r.abs()) * noise.next();
+    let r = r + 0.6 * noise.next();
+    Tap::new(1, 3, vec![r as f32, a.cos() as f32, a.sin() as f32]).unwrap()
+}
+
+impl TactileSensor for BlurredEdgeSensor {
+    fn name(&self) -> &str {
+        "fake-blurred-edge"
+    }
+    fn n_dims(&self) -> usize {
+        3
+    }
+    fn record_tap(&mut self, c: &TapContext) -> Result<Tap, DeviceError> {
+        let t = truth_of(&self.poly, [c.pose.position_mm.x, c.pose.position_mm.y]);
+        Ok(blurred_tap(
+            t.signed_distance_mm,
+            t.tangent_deg,
+            &mut self.noise,
+        ))
+    }
+}
+
+/// Taps of the blurred sensor on the fake perceiver's grid (radial −9..=10 mm, 18 angles).
+fn blurred_dataset(per_class: usize, seed: u64) -> activetouch_perception::Dataset {
+    use activetouch_perception::{ClassGrid, Dataset};
+    let grid = ClassGrid::regular(-9.0, 1.0, 20, 0.0, 20.0, 18).unwrap();
+    let mut noise = Noise(seed);
+    let (mut taps, mut li, mut ii) = (Vec::new(), Vec::new(), Vec::new());
+    for c in 0..grid.n_classes() {
+        let (l, i) = grid.class_labels(c);
+        for _ in 0..per_class {
+            taps.push(blurred_tap(
+                grid.locations_mm()[l],
+                grid.identities_deg()[i],
+                &mut noise,
+            ));
+            li.push(l);
+            ii.push(i);
+        }
+    }
+    Dataset::new(grid, taps, li, ii, Default::default()).unwrap()
+}
+
+fn blurred_model() -> activetouch_perception::HistogramModel {
+    let config = activetouch_perception::HistogramConfig {
+        n_bins: 40,
+        ..Default::default()
+    };
+    activetouch_perception::HistogramModel::train(&blurred_dataset(40, 0x51ed), &config).unwrap()
+}
+
+fn infogain_disk_run(model: &activetouch_perception::HistogramModel) -> FollowRun {
+    let poly = circle(30.0, 200);
+    let truth_poly = poly.clone();
+    let truth = move |p: [f64; 2]| Some(truth_of(&truth_poly, p));
+    let mut t = tapper_of(BlurredEdgeSensor {
+        poly,
+        noise: Noise(0x9e3779b97f4a7c15),
+    });
+    let policy = InfoGain::new(model, InfoGainConfig::default()).unwrap();
+    let mut perceiver = BayesPerceiver::new(model.clone());
+    let config = FollowConfig {
+        threshold: 0.8,
+        start_angle_deg: Some(90.0),
+        ..FollowConfig::default()
+    };
+    // Start 5 mm outside the edge, where the angle is hard to read.
+    follow_edge(
+        &mut t,
+        &mut perceiver,
+        &policy,
+        &config,
+        [35.0, 0.0],
+        FollowHooks {
+            truth: Some(&truth),
+            prior: None,
+            stop: None,
+        },
+    )
+    .unwrap()
+}
+
+fn tapper_of<S: TactileSensor>(sensor: S) -> Tapper<RecordingRobot, S> {
+    Tapper::new(
+        RecordingRobot::at(Pose::from_xyz_mm(0.0, 0.0, 5.0)),
+        sensor,
+        TapMotion {
+            n_samples: 1,
+            ..TapMotion::default()
+        },
+    )
+    .unwrap()
+}
+
+#[test]
+fn the_follower_takes_the_infogain_policy_and_closes_a_disk() {
+    let model = blurred_model();
+    let run = infogain_disk_run(&model);
+    assert_eq!(run.status, RunStatus::Closed, "{}: {:?}", run.reason, run.summary);
+    // It moves towards the edge, where the angle is told apart, and decides there.
+    let radial: Vec<f64> = run
+        .decisions
+        .iter()
+        .filter_map(|d| d.truth.map(|t| t.signed_distance_mm.abs()))
+        .collect();
+    let mean_radial = radial.iter().sum::<f64>() / radial.len() as f64;
+    assert!(mean_radial < 2.5, "mean |r| at the decisions {mean_radial:.2} mm");
+    let errors: Vec<f64> = run.decisions.iter().filter_map(|d| d.angle_error_deg).collect();
+    let mean_error = errors.iter().sum::<f64>() / errors.len() as f64;
+    assert!(mean_error < 15.0, "mean angle error {mean_error:.1}°");
+    assert!(run.steps.iter().any(|s| {
+        let radial_move = s.move_mm[0].hypot(s.move_mm[1]);
+        !s.decided && radial_move > 0.5
+    }));
+    // Deterministic: the same world and model give the same run.
+    let again = infogain_disk_run(&model);
+    assert_eq!(run, again);
+}
+
+#[test]
+fn infogain_validation_beats_passive_and_is_the_same_for_any_thread_count() {
+    use activetouch_perception::validation::{
+        run_validation, run_validation_with_policy, LikelihoodTable, ValidationConfig,
+        ValidationMode,
+    };
+    let model = blurred_model();
+    let table = LikelihoodTable::from_model(&model, &blurred_dataset(10, 0xfeed)).unwrap();
+    let policy = InfoGain::new(&model, InfoGainConfig::default()).unwrap();
+    let config = ValidationConfig::new(ValidationMode::InfoGain, vec![0.5, 0.8, 0.95], 300, 26);
+    let run = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| run_validation_with_policy(&table, &config, &policy).unwrap())
+    };
+    let one = run(1);
+    assert_eq!(one, run(2));
+    assert_eq!(one.mode, ValidationMode::InfoGain);
+    // The Monte Carlo refuses the mode without its policy.
+    assert!(run_validation(&table, &config).is_err());
+    let passive = run_validation(
+        &table,
+        &ValidationConfig {
+            mode: ValidationMode::Passive,
+            ..config.clone()
+        },
+    )
+    .unwrap();
+    for (i, p) in one.results.iter().zip(&passive.results) {
+        assert!(
+            i.mean_angle_error_deg < p.mean_angle_error_deg,
+            "threshold {}: info-gain {:.2}° vs passive {:.2}°",
+            i.threshold,
+            i.mean_angle_error_deg,
+            p.mean_angle_error_deg
+        );
+    }
+}

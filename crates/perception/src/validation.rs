@@ -8,7 +8,10 @@
 //! (clamped to the grid — the sensor cannot leave the range the data cover) and the belief is
 //! shifted by `Δ` with uniform fill (exploration eq. 6). At the decision the trial records the
 //! angle error (circular, deg), position error (mm, against the current true class) and the
-//! reaction time (taps).
+//! reaction time (taps). In **infogain** mode the move after every tap that does not decide is
+//! chosen by a caller's [`MovePolicy`] from the whole belief ([`run_validation_with_policy`];
+//! the control crate's `InfoGain` policy is one); the world and the belief follow it as in active
+//! mode.
 //!
 //! Every test tap's likelihood is evaluated once ([`LikelihoodTable`], batch evaluation) and
 //! reused.
@@ -48,6 +51,20 @@ pub const DEFAULT_MAX_TAPS: usize = 200;
 pub enum ValidationMode {
     Passive,
     Active,
+    /// Moves chosen by a [`MovePolicy`] (see [`run_validation_with_policy`]).
+    #[serde(rename = "infogain")]
+    InfoGain,
+}
+
+/// A rule choosing the next move of a Monte Carlo trial from the belief, for
+/// [`run_validation_with_policy`]. It must be deterministic (a function of the belief), so that
+/// a seed gives the same results for any thread count.
+pub trait MovePolicy: Sync {
+    /// Classes of the grid the policy was built for (checked against the test data's).
+    fn n_classes(&self) -> usize;
+    /// The move, in location classes (positive = towards larger location values), after a tap
+    /// that did not decide; `belief` is the normalised posterior in class order.
+    fn choose_move(&self, belief: &[f64]) -> i64;
 }
 
 impl ValidationMode {
@@ -55,6 +72,7 @@ impl ValidationMode {
         match self {
             ValidationMode::Passive => 1,
             ValidationMode::Active => 2,
+            ValidationMode::InfoGain => 4,
         }
     }
 }
@@ -265,9 +283,17 @@ struct TrialSpec<'a> {
     /// Decision thresholds in ascending order; `f64::NEG_INFINITY` decides after one tap
     /// (single-tap MAP).
     thresholds: &'a [f64],
-    /// `Some(target class)` in active mode.
-    target: Option<usize>,
+    mover: Mover<'a>,
     max_taps: usize,
+}
+
+/// How a trial moves after a tap that does not decide.
+#[derive(Clone, Copy)]
+enum Mover<'a> {
+    Stay,
+    /// Active mode: `Δ = target − x_est` (the target location class).
+    Fixate(usize),
+    Policy(&'a dyn MovePolicy),
 }
 
 /// One trajectory for every threshold of `spec` at once (common random numbers): the drawn taps
@@ -294,6 +320,7 @@ fn run_trajectory(
     let mut scratch = vec![0.0; p.len()];
     let mut loc_marg = vec![0.0; n_loc];
     let mut id_marg = vec![0.0; n_id];
+    let mut normalised = Vec::new();
     let mut taps = 0;
     let mut z: f64;
     loop {
@@ -342,12 +369,19 @@ fn run_trajectory(
         if out.len() == spec.thresholds.len() {
             return;
         }
-        if let Some(target) = spec.target {
-            let delta = target as i64 - loc_est as i64;
-            if delta != 0 {
-                true_loc = (true_loc as i64 + delta).clamp(0, n_loc as i64 - 1) as usize;
-                shift_unnormalised(&mut p, &mut scratch, n_loc, n_id, delta, z);
+        let delta = match spec.mover {
+            Mover::Stay => 0,
+            Mover::Fixate(target) => target as i64 - loc_est as i64,
+            Mover::Policy(policy) => {
+                let inv = 1.0 / z;
+                normalised.clear();
+                normalised.extend(p.iter().map(|x| x * inv));
+                policy.choose_move(&normalised)
             }
+        };
+        if delta != 0 {
+            true_loc = (true_loc as i64 + delta).clamp(0, n_loc as i64 - 1) as usize;
+            shift_unnormalised(&mut p, &mut scratch, n_loc, n_id, delta, z);
         }
     }
 }
@@ -432,10 +466,43 @@ fn check_common(
     prior.belief(grid)
 }
 
-/// Runs the Monte Carlo validation described in the module docs.
+/// Runs the Monte Carlo validation described in the module docs (passive or active mode; the
+/// infogain mode needs its policy: [`run_validation_with_policy`]).
 pub fn run_validation(
     table: &LikelihoodTable,
     config: &ValidationConfig,
+) -> Result<ValidationResult, PerceptionError> {
+    run_with_mover(table, config, None)
+}
+
+/// The Monte Carlo of [`run_validation`] with the moves chosen by `policy` (mode
+/// [`ValidationMode::InfoGain`], which `config.mode` must be), with the same common random
+/// numbers and the same per-seed determinism for any thread count.
+pub fn run_validation_with_policy(
+    table: &LikelihoodTable,
+    config: &ValidationConfig,
+    policy: &dyn MovePolicy,
+) -> Result<ValidationResult, PerceptionError> {
+    if config.mode != ValidationMode::InfoGain {
+        return Err(PerceptionError::InvalidArgument(format!(
+            "a move policy drives the infogain mode, not {:?}",
+            config.mode
+        )));
+    }
+    if policy.n_classes() != table.grid.n_classes() {
+        return Err(PerceptionError::InvalidArgument(format!(
+            "the move policy was built for {} classes, the test data have {}",
+            policy.n_classes(),
+            table.grid.n_classes()
+        )));
+    }
+    run_with_mover(table, config, Some(policy))
+}
+
+fn run_with_mover(
+    table: &LikelihoodTable,
+    config: &ValidationConfig,
+    policy: Option<&dyn MovePolicy>,
 ) -> Result<ValidationResult, PerceptionError> {
     if config.thresholds.is_empty() {
         return Err(PerceptionError::InvalidArgument(
@@ -453,7 +520,7 @@ pub fn run_validation(
     let grid = &table.grid;
     let prior = check_common(config.max_taps, &config.prior, grid)?;
     let target = match config.mode {
-        ValidationMode::Passive => None,
+        ValidationMode::Passive | ValidationMode::InfoGain => None,
         ValidationMode::Active => Some(match config.target_location_mm {
             None => grid.centre_location(),
             Some(mm) if mm.is_finite() => target_class(grid, mm)?,
@@ -463,6 +530,16 @@ pub fn run_validation(
                 )))
             }
         }),
+    };
+    let mover = match (config.mode, target, policy) {
+        (ValidationMode::InfoGain, _, Some(policy)) => Mover::Policy(policy),
+        (ValidationMode::InfoGain, _, None) => {
+            return Err(PerceptionError::InvalidArgument(
+                "the infogain mode needs a move policy (run_validation_with_policy)".into(),
+            ))
+        }
+        (_, Some(t), _) => Mover::Fixate(t),
+        (_, None, _) => Mover::Stay,
     };
     let n_classes = grid.n_classes();
     let iterations = config.iterations;
@@ -475,7 +552,7 @@ pub fn run_validation(
         table,
         prior: &prior,
         thresholds: &sorted,
-        target,
+        mover,
         max_taps: config.max_taps,
     };
     // One trajectory per iteration serves every threshold (common random numbers).
@@ -580,7 +657,7 @@ pub fn passive_class_errors(
         table,
         prior: &prior,
         thresholds: &thresholds,
-        target: None,
+        mover: Mover::Stay,
         max_taps,
     };
     let per_class: Vec<(f64, f64, f64)> = (0..grid.n_classes())
