@@ -1,4 +1,5 @@
-use super::batch::{BatchKernel, LINE_TAPS, ROW_TILE};
+use super::arch::portable::ROW_TILE;
+use super::batch::{BatchKernel, LINE_TAPS};
 use super::binning::{BinScratch, PlainRuns};
 use super::evaluate::{CodedRuns, SumScratch};
 use super::*;

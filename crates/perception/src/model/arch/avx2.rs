@@ -45,6 +45,9 @@ const CHUNK: usize = 32;
 /// lane (`255 · (64 + 64) < 2¹⁵`); longer runs are split.
 const MAX_RUN: u32 = 64;
 
+/// Pairs of rows prefetched ahead of the pair being added.
+const PREFETCH_PAIRS: usize = 12;
+
 /// Largest sum of counts added into the 16-bit lanes between two widenings:
 /// `255 · 257 = 65535`, the largest unsigned 16-bit value.
 const WINDOW: u32 = 257;
@@ -230,7 +233,17 @@ unsafe fn nibble_sums(
         let slab = unsafe { table.data.as_ptr().add(chunk * table.n_columns) };
         for &(start, end) in &runs.windows {
             let mut acc = [[_mm256_setzero_si256(); 2]; 3];
-            for pair in &runs.pairs[start as usize..end as usize] {
+            let (start, end) = (start as usize, end as usize);
+            for (i, pair) in runs.pairs[start..end].iter().enumerate() {
+                // the rows are scattered over a table far larger than L2: ask for the rows
+                // a few pairs ahead (a hint; no effect on results)
+                if let Some(ahead) = runs.pairs.get(start + i + PREFETCH_PAIRS) {
+                    // SAFETY: prefetch never faults; the rows are inside the slab anyway.
+                    unsafe {
+                        _mm_prefetch::<_MM_HINT_T0>(slab.add(ahead.a as usize).cast());
+                        _mm_prefetch::<_MM_HINT_T0>(slab.add(ahead.b as usize).cast());
+                    }
+                }
                 // SAFETY: both columns are inside the slab (checked by the caller).
                 let (va, vb) = unsafe {
                     (
