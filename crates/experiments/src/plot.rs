@@ -180,7 +180,7 @@ fn counts_things(label: &str) -> bool {
 }
 
 /// Width in pixels of the legend column for these series (0 when none is named).
-fn legend_width(series: &[Series], area_width: u32) -> u32 {
+pub fn legend_width(series: &[Series], area_width: u32) -> u32 {
     let longest = series
         .iter()
         .map(|s| s.name.chars().count())
@@ -192,6 +192,65 @@ fn legend_width(series: &[Series], area_width: u32) -> u32 {
     ((longest as u32) * 7 + 40).clamp(80, (area_width as f64 * 0.4) as u32)
 }
 
+/// Charts narrower than this (pixels) have their legend below the plot instead of beside it.
+const NARROW: u32 = 560;
+
+fn legend_entry_width(series: &Series) -> u32 {
+    series.name.chars().count() as u32 * 7 + 40
+}
+
+/// The legend entries laid out left to right in rows of `width`: (row, x) of each named one.
+fn legend_layout(series: &[Series], width: u32) -> Vec<(u32, u32)> {
+    let (mut row, mut x) = (0, 0);
+    let mut places = Vec::new();
+    for s in series.iter().filter(|s| !s.name.is_empty()) {
+        let w = legend_entry_width(s);
+        if x > 0 && x + w > width {
+            (row, x) = (row + 1, 0);
+        }
+        places.push((row, x));
+        x += w;
+    }
+    places
+}
+
+/// Height in pixels of the legend rows below a narrow chart (0 when no series is named).
+fn legend_rows_height(series: &[Series], width: u32) -> u32 {
+    legend_layout(series, width.saturating_sub(60))
+        .last()
+        .map_or(0, |&(row, _)| (row + 1) * 18 + 6)
+}
+
+/// The legend in rows below a narrow chart, starting under the plot's y axis.
+fn draw_legend_rows<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    series: &[Series],
+) -> Result<(), String> {
+    let e = |x: &dyn std::fmt::Display| x.to_string();
+    let width = area.dim_in_pixel().0.saturating_sub(60);
+    let named = series.iter().filter(|s| !s.name.is_empty());
+    for (s, (row, x)) in named.zip(legend_layout(series, width)) {
+        let (x, y) = (60 + x as i32, 9 + 18 * row as i32);
+        if s.markers {
+            area.draw(&Circle::new((x + 10, y), 3, s.color.filled()))
+                .map_err(|x| e(&x))?;
+        } else {
+            area.draw(&PathElement::new(
+                vec![(x, y), (x + 20, y)],
+                s.color.stroke_width(2),
+            ))
+            .map_err(|x| e(&x))?;
+        }
+        area.draw(&Text::new(
+            s.name.clone(),
+            (x + 26, y - 7),
+            (FAMILY, 12).into_font().color(&BLACK),
+        ))
+        .map_err(|x| e(&x))?;
+    }
+    Ok(())
+}
+
 /// The caption's font size: 18 px unless the title needs smaller to fit `width`.
 pub fn caption_size(title: &str, width: u32) -> u32 {
     let chars = title.chars().count().max(1) as f64;
@@ -200,7 +259,7 @@ pub fn caption_size(title: &str, width: u32) -> u32 {
 }
 
 /// The legend, drawn in its own column right of the plot so that it never covers data.
-fn draw_legend<DB: DrawingBackend>(
+pub fn draw_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     series: &[Series],
 ) -> Result<(), String> {
@@ -235,10 +294,34 @@ pub fn draw_chart<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     chart: &Chart,
 ) -> Result<(), String> {
-    let (full_width, _) = area.dim_in_pixel();
-    let legend = legend_width(&chart.series, full_width);
-    let (area, legend_area) = area.split_horizontally(full_width - legend);
+    let (full_width, full_height) = area.dim_in_pixel();
+    // A wide chart gets its legend in a column at the right; a narrow panel (several to a
+    // figure) in rows below the plot, so that the plot keeps its width.
+    let beside = full_width >= NARROW;
+    let (area, legend_area) = if beside {
+        let legend = legend_width(&chart.series, full_width);
+        area.split_horizontally(full_width - legend)
+    } else {
+        let legend = legend_rows_height(&chart.series, full_width).min(full_height / 3);
+        area.split_vertically(full_height - legend)
+    };
     let ((mut x0, mut x1), (mut y0, mut y1)) = bounds(&chart.series);
+    if chart.log_x {
+        // Padding on a log axis is a factor: an additive one could reach 0 and stretch the
+        // axis over decades without data.
+        let positive = chart
+            .series
+            .iter()
+            .flat_map(|s| &s.points)
+            .map(|p| p.0)
+            .filter(|x| x.is_finite() && *x > 0.0);
+        let (lo, hi) = positive.fold((f64::INFINITY, 0.0f64), |(lo, hi), x| {
+            (lo.min(x), hi.max(x))
+        });
+        if lo.is_finite() {
+            (x0, x1) = (lo / 1.25, hi * 1.25);
+        }
+    }
     if let Some(r) = chart.x_range {
         (x0, x1) = r;
     }
@@ -334,8 +417,10 @@ pub fn draw_chart<DB: DrawingBackend>(
             .map_err(|x| e(&x))?;
         finish!(ctx, &x_tick);
     }
-    if legend > 0 {
+    if beside {
         draw_legend(&legend_area, &chart.series)?;
+    } else {
+        draw_legend_rows(&legend_area, &chart.series)?;
     }
     Ok(())
 }

@@ -235,6 +235,16 @@ impl Drawing for Trajectory {
         if !lo.0.is_finite() {
             (lo, hi) = ((0.0, 0.0), (1.0, 1.0));
         }
+        let path_color = PALETTE[2];
+        let legend = [
+            Series::line("true outline", Vec::new(), BLACK_LINE),
+            Series::line("sensor path", Vec::new(), path_color),
+            Series::line("believed edge", Vec::new(), PALETTE[4]).markers(),
+            Series::line("decision (sensor)", Vec::new(), PALETTE[0]).markers(),
+        ];
+        // The legend in a column of its own, beside the plot rather than over the path.
+        let legend_width = plot::legend_width(&legend, a.dim_in_pixel().0);
+        let (a, legend_area) = a.split_horizontally(a.dim_in_pixel().0 - legend_width);
         // Equal scale on both axes, 5 % margin.
         let (w, h) = a.dim_in_pixel();
         let (w, h) = (
@@ -244,8 +254,11 @@ impl Drawing for Trajectory {
         let scale = ((hi.0 - lo.0) / w).max((hi.1 - lo.1) / h).max(1e-9) * 1.1;
         let (cx, cy) = ((lo.0 + hi.0) / 2.0, (lo.1 + hi.1) / 2.0);
         let (hw, hh) = (scale * w / 2.0, scale * h / 2.0);
-        let mut ctx = ChartBuilder::on(a)
-            .caption(&self.title, (FONT, 18))
+        let mut ctx = ChartBuilder::on(&a)
+            .caption(
+                &self.title,
+                (FONT, plot::caption_size(&self.title, a.dim_in_pixel().0)),
+            )
             .margin(10)
             .x_label_area_size(40)
             .y_label_area_size(55)
@@ -254,43 +267,31 @@ impl Drawing for Trajectory {
         ctx.configure_mesh()
             .x_desc("x (mm)")
             .y_desc("y (mm)")
+            .x_label_formatter(&|v| plot::tick_label(*v, 2.0 * hw))
+            .y_label_formatter(&|v| plot::tick_label(*v, 2.0 * hh))
             .label_style((FONT, 12))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
             .map_err(|x| e(&x))?;
-        let path_color = PALETTE[2];
         ctx.draw_series(LineSeries::new(
             self.outline.clone(),
             BLACK_LINE.stroke_width(2),
         ))
-        .map_err(|x| e(&x))?
-        .label("true outline")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK_LINE.stroke_width(2)));
+        .map_err(|x| e(&x))?;
         ctx.draw_series(
             self.path
                 .windows(2)
                 .map(|s| PathElement::new(vec![s[0], s[1]], path_color.stroke_width(2))),
         )
-        .map_err(|x| e(&x))?
-        .label("sensor path")
-        .legend(move |(x, y)| {
-            PathElement::new(vec![(x, y), (x + 20, y)], path_color.stroke_width(2))
-        });
-        for (points, name, color, r) in [
-            (&self.believed, "believed edge", PALETTE[4], 2),
-            (&self.decisions, "decision (sensor)", PALETTE[0], 3),
+        .map_err(|x| e(&x))?;
+        for (points, color, r) in [
+            (&self.believed, PALETTE[4], 2),
+            (&self.decisions, PALETTE[0], 3),
         ] {
             ctx.draw_series(points.iter().map(|&p| Circle::new(p, r, color.filled())))
-                .map_err(|x| e(&x))?
-                .label(name)
-                .legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled()));
+                .map_err(|x| e(&x))?;
         }
-        ctx.configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FONT, 12))
-            .draw()
-            .map_err(|x| e(&x))?;
+        plot::draw_legend(&legend_area, &legend)?;
         Ok(())
     }
 }
