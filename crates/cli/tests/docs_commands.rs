@@ -325,6 +325,7 @@ fn run_document(name: &str) -> Vec<String> {
         shrink(&mut args);
         if args.len() >= 2 && args[0] == "abb" && args[1] == "serve" {
             check_server(dir.path(), &args, &at);
+            notes.push(format!("{at}: started, ready and running"));
             continue;
         }
         // A fresh virtual controller for each command that names a robot, as a real arm
