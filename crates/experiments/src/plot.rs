@@ -235,11 +235,7 @@ fn draw_legend_rows<DB: DrawingBackend>(
             area.draw(&Circle::new((x + 10, y), 3, s.color.filled()))
                 .map_err(|x| e(&x))?;
         } else {
-            area.draw(&PathElement::new(
-                vec![(x, y), (x + 20, y)],
-                s.color.stroke_width(2),
-            ))
-            .map_err(|x| e(&x))?;
+            legend_line(area, s, x, y)?;
         }
         area.draw(&Text::new(
             s.name.clone(),
@@ -254,8 +250,29 @@ fn draw_legend_rows<DB: DrawingBackend>(
 /// The caption's font size: 18 px unless the title needs smaller to fit `width`.
 pub fn caption_size(title: &str, width: u32) -> u32 {
     let chars = title.chars().count().max(1) as f64;
-    // DejaVu Sans averages about 0.6 em per character.
-    ((width.saturating_sub(20) as f64 / (0.6 * chars)).floor() as u32).clamp(9, 18)
+    // Plotters' DejaVu Sans captions measure about 0.35 em per character (fig. 11's panel
+    // titles); 0.5 leaves room for wide glyphs.
+    ((width.saturating_sub(20) as f64 / (0.5 * chars)).floor() as u32).clamp(9, 18)
+}
+
+/// A 20 px sample of a series' line at (x, y): solid, or in dashes for a dashed series.
+fn legend_line<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    series: &Series,
+    x: i32,
+    y: i32,
+) -> Result<(), String> {
+    let style = series.color.stroke_width(2);
+    let pieces: &[(i32, i32)] = if series.dashed {
+        &[(0, 6), (10, 16)]
+    } else {
+        &[(0, 20)]
+    };
+    for &(a, b) in pieces {
+        area.draw(&PathElement::new(vec![(x + a, y), (x + b, y)], style))
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
 }
 
 /// The legend, drawn in its own column right of the plot so that it never covers data.
@@ -271,11 +288,7 @@ pub fn draw_legend<DB: DrawingBackend>(
             area.draw(&Circle::new((14, y), 3, color.filled()))
                 .map_err(|x| e(&x))?;
         } else {
-            area.draw(&PathElement::new(
-                vec![(4, y), (24, y)],
-                color.stroke_width(2),
-            ))
-            .map_err(|x| e(&x))?;
+            legend_line(area, s, 4, y)?;
         }
         area.draw(&Text::new(
             s.name.clone(),
