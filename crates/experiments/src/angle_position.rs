@@ -6,7 +6,7 @@
 use crate::common::{self, Effort, BASE_SEED};
 use crate::output::{csv, json, Cell};
 use crate::plot::{self, Chart, Ring, Series, PALETTE};
-use crate::report::{Claim, PaperSection};
+use crate::report::{Claim, PaperSection, Stated};
 use crate::ExperimentError;
 use activetouch_control::{Fixation, FollowConfig, FollowRun, RunStatus};
 use activetouch_perception::validation::{
@@ -180,12 +180,35 @@ fn fig6(
         format!("{:.1}° ({:.1} taps)", best.1, taps_at(best.0)),
         best.1 <= 3.7 * 2.0,
     ));
+    section.number(
+        "passive: position class with the smallest angle error",
+        "Fig. 6, §III-B",
+        "mm",
+        Stated::Value,
+        9.0,
+        best.0,
+        None,
+    );
+    section.number(
+        "passive: smallest angle error (threshold 0.45)",
+        "Fig. 6, §III-B",
+        "°",
+        Stated::Value,
+        3.7,
+        best.1,
+        None,
+    );
+    section.number(
+        "passive: reaction time at that error (threshold 0.45)",
+        "Fig. 6, §III-B",
+        "taps",
+        Stated::Value,
+        5.0,
+        taps_at(best.0),
+        None,
+    );
     Ok(())
 }
-
-/// Tolerance of the saturation statistic as a fraction of one class width (5° angle classes,
-/// 1 mm position classes → 0.5°, 0.1 mm).
-pub const SATURATION_CLASS_FRACTION: f64 = 0.1;
 
 /// Where an error-vs-reaction-time curve of Fig. 7C/D saturates.
 ///
@@ -245,22 +268,43 @@ fn fmt_threshold(t: f64) -> String {
     format!("{}", (t * 1000.0).round() / 1000.0)
 }
 
-fn best(result: &ValidationResult, angle: bool) -> (f64, f64, f64) {
+/// The smallest mean error over the thresholds: (error, threshold, reaction time, standard
+/// error of that mean).
+fn best(result: &ValidationResult, angle: bool) -> (f64, f64, f64, f64) {
     result
         .results
         .iter()
         .map(|r| {
-            let e = if angle {
-                r.mean_angle_error_deg
+            let [se_a, se_p, _] = r.standard_errors();
+            let (e, se) = if angle {
+                (r.mean_angle_error_deg, se_a)
             } else {
-                r.mean_position_error_mm
+                (r.mean_position_error_mm, se_p)
             };
-            (e, r.threshold, r.mean_reaction_time_taps)
+            (e, r.threshold, r.mean_reaction_time_taps, se)
         })
-        .fold(
-            (f64::INFINITY, 0.0, 0.0),
-            |b, x| if x.0 < b.0 { x } else { b },
-        )
+        .fold((f64::INFINITY, 0.0, 0.0, f64::NAN), |b, x| {
+            if x.0 < b.0 {
+                x
+            } else {
+                b
+            }
+        })
+}
+
+/// Ratio a / b of two independent means and its standard error (first-order propagation).
+fn ratio_se(a: f64, se_a: f64, b: f64, se_b: f64) -> (f64, f64) {
+    let r = a / b;
+    (
+        r,
+        r.abs() * ((se_a / a).powi(2) + (se_b / b).powi(2)).sqrt(),
+    )
+}
+
+/// The band an improvement factor of the paper is checked against: within a factor 2 of the
+/// paper's value either way, widened by two of our standard errors.
+fn factor_band(paper: f64, se: f64) -> (f64, f64) {
+    (paper / 2.0 - 2.0 * se, paper * 2.0 + 2.0 * se)
 }
 
 fn fig7(
@@ -309,10 +353,13 @@ fn fig7(
             })
         }),
     )?;
-    let grid = table.grid();
-    let angle_class_deg = grid.identity_error_deg(0, 1.min(grid.n_identities() - 1));
-    let angle_tol = SATURATION_CLASS_FRACTION * angle_class_deg;
-    let position_tol = SATURATION_CLASS_FRACTION * grid.location_step_mm();
+    // Tolerance of the saturation point: two standard errors of a difference of two of the
+    // curve's means near its minimum, i.e. 2·√2 times the minimum's Monte Carlo standard error —
+    // the earliest point not distinguishable from the minimum.
+    let (_, _, _, se_min_angle) = best(active, true);
+    let (_, _, _, se_min_position) = best(active, false);
+    let angle_tol = 2.0 * std::f64::consts::SQRT_2 * se_min_angle;
+    let position_tol = 2.0 * std::f64::consts::SQRT_2 * se_min_position;
     let sat_angle = saturation(&active.results, |r| r.mean_angle_error_deg, angle_tol);
     let sat_position = saturation(&active.results, |r| r.mean_position_error_mm, position_tol);
     let mut charts = fig7_panels(
@@ -338,29 +385,141 @@ fn fig7(
     plot::panels(&dir.join("angle_position_fig7"), (1100, 800), 2, &charts)?;
     section.figures.push("angle_position_fig7".into());
 
-    let (pa, _, _) = best(passive, true);
-    let (aa, _, _) = best(active, true);
-    let (pp, _, _) = best(passive, false);
-    let (ap, _, _) = best(active, false);
+    let (pa, _, _, pa_se) = best(passive, true);
+    let (aa, _, _, aa_se) = best(active, true);
+    let (pp, _, _, pp_se) = best(passive, false);
+    let (ap, _, _, ap_se) = best(active, false);
+    let (fa, fa_se) = ratio_se(pa, pa_se, aa, aa_se);
+    let (fp, fp_se) = ratio_se(pp, pp_se, ap, ap_se);
+    let (paper_fa, paper_fp) = (12.2 / 3.3, 0.8 / 0.2);
+    let band_a = factor_band(paper_fa, fa_se);
+    let band_p = factor_band(paper_fp, fp_se);
     section.claims.push(Claim::new(
         "Fig. 7A",
-        "active beats passive angle perception by a large factor (best over thresholds)",
+        format!(
+            "active beats passive angle perception by the paper's factor (best over thresholds; \
+             accepted: ×{:.2}–×{:.2}, the paper's ×{paper_fa:.1} within 2× ± 2 SE)",
+            band_a.0, band_a.1
+        ),
         "12.2° → 3.3° (×3.7)",
-        format!("{pa:.1}° → {aa:.1}° (×{:.1})", pa / aa),
-        pa / aa >= 2.0,
+        format!("{pa:.1}° → {aa:.1}° (×{fa:.1} ± {fa_se:.2})"),
+        (band_a.0..=band_a.1).contains(&fa),
     ));
     section.claims.push(Claim::new(
         "Fig. 7B",
-        "active beats passive position perception by a large factor",
+        format!(
+            "active beats passive position perception by the paper's factor (accepted: \
+             ×{:.2}–×{:.2}, the paper's ×{paper_fp:.0} within 2× ± 2 SE)",
+            band_p.0, band_p.1
+        ),
         "0.8 mm → 0.2 mm (×4)",
-        format!("{pp:.2} mm → {ap:.2} mm (×{:.1})", pp / ap),
-        pp / ap >= 2.0,
+        format!("{pp:.2} mm → {ap:.2} mm (×{fp:.1} ± {fp_se:.2})"),
+        (band_p.0..=band_p.1).contains(&fp),
     ));
+    let src_ab = "Fig. 7A/B, §III-C";
+    section.number(
+        "passive: best angle error",
+        src_ab,
+        "°",
+        Stated::Value,
+        12.2,
+        pa,
+        Some(pa_se),
+    );
+    section.number(
+        "active: best angle error",
+        src_ab,
+        "°",
+        Stated::Value,
+        3.3,
+        aa,
+        Some(aa_se),
+    );
+    section.number(
+        "passive: best position error",
+        src_ab,
+        "mm",
+        Stated::Value,
+        0.8,
+        pp,
+        Some(pp_se),
+    );
+    section.number(
+        "active: best position error",
+        src_ab,
+        "mm",
+        Stated::Value,
+        0.2,
+        ap,
+        Some(ap_se),
+    );
+    section.number(
+        "active/passive improvement, angle (12.2 / 3.3)",
+        src_ab,
+        "×",
+        Stated::Value,
+        paper_fa,
+        fa,
+        Some(fa_se),
+    );
+    section.number(
+        "active/passive improvement, position (0.8 / 0.2)",
+        src_ab,
+        "×",
+        Stated::Value,
+        paper_fp,
+        fp,
+        Some(fp_se),
+    );
+    // Fig. 7C/D: the reaction time rises with the threshold (the curves' x-axis ordering).
+    for (name, r) in [("passive", passive), ("active", active)] {
+        let first = r.results.first();
+        let last = r.results.last();
+        let (rises, text) = match (first, last) {
+            (Some(f), Some(l)) => {
+                let [_, _, se_f] = f.standard_errors();
+                let [_, _, se_l] = l.standard_errors();
+                let margin = 2.0 * (se_f.powi(2) + se_l.powi(2)).sqrt();
+                let steps_up = r
+                    .results
+                    .windows(2)
+                    .filter(|w| {
+                        let [_, _, s0] = w[0].standard_errors();
+                        let [_, _, s1] = w[1].standard_errors();
+                        w[1].mean_reaction_time_taps
+                            >= w[0].mean_reaction_time_taps - 2.0 * (s0 * s0 + s1 * s1).sqrt()
+                    })
+                    .count();
+                let rise = l.mean_reaction_time_taps - f.mean_reaction_time_taps;
+                (
+                    rise > margin && steps_up == r.results.len() - 1,
+                    format!(
+                        "{:.1} → {:.1} taps from threshold {} to {} (rise {rise:.1} > 2 SE = \
+                         {margin:.2}); {steps_up} of {} steps not falling by more than 2 SE",
+                        f.mean_reaction_time_taps,
+                        l.mean_reaction_time_taps,
+                        fmt_threshold(f.threshold),
+                        fmt_threshold(l.threshold),
+                        r.results.len() - 1
+                    ),
+                )
+            }
+            _ => (false, "no results".to_string()),
+        };
+        section.shape(
+            &format!("{name}: reaction time rises with the belief threshold"),
+            "Fig. 7C/D, §III-C",
+            text,
+            rises,
+        );
+    }
     json(
         dir,
         "angle_position_fig7_saturation",
         &serde_json::json!({"angle": sat_angle, "position": sat_position}),
     )?;
+    // The paper's 4–6 taps within 25 %.
+    let sat_band = 4.0 / 1.25..=6.0 * 1.25;
     let (ours, holds) = match (sat_angle, sat_position) {
         (Some(a), Some(p)) => (
             format!(
@@ -379,17 +538,37 @@ fn fig7(
                 p.min_reaction_time_taps,
                 fmt_threshold(p.min_threshold),
             ),
-            (3.0..=8.0).contains(&a.reaction_time_taps)
-                && (3.0..=8.0).contains(&p.reaction_time_taps),
+            sat_band.contains(&a.reaction_time_taps) && sat_band.contains(&p.reaction_time_taps),
         ),
         _ => ("no finite active results".to_string(), false),
     };
+    if let (Some(a), Some(p)) = (sat_angle, sat_position) {
+        let src = "Fig. 7C/D, §III-C (4–6 taps)";
+        section.number(
+            "active: angle error saturates after (taps)",
+            src,
+            "taps",
+            Stated::Value,
+            5.0,
+            a.reaction_time_taps,
+            None,
+        );
+        section.number(
+            "active: position error saturates after (taps)",
+            src,
+            "taps",
+            Stated::Value,
+            5.0,
+            p.reaction_time_taps,
+            None,
+        );
+    }
     section.claims.push(Claim::new(
         "Fig. 7C/D",
         format!(
             "the active error saturates after about 4–6 taps (smallest reaction time within \
-             {angle_tol:.1}° / {position_tol:.1} mm, a tenth of a class, of the minimum error; \
-             accepted: 3–8 taps)"
+             {angle_tol:.2}° / {position_tol:.3} mm, 2√2 Monte Carlo standard errors, of the \
+             minimum error; accepted: 3.2–7.5 taps, the paper's 4–6 within 25 %)"
         ),
         "4–6 taps",
         ours,
@@ -501,11 +680,20 @@ fn fig8(
     };
     section.claims.push(Claim::new(
         "Fig. 8",
-        "about 6 taps per decision (accepted: 3–10)",
+        "about 6 taps per decision (accepted: the paper's 6 within 2×, 3–12)",
         "≈ 6 taps",
         format!("{mean_tpd:.1} taps"),
-        (3.0..=10.0).contains(&mean_tpd),
+        (3.0..=12.0).contains(&mean_tpd),
     ));
+    section.number(
+        "contour following: taps per decision (threshold 0.8)",
+        "Fig. 8, §III-D",
+        "taps",
+        Stated::Value,
+        6.0,
+        mean_tpd,
+        None,
+    );
     let errs: Vec<String> = runs
         .iter()
         .map(|(n, r)| {

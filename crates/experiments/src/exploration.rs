@@ -10,7 +10,7 @@
 use crate::common::{self, Effort, BASE_SEED};
 use crate::output::{csv, json, Cell};
 use crate::plot::{self, Chart, Series, PALETTE};
-use crate::report::{Claim, PaperSection};
+use crate::report::{Claim, PaperSection, Stated};
 use crate::ExperimentError;
 use activetouch_control::{EdgeServo, Fill, FollowConfig, FollowRun, RunStatus};
 use activetouch_perception::HistogramModel;
@@ -197,6 +197,41 @@ pub fn run_one(
         seed,
         prior,
     )
+}
+
+/// Mean and standard error of the mean of the per-decision angle (`angle = true`) or radial
+/// errors of a run; (NaN, NaN) without decisions.
+pub fn decision_error(run: &FollowRun, angle: bool) -> (f64, f64) {
+    let v: Vec<f64> = run
+        .decisions
+        .iter()
+        .filter_map(|d| {
+            if angle {
+                d.angle_error_deg
+            } else {
+                d.radial_error_mm
+            }
+        })
+        .collect();
+    let n = v.len();
+    if n == 0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let m = v.iter().sum::<f64>() / n as f64;
+    if n < 2 {
+        return (m, f64::NAN);
+    }
+    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1) as f64;
+    (m, (var / n as f64).sqrt())
+}
+
+/// Seeds of the touch-alone runs at g = 2 whose median "contacts before lost" is reported.
+pub fn loss_seeds(effort: Effort) -> usize {
+    if effort.quick {
+        5
+    } else {
+        11
+    }
 }
 
 fn label(sigma: Option<f64>) -> String {
@@ -446,27 +481,156 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
                 ],
             ],
         )?;
-        let interior = best_a.0 > sigmas()[0] && best_a.0 < sigmas()[sigmas().len() - 1];
+        // Standard errors over the decisions of each run.
+        let se_of = |s: Option<f64>, angle: bool| {
+            sweep
+                .iter()
+                .find(|(x, _)| *x == s)
+                .map(|(_, r)| decision_error(r, angle).1)
+                .unwrap_or(f64::NAN)
+        };
+        // A U: the best σ strictly inside the sweep and within a factor 3 of the paper's, and
+        // its error below both uni-modal ends by more than two standard errors of the
+        // difference.
+        let u_shape = |best: (f64, f64), paper_sigma: f64, angle: bool, vis: f64, touch: f64| {
+            let interior = best.0 > sigmas()[0] && best.0 < sigmas()[sigmas().len() - 1];
+            let near = (best.0 / paper_sigma).max(paper_sigma / best.0) <= 3.0;
+            let se_b = se_of(Some(best.0), angle);
+            let margin = |se_end: f64| 2.0 * (se_b * se_b + se_end * se_end).sqrt();
+            let m_vis = margin(se_of(Some(0.0), angle));
+            let m_touch = margin(se_of(None, angle));
+            let below = best.1 + m_vis < vis && best.1 + m_touch < touch;
+            (interior && near && below, m_vis, m_touch)
+        };
+        let (u_a, ma_vis, ma_touch) = u_shape(best_a, 0.30, true, e_a(vis), e_a(touch));
+        let (u_r, mr_vis, mr_touch) = u_shape(best_r, 0.18, false, e_r(vis), e_r(touch));
         section.claims.push(Claim::new(
             "Fig. 10A / Table I",
-            "angular error is U-shaped in σ: fused beats both uni-modal conditions, optimum at intermediate σ",
+            "angular error is U-shaped in σ: the best σ strictly inside 0.01–100 and within 3× of \
+             0.30, its error below vision alone and touch alone by more than 2 SE",
             "vision 16.1°, fused 5.8° (σ = 0.30), touch 13.4°",
-            format!("vision {:.1}°, fused {:.1}° (σ = {}), touch {:.1}°", e_a(vis), best_a.1, best_a.0, e_a(touch)),
-            interior && best_a.1 < e_a(vis) && best_a.1 < e_a(touch),
+            format!(
+                "vision {:.1}°, fused {:.1}° (σ = {}), touch {:.1}° (2 SE margins {ma_vis:.2}° / \
+                 {ma_touch:.2}°)",
+                e_a(vis),
+                best_a.1,
+                best_a.0,
+                e_a(touch)
+            ),
+            u_a,
         ));
         section.claims.push(Claim::new(
             "Fig. 10B / Table I",
-            "radial error is lowest at an intermediate σ",
+            "radial error is U-shaped in σ: the best σ strictly inside and within 3× of 0.18, \
+             its error below both uni-modal ends by more than 2 SE",
             "vision 6.9 mm, fused 2.1 mm (σ = 0.18), touch 3.4 mm",
             format!(
-                "vision {:.2} mm, fused {:.2} mm (σ = {}), touch {:.2} mm",
+                "vision {:.2} mm, fused {:.2} mm (σ = {}), touch {:.2} mm (2 SE margins \
+                 {mr_vis:.2} / {mr_touch:.2} mm)",
                 e_r(vis),
                 best_r.1,
                 best_r.0,
                 e_r(touch)
             ),
-            best_r.1 < e_r(vis) && best_r.1 < e_r(touch),
+            u_r,
         ));
+        section.shape(
+            "angular error vs σ: a U with its minimum near 0.30",
+            "Fig. 10A, §IV-B",
+            format!("minimum {:.2}° at σ = {}", best_a.1, best_a.0),
+            u_a,
+        );
+        section.shape(
+            "radial error vs σ: a U with its minimum near 0.18",
+            "Fig. 10B, §IV-B",
+            format!("minimum {:.2} mm at σ = {}", best_r.1, best_r.0),
+            u_r,
+        );
+        let t1 = "Table I";
+        let n_se = |s: Option<f64>, angle: bool| Some(se_of(s, angle));
+        section.number(
+            "vision only: angular error",
+            t1,
+            "°",
+            Stated::Value,
+            16.1,
+            e_a(vis),
+            n_se(Some(0.0), true),
+        );
+        section.number(
+            "touch + vision, best σ: angular error",
+            t1,
+            "°",
+            Stated::Value,
+            5.8,
+            best_a.1,
+            n_se(Some(best_a.0), true),
+        );
+        section.number(
+            "touch only: angular error",
+            t1,
+            "°",
+            Stated::Value,
+            13.4,
+            e_a(touch),
+            n_se(None, true),
+        );
+        section.number(
+            "vision only: radial error",
+            t1,
+            "mm",
+            Stated::Value,
+            6.9,
+            e_r(vis),
+            n_se(Some(0.0), false),
+        );
+        section.number(
+            "touch + vision, best σ: radial error",
+            t1,
+            "mm",
+            Stated::Value,
+            2.1,
+            best_r.1,
+            n_se(Some(best_r.0), false),
+        );
+        section.number(
+            "touch only: radial error",
+            t1,
+            "mm",
+            Stated::Value,
+            3.4,
+            e_r(touch),
+            n_se(None, false),
+        );
+        section.number(
+            "best σ for the angular error",
+            "Table I, Fig. 10A",
+            "",
+            Stated::Value,
+            0.30,
+            best_a.0,
+            None,
+        );
+        section.number(
+            "best σ for the radial error",
+            "Table I, Fig. 10B",
+            "",
+            Stated::Value,
+            0.18,
+            best_r.0,
+            None,
+        );
+    }
+    if let Some(t) = touch {
+        section.number(
+            "touch only: taps per decision at p_dec = 2/N_θ (g = 1)",
+            "§III-A (t_dec ∼ 3 taps)",
+            "taps",
+            Stated::Value,
+            3.0,
+            t.summary.mean_taps_per_decision.unwrap_or(f64::NAN),
+            None,
+        );
     }
     if let Some(t) = touch {
         let mean_d: Vec<f64> = t
@@ -491,6 +655,9 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
     let mut charts_fused = Vec::new();
     let mut status_touch = Vec::new();
     let mut status_fused = Vec::new();
+    type MeanSe = Option<(f64, f64)>;
+    let mut table2_errors: Vec<(f64, MeanSe, MeanSe)> = Vec::new();
+    let mut touch_g2: Option<FollowRun> = None;
     for (k, g) in gains.into_iter().enumerate() {
         let t = run_one(
             &setup,
@@ -507,6 +674,11 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
             &t,
         ));
         status_touch.push(t.status);
+        // Table II gives no touch-alone error at g = 2 (the run is lost).
+        let t_err = (g < 2.0).then(|| decision_error(&t, true));
+        if g == 2.0 {
+            touch_g2 = Some(t.clone());
+        }
         let f = if contour.is_some() {
             let f = run_one(
                 &setup,
@@ -527,6 +699,7 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
         } else {
             None
         };
+        table2_errors.push((g, t_err, f.as_ref().map(|f| decision_error(f, true))));
         table2.push(vec![
             Cell::from(g),
             Cell::from(format!("{:?}", t.status).to_lowercase()),
@@ -561,6 +734,98 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
         &charts_touch,
     )?;
     section.figures.push("exploration_fig11".into());
+    // Table II: fused better than touch alone at every gain where touch alone completes.
+    let better: Vec<String> = table2_errors
+        .iter()
+        .filter_map(|&(g, t, f)| {
+            let (t, f) = (t?, f?);
+            Some(format!(
+                "g = {g}: {:.2}° vs {:.2}° (2 SE {:.2}°)",
+                f.0,
+                t.0,
+                2.0 * (f.1 * f.1 + t.1 * t.1).sqrt()
+            ))
+        })
+        .collect();
+    let fused_better = !table2_errors.is_empty()
+        && table2_errors.iter().all(|&(_, t, f)| match (t, f) {
+            (Some(t), Some(f)) => f.0 + 2.0 * (f.1 * f.1 + t.1 * t.1).sqrt() < t.0,
+            (None, _) => true,
+            (Some(_), None) => false,
+        });
+    if contour.is_some() {
+        section.claims.push(Claim::new(
+            "Table II",
+            "touch + vision has a smaller angular error than touch alone at every gain touch \
+             alone completes (by more than 2 SE)",
+            "3.35 / 4.09 / 3.27° vs 4.08 / 5.55 / 4.47°",
+            better.join("; "),
+            fused_better,
+        ));
+    }
+    let paper_fused = [3.35, 4.09, 3.27, 3.22];
+    let paper_touch = [Some(4.08), Some(5.55), Some(4.47), None];
+    for (k, &(g, t, f)) in table2_errors.iter().enumerate() {
+        if let Some(f) = f {
+            section.number(
+                format!("touch + vision (σ = 0.3), g = {g}: angular error"),
+                "Table II",
+                "°",
+                Stated::Value,
+                paper_fused[k],
+                f.0,
+                Some(f.1),
+            );
+        }
+        if let (Some(p), Some(t)) = (paper_touch[k], t) {
+            section.number(
+                format!("touch only, g = {g}: angular error"),
+                "Table II",
+                "°",
+                Stated::Value,
+                p,
+                t.0,
+                Some(t.1),
+            );
+        }
+    }
+    // Contacts before touch alone is lost at g = 2: median over seeds of the taps of the runs
+    // (a run that does not get lost counts as never lost, above every lost one).
+    let mut contacts: Vec<f64> = Vec::new();
+    for k in 0..loss_seeds(effort) {
+        let run = if let (0, Some(r)) = (k, touch_g2.as_ref()) {
+            r.clone()
+        } else {
+            run_one(
+                &setup,
+                &trained.model,
+                &disk,
+                None,
+                None,
+                2.0,
+                BASE_SEED + 503 + 1000 * k as u64,
+            )?
+        };
+        contacts.push(match run.status {
+            RunStatus::Lost => run.summary.n_taps as f64,
+            _ => f64::INFINITY,
+        });
+    }
+    contacts.sort_by(f64::total_cmp);
+    let median = contacts[contacts.len() / 2];
+    let lost = contacts.iter().filter(|c| c.is_finite()).count();
+    section.number(
+        format!(
+            "touch only, g = 2: contacts before lost (median of {} seeds, {lost} lost)",
+            contacts.len()
+        ),
+        "§IV-A, Fig. 11D (≈ 10)",
+        "taps",
+        Stated::Value,
+        10.0,
+        median,
+        None,
+    );
     let fmt = |v: &[RunStatus]| {
         v.iter()
             .map(|s| format!("{s:?}").to_lowercase())

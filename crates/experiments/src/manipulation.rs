@@ -10,7 +10,7 @@
 use crate::common::{self, Effort, BASE_SEED};
 use crate::output::{csv, json, Cell};
 use crate::plot::{self, Chart, Series, PALETTE};
-use crate::report::{Claim, PaperSection};
+use crate::report::{Claim, PaperSection, Stated};
 use crate::ExperimentError;
 use activetouch_control::{
     manipulate, BayesPerceiver, ManipulateConfig, ManipulateHooks, ManipulateRun, SineRamp,
@@ -192,6 +192,35 @@ fn fig6(
         format!("{ends:.1} mm (×{:.0} the centre)", ends / centre),
         ends > 3.0 * centre && ends > 2.0,
     ));
+    section.number(
+        "ML location error in the central range (5–65 mm)",
+        "Fig. 6, §IV-B (≲ 0.5 mm)",
+        "mm",
+        Stated::AtMost,
+        0.5,
+        centre,
+        None,
+    );
+    section.number(
+        "ML location error at the extremities (x < 5, x > 65 mm)",
+        "Fig. 6, §IV-B (≳ 5 mm)",
+        "mm",
+        Stated::AtLeast,
+        5.0,
+        ends,
+        None,
+    );
+    // The U: each extremity on its own above twice the central range's mean.
+    let (left, right) = (mean_in(0.0, 5.0), mean_in(65.0, 80.0));
+    section.shape(
+        "location error is U-shaped over the range",
+        "Fig. 6, §IV-B",
+        format!(
+            "left end {left:.2} mm, right end {right:.2} mm, centre {centre:.2} mm (each end \
+             must exceed 2× the centre)"
+        ),
+        left > 2.0 * centre && right > 2.0 * centre,
+    );
     Ok(())
 }
 
@@ -247,6 +276,8 @@ struct Condition {
 /// [`BEFORE_FROM_S`]–50 s; whole run when undisturbed), recovery times, late error.
 struct ConditionStats {
     before: Vec<f64>,
+    /// Largest |true − target| over the whole run (the paper's "deviations").
+    max_dev: Vec<f64>,
     recoveries: Vec<Option<f64>>,
     late: Vec<f64>,
 }
@@ -322,6 +353,7 @@ fn tracking(
     for cond in conditions.iter() {
         let mut st = ConditionStats {
             before: Vec::new(),
+            max_dev: Vec::new(),
             recoveries: Vec::new(),
             late: Vec::new(),
         };
@@ -337,6 +369,12 @@ fn tracking(
             }
             .unwrap_or(f64::NAN);
             st.before.push(err);
+            st.max_dev.push(
+                run.steps
+                    .iter()
+                    .filter_map(|s| s.true_mm.map(|x| (x - s.target_mm).abs()))
+                    .fold(f64::NAN, f64::max),
+            );
             let recovery = cond
                 .disturbed
                 .then(|| run.recovery_time_s(DISTURBANCE_AT_S, RECOVERY_TOLERANCE_MM, 5))
@@ -496,6 +534,58 @@ fn tracking(
         }
         out
     };
+    let se = |v: &[f64]| mean_ci95(v).1 / t975(v.len().saturating_sub(1));
+    // "Deviations" of α = 0 (sub-mm offline, ∼ 5 mm online, over the entire trajectory) are
+    // read as the typical deviation, the mean |true − target| of each run; the "couple of
+    // small deviations ≲ 2 mm" of α = 1 online as the largest one.
+    if online {
+        section.number(
+            "online α = 1: largest deviation from the trajectory",
+            "Fig. 8A, §IV-C (≲ 2 mm)",
+            "mm",
+            Stated::AtMost,
+            2.0,
+            mean(&stats[0].max_dev),
+            Some(se(&stats[0].max_dev)),
+        );
+        section.number(
+            "online α = 0: deviation from the trajectory (mean |error|)",
+            "Fig. 8B, §IV-C (∼ 5 mm)",
+            "mm",
+            Stated::Value,
+            5.0,
+            e0,
+            Some(se(&stats[1].before)),
+        );
+    } else {
+        section.number(
+            "offline α = 0: deviation from the trajectory (mean |error|)",
+            "Fig. 7B, §IV-C (sub-mm)",
+            "mm",
+            Stated::AtMost,
+            1.0,
+            e0,
+            Some(se(&stats[1].before)),
+        );
+    }
+    let recovered_095: Vec<f64> = stats[3].recoveries.iter().flatten().copied().collect();
+    section.number(
+        format!(
+            "{where_} α = 0.95: recovery time after the 20 mm disturbance ({} of {} runs recover)",
+            recovered_095.len(),
+            stats[3].recoveries.len()
+        ),
+        if online {
+            "Fig. 10B, §IV-D (∼ 10 s)"
+        } else {
+            "Fig. 9B, §IV-D (∼ 10 s)"
+        },
+        "s",
+        Stated::Value,
+        10.0,
+        mean(&recovered_095),
+        Some(se(&recovered_095)),
+    );
     let never = |r: &[Option<f64>]| r.iter().all(|x| x.is_none());
     let all_within = |r: &[Option<f64>], lo: f64, hi: f64| {
         r.iter().all(|x| x.is_some_and(|v| v >= lo && v <= hi))
@@ -534,8 +624,10 @@ fn tracking(
     let (d0, c0) = mean_ci95(&diff(&stats[4].before, &stats[3].before));
     // α = 0 must be worse than α = 0.95 beyond the CI; α = 1 must not be worse than α = 0.95
     // beyond the CI. When 1 vs 0.95 is not resolved the row says so.
+    // Both steps of the trade-off must be resolved: α = 0.95 worse than α = 1 and α = 0 worse
+    // than α = 0.95, each beyond its 95 % confidence interval (a null result does not hold).
     let resolved_1 = d1 - c1 > 0.0;
-    let holds = d0 - c0 > 0.0 && d1 + c1 >= 0.0;
+    let holds = d0 - c0 > 0.0 && resolved_1;
     section.claims.push(Claim::new(
         fig_dist,
         format!("{where_}: accuracy before the disturbance falls as α decreases (1 → 0.95 → 0)"),
@@ -546,7 +638,7 @@ fn tracking(
             if resolved_1 {
                 ""
             } else {
-                " (α = 0.95 ≈ α = 1: not resolved, both within ~2 location classes)"
+                " (α = 0.95 vs α = 1 not resolved: both within ~2 location classes)"
             }
         ),
         holds,
