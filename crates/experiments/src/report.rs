@@ -212,6 +212,11 @@ pub fn verdict_counts(sections: &[PaperSection]) -> (usize, usize, usize) {
     (w25, w2, all.len())
 }
 
+/// A table cell: a `|` inside it (as in "mean |error|") would end the cell in Markdown.
+fn cell(text: &str) -> String {
+    text.replace('|', "\\|")
+}
+
 fn fmt_value(v: f64) -> String {
     if !v.is_finite() {
         return format!("{v}");
@@ -264,8 +269,8 @@ fn by_the_numbers(out: &mut String, sections: &[PaperSection]) {
             out,
             "| {} | {} | {} | {} | {} | {:.2} | {} |",
             n.paper.trim_end_matches(".txt"),
-            n.quantity,
-            n.source,
+            cell(&n.quantity),
+            cell(&n.source),
             paper.trim_end(),
             ours.trim_end(),
             n.ratio,
@@ -290,9 +295,9 @@ fn by_the_numbers(out: &mut String, sections: &[PaperSection]) {
                 out,
                 "| {} | {} | {} | {} | {} |",
                 s.paper.trim_end_matches(".txt"),
-                s.shape,
-                s.source,
-                s.ours,
+                cell(&s.shape),
+                cell(&s.source),
+                cell(&s.ours),
                 if s.holds { "yes" } else { "**no**" }
             );
         }
@@ -331,10 +336,10 @@ pub fn markdown(sections: &[PaperSection], quick: bool, elapsed_s: f64) -> Strin
             let _ = writeln!(
                 out,
                 "| {} | {} | {} | {} | {} |",
-                c.figure,
-                c.claim,
-                c.paper,
-                c.ours,
+                cell(&c.figure),
+                cell(&c.claim),
+                cell(&c.paper),
+                cell(&c.ours),
                 if c.holds { "yes" } else { "**no**" }
             );
         }

@@ -93,3 +93,22 @@ fn report_json_entries_carry_the_fields_a_reader_needs() {
     assert!(old[0].numbers.is_empty());
     let _: PaperNumber = serde_json::from_value(n.clone()).unwrap();
 }
+
+#[test]
+fn a_bar_inside_a_cell_does_not_split_the_table() {
+    let mut s = section();
+    s.number(
+        "α = 0: mean |error|",
+        "Fig. 7B",
+        "mm",
+        Stated::AtMost,
+        1.0,
+        3.2,
+        None,
+    );
+    let md = markdown(&[s], true, 1.0);
+    assert!(
+        md.contains("| p | α = 0: mean \\|error\\| | Fig. 7B |"),
+        "{md}"
+    );
+}
