@@ -1,0 +1,24 @@
+//! ROS 2 interoperability for activetouch, in pure Rust (no ROS installation needed).
+//!
+//! - [`cdr`]: the CDR (XCDR1, little-endian) encoder and decoder ROS 2 middleware and rosbag2
+//!   use, written from the OMG CDR alignment rules;
+//! - [`msg`]: the ROS 2 message types a rig exchanges — `geometry_msgs/PoseStamped`,
+//!   `sensor_msgs/Image`, `std_msgs/Header`, … and the project's own `activetouch_msgs`
+//!   (`Tap`, `Belief`, `Decision`, `FollowStep`, `TrajectoryStep`, `RunStatus`, whose `.msg`
+//!   files form the ROS 2 package `ros/activetouch_msgs`);
+//! - [`convert`]: the unit boundary (the project's millimetres and degrees, ROS's metres and
+//!   radians, REP-103);
+//! - [`record`]: MCAP run recordings with `ros2msg` schemas, written live through device and
+//!   perceiver wrappers and from a run's JSON log, and read back.
+
+pub mod cdr;
+pub mod convert;
+pub mod msg;
+pub mod record;
+
+pub use cdr::{CdrError, CdrReader, CdrWriter};
+pub use msg::RosMessage;
+pub use record::{
+    read_recording, record_follow_run, record_run_log, McapRecorder, RecordError, Recording,
+    RunRecorder,
+};

@@ -1,0 +1,896 @@
+//! MCAP run recordings that ROS 2 tools (rosbag2, Foxglove, `mcap`, `rosbags`) read.
+//!
+//! A recording is written in two ways that can be combined in one file:
+//! - **live**, while a loop runs: [`RunRecorder`] hands out device wrappers
+//!   ([`RecordedRobot`], [`RecordedSensor`], [`RecordedPerceiver`]) that the loop's tapper and
+//!   perceiver are built from; they write every commanded pose, every raw tap with the
+//!   measured pose, and the belief after every tap (and every prior a decision episode starts
+//!   from) as they happen, without touching the loop itself;
+//! - **from the run log** when the run ends ([`RunRecorder::finish`]): the `run.json` value a
+//!   command writes (`follow`, `manipulate`, `collect`) becomes typed messages — steps,
+//!   decisions, the run status, the object's outline and the vision contour — and every other
+//!   key of the log is kept as JSON in the MCAP metadata record `activetouch_run`, so the MCAP
+//!   holds everything the JSON log holds ([`read_recording`] gives the log back).
+//!
+//! Messages are CDR (`message_encoding` `cdr`) with `ros2msg` schemas, as rosbag2 writes them.
+//! Topics are listed in [`topics`]. A recording error does not stop a run: the first one is kept
+//! and returned by [`RunRecorder::finish`].
+
+use crate::convert::{self, from_nan, or_nan, point_xy, WORK_OBJECT_FRAME};
+use crate::msg::{self, RosMessage};
+use crate::CdrError;
+use activetouch_control::{ControlError, DecisionRecord, FollowStep, ManipulateStep, Perceiver};
+use activetouch_control::{Fill, TrueEdge};
+use activetouch_devices::{DeviceError, Pose, Robot, Speed, TactileSensor, TapContext};
+use activetouch_perception::Tap;
+use serde_json::Value;
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{SystemTime, UNIX_EPOCH};
+use thiserror::Error;
+
+/// The topics of a run recording.
+pub mod topics {
+    /// `activetouch_msgs/msg/Tap`: every raw tap with the robot-reported pose.
+    pub const TAP: &str = "/activetouch/tap";
+    /// `activetouch_msgs/msg/Belief`: the belief's marginals after every tap.
+    pub const BELIEF: &str = "/activetouch/belief";
+    /// `activetouch_msgs/msg/Belief`: the prior each decision episode started from, when it
+    /// was not uniform (the visual prior of `follow --vision`).
+    pub const PRIOR: &str = "/activetouch/vision/prior";
+    /// `geometry_msgs/msg/PolygonStamped`: the visual contour of `follow --vision`.
+    pub const CONTOUR: &str = "/activetouch/vision/contour";
+    /// `geometry_msgs/msg/PolygonStamped`: the object's true outline (simulation).
+    pub const OUTLINE: &str = "/activetouch/object/outline";
+    /// `geometry_msgs/msg/PoseStamped`: every pose the robot was commanded to.
+    pub const POSE_COMMANDED: &str = "/activetouch/pose/commanded";
+    /// `geometry_msgs/msg/PoseStamped`: the robot-reported pose at the bottom of every tap.
+    pub const POSE_MEASURED: &str = "/activetouch/pose/measured";
+    /// `activetouch_msgs/msg/FollowStep`: the edge follower's log, one per tap.
+    pub const FOLLOW_STEP: &str = "/activetouch/follow/step";
+    /// `activetouch_msgs/msg/Decision`: the edge follower's decisions.
+    pub const DECISION: &str = "/activetouch/decision";
+    /// `activetouch_msgs/msg/TrajectoryStep`: the manipulation loop's log, one per step.
+    pub const TRAJECTORY_STEP: &str = "/activetouch/manipulate/step";
+    /// `activetouch_msgs/msg/RunStatus`: how the run ended (once, at the end).
+    pub const STATUS: &str = "/activetouch/status";
+    /// `sensor_msgs/msg/Image` (`16UC1`, mm): depth frames.
+    pub const DEPTH: &str = "/activetouch/depth/image_raw";
+}
+
+/// Name of the MCAP metadata record holding the run log's other keys (each value JSON).
+pub const RUN_METADATA: &str = "activetouch_run";
+
+#[derive(Debug, Error)]
+pub enum RecordError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: MCAP: {source}")]
+    Mcap {
+        path: PathBuf,
+        source: mcap::McapError,
+    },
+    #[error("{path}: topic {topic}: {source}")]
+    Cdr {
+        path: PathBuf,
+        topic: String,
+        source: CdrError,
+    },
+    /// The run log handed to the recorder, or read back from a recording, is not what a run
+    /// command writes; the message names the key.
+    #[error("run log: {0}")]
+    Log(String),
+}
+
+fn now_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
+}
+
+/// An MCAP file being written: one schema and channel per message type and topic.
+pub struct McapRecorder {
+    path: PathBuf,
+    writer: mcap::Writer<BufWriter<File>>,
+    channels: HashMap<String, (u16, u32)>,
+    schemas: HashMap<&'static str, u16>,
+}
+
+impl McapRecorder {
+    pub fn create(path: &Path) -> Result<Self, RecordError> {
+        let file = File::create(path).map_err(|source| RecordError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let writer = mcap::WriteOptions::new()
+            .compression(None)
+            .profile("ros2")
+            .library(concat!("activetouch-ros ", env!("CARGO_PKG_VERSION")))
+            .create(BufWriter::new(file))
+            .map_err(|source| RecordError::Mcap {
+                path: path.to_path_buf(),
+                source,
+            })?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            writer,
+            channels: HashMap::new(),
+            schemas: HashMap::new(),
+        })
+    }
+
+    fn mcap_err(&self) -> impl Fn(mcap::McapError) -> RecordError + '_ {
+        |source| RecordError::Mcap {
+            path: self.path.clone(),
+            source,
+        }
+    }
+
+    /// Writes `message` on `topic`, stamped (log and publish time) `time_ns` since the epoch.
+    pub fn write<M: RosMessage>(
+        &mut self,
+        topic: &str,
+        time_ns: u64,
+        message: &M,
+    ) -> Result<(), RecordError> {
+        let data = message.to_cdr();
+        let (channel_id, sequence) = match self.channels.get_mut(topic) {
+            Some((id, seq)) => {
+                *seq += 1;
+                (*id, *seq)
+            }
+            None => {
+                let def = M::DEFINITION;
+                let schema_id = match self.schemas.get(def.name) {
+                    Some(&id) => id,
+                    None => {
+                        let id = self
+                            .writer
+                            .add_schema(def.name, "ros2msg", def.schema_text().as_bytes())
+                            .map_err(|source| RecordError::Mcap {
+                                path: self.path.clone(),
+                                source,
+                            })?;
+                        self.schemas.insert(def.name, id);
+                        id
+                    }
+                };
+                let id = self
+                    .writer
+                    .add_channel(schema_id, topic, "cdr", &BTreeMap::new())
+                    .map_err(|source| RecordError::Mcap {
+                        path: self.path.clone(),
+                        source,
+                    })?;
+                self.channels.insert(topic.to_string(), (id, 0));
+                (id, 0)
+            }
+        };
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence,
+            log_time: time_ns,
+            publish_time: time_ns,
+        };
+        self.writer
+            .write_to_known_channel(&header, &data)
+            .map_err(self.mcap_err())
+    }
+
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        values: BTreeMap<String, String>,
+    ) -> Result<(), RecordError> {
+        let record = mcap::records::Metadata {
+            name: name.to_string(),
+            metadata: values,
+        };
+        self.writer.write_metadata(&record).map_err(self.mcap_err())
+    }
+
+    /// Writes the summary and footer and flushes the file.
+    pub fn finish(mut self) -> Result<(), RecordError> {
+        self.writer.finish().map_err(|source| RecordError::Mcap {
+            path: self.path.clone(),
+            source,
+        })?;
+        let file = self.writer.into_inner();
+        file.into_inner()
+            .map_err(|e| RecordError::Io {
+                path: self.path.clone(),
+                source: e.into_error(),
+            })?
+            .sync_all()
+            .map_err(|source| RecordError::Io {
+                path: self.path.clone(),
+                source,
+            })
+    }
+}
+
+struct Live {
+    mcap: McapRecorder,
+    start_ns: u64,
+    /// When each tap was recorded (live), so the log's step k carries tap k's time.
+    tap_times: Vec<u64>,
+    beliefs: u32,
+    first_error: Option<RecordError>,
+}
+
+impl Live {
+    fn keep<T>(&mut self, r: Result<T, RecordError>) {
+        if let Err(e) = r {
+            self.first_error.get_or_insert(e);
+        }
+    }
+}
+
+/// A run's MCAP recording: shared by the device wrappers while the run goes on, then finished
+/// with the run log. Cloning gives another handle to the same recording.
+#[derive(Clone)]
+pub struct RunRecorder {
+    live: Arc<Mutex<Option<Live>>>,
+}
+
+impl RunRecorder {
+    /// Creates (truncates) the MCAP file at `path`.
+    pub fn create(path: &Path) -> Result<Self, RecordError> {
+        let live = Live {
+            mcap: McapRecorder::create(path)?,
+            start_ns: now_ns(),
+            tap_times: Vec::new(),
+            beliefs: 0,
+            first_error: None,
+        };
+        Ok(Self {
+            live: Arc::new(Mutex::new(Some(live))),
+        })
+    }
+
+    fn lock(&self) -> MutexGuard<'_, Option<Live>> {
+        // A panic elsewhere while holding the lock leaves the data usable: keep recording.
+        self.live.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn with<F: FnOnce(&mut Live)>(&self, f: F) {
+        if let Some(live) = self.lock().as_mut() {
+            f(live)
+        }
+    }
+
+    /// Wraps the robot so every commanded pose is recorded.
+    pub fn robot<R: Robot>(&self, robot: R) -> RecordedRobot<R> {
+        RecordedRobot {
+            inner: robot,
+            recorder: self.clone(),
+        }
+    }
+
+    /// Wraps the sensor so every tap is recorded with the pose it was taken at.
+    pub fn sensor<S: TactileSensor>(&self, sensor: S) -> RecordedSensor<S> {
+        RecordedSensor {
+            inner: sensor,
+            recorder: self.clone(),
+        }
+    }
+
+    /// Wraps the perceiver so the belief after every tap, and every non-uniform prior, is
+    /// recorded.
+    pub fn perceiver<P: Perceiver>(&self, perceiver: P) -> RecordedPerceiver<P> {
+        RecordedPerceiver {
+            inner: perceiver,
+            recorder: self.clone(),
+        }
+    }
+
+    /// Records a depth frame (`16UC1`, mm) on [`topics::DEPTH`].
+    pub fn depth_frame(&self, frame: &activetouch_devices::DepthFrame) {
+        self.with(|live| {
+            let t = now_ns();
+            let r = live
+                .mcap
+                .write(topics::DEPTH, t, &convert::depth_image(frame, t));
+            live.keep(r);
+        });
+    }
+
+    /// Taps recorded live so far.
+    pub fn taps_recorded(&self) -> usize {
+        self.lock().as_ref().map_or(0, |l| l.tap_times.len())
+    }
+
+    /// Writes the run log (`run.json`'s value) as typed messages and metadata, closes the file,
+    /// and returns the first error of the whole recording. `command` is `follow`, `manipulate`
+    /// or `collect`; the log's `steps` and `decisions` must have the shapes those commands
+    /// write. Calling it a second time is an error.
+    pub fn finish(&self, command: &str, log: &Value) -> Result<(), RecordError> {
+        let Some(mut live) = self.lock().take() else {
+            return Err(RecordError::Log(
+                "the recording was already finished".into(),
+            ));
+        };
+        let result = write_log(&mut live, command, log);
+        live.keep(result);
+        let Live {
+            mcap, first_error, ..
+        } = live;
+        let closed = mcap.finish();
+        match first_error {
+            Some(e) => Err(e),
+            None => closed,
+        }
+    }
+}
+
+/// Writes a recording of a finished run from its log alone (no live taps, beliefs or poses):
+/// messages are stamped from now, one microsecond per tap apart.
+pub fn record_run_log(path: &Path, command: &str, log: &Value) -> Result<(), RecordError> {
+    RunRecorder::create(path)?.finish(command, log)
+}
+
+/// [`record_run_log`] of a follow run's library-side log alone (status, reason, summary,
+/// decisions, steps); the CLI's run log adds the object, the settings and the links.
+pub fn record_follow_run(
+    path: &Path,
+    run: &activetouch_control::FollowRun,
+) -> Result<(), RecordError> {
+    let log = serde_json::json!({
+        "status": run.status,
+        "reason": run.reason,
+        "summary": run.summary,
+        "decisions": run.decisions,
+        "steps": run.steps,
+    });
+    record_run_log(path, "follow", &log)
+}
+
+fn log_field<T: serde::de::DeserializeOwned>(log: &Value, key: &str) -> Result<T, RecordError> {
+    let v = log.get(key).cloned().unwrap_or(Value::Array(Vec::new()));
+    serde_json::from_value(v).map_err(|e| RecordError::Log(format!("`{key}`: {e}")))
+}
+
+fn true_edge(t: &Option<TrueEdge>) -> (bool, msg::TrueEdge) {
+    match t {
+        Some(t) => (
+            true,
+            msg::TrueEdge {
+                signed_distance: convert::m(t.signed_distance_mm),
+                tangent: convert::rad(t.tangent_deg),
+                nearest: point_xy(t.nearest_mm),
+            },
+        ),
+        None => (false, msg::TrueEdge::default()),
+    }
+}
+
+fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordError> {
+    let Some(object) = log.as_object() else {
+        return Err(RecordError::Log("not a JSON object".into()));
+    };
+    let stamp = |live: &Live, k: usize| {
+        live.tap_times
+            .get(k)
+            .copied()
+            .unwrap_or(live.start_ns + 1000 * k as u64)
+    };
+    let header = |t: u64| convert::header(t, WORK_OBJECT_FRAME);
+    let mut n_taps = live.tap_times.len();
+    let mut n_decisions = 0;
+    let mut typed = vec!["steps"];
+    match command {
+        "follow" => {
+            typed.push("decisions");
+            let steps: Vec<FollowStep> = log_field(log, "steps")?;
+            let decisions: Vec<DecisionRecord> = log_field(log, "decisions")?;
+            for s in &steps {
+                let t = stamp(live, s.tap);
+                let m = follow_step_msg(s, header(t));
+                live.mcap.write(topics::FOLLOW_STEP, t, &m)?;
+            }
+            for d in &decisions {
+                let t = stamp(live, d.tap);
+                let m = decision_msg(d, header(t));
+                live.mcap.write(topics::DECISION, t, &m)?;
+            }
+            n_taps = steps.len();
+            n_decisions = decisions.len();
+        }
+        "manipulate" => {
+            let steps: Vec<ManipulateStep> = log_field(log, "steps")?;
+            for (k, s) in steps.iter().enumerate() {
+                let t = stamp(live, k);
+                let m = trajectory_step_msg(k, s, header(t));
+                live.mcap.write(topics::TRAJECTORY_STEP, t, &m)?;
+            }
+            n_taps = steps.len();
+        }
+        "collect" => typed.clear(),
+        other => {
+            return Err(RecordError::Log(format!(
+                "unknown command {other:?} (follow, manipulate or collect)"
+            )))
+        }
+    }
+    let end = now_ns().max(stamp(live, n_taps));
+    let start_ns = live.start_ns;
+    let polygon =
+        |key: &str, value: Option<&Value>| -> Result<Option<msg::PolygonStamped>, RecordError> {
+            match value {
+                None | Some(Value::Null) => Ok(None),
+                Some(v) => {
+                    let points: Vec<[f64; 2]> = serde_json::from_value(v.clone())
+                        .map_err(|e| RecordError::Log(format!("`{key}`: {e}")))?;
+                    Ok(Some(msg::PolygonStamped {
+                        header: header(start_ns),
+                        points: convert::polygon(&points),
+                    }))
+                }
+            }
+        };
+    if let Some(p) = polygon("outline_mm", object.get("outline_mm"))? {
+        live.mcap.write(topics::OUTLINE, start_ns, &p)?;
+    }
+    let contour = object.get("vision").and_then(|v| v.get("contour_mm"));
+    if let Some(p) = polygon("vision.contour_mm", contour)? {
+        live.mcap.write(topics::CONTOUR, start_ns, &p)?;
+    }
+    let text = |key: &str| match object.get(key) {
+        Some(Value::String(s)) => s.clone(),
+        Some(Value::Null) | None => String::new(),
+        Some(v) => v.to_string(),
+    };
+    let status = msg::RunStatus {
+        header: header(end),
+        command: command.to_string(),
+        status: text("status"),
+        reason: text("reason"),
+        error: text("error"),
+        n_taps: n_taps as u32,
+        n_decisions: n_decisions as u32,
+    };
+    live.mcap.write(topics::STATUS, end, &status)?;
+    let mut meta = BTreeMap::new();
+    meta.insert("command".to_string(), command.to_string());
+    for (k, v) in object {
+        if !typed.contains(&k.as_str()) {
+            meta.insert(format!("log.{k}"), v.to_string());
+        }
+    }
+    live.mcap.write_metadata(RUN_METADATA, meta)
+}
+
+fn follow_step_msg(s: &FollowStep, header: msg::Header) -> msg::FollowStep {
+    let (has_truth, truth) = true_edge(&s.truth);
+    msg::FollowStep {
+        header,
+        tap: s.tap as u32,
+        commanded: point_xy(s.commanded_mm),
+        sensor: point_xy(s.sensor_mm),
+        radial_estimate: convert::m(s.radial_estimate_mm),
+        map_angle: convert::rad(s.map_angle_deg),
+        confidence: s.confidence,
+        believed_edge: point_xy(s.believed_edge_mm),
+        decided: s.decided,
+        move_: msg::Vector3 {
+            x: convert::m(s.move_mm[0]),
+            y: convert::m(s.move_mm[1]),
+            z: 0.0,
+        },
+        has_truth,
+        truth,
+    }
+}
+
+fn decision_msg(d: &DecisionRecord, header: msg::Header) -> msg::Decision {
+    let (has_truth, truth) = true_edge(&d.truth);
+    msg::Decision {
+        header,
+        tap: d.tap as u32,
+        sensor: point_xy(d.sensor_mm),
+        angle: convert::rad(d.angle_deg),
+        probability: d.probability,
+        radial_estimate: convert::m(d.radial_estimate_mm),
+        taps: d.taps as u32,
+        forced: d.forced,
+        has_truth,
+        truth,
+        angle_error: or_nan(d.angle_error_deg.map(convert::rad)),
+        radial_error: or_nan(d.radial_error_mm.map(convert::m)),
+    }
+}
+
+fn trajectory_step_msg(k: usize, s: &ManipulateStep, header: msg::Header) -> msg::TrajectoryStep {
+    let ci = s
+        .credible_90_mm
+        .map(|[a, b]| [convert::m(a), convert::m(b)]);
+    msg::TrajectoryStep {
+        header,
+        step: k as u32,
+        time_from_start: s.t_s,
+        target: convert::m(s.target_mm),
+        commanded: convert::m(s.commanded_mm),
+        believed: convert::m(s.believed_mm),
+        true_location: or_nan(s.true_mm.map(convert::m)),
+        move_classes: s.move_classes,
+        map_probability: or_nan(s.map_probability),
+        credible_90_low: ci.map_or(f64::NAN, |c| c[0]),
+        credible_90_high: ci.map_or(f64::NAN, |c| c[1]),
+    }
+}
+
+fn truth_back(has: bool, t: &msg::TrueEdge) -> Option<TrueEdge> {
+    has.then(|| TrueEdge {
+        signed_distance_mm: convert::mm(t.signed_distance),
+        tangent_deg: convert::deg(t.tangent),
+        nearest_mm: convert::xy_mm(&t.nearest),
+    })
+}
+
+/// A step message back to the run log's form (mm, degrees).
+pub fn follow_step_from_msg(m: &msg::FollowStep) -> FollowStep {
+    FollowStep {
+        tap: m.tap as usize,
+        commanded_mm: convert::xy_mm(&m.commanded),
+        sensor_mm: convert::xy_mm(&m.sensor),
+        radial_estimate_mm: convert::mm(m.radial_estimate),
+        map_angle_deg: convert::deg(m.map_angle),
+        confidence: m.confidence,
+        believed_edge_mm: convert::xy_mm(&m.believed_edge),
+        decided: m.decided,
+        move_mm: [convert::mm(m.move_.x), convert::mm(m.move_.y)],
+        truth: truth_back(m.has_truth, &m.truth),
+    }
+}
+
+/// A decision message back to the run log's form (mm, degrees).
+pub fn decision_from_msg(m: &msg::Decision) -> DecisionRecord {
+    DecisionRecord {
+        tap: m.tap as usize,
+        sensor_mm: convert::xy_mm(&m.sensor),
+        angle_deg: convert::deg(m.angle),
+        probability: m.probability,
+        radial_estimate_mm: convert::mm(m.radial_estimate),
+        taps: m.taps as usize,
+        forced: m.forced,
+        truth: truth_back(m.has_truth, &m.truth),
+        angle_error_deg: from_nan(m.angle_error).map(convert::deg),
+        radial_error_mm: from_nan(m.radial_error).map(convert::mm),
+    }
+}
+
+/// A trajectory step message back to the run log's form (mm).
+pub fn manipulate_step_from_msg(m: &msg::TrajectoryStep) -> ManipulateStep {
+    let ci = match (from_nan(m.credible_90_low), from_nan(m.credible_90_high)) {
+        (Some(a), Some(b)) => Some([convert::mm(a), convert::mm(b)]),
+        _ => None,
+    };
+    ManipulateStep {
+        t_s: m.time_from_start,
+        target_mm: convert::mm(m.target),
+        commanded_mm: convert::mm(m.commanded),
+        believed_mm: convert::mm(m.believed),
+        true_mm: from_nan(m.true_location).map(convert::mm),
+        move_classes: m.move_classes,
+        map_probability: from_nan(m.map_probability),
+        credible_90_mm: ci,
+    }
+}
+
+/// Everything a recording holds, decoded.
+#[derive(Debug, Default)]
+pub struct Recording {
+    /// The run log, rebuilt from the typed messages and the `activetouch_run` metadata.
+    pub log: Value,
+    pub command: String,
+    pub taps: Vec<msg::Tap>,
+    pub beliefs: Vec<msg::Belief>,
+    pub priors: Vec<msg::Belief>,
+    pub commanded: Vec<msg::PoseStamped>,
+    pub measured: Vec<msg::PoseStamped>,
+    pub status: Option<msg::RunStatus>,
+    pub depth: Vec<msg::Image>,
+    /// Messages per topic.
+    pub counts: BTreeMap<String, usize>,
+}
+
+/// Reads a recording back (in log-time order within each topic as written).
+pub fn read_recording(path: &Path) -> Result<Recording, RecordError> {
+    let bytes = std::fs::read(path).map_err(|source| RecordError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mcap_err = |source| RecordError::Mcap {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut rec = Recording::default();
+    let mut steps = Vec::new();
+    let mut decisions = Vec::new();
+    let mut manip = Vec::new();
+    for message in mcap::MessageStream::new(&bytes).map_err(mcap_err)? {
+        let message = message.map_err(mcap_err)?;
+        let topic = message.channel.topic.clone();
+        let data = &message.data;
+        let cdr = |source| RecordError::Cdr {
+            path: path.to_path_buf(),
+            topic: topic.clone(),
+            source,
+        };
+        match topic.as_str() {
+            topics::TAP => rec.taps.push(msg::Tap::from_cdr(data).map_err(cdr)?),
+            topics::BELIEF => rec.beliefs.push(msg::Belief::from_cdr(data).map_err(cdr)?),
+            topics::PRIOR => rec.priors.push(msg::Belief::from_cdr(data).map_err(cdr)?),
+            topics::POSE_COMMANDED => rec
+                .commanded
+                .push(msg::PoseStamped::from_cdr(data).map_err(cdr)?),
+            topics::POSE_MEASURED => rec
+                .measured
+                .push(msg::PoseStamped::from_cdr(data).map_err(cdr)?),
+            topics::FOLLOW_STEP => steps.push(follow_step_from_msg(
+                &msg::FollowStep::from_cdr(data).map_err(cdr)?,
+            )),
+            topics::DECISION => decisions.push(decision_from_msg(
+                &msg::Decision::from_cdr(data).map_err(cdr)?,
+            )),
+            topics::TRAJECTORY_STEP => manip.push(manipulate_step_from_msg(
+                &msg::TrajectoryStep::from_cdr(data).map_err(cdr)?,
+            )),
+            topics::STATUS => rec.status = Some(msg::RunStatus::from_cdr(data).map_err(cdr)?),
+            topics::DEPTH => rec.depth.push(msg::Image::from_cdr(data).map_err(cdr)?),
+            _ => {}
+        }
+        *rec.counts.entry(topic).or_default() += 1;
+    }
+    let summary = mcap::Summary::read(&bytes)
+        .map_err(mcap_err)?
+        .ok_or_else(|| RecordError::Log("the recording has no summary section".into()))?;
+    let mut log = serde_json::Map::new();
+    for index in &summary.metadata_indexes {
+        if index.name != RUN_METADATA {
+            continue;
+        }
+        let meta = mcap::read::metadata(&bytes, index).map_err(mcap_err)?;
+        for (k, v) in meta.metadata {
+            if k == "command" {
+                rec.command = v;
+            } else if let Some(key) = k.strip_prefix("log.") {
+                let value = serde_json::from_str(&v)
+                    .map_err(|e| RecordError::Log(format!("metadata `{k}`: {e}")))?;
+                log.insert(key.to_string(), value);
+            }
+        }
+    }
+    fn to_value<T: serde::Serialize>(v: &T) -> Result<Value, RecordError> {
+        serde_json::to_value(v).map_err(|e| RecordError::Log(e.to_string()))
+    }
+    match rec.command.as_str() {
+        "follow" => {
+            log.insert("steps".into(), to_value(&steps)?);
+            log.insert("decisions".into(), to_value(&decisions)?);
+        }
+        "manipulate" => {
+            log.insert("steps".into(), to_value(&manip)?);
+        }
+        _ => {}
+    }
+    rec.log = Value::Object(log);
+    Ok(rec)
+}
+
+/// A robot whose commanded poses are recorded on [`topics::POSE_COMMANDED`].
+pub struct RecordedRobot<R> {
+    inner: R,
+    recorder: RunRecorder,
+}
+
+impl<R> RecordedRobot<R> {
+    pub fn inner(&self) -> &R {
+        &self.inner
+    }
+    pub fn into_inner(self) -> R {
+        self.inner
+    }
+}
+
+impl<R: Robot> Robot for RecordedRobot<R> {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+    fn pose(&mut self) -> Result<Pose, DeviceError> {
+        self.inner.pose()
+    }
+    fn move_linear(&mut self, target: &Pose) -> Result<(), DeviceError> {
+        self.recorder.with(|live| {
+            let t = now_ns();
+            let m = msg::PoseStamped {
+                header: convert::header(t, WORK_OBJECT_FRAME),
+                pose: convert::pose(target),
+            };
+            let r = live.mcap.write(topics::POSE_COMMANDED, t, &m);
+            live.keep(r);
+        });
+        self.inner.move_linear(target)
+    }
+    fn move_joints(&mut self, joints_deg: &[f64; 6]) -> Result<(), DeviceError> {
+        self.inner.move_joints(joints_deg)
+    }
+    fn set_speed(&mut self, speed: Speed) -> Result<(), DeviceError> {
+        self.inner.set_speed(speed)
+    }
+    fn set_tcp(&mut self, tool: &Pose) -> Result<(), DeviceError> {
+        self.inner.set_tcp(tool)
+    }
+    fn set_work_object(&mut self, work_object: &Pose) -> Result<(), DeviceError> {
+        self.inner.set_work_object(work_object)
+    }
+    fn stop(&mut self) -> Result<(), DeviceError> {
+        self.inner.stop()
+    }
+}
+
+/// A tactile sensor whose taps are recorded on [`topics::TAP`], with the robot-reported pose
+/// of each on [`topics::POSE_MEASURED`].
+pub struct RecordedSensor<S> {
+    inner: S,
+    recorder: RunRecorder,
+}
+
+impl<S> RecordedSensor<S> {
+    pub fn inner(&self) -> &S {
+        &self.inner
+    }
+    pub fn into_inner(self) -> S {
+        self.inner
+    }
+}
+
+impl<S: TactileSensor> TactileSensor for RecordedSensor<S> {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+    fn n_dims(&self) -> usize {
+        self.inner.n_dims()
+    }
+    fn begin_tap(&mut self, context: &TapContext) -> Result<(), DeviceError> {
+        self.inner.begin_tap(context)
+    }
+    fn record_tap(&mut self, context: &TapContext) -> Result<Tap, DeviceError> {
+        let tap = self.inner.record_tap(context)?;
+        let name = self.inner.name().to_string();
+        self.recorder.with(|live| {
+            let t = now_ns();
+            let index = live.tap_times.len();
+            live.tap_times.push(t);
+            let header = convert::header(t, WORK_OBJECT_FRAME);
+            let pose = convert::pose(&context.pose);
+            let m = msg::Tap {
+                header: header.clone(),
+                index: index as u32,
+                sensor: name,
+                pose,
+                n_samples: tap.n_samples() as u32,
+                n_dims: tap.n_dims() as u32,
+                values: tap.values().to_vec(),
+            };
+            let r = live.mcap.write(topics::TAP, t, &m);
+            live.keep(r);
+            let r = live
+                .mcap
+                .write(topics::POSE_MEASURED, t, &msg::PoseStamped { header, pose });
+            live.keep(r);
+        });
+        Ok(tap)
+    }
+}
+
+/// A perceiver whose belief after every tap is recorded on [`topics::BELIEF`], and every prior
+/// it is reset to on [`topics::PRIOR`].
+pub struct RecordedPerceiver<P> {
+    inner: P,
+    recorder: RunRecorder,
+}
+
+impl<P> RecordedPerceiver<P> {
+    pub fn inner(&self) -> &P {
+        &self.inner
+    }
+    pub fn into_inner(self) -> P {
+        self.inner
+    }
+}
+
+fn marginals(
+    locations_mm: &[f64],
+    identities_deg: &[f64],
+    p: &[f64],
+    tap: u32,
+    t: u64,
+) -> msg::Belief {
+    let n_id = identities_deg.len().max(1);
+    let total: f64 = p.iter().sum();
+    let scale = if total > 0.0 { 1.0 / total } else { 0.0 };
+    let location_marginal = p
+        .chunks(n_id)
+        .map(|r| r.iter().sum::<f64>() * scale)
+        .collect();
+    let mut identity_marginal = vec![0.0; n_id];
+    for row in p.chunks(n_id) {
+        for (o, v) in identity_marginal.iter_mut().zip(row) {
+            *o += v * scale;
+        }
+    }
+    msg::Belief {
+        header: convert::header(t, WORK_OBJECT_FRAME),
+        tap,
+        locations: locations_mm.iter().map(|&l| convert::m(l)).collect(),
+        identities: identities_deg.iter().map(|&a| convert::rad(a)).collect(),
+        location_marginal,
+        identity_marginal,
+    }
+}
+
+impl<P: Perceiver> Perceiver for RecordedPerceiver<P> {
+    fn locations_mm(&self) -> &[f64] {
+        self.inner.locations_mm()
+    }
+    fn identities_deg(&self) -> &[f64] {
+        self.inner.identities_deg()
+    }
+    fn reset(&mut self, prior: Option<&[f64]>) -> Result<(), ControlError> {
+        self.inner.reset(prior)?;
+        if let Some(weights) = prior {
+            let (l, i) = (self.inner.locations_mm(), self.inner.identities_deg());
+            self.recorder.with(|live| {
+                let t = now_ns();
+                let m = marginals(l, i, weights, live.beliefs, t);
+                let r = live.mcap.write(topics::PRIOR, t, &m);
+                live.keep(r);
+            });
+        }
+        Ok(())
+    }
+    fn observe(&mut self, tap: &Tap) -> Result<(), ControlError> {
+        self.inner.observe(tap)?;
+        let inner = &self.inner;
+        self.recorder.with(|live| {
+            let t = now_ns();
+            live.beliefs += 1;
+            let m = marginals(
+                inner.locations_mm(),
+                inner.identities_deg(),
+                inner.probabilities(),
+                live.beliefs,
+                t,
+            );
+            let r = live.mcap.write(topics::BELIEF, t, &m);
+            live.keep(r);
+        });
+        Ok(())
+    }
+    fn probabilities(&self) -> &[f64] {
+        self.inner.probabilities()
+    }
+    fn shift_locations(&mut self, delta: i64, fill: Fill) {
+        self.inner.shift_locations(delta, fill)
+    }
+    fn temper(&mut self, alpha: f64) {
+        self.inner.temper(alpha)
+    }
+    fn n_locations(&self) -> usize {
+        self.inner.n_locations()
+    }
+    fn n_identities(&self) -> usize {
+        self.inner.n_identities()
+    }
+    fn location_step_mm(&self) -> f64 {
+        self.inner.location_step_mm()
+    }
+}

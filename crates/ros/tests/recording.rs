@@ -1,0 +1,153 @@
+//! A simulated follow recorded live into an MCAP holds everything its JSON log holds, and what
+//! it recorded live (taps, poses, beliefs) agrees with the log.
+
+mod common;
+
+use activetouch_ros::msg::RosMessage;
+use activetouch_ros::record::{record_run_log, topics};
+use activetouch_ros::{msg, read_recording};
+use common::{assert_json_close, follow_disk};
+use serde_json::json;
+
+#[test]
+fn a_recorded_follow_gives_back_its_json_log_and_agrees_with_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let (run, log) = follow_disk(Some(&path), None);
+    assert!(run.steps.len() > 20, "a run of {} taps", run.steps.len());
+    assert!(!run.decisions.is_empty());
+
+    let rec = read_recording(&path).unwrap();
+    assert_eq!(rec.command, "follow");
+    assert_json_close(&rec.log, &log, "log");
+
+    // What the wrappers saw live is what the loop logged.
+    assert_eq!(rec.taps.len(), run.steps.len());
+    assert_eq!(rec.measured.len(), run.steps.len());
+    assert_eq!(rec.beliefs.len(), run.steps.len());
+    for ((tap, pose), step) in rec.taps.iter().zip(&rec.measured).zip(&run.steps) {
+        assert_eq!(tap.index as usize, step.tap);
+        assert_eq!(tap.values.len(), (tap.n_samples * tap.n_dims) as usize);
+        assert_eq!(tap.pose, pose.pose);
+        let p = &pose.pose.position;
+        assert!(
+            (p.x * 1000.0 - step.sensor_mm[0]).abs() < 1e-9,
+            "tap {}",
+            step.tap
+        );
+        assert!(
+            (p.y * 1000.0 - step.sensor_mm[1]).abs() < 1e-9,
+            "tap {}",
+            step.tap
+        );
+    }
+    for (belief, step) in rec.beliefs.iter().zip(&run.steps) {
+        let sum: f64 = belief.identity_marginal.iter().sum();
+        assert!((sum - 1.0).abs() < 1e-9);
+        assert_eq!(belief.location_marginal.len(), belief.locations.len());
+        // The MAP angle the loop logged is the mode of the recorded marginal.
+        let (k, _) = belief
+            .identity_marginal
+            .iter()
+            .enumerate()
+            .fold((0, f64::MIN), |b, (k, &v)| if v > b.1 { (k, v) } else { b });
+        assert!(
+            (belief.identities[k].to_degrees() - step.map_angle_deg).abs() < 1e-9,
+            "tap {}: MAP {}° recorded, {}° logged",
+            step.tap,
+            belief.identities[k].to_degrees(),
+            step.map_angle_deg
+        );
+    }
+    // Every tap was commanded: lift, travel, press and lift again.
+    assert!(rec.commanded.len() >= 2 * run.steps.len());
+    let status = rec.status.unwrap();
+    assert_eq!(status.status, json!(run.status).as_str().unwrap());
+    assert_eq!(status.n_taps as usize, run.steps.len());
+    assert_eq!(status.n_decisions as usize, run.decisions.len());
+    assert_eq!(rec.counts[topics::OUTLINE], 1);
+    // Taps are stamped in order.
+    assert!(rec
+        .taps
+        .windows(2)
+        .all(|w| w[0].header.stamp.as_nanos() <= w[1].header.stamp.as_nanos()));
+}
+
+#[test]
+fn recording_does_not_change_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let (recorded, _) = follow_disk(Some(&dir.path().join("run.mcap")), None);
+    let (plain, _) = follow_disk(None, None);
+    assert_eq!(recorded, plain);
+}
+
+#[test]
+fn a_run_failing_mid_way_keeps_its_taps_and_says_failed() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let (run, log) = follow_disk(Some(&path), Some(15));
+    assert_eq!(json!(run.status), json!("failed"));
+    assert_eq!(run.steps.len(), 15);
+    let rec = read_recording(&path).unwrap();
+    assert_json_close(&rec.log, &log, "log");
+    assert_eq!(rec.taps.len(), 15);
+    let status = rec.status.unwrap();
+    assert_eq!(status.status, "failed");
+    assert!(status.error.contains("link dropped"), "{}", status.error);
+}
+
+#[test]
+fn a_manipulation_log_round_trips() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let log = json!({
+        "alpha": 0.95,
+        "seed": 3,
+        "status": "finished",
+        "summary": {"n_steps": 2, "mean_tracking_error_mm": 1.25, "mean_perception_error_mm": null},
+        "steps": [
+            {"t_s": 0.0, "target_mm": 0.0, "commanded_mm": 0.5, "believed_mm": -1.5, "true_mm": 0.25,
+             "move_classes": 2, "map_probability": 0.5, "credible_90_mm": [-3.0, 2.0]},
+            {"t_s": 1.0, "target_mm": 3.1, "commanded_mm": 2.5, "believed_mm": 2.0, "true_mm": null,
+             "move_classes": -1, "map_probability": null, "credible_90_mm": null}
+        ],
+    });
+    record_run_log(&path, "manipulate", &log).unwrap();
+    let rec = read_recording(&path).unwrap();
+    assert_json_close(&rec.log, &log, "log");
+    assert_eq!(rec.counts[topics::TRAJECTORY_STEP], 2);
+}
+
+#[test]
+fn a_log_of_the_wrong_shape_is_an_error_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let err = record_run_log(&path, "follow", &json!({"steps": [{"tap": "x"}]})).unwrap_err();
+    assert!(err.to_string().contains("`steps`"), "{err}");
+    let err = record_run_log(&path, "dance", &json!({})).unwrap_err();
+    assert!(err.to_string().contains("dance"), "{err}");
+    std::fs::write(&path, b"not an mcap").unwrap();
+    assert!(read_recording(&path).is_err());
+}
+
+#[test]
+fn schemas_are_the_msg_files_with_their_dependencies() {
+    let text = msg::FollowStep::DEFINITION.schema_text();
+    assert!(text
+        .starts_with(include_str!("../../../ros/activetouch_msgs/msg/FollowStep.msg").trim_end()));
+    let sections: Vec<&str> = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("MSG: "))
+        .collect();
+    assert_eq!(
+        sections,
+        [
+            "std_msgs/Header",
+            "builtin_interfaces/Time",
+            "geometry_msgs/Point",
+            "geometry_msgs/Vector3",
+            "activetouch_msgs/TrueEdge"
+        ]
+    );
+    assert_eq!(text.matches(&"=".repeat(80)).count(), 5);
+}
