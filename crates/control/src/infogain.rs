@@ -34,6 +34,20 @@
 //! candidate location are told apart (the ranking that matters), and drops the tap-to-tap spread
 //! of eq. 7's mean, so it is optimistic about how far one tap narrows the belief.
 //!
+//! Eq. 1 scores a class against its own histograms, which were built from the very taps it
+//! averages over: with few training taps per class (the TacTip's 254 dims) a class looks far
+//! more distinct from its neighbours than a new tap will find it, even where the taps carry no
+//! information (free space). [`InfoGain::from_training`] therefore estimates the same
+//! expectation from the training data, cross-validated:
+//!
+//! ```text
+//! G(c, c') = mean over c's training taps t of loglik_c'(t)            (c' ≠ c)     (1b)
+//! G(c, c)  = mean over t of eq. 7 for class c with t's samples removed from n_kc
+//! ```
+//!
+//! (the off-diagonal taps are not in `c'`'s histograms, so need no correction).
+//! [`InfoGain::new`] needs only the model and computes eq. 1.
+//!
 //! **Expected entropy.** With `H_T(q)` the entropy of the decided quantity `T` under `q` — the
 //! angle marginal (eq. 5), the location marginal (eq. 6) or the whole class ([`InfoTarget`]) —
 //!
@@ -57,7 +71,7 @@
 
 use crate::ControlError;
 use activetouch_perception::validation::MovePolicy;
-use activetouch_perception::{ClassGrid, HistogramModel};
+use activetouch_perception::{ClassGrid, Dataset, HistogramModel};
 use serde::{Deserialize, Serialize};
 
 /// The quantity whose entropy the next tap should reduce.
@@ -177,6 +191,29 @@ impl InfoGain {
         })
     }
 
+    /// As [`InfoGain::new`], with eq. 1 replaced by its cross-validated estimate on the data
+    /// the model was trained on (eq. 1b of the module docs): `G(c, c')` is the mean
+    /// log-likelihood of class `c'` over `c`'s training taps, each tap's own class scored
+    /// with the tap's samples left out of that class's histograms. Errors if `train` is not on
+    /// the model's grid or dims.
+    pub fn from_training(
+        model: &HistogramModel,
+        train: &Dataset,
+        config: InfoGainConfig,
+    ) -> Result<Self, ControlError> {
+        config.validate()?;
+        if train.grid() != model.grid() {
+            return Err(ControlError::InvalidConfig(
+                "infogain: the training data's class grid differs from the model's".into(),
+            ));
+        }
+        Ok(Self {
+            config,
+            grid: model.grid().clone(),
+            expected: cross_validated_loglik(model, train)?,
+        })
+    }
+
     pub fn config(&self) -> &InfoGainConfig {
         &self.config
     }
@@ -201,7 +238,7 @@ impl InfoGain {
             )));
         }
         let total: f64 = belief.iter().sum();
-        if !(total.is_finite() && total > 0.0) || belief.iter().any(|p| !(*p >= 0.0)) {
+        if !(total.is_finite() && total > 0.0) || belief.iter().any(|p| p.is_nan() || *p < 0.0) {
             return Err(ControlError::InvalidConfig(
                 "infogain: the belief is not a probability distribution".into(),
             ));
@@ -272,7 +309,11 @@ impl InfoGain {
                 max = max.max(v);
                 work.post.push(v);
             }
-            work.post.iter_mut().for_each(|v| *v = (*v - max).exp());
+            // Terms below e^-40 of the largest cannot move an f64 entropy: skip their exp.
+            work.post.iter_mut().for_each(|v| {
+                let d = *v - max;
+                *v = if d > -40.0 { d.exp() } else { 0.0 };
+            });
             sum += p.weight * entropy_by_label(&work.post, &labels.0, labels.1, &mut work.bins);
         }
         sum
@@ -406,7 +447,7 @@ fn entropy_by_label(
         bins[l] += w;
         total += w;
     }
-    if !(total > 0.0) {
+    if total.is_nan() || total <= 0.0 {
         return 0.0;
     }
     let mut h = 0.0;
@@ -433,12 +474,12 @@ fn expected_loglik(model: &HistogramModel) -> Vec<f32> {
     let mut s_sum = vec![0.0f64; n];
     // Per (dim, bin) column: the classes with a count there, the count and δ.
     let mut columns: Vec<Vec<(u32, f64, f64)>> = vec![Vec::new(); k_dims * n_bins];
-    for c in 0..n {
+    for (c, s) in s_sum.iter_mut().enumerate() {
         for k in 0..k_dims {
             for (b, &count) in model.counts(c, k).iter().enumerate() {
                 if count > 0 {
                     let delta = (count as f64 + eps).ln() - ln_eps;
-                    s_sum[c] += delta;
+                    *s += delta;
                     columns[k * n_bins + b].push((c as u32, count as f64, delta));
                 }
             }
@@ -465,6 +506,66 @@ fn expected_loglik(model: &HistogramModel) -> Vec<f32> {
         }
     }
     out
+}
+
+/// Eq. 1b of the module docs: per class the mean, over its training taps, of every class's
+/// log-likelihood (eq. 7), with the tap's own class evaluated leave-one-tap-out.
+fn cross_validated_loglik(
+    model: &HistogramModel,
+    train: &Dataset,
+) -> Result<Vec<f32>, ControlError> {
+    let n = model.n_classes();
+    let (k_dims, n_bins, eps) = (model.n_dims(), model.n_bins(), model.epsilon());
+    let loglik = model.log_likelihood_batch(train.taps())?;
+    let samples: Vec<f64> = (0..n)
+        .map(|c| model.counts(c, 0).iter().map(|&v| v as f64).sum())
+        .collect();
+    let mut sum = vec![0.0f64; n * n];
+    let mut taps = vec![0usize; n];
+    let mut own = vec![0.0f64; n];
+    let mut own_taps = vec![0usize; n];
+    let mut tap_counts = vec![0u32; n_bins];
+    for (t, row) in loglik.chunks_exact(n).enumerate() {
+        let c = train.class_of(t);
+        taps[c] += 1;
+        sum[c * n..(c + 1) * n]
+            .iter_mut()
+            .zip(row)
+            .for_each(|(s, v)| *s += v);
+        let tap = &train.taps()[t];
+        let j = tap.n_samples() as f64;
+        let rest = samples[c] - j;
+        if rest <= 0.0 {
+            continue; // a single training tap: nothing to leave it out of
+        }
+        let mut acc = 0.0;
+        for k in 0..k_dims {
+            tap_counts.fill(0);
+            for s in 0..tap.n_samples() {
+                tap_counts[model.bin(k, tap.sample(s)[k])] += 1;
+            }
+            let counts = model.counts(c, k);
+            for (b, &m) in tap_counts.iter().enumerate() {
+                if m > 0 {
+                    let left = counts[b].saturating_sub(m) as f64;
+                    acc += m as f64 * ((left + eps) / rest).ln();
+                }
+            }
+        }
+        own[c] += acc / (j * k_dims as f64);
+        own_taps[c] += 1;
+    }
+    let mut out = vec![0.0f32; n * n];
+    for c in 0..n {
+        let inv = 1.0 / taps[c].max(1) as f64;
+        for (o, s) in out[c * n..(c + 1) * n].iter_mut().zip(&sum[c * n..]) {
+            *o = (s * inv) as f32;
+        }
+        if own_taps[c] == taps[c] && taps[c] > 0 {
+            out[c * n + c] = (own[c] / own_taps[c] as f64) as f32;
+        }
+    }
+    Ok(out)
 }
 
 impl MovePolicy for InfoGain {
@@ -512,12 +613,16 @@ impl crate::policy::EdgePolicy for InfoGain {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use activetouch_perception::{Dataset, DatasetMetadata, HistogramConfig, Tap};
+    use activetouch_perception::{DatasetMetadata, HistogramConfig, Tap};
     use proptest::prelude::*;
 
     /// 5 locations × 4 angles; the angle is told apart only at location 2 (elsewhere every
     /// angle gives the same taps), the location everywhere.
     fn model() -> HistogramModel {
+        HistogramModel::train(&training_data(), &HistogramConfig::default()).unwrap()
+    }
+
+    fn training_data() -> Dataset {
         let grid = ClassGrid::regular(0.0, 1.0, 5, 0.0, 90.0, 4).unwrap();
         let (mut taps, mut li, mut ii) = (Vec::new(), Vec::new(), Vec::new());
         for c in 0..grid.n_classes() {
@@ -537,8 +642,7 @@ mod tests {
             generator: "infogain tests".into(),
             extra: serde_json::Value::Null,
         };
-        let data = Dataset::new(grid, taps, li, ii, meta).unwrap();
-        HistogramModel::train(&data, &HistogramConfig::default()).unwrap()
+        Dataset::new(grid, taps, li, ii, meta).unwrap()
     }
 
     /// Eq. 1 written out directly over every (dim, bin).
@@ -573,6 +677,31 @@ mod tests {
             // Gibbs: the true class has the highest expected log-likelihood.
             let own = ig.expected_log_likelihood(c, c);
             assert!((0..m.n_classes()).all(|c2| ig.expected_log_likelihood(c, c2) <= own + 1e-6));
+        }
+    }
+
+    #[test]
+    fn the_cross_validated_table_is_eq_1b() {
+        let m = model();
+        let data = training_data();
+        let ig = InfoGain::from_training(&m, &data, InfoGainConfig::default()).unwrap();
+        let loglik = m.log_likelihood_batch(data.taps()).unwrap();
+        let n = m.n_classes();
+        for c in 0..n {
+            let rows: Vec<&[f64]> = (0..data.len())
+                .filter(|&t| data.class_of(t) == c)
+                .map(|t| &loglik[t * n..(t + 1) * n])
+                .collect();
+            for c2 in 0..n {
+                let mean = rows.iter().map(|r| r[c2]).sum::<f64>() / rows.len() as f64;
+                let g = ig.expected_log_likelihood(c, c2);
+                if c2 == c {
+                    // Left out, every tap's samples lose their own counts.
+                    assert!(g < mean - 1.0, "{c}: {g} vs in-sample {mean}");
+                } else {
+                    assert!((g - mean).abs() < 1e-5 * mean.abs().max(1.0), "{c},{c2}");
+                }
+            }
         }
     }
 

@@ -705,7 +705,13 @@ fn tapper_of<S: TactileSensor>(sensor: S) -> Tapper<RecordingRobot, S> {
 fn the_follower_takes_the_infogain_policy_and_closes_a_disk() {
     let model = blurred_model();
     let run = infogain_disk_run(&model);
-    assert_eq!(run.status, RunStatus::Closed, "{}: {:?}", run.reason, run.summary);
+    assert_eq!(
+        run.status,
+        RunStatus::Closed,
+        "{}: {:?}",
+        run.reason,
+        run.summary
+    );
     // It moves towards the edge, where the angle is told apart, and decides there.
     let radial: Vec<f64> = run
         .decisions
@@ -713,8 +719,15 @@ fn the_follower_takes_the_infogain_policy_and_closes_a_disk() {
         .filter_map(|d| d.truth.map(|t| t.signed_distance_mm.abs()))
         .collect();
     let mean_radial = radial.iter().sum::<f64>() / radial.len() as f64;
-    assert!(mean_radial < 2.5, "mean |r| at the decisions {mean_radial:.2} mm");
-    let errors: Vec<f64> = run.decisions.iter().filter_map(|d| d.angle_error_deg).collect();
+    assert!(
+        mean_radial < 2.5,
+        "mean |r| at the decisions {mean_radial:.2} mm"
+    );
+    let errors: Vec<f64> = run
+        .decisions
+        .iter()
+        .filter_map(|d| d.angle_error_deg)
+        .collect();
     let mean_error = errors.iter().sum::<f64>() / errors.len() as f64;
     assert!(mean_error < 15.0, "mean angle error {mean_error:.1}°");
     assert!(run.steps.iter().any(|s| {

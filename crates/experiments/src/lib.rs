@@ -6,6 +6,7 @@
 //! "claim · paper value · ours · holds" computed from the runs.
 
 pub mod angle_position;
+pub mod beyond;
 pub mod common;
 mod error;
 pub mod examples;

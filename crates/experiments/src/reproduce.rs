@@ -19,6 +19,8 @@ pub fn reproduce(out: &Path, quick: bool) -> Result<Vec<PaperSection>, Experimen
     sections.push(crate::manipulation::run(out, effort)?);
     tracing::info!("exploration paper");
     sections.push(crate::exploration::run(out, effort)?);
+    tracing::info!("beyond the papers: information-gain policy");
+    sections.push(crate::beyond::run(out, effort)?);
     let elapsed = start.elapsed().as_secs_f64();
     json(out, "report", &sections)?;
     let path = out.join("REPORT.md");

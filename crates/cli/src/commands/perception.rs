@@ -48,6 +48,8 @@ pub enum Mode {
     Passive,
     /// After each tap move by target − x_MAP (fixation), shifting the belief.
     Active,
+    /// After each tap move where the next tap is expected to reduce the angle entropy most.
+    Infogain,
 }
 
 /// Offline Monte Carlo validation (angle/position paper §III-B/C) writing JSON results.
@@ -202,12 +204,21 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
     let mode = match args.mode {
         Mode::Passive => ValidationMode::Passive,
         Mode::Active => ValidationMode::Active,
+        Mode::Infogain => ValidationMode::InfoGain,
     };
     let mut config =
         ValidationConfig::new(mode, args.thresholds.clone(), args.iterations, args.seed);
     config.target_location_mm = args.target_location_mm;
     config.max_taps = args.max_taps;
-    let result = run_validation(&table, &config)?;
+    let result = match mode {
+        ValidationMode::InfoGain => {
+            let policy = activetouch_control::InfoGain::new(&model, Default::default())?;
+            activetouch_perception::validation::run_validation_with_policy(
+                &table, &config, &policy,
+            )?
+        }
+        _ => run_validation(&table, &config)?,
+    };
     let json = serde_json::to_string_pretty(&result)?;
     super::write_output(&args.out, json + "\n")?;
     // means ± their standard errors
