@@ -14,10 +14,14 @@ pub fn reproduce(out: &Path, quick: bool) -> Result<Vec<PaperSection>, Experimen
     let start = Instant::now();
     let mut sections = Vec::new();
     type Runner = fn(&Path, Effort) -> Result<PaperSection, ExperimentError>;
-    let papers: [(&str, Runner); 3] = [
+    let papers: [(&str, Runner); 4] = [
         ("angle/position paper", crate::angle_position::run),
         ("manipulation paper", crate::manipulation::run),
         ("exploration paper", crate::exploration::run),
+        (
+            "beyond the papers: information-gain policy",
+            crate::beyond::run,
+        ),
     ];
     // One line per paper on stderr, terminal or not: each takes from seconds to minutes.
     for (k, (name, run)) in papers.iter().enumerate() {

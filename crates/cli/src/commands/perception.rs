@@ -11,6 +11,7 @@ fn mode_name(mode: Mode) -> &'static str {
     match mode {
         Mode::Passive => "passive",
         Mode::Active => "active",
+        Mode::Infogain => "infogain",
     }
 }
 use clap::{Args, ValueEnum};
@@ -61,6 +62,8 @@ pub enum Mode {
     Passive,
     /// After each tap move by target − x_MAP (fixation), shifting the belief.
     Active,
+    /// After each tap move where the next tap is expected to reduce the angle entropy most.
+    Infogain,
 }
 
 /// Offline Monte Carlo validation (angle/position paper §III-B/C) writing JSON results.
@@ -232,6 +235,7 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
     let mode = match args.mode {
         Mode::Passive => ValidationMode::Passive,
         Mode::Active => ValidationMode::Active,
+        Mode::Infogain => ValidationMode::InfoGain,
     };
     let mut config =
         ValidationConfig::new(mode, args.thresholds.clone(), args.iterations, args.seed);
@@ -242,7 +246,15 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
         Some(args.iterations as u64),
         "trials",
     );
-    let result = run_validation_with_progress(&table, &config, &|_, _| progress.inc(1))?;
+    let result = match mode {
+        ValidationMode::InfoGain => {
+            let policy = activetouch_control::InfoGain::new(&model, Default::default())?;
+            activetouch_perception::validation::run_validation_with_policy(
+                &table, &config, &policy,
+            )?
+        }
+        _ => run_validation_with_progress(&table, &config, &|_, _| progress.inc(1))?,
+    };
     progress.finish();
     let json = serde_json::to_string_pretty(&result)?;
     super::write_output(&args.out, json + "\n")?;
