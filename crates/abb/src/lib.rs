@@ -13,7 +13,9 @@
 //! - [`virtual_controller`]: [`VirtualController`], an in-process IRC5 + IRB 120 stand-in with
 //!   the RAPID server and the EGM robot side, world zones, a speed/acceleration-limited motion
 //!   model and fault injection; `activetouch abb serve` runs it from the command line.
-//! - [`connect_robot_url`]: `rapid://host:5000` or `egm://0.0.0.0:6510` → a boxed robot.
+//!
+//! Robot URLs (`rapid://host:5000`, `egm://0.0.0.0:6510`) are opened by the robot registry of
+//! `activetouch-rig`, which other robots register with too.
 //!
 //! Units are millimetres and degrees, quaternions scalar-first (`qw, qx, qy, qz`), as on the
 //! wire. Every decoder of outside bytes refuses bad input with an error and never panics; the
@@ -23,7 +25,7 @@
 //! # Closed loop over the wire
 //!
 //! ```no_run
-//! use activetouch_abb::{connect_robot_url, VirtualController, VirtualControllerConfig};
+//! use activetouch_abb::{RapidClientConfig, RapidRobot, VirtualController, VirtualControllerConfig};
 //! use activetouch_devices::{Robot, SafeRobot, SafetyEnvelope};
 //!
 //! // A virtual controller on a free port (a real one: rapid://192.168.125.1:5000).
@@ -31,8 +33,8 @@
 //!     rapid: Some("127.0.0.1:0".into()),
 //!     ..Default::default()
 //! })?;
-//! let url = format!("rapid://{}", vc.rapid_addr().unwrap());
-//! let mut robot = SafeRobot::new(connect_robot_url(&url)?, SafetyEnvelope::default());
+//! let rapid = RapidRobot::connect(vc.rapid_addr().unwrap(), RapidClientConfig::default())?;
+//! let mut robot = SafeRobot::new(rapid, SafetyEnvelope::default());
 //! let here = robot.pose()?;
 //! robot.move_linear(&here.translated(nalgebra::Vector3::new(5.0, 0.0, 0.0)))?;
 //! // A simulated sensor taps where the virtual robot is:
@@ -47,7 +49,6 @@
 
 pub mod egm;
 pub mod rapid;
-mod url;
 pub mod virtual_controller;
 
 pub use egm::{
@@ -55,7 +56,6 @@ pub use egm::{
     RealtimeStatus,
 };
 pub use rapid::{RapidClient, RapidClientConfig, RapidCommand, RapidRobot, Zone};
-pub use url::{connect_robot_url, connect_robot_url_with_monitor, RobotUrl};
 pub use virtual_controller::{
     EgmFaults, EgmServerStats, EgmStates, PoseTap, RapidFaults, RapidServerStats,
     VirtualController, VirtualControllerConfig, VirtualControllerError, VirtualControllerHandle,

@@ -374,10 +374,13 @@ fn robot_trait_moves_and_rejects_bad_arguments() {
 }
 
 #[test]
-fn url_connects_a_boxed_robot() {
+fn a_connected_robot_gets_the_lab_defaults() {
     let vc = controller(100.0);
-    let url = format!("rapid://{}", vc.rapid_addr().unwrap());
-    let mut robot = activetouch_abb::connect_robot_url(&url).unwrap();
+    let mut robot = activetouch_abb::RapidRobot::connect(
+        vc.rapid_addr().unwrap(),
+        activetouch_abb::RapidClientConfig::default(),
+    )
+    .unwrap();
     assert!(robot.name().starts_with("rapid://"));
     // Lab defaults were applied on connect.
     assert_eq!(vc.speed(), (20.0, 20.0));

@@ -16,9 +16,14 @@ struct Cli {
     /// seed and status, plus the outputs). Handled before parsing; listed here for `--help`.
     #[arg(long, global = true, value_name = "DIR")]
     run_dir: Option<std::path::PathBuf>,
-    /// Take flags from a setup file's `[<command>]` table (train, likelihood, validate, follow,
-    /// manipulate; collect reads the whole setup). Command-line flags win.
-    #[arg(long, global = true, value_name = "FILE")]
+    /// With --run-dir: replace a run directory whose run did not succeed (a successful run is
+    /// never replaced). Handled before parsing; listed here for `--help`.
+    #[arg(long, global = true)]
+    force: bool,
+    /// train, likelihood, validate: take flags from a setup file's `[<command>]` table
+    /// (command-line flags win). Handled before parsing; `follow`, `manipulate` and `collect`
+    /// take their own `--setup`.
+    #[arg(long, value_name = "FILE", hide = true)]
     setup: Option<std::path::PathBuf>,
     /// Log filter (tracing `EnvFilter` syntax), e.g. `info` or `activetouch_control=debug`.
     #[arg(long, global = true, default_value = "warn", env = "ACTIVETOUCH_LOG")]

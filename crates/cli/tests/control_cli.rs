@@ -1,11 +1,11 @@
 //! `activetouch follow | manipulate`: arguments that make no sense (a zero budget, a negative
 //! noise, a disturbance beyond the sensor's range) are errors naming them; a disturbance after
 //! the run's end is not applied (with a warning, and no recovery reported), and a run cut short
-//! before its first decision reports "n/a", not NaN.
+//! before its first decision reports "n/a", not NaN (and exits 3: the budget ran out).
 
 mod common;
 
-use common::{fails, ok};
+use common::{activetouch, fails, ok};
 
 #[test]
 fn nonsense_budgets_and_noise_are_refused() {
@@ -37,7 +37,7 @@ fn nonsense_budgets_and_noise_are_refused() {
 fn a_run_without_decisions_reports_not_available() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
-    let out = ok(
+    let out = activetouch(
         dir,
         &[
             "follow",
@@ -49,6 +49,8 @@ fn a_run_without_decisions_reports_not_available() {
             "f.json",
         ],
     );
+    // The budget is spent before the contour closes: exit status 3 (run lost), log written.
+    assert_eq!(out.status.code(), Some(3));
     let line = String::from_utf8_lossy(&out.stdout);
     assert!(line.contains("0 decisions"), "{line}");
     assert!(line.contains("n/a taps/decision"), "{line}");

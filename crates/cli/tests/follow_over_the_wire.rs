@@ -167,7 +167,7 @@ fn ctrl_c_stops_an_egm_run_between_taps_and_keeps_its_log() {
     std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
     let status = follow.wait().unwrap();
     drop(server);
-    assert!(!status.success(), "a stopped run is not a success");
+    assert_eq!(status.code(), Some(5), "a stopped run exits 5");
     assert!(rest.contains("stop requested after"), "{rest}");
     let run: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
     assert_eq!(run["status"], "stopped", "{}", run["reason"]);
@@ -192,8 +192,10 @@ fn egm_run_logs_report_the_link_and_a_lost_link_keeps_the_taps_so_far() {
         .output()
         .unwrap();
     drop(server);
-    assert!(
-        output.status.success(),
+    // Two taps spend the budget: exit 3 (run lost), the log and link report written.
+    assert_eq!(
+        output.status.code(),
+        Some(3),
         "{}",
         String::from_utf8_lossy(&output.stderr)
     );
@@ -238,7 +240,8 @@ fn egm_run_logs_report_the_link_and_a_lost_link_keeps_the_taps_so_far() {
     // The run directory says the run failed, and still holds its log and figures.
     let manifest: serde_json::Value =
         serde_json::from_slice(&std::fs::read(run_dir.join("manifest.json")).unwrap()).unwrap();
-    assert_eq!(manifest["config"]["status"], "failed", "{manifest}");
+    assert_eq!(manifest["config"]["status"], "device-failure", "{manifest}");
+    assert_eq!(status.code(), Some(4), "a device failure exits 4");
     assert!(
         manifest["config"]["error"]
             .as_str()
@@ -431,8 +434,9 @@ fn follow_over_egm_with_a_replayed_icub_as_the_real_sensor() {
         &out,
     );
     drop(server);
-    assert!(
-        output.status.success(),
+    assert_eq!(
+        output.status.code(),
+        Some(3),
         "{}",
         String::from_utf8_lossy(&output.stderr)
     );

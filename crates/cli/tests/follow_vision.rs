@@ -22,6 +22,18 @@ fn ok(args: &[&str]) -> Output {
     out
 }
 
+/// A budget-limited run that completed: closed (exit 0) or its budget spent (exit 3, the log
+/// written all the same).
+fn ran(args: &[&str]) -> Output {
+    let out = activetouch(args);
+    assert!(
+        matches!(out.status.code(), Some(0 | 3)),
+        "{args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 fn fails(args: &[&str], needles: &[&str]) {
     let out = activetouch(args);
     let err = String::from_utf8_lossy(&out.stderr);
@@ -63,7 +75,7 @@ fn follow<'a>(out: &'a Path, extra: &[&'a str], max_taps: &'a str) -> Vec<&'a st
 fn vision_sim_starts_every_episode_from_the_visual_prior_and_closes() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run.json");
-    let o = ok(&follow(
+    let o = ran(&follow(
         &out,
         &["--vision", "sim", "--sigma", "0.3"],
         "2000",
@@ -112,7 +124,7 @@ fn vision_from_a_depth_png_with_its_extrinsics_matches_the_simulated_camera() {
         s(&png),
     ]);
     let out = dir.path().join("run.json");
-    ok(&follow(
+    ran(&follow(
         &out,
         &[
             "--vision",
@@ -138,7 +150,7 @@ fn vision_from_a_depth_png_with_its_extrinsics_matches_the_simulated_camera() {
     // Without the extrinsics the contour is in the camera frame, nowhere near the disk, but
     // the pipeline itself still runs.
     let plain = dir.path().join("plain.json");
-    ok(&follow(&plain, &["--vision", s(&png)], "5"));
+    ran(&follow(&plain, &["--vision", s(&png)], "5"));
     assert_eq!(json(&plain)["vision"]["used"], true);
 }
 
@@ -155,7 +167,7 @@ fn vision_that_finds_nothing_falls_back_to_touch_with_a_warning() {
         activetouch_vision::io::write_depth_png_u16(&png, 512, 424, &vec![depth; 512 * 424])
             .unwrap();
         let out = dir.path().join(format!("{name}.json"));
-        let o = ok(&follow(&out, &["--vision", s(&png)], "30"));
+        let o = ran(&follow(&out, &["--vision", s(&png)], "30"));
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(
             err.contains("warning: vision gave no contour") && err.contains(why),
@@ -377,6 +389,6 @@ fn vision_from_a_live_kinect2_uses_the_devices_own_intrinsics() {
         (366.25, 256.5, 207.0)
     );
     let out = d.join("run.json");
-    ok(&follow(&out, &["--vision", "kinect2"], "5"));
+    ran(&follow(&out, &["--vision", "kinect2"], "5"));
     assert!(json(&out)["vision"].is_object());
 }

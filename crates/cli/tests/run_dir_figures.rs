@@ -44,7 +44,8 @@ fn assert_figures(run: &Path, names: &[&str]) {
 fn follow_and_manipulate_run_directories_hold_their_figures() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    ok(
+    // 40 taps do not close the contour: exit 3 and status `lost`, figures drawn all the same.
+    let out = activetouch(
         d,
         &[
             "follow",
@@ -56,7 +57,9 @@ fn follow_and_manipulate_run_directories_hold_their_figures() {
             "runs/follow",
         ],
     );
+    assert_eq!(out.status.code(), Some(3));
     let run = d.join("runs/follow");
+    assert_eq!(manifest(&run)["config"]["status"], "lost");
     assert_figures(&run, &["trajectory", "belief", "errors"]);
     // The seed left at its default is recovered from the run log.
     assert_eq!(manifest(&run)["seed"], 1);
@@ -151,9 +154,9 @@ fn a_failed_run_leaves_a_manifest_saying_so() {
             "runs/bad",
         ],
     );
-    assert!(!out.status.success());
+    assert_eq!(out.status.code(), Some(2));
     let m = manifest(&d.join("runs/bad"));
-    assert_eq!(m["config"]["status"], "failed");
+    assert_eq!(m["config"]["status"], "bad-input");
     assert!(
         m["config"]["error"]
             .as_str()

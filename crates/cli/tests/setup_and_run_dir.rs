@@ -234,11 +234,15 @@ fn follow_takes_its_sensor_from_the_setup() {
         run["sensor"].as_str().unwrap().to_string()
     };
     // the setup's icub-edge, not follow's tactip-edge default; the command line still wins
-    assert!(follow("rig.toml", &[]).status.success());
+    // (two taps spend the budget: exit 3, the run log written)
+    assert_eq!(follow("rig.toml", &[]).status.code(), Some(3));
     assert_eq!(sensor_of_run(), "icub-edge");
-    assert!(follow("rig.toml", &["--sensor", "tactip-edge"])
-        .status
-        .success());
+    assert_eq!(
+        follow("rig.toml", &["--sensor", "tactip-edge"])
+            .status
+            .code(),
+        Some(3)
+    );
     assert_eq!(sensor_of_run(), "tactip-edge");
 
     // a hardware sensor in the setup becomes --sensor-device, which needs a model of its own

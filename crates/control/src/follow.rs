@@ -71,6 +71,12 @@ pub struct FollowConfig {
     /// half the location range. Keeps a confused belief from walking the sensor away (not in the
     /// papers; `Some(f64::INFINITY)` disables it, as the exploration runners do).
     pub max_episode_excursion_mm: Option<f64>,
+    /// Power-law prior across decision episodes (manipulation paper eq. 6, used here between
+    /// episodes): a new episode starts from the last posterior's angle marginal to the power α,
+    /// uniform over location (times the episode prior, e.g. the visual prior of exploration
+    /// eq. 9) instead of from the episode prior alone. `None` (default) is the exploration
+    /// paper's re-initialisation, the same as α = 0.
+    pub episode_prior_alpha: Option<f64>,
     /// How the belief is filled when a radial correction shifts it (eq. 6 of the exploration
     /// paper): beliefs shifted in from outside the location range.
     pub shift_fill: Fill,
@@ -99,6 +105,7 @@ impl Default for FollowConfig {
             max_saturated_taps: 6,
             backtrack_after: None,
             max_episode_excursion_mm: None,
+            episode_prior_alpha: None,
             shift_fill: Fill::Uniform,
             closure_min_turning_deg: 300.0,
             closure_radius_mm: None,
@@ -117,6 +124,11 @@ impl FollowConfig {
         }
         if !self.radial.edge_location_mm.is_finite() {
             return bad("radial.edge_location_mm must be finite");
+        }
+        if let Some(alpha) = self.episode_prior_alpha {
+            if !(0.0..=1.0).contains(&alpha) {
+                return bad("episode_prior_alpha (the power-law prior α) must be in [0, 1]");
+            }
         }
         if self.max_taps == 0 || self.max_decisions == 0 || self.max_taps_per_decision == 0 {
             return bad("max_taps, max_decisions and max_taps_per_decision must be positive");
@@ -228,6 +240,36 @@ impl FollowRun {
     }
 }
 
+/// The prior of a new episode under the power-law prior: the last posterior's identity (angle)
+/// marginal to the power α, uniform over location — the move between episodes carries the
+/// sensor along the edge to an unknown radial position, while the edge's angle persists (as
+/// eq. 6's shift keeps the angle belief) — times the episode prior `w` (uniform when `None`),
+/// normalised; the episode prior alone if the product vanishes. Class order `loc * n_id + id`.
+fn carried_prior(
+    previous: &[f64],
+    n_identities: usize,
+    alpha: f64,
+    episode: Option<Vec<f64>>,
+) -> Vec<f64> {
+    let n_id = n_identities.max(1);
+    let mut marginal = vec![0.0; n_id];
+    for (k, p) in previous.iter().enumerate() {
+        marginal[k % n_id] += p.max(0.0);
+    }
+    let mut carried: Vec<f64> = (0..previous.len())
+        .map(|k| marginal[k % n_id].powf(alpha))
+        .collect();
+    if let Some(w) = &episode {
+        carried.iter_mut().zip(w).for_each(|(c, w)| *c *= w);
+    }
+    let sum: f64 = carried.iter().sum();
+    if !(sum.is_finite() && sum > 0.0) {
+        return episode.unwrap_or_else(|| vec![1.0; previous.len()]);
+    }
+    carried.iter_mut().for_each(|c| *c /= sum);
+    carried
+}
+
 /// Runs edge following from `start_mm` until the contour closes, the edge is lost, or the budget
 /// runs out. Device and perception failures are errors; the three outcomes are statuses. A
 /// failure once the loop is under way is [`ControlError::Interrupted`], which carries the run
@@ -266,11 +308,21 @@ where
         config.closure_radius_mm.unwrap_or(exploratory.abs() + 2.0),
     );
 
-    let mut reset = |perceiver: &mut P, at: [f64; 2], last: Option<f64>| {
+    let alpha = config.episode_prior_alpha;
+    let mut reset = |perceiver: &mut P, at: [f64; 2], last: Option<f64>, first: bool| {
         let prior = hooks.prior.as_mut().and_then(|f| f(at, last));
+        let prior = match alpha.filter(|_| !first) {
+            Some(alpha) => Some(carried_prior(
+                perceiver.probabilities(),
+                perceiver.n_identities(),
+                alpha,
+                prior,
+            )),
+            None => prior,
+        };
         perceiver.reset(prior.as_deref())
     };
-    reset(perceiver, start_mm, config.start_angle_deg)?;
+    reset(perceiver, start_mm, config.start_angle_deg, true)?;
 
     let mut p = start_mm;
     let mut last_decision: Option<f64> = None;
@@ -459,7 +511,7 @@ where
             saturated = 0;
             taps_since = 0;
             episode_excursion = 0.0;
-            or_stop!(reset(perceiver, p, last_decision));
+            or_stop!(reset(perceiver, p, last_decision, false));
             continue;
         }
         p = [p[0] + mv[0], p[1] + mv[1]];
@@ -468,7 +520,7 @@ where
                 backtracks_in_a_row = 0;
             }
             episode_excursion = 0.0;
-            or_stop!(reset(perceiver, p, last_decision));
+            or_stop!(reset(perceiver, p, last_decision, false));
         } else {
             episode_excursion += radial_move;
             let k = config.radial.shift_classes(radial_move, step_mm);
@@ -543,4 +595,26 @@ fn summarise(
 /// Distance between two points (mm); exposed for runners that compare traces.
 pub fn distance_mm(a: [f64; 2], b: [f64; 2]) -> f64 {
     dist(a, b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::carried_prior;
+
+    #[test]
+    fn the_carried_prior_keeps_the_angle_belief_to_the_power_alpha_and_spreads_location() {
+        // 2 locations × 2 identities, class order loc * n_id + id; angle marginal (0.8, 0.2).
+        let previous = [0.7, 0.1, 0.1, 0.1];
+        let p = carried_prior(&previous, 2, 1.0, None);
+        assert!((p[0] - 0.4).abs() < 1e-12 && (p[2] - 0.4).abs() < 1e-12);
+        assert!((p[1] - 0.1).abs() < 1e-12 && (p[3] - 0.1).abs() < 1e-12);
+        // α = 0 forgets: uniform; a visual prior multiplies in.
+        let p = carried_prior(&previous, 2, 0.0, None);
+        assert!(p.iter().all(|v| (v - 0.25).abs() < 1e-12));
+        let p = carried_prior(&previous, 2, 1.0, Some(vec![1.0, 1.0, 0.0, 0.0]));
+        assert!((p[0] - 0.8).abs() < 1e-12 && p[2] == 0.0);
+        // A product that vanishes falls back to the episode prior.
+        let p = carried_prior(&[1.0, 0.0], 2, 1.0, Some(vec![0.0, 1.0]));
+        assert_eq!(p, vec![0.0, 1.0]);
+    }
 }

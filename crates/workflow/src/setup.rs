@@ -103,6 +103,9 @@ pub struct Setup {
     /// Flags for `activetouch manipulate --setup` (e.g. `alpha = 0.95`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub manipulate: Option<toml::Table>,
+    /// Flags for `activetouch collect --setup` (e.g. `max_taps = 50`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub collect: Option<toml::Table>,
 }
 
 impl Setup {
@@ -114,6 +117,7 @@ impl Setup {
             "validate" => self.validate.as_ref(),
             "follow" => self.follow.as_ref(),
             "manipulate" => self.manipulate.as_ref(),
+            "collect" => self.collect.as_ref(),
             _ => None,
         }
     }
@@ -194,6 +198,15 @@ pub enum SensorKind {
 }
 
 impl SensorKind {
+    /// Every kind, in the order messages list them.
+    pub const ALL: [SensorKind; 5] = [
+        SensorKind::TactipEdge,
+        SensorKind::IcubEdge,
+        SensorKind::TactipRoller,
+        SensorKind::TactipCamera,
+        SensorKind::IcubCan,
+    ];
+
     /// The name setup files use (`tactip-edge`, …, `icub-can`).
     pub fn name(self) -> &'static str {
         match self {
@@ -218,6 +231,29 @@ impl SensorKind {
             SensorKind::IcubCan => SensorKind::IcubEdge,
             other => other,
         }
+    }
+}
+
+impl std::fmt::Display for SensorKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for SensorKind {
+    type Err = String;
+    /// A name as setup files and `--sensor` write it; an unknown one lists them all.
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Self::ALL.iter().map(|k| k.name()).collect();
+                format!(
+                    "unknown sensor `{s}` (expected one of {})",
+                    names.join(", ")
+                )
+            })
     }
 }
 

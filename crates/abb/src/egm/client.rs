@@ -734,6 +734,47 @@ impl EgmRobot {
         }
     }
 
+    /// The client's view for a timeout message: the measured pose, the target and the set-point
+    /// sent, readiness, and the messages received, answered and refused.
+    fn last_seen(&self, goal: &Pose) -> String {
+        let inner = self.client.shared.lock();
+        let xyz = |p: &Pose| {
+            format!(
+                "({:.1}, {:.1}, {:.1}) mm",
+                p.position_mm.x, p.position_mm.y, p.position_mm.z
+            )
+        };
+        let c = &inner.counters;
+        let (measured, readiness, age) = match &inner.latest {
+            Some(state) => (
+                state.feedback.as_ref().map_or("no pose".into(), xyz),
+                state.readiness.describe(),
+                format!("{:.2} s ago", state.received_at.elapsed().as_secs_f64()),
+            ),
+            None => ("nothing".into(), "unknown".into(), "never".into()),
+        };
+        let distance = inner
+            .latest
+            .as_ref()
+            .and_then(|s| s.feedback)
+            .map_or(String::new(), |fb| {
+                format!(
+                    ", {:.1} mm away",
+                    (fb.position_mm - goal.position_mm).norm()
+                )
+            });
+        format!(
+            "measured pose {measured}{distance}; target {}; set-point {}; readiness {readiness}; \
+             last message {age}; {} received, {} answered, {} malformed, {} rejected",
+            xyz(goal),
+            inner.setpoint.as_ref().map_or("none".into(), xyz),
+            c.received,
+            c.answered,
+            c.malformed,
+            c.rejected,
+        )
+    }
+
     /// Waits for a live link and returns the last state.
     fn live_state(&self, command: &str) -> Result<EgmRobotState, DeviceError> {
         let wait = Duration::from_millis(self.client.config.link_wait_ms);
@@ -823,11 +864,16 @@ impl Robot for EgmRobot {
                 })
             }
             Err(()) => {
+                // What the client last saw, read before holding (which changes the set-point).
+                let seen = self.last_seen(&goal);
                 self.client.hold();
-                Err(DeviceError::Timeout {
+                Err(DeviceError::CommandFailed {
                     device: self.client.name.clone(),
                     command: "move_linear".into(),
-                    timeout,
+                    reason: format!(
+                        "timed out after {:.1} s without reaching the target; last seen: {seen}",
+                        timeout.as_secs_f64()
+                    ),
                 })
             }
         }

@@ -171,7 +171,9 @@ impl Arm {
         compose(&self.flange, &self.tool)
     }
 
-    /// TCP in the current work object (what get pose and EGM feedback report).
+    /// TCP in the current work object (what RAPID's get pose reports). EGM reports the TCP in
+    /// its own fixed frame instead ([`Arm::tcp_base`]): a work object a RAPID client set
+    /// before does not move it.
     pub fn tcp(&self) -> Pose {
         compose(&inverse(&self.work_object), &self.tcp_world())
     }
@@ -344,7 +346,9 @@ impl Arm {
         self.egm_velocity = Vector3::zeros();
     }
 
-    /// One step of the EGM following model towards `target` (TCP in the work object): TCP speed
+    /// One step of the EGM following model towards `target` (TCP in the base frame, EGM's
+    /// frame as `EGMActPose` fixes it on a real controller — whatever work object a RAPID
+    /// program used before, as when a RAPID program starts the EGM session): TCP speed
     /// limited to `max_speed`, acceleration to `max_accel`, with braking so the target is
     /// approached without overshoot; orientation rate-limited. Does nothing while a RAPID move
     /// is active. A step into a world zone is not taken.
@@ -361,7 +365,7 @@ impl Arm {
         if self.segment.is_some() || dt_s <= 0.0 {
             return;
         }
-        let current = self.tcp();
+        let current = self.tcp_base();
         let delta = target.position_mm - current.position_mm;
         let dist = delta.norm();
         let desired = if dist > 1e-9 {
@@ -392,7 +396,7 @@ impl Arm {
             position_mm: position,
             orientation,
         };
-        let next_world = compose(&self.work_object, &next);
+        let next_world = next;
         if self.world_zones && violates_world_zones(&next_world.position_mm).is_some() {
             self.egm_velocity = Vector3::zeros();
             self.egm_zone_stops += 1;
@@ -531,7 +535,7 @@ mod tests {
     #[test]
     fn egm_model_converges_without_overshoot_beyond_a_step() {
         let mut arm = Arm::new([0.0, 20.0, 20.0, 0.0, 50.0, 0.0], 1.0, true);
-        let target = arm.tcp().translated(Vector3::new(0.0, 30.0, 0.0));
+        let target = arm.tcp_base().translated(Vector3::new(0.0, 30.0, 0.0));
         let t0 = Instant::now();
         let mut max_speed: f64 = 0.0;
         for i in 0..500 {
@@ -545,7 +549,7 @@ mod tests {
             );
             max_speed = max_speed.max(arm.egm_speed_mm_s());
         }
-        assert!((arm.tcp().position_mm - target.position_mm).norm() < 0.05);
+        assert!((arm.tcp_base().position_mm - target.position_mm).norm() < 0.05);
         assert!(max_speed <= 100.0 + 1e-9);
     }
 }

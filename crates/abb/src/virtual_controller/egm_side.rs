@@ -140,7 +140,8 @@ pub(super) fn run(socket: UdpSocket, to: SocketAddr, shared: Arc<Shared>) {
             } else {
                 arm.update(now);
             }
-            (arm.tcp(), arm.known_joints(), arm.egm_speed_mm_s())
+            // EGM's frame is fixed (the base frame), not the RAPID program's work object.
+            (arm.tcp_base(), arm.known_joints(), arm.egm_speed_mm_s())
         };
 
         // Flush held-back datagrams that are due.

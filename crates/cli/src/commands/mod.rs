@@ -2,7 +2,6 @@
 pub mod abb;
 pub mod control;
 pub mod exit;
-pub mod hardware;
 pub mod perception;
 pub mod run_config;
 pub mod sensors;

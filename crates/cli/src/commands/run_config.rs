@@ -1,28 +1,34 @@
-//! `--setup FILE` and `--run-dir DIR` for every run command.
+//! `--setup FILE` for the perception commands and `--run-dir DIR` for every run command.
 //!
-//! - `--setup FILE` (on `train`, `likelihood`, `validate`, `follow`, `manipulate`): the setup's
-//!   `[<command>]` table supplies flags — a key is the long flag name (`bins = 100`,
-//!   `thresholds = [0.5, 0.8]`, `object = "disk:radius=20"`), `true` is a bare switch — and the
-//!   setup's `seed` and robot address fill `--seed` / `--robot` where the command has them. Flags
-//!   on the command line win.
+//! - `--setup FILE` on `train`, `likelihood`, `validate`: the setup's `[<command>]` table
+//!   supplies flags — a key is the long flag name (`bins = 100`, `thresholds = [0.5, 0.8]`),
+//!   `true` is a bare switch — and the setup's `seed` fills `--seed` where the command has one
+//!   and neither the table nor the command line gives it. Flags on the command line win.
+//!   `follow`, `manipulate` and `collect` take `--setup` themselves and merge it as typed
+//!   options (`activetouch_rig::config`); here it is only moved after the subcommand.
 //! - `--run-dir DIR` (any run command): a self-describing run directory — `manifest.json` with the
-//!   command, the fully resolved arguments, the version, seed, setup, status (with the error of
-//!   a failed run) and elapsed time, plus a copy of the command's output (or the output itself
-//!   when `--out` is not given) and figures drawn from it under `figures/` (SVG + PNG; see
-//!   `activetouch_experiments::run_figures`), which the manifest lists.
+//!   command, the fully resolved arguments, the version, seed, setup, status (the word of the
+//!   exit status: `ok`, `lost`, `device-failure`, `stopped`, `bad-input`, `failed`, with the
+//!   error of a run that did not succeed) and elapsed time, plus a copy of the command's output
+//!   (or the output itself when `--out` is not given) and figures drawn from it under
+//!   `figures/` (SVG + PNG; see `activetouch_experiments::run_figures`), which the manifest
+//!   lists.
 //!
 //! Both are global options: before the subcommand or after it. `--setup` on a command that
 //! reads no setup (`simulate`, `vision`, …) is an error, not ignored. A run directory holds one
-//! run: a directory that already has a manifest is refused (but `collect`, which resumes there).
+//! run: a directory whose run succeeded is refused; one whose run failed is replaced with
+//! `--force` (and the message says so); `collect` resumes in its own directory.
 
 use activetouch_experiments::run_figures;
-use activetouch_workflow::setup::SensorKind;
 use activetouch_workflow::{RunDir, Setup};
 use anyhow::{bail, Context, Result};
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 
-const SETUP_COMMANDS: [&str; 5] = ["train", "likelihood", "validate", "follow", "manipulate"];
+/// Commands whose `[<command>]` table becomes flags here.
+const SETUP_COMMANDS: [&str; 3] = ["train", "likelihood", "validate"];
+/// Commands that read `--setup` themselves, as typed options.
+const TYPED_SETUP_COMMANDS: [&str; 3] = ["follow", "manipulate", "collect"];
 
 /// Arguments after `--setup` / `--run-dir` expansion.
 pub struct Expanded {
@@ -32,6 +38,8 @@ pub struct Expanded {
     pub setup: Option<(PathBuf, Setup)>,
     /// `--out` of the command, when it has one.
     pub out: Option<PathBuf>,
+    /// `--force`: a run directory holding a failed run may be replaced.
+    pub force: bool,
 }
 
 /// Expands the raw command line.
@@ -50,12 +58,14 @@ pub fn expand(argv: Vec<OsString>) -> Result<Expanded> {
             command: String::new(),
             setup: None,
             out: None,
+            force: false,
         });
     };
     let command = args[sub].clone();
     // `--run-dir` and `--setup` are global: before the subcommand or after it.
     let run_dir = take_option(&mut args, 1, "--run-dir")?.map(PathBuf::from);
     let setup_path = take_option(&mut args, 1, "--setup")?;
+    let force = take_flag(&mut args, 1, "--force");
     let sub = subcommand_index(&args).expect("only options were removed");
     let mut setup = None;
     match setup_path {
@@ -67,13 +77,18 @@ pub fn expand(argv: Vec<OsString>) -> Result<Expanded> {
             args.splice(sub + 1..sub + 1, injected);
             setup = Some((path, loaded));
         }
-        // collect's own `--setup`, wherever it was given, goes back right after the subcommand
-        Some(path) if command == "collect" => {
-            args.splice(sub + 1..sub + 1, ["--setup".to_string(), path]);
+        // A typed command's own `--setup`, wherever it was given, goes back right after the
+        // subcommand; it is kept here for the run directory's copy.
+        Some(path) if TYPED_SETUP_COMMANDS.contains(&command.as_str()) => {
+            args.splice(sub + 1..sub + 1, ["--setup".to_string(), path.clone()]);
+            let path = PathBuf::from(path);
+            let loaded = Setup::load(&path)?;
+            setup = Some((path, loaded));
         }
         Some(_) => bail!(
-            "--setup applies to {} and collect, not to `{command}`",
-            SETUP_COMMANDS.join(", ")
+            "--setup applies to {}, {}, not to `{command}`",
+            SETUP_COMMANDS.join(", "),
+            TYPED_SETUP_COMMANDS.join(", ")
         ),
         None => {}
     }
@@ -95,7 +110,19 @@ pub fn expand(argv: Vec<OsString>) -> Result<Expanded> {
         command,
         setup,
         out,
+        force,
     })
+}
+
+/// Removes a bare `name` switch from `args[from..]`; whether it was there.
+fn take_flag(args: &mut Vec<String>, from: usize, name: &str) -> bool {
+    match args.iter().skip(from).position(|a| a == name) {
+        Some(k) => {
+            args.remove(from + k);
+            true
+        }
+        None => false,
+    }
 }
 
 /// Where the subcommand is: the first word after the program that is neither a global option
@@ -192,32 +219,12 @@ fn injected_flags(setup: &Setup, command: &str, user: &[String]) -> Result<Vec<S
             }
         }
     }
-    if matches!(command, "validate" | "follow" | "manipulate") && !given("--seed") {
+    // The setup's seed, unless the table or the command line gives one.
+    let table_has_seed = setup
+        .command_table(command)
+        .is_some_and(|t| t.contains_key("seed"));
+    if command == "validate" && !given("--seed") && !table_has_seed {
         out.extend(["--seed".to_string(), setup.seed.to_string()]);
-    }
-    if matches!(command, "follow" | "manipulate") && !given("--robot") {
-        // validated: hardware robots have an address
-        let robot = setup.robot.url().unwrap_or_else(|| "sim".to_string());
-        out.extend(["--robot".to_string(), robot]);
-    }
-    if command == "follow" && !given("--sensor") && !given("--sensor-device") {
-        // The setup's sensor: simulated by kind, or a real device of the same paper's kind.
-        let kind = setup.sensor.kind.simulated();
-        if kind == SensorKind::TactipRoller {
-            bail!("the setup's sensor is the roller TacTip, which `manipulate` uses; `follow` needs an edge sensor")
-        }
-        let device = setup
-            .sensor
-            .device
-            .as_ref()
-            .filter(|_| setup.sensor.kind.is_hardware());
-        out.extend(["--sensor".to_string(), kind.name().to_string()]);
-        if let Some(device) = device {
-            out.extend(["--sensor-device".to_string(), device.clone()]);
-            if let Some(n) = setup.sensor.elements {
-                out.extend(["--sensor-elements".to_string(), n.to_string()]);
-            }
-        }
     }
     Ok(out)
 }
@@ -231,16 +238,31 @@ pub fn begin(expanded: &Expanded) -> Result<Option<(RunDir, std::time::Instant)>
     // and leave its figures mixed with the new ones. `collect` resumes in its own directory.
     let previous = dir.join("manifest.json");
     if expanded.command != "collect" && previous.exists() {
-        let command = std::fs::read(&previous)
+        let old = std::fs::read(&previous)
             .ok()
-            .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
-            .and_then(|m| m["command"].as_str().map(str::to_string))
-            .unwrap_or_else(|| "?".into());
-        bail!(
-            "--run-dir {}: it already holds a run (`{command}`, see its manifest.json); give a \
-             new directory, or remove that one to run again",
-            dir.display()
-        );
+            .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok());
+        let field = |key: &str| {
+            old.as_ref()
+                .and_then(|m| m[key].as_str().or_else(|| m["config"][key].as_str()))
+                .map(str::to_string)
+        };
+        let command = field("command").unwrap_or_else(|| "?".into());
+        let status = field("status").unwrap_or_else(|| "?".into());
+        let shown = dir.display();
+        if status == "ok" {
+            bail!(
+                "--run-dir {shown}: it already holds a run (`{command}`, status {status}, see its \
+                 manifest.json), which is kept; give a new directory"
+            );
+        }
+        if !expanded.force {
+            bail!(
+                "--run-dir {shown}: it holds a run that did not succeed (`{command}`, status \
+                 {status}); add --force to replace it, or give a new directory"
+            );
+        }
+        std::fs::remove_dir_all(dir)
+            .with_context(|| format!("--force: removing the failed run in {shown}"))?;
     }
     let manifest = manifest(expanded, "running", None);
     let run = RunDir::create(dir, &expanded.command, seed_of(expanded), &manifest)
@@ -260,7 +282,10 @@ pub fn finish(
     let Some((run, started)) = run else {
         return Ok(());
     };
-    let status = if result.is_ok() { "ok" } else { "failed" };
+    let status = match result {
+        Ok(()) => "ok",
+        Err(error) => super::exit::exit_kind(error).status(),
+    };
     let elapsed = started.elapsed().as_secs_f64();
     let mut figures = Vec::new();
     let mut figures_error = None;
@@ -301,7 +326,10 @@ pub fn finish(
     }
     // A seed the command line left at its default is the one the output records.
     let seed = seed_of(expanded).or_else(|| {
-        let out = expanded.out.as_ref().filter(|_| result.is_ok())?;
+        let out = expanded
+            .out
+            .as_ref()
+            .filter(|out| result.is_ok() || written_by_this_run(out))?;
         let text = std::fs::read(out).ok()?;
         serde_json::from_slice::<serde_json::Value>(&text).ok()?["seed"].as_u64()
     });

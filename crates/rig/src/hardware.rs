@@ -1,11 +1,34 @@
 //! Opening real tactile sensors named in a setup file (`sensor.kind` + `sensor.device`).
 
+use crate::{RigError, SensorKind};
 use activetouch_devices::TactileSensor;
 use activetouch_hal::icub::{CandumpReplay, FingertipConfig, IcubFingertip};
 use activetouch_hal::tactip::{DetectorConfig, PngSequence, TacTipSensor, TrackerConfig};
-use activetouch_workflow::setup::SensorKind;
-use anyhow::{bail, Context, Result};
 use std::path::Path;
+
+type Result<T> = std::result::Result<T, RigError>;
+
+fn bail_device(message: String) -> RigError {
+    RigError::Device(message)
+}
+
+trait Context<T> {
+    fn with_context(self, what: impl FnOnce() -> String) -> Result<T>;
+    fn context(self, what: &str) -> Result<T>;
+}
+
+impl<T, E: std::fmt::Display> Context<T> for std::result::Result<T, E> {
+    fn with_context(self, what: impl FnOnce() -> String) -> Result<T> {
+        self.map_err(|e| RigError::Device(format!("{}: {e}", what())))
+    }
+    fn context(self, what: &str) -> Result<T> {
+        self.map_err(|e| RigError::Device(format!("{what}: {e}")))
+    }
+}
+
+macro_rules! bail {
+    ($($t:tt)*) => { return Err(bail_device(format!($($t)*))) };
+}
 
 /// Opens the sensor: a TacTip from a directory of PNG frames (or a camera with the `opencv`
 /// feature), an iCub fingertip from a candump log (or a SocketCAN interface with `socketcan`).
@@ -35,13 +58,16 @@ pub fn open_sensor(
         SensorKind::IcubCan => {
             if let Some(n) = elements {
                 if n != 12 {
-                    bail!("sensor.elements = {n}: the iCub fingertip has 12 taxels");
+                    return Err(RigError::config(format!(
+                        "sensor.elements = {n}: the iCub fingertip has 12 taxels"
+                    )));
                 }
             }
             if Path::new(device).is_file() {
                 let replay = CandumpReplay::open(device)
                     .with_context(|| format!("opening the candump log {device}"))?;
-                let mut sensor = IcubFingertip::new(replay, FingertipConfig::default())?;
+                let mut sensor = IcubFingertip::new(replay, FingertipConfig::default())
+                    .context("opening the iCub fingertip")?;
                 sensor
                     .calibrate_baseline(10)
                     .context("measuring the no-contact baseline")?;
@@ -49,7 +75,9 @@ pub fn open_sensor(
             }
             open_can_interface(device)
         }
-        other => bail!("{other:?} is a simulated sensor, not a device"),
+        SensorKind::TactipEdge | SensorKind::IcubEdge | SensorKind::TactipRoller => Err(
+            RigError::config(format!("sensor {kind} is simulated, not a device")),
+        ),
     }
 }
 
@@ -106,8 +134,10 @@ fn open_camera(device: &str, _elements: Option<usize>) -> Result<Box<dyn Tactile
 
 #[cfg(feature = "socketcan")]
 fn open_can_interface(interface: &str) -> Result<Box<dyn TactileSensor>> {
-    let transport = activetouch_hal::icub::SocketCanTransport::open(interface)?;
-    let mut sensor = IcubFingertip::new(transport, FingertipConfig::default())?;
+    let transport = activetouch_hal::icub::SocketCanTransport::open(interface)
+        .with_context(|| format!("opening the CAN interface {interface}"))?;
+    let mut sensor = IcubFingertip::new(transport, FingertipConfig::default())
+        .context("opening the iCub fingertip")?;
     sensor
         .calibrate_baseline(10)
         .context("measuring the no-contact baseline")?;

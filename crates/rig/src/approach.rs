@@ -1,0 +1,98 @@
+//! The safe approach that starts every robot command sequence, and envelope refusals in the
+//! user's words.
+
+use activetouch_devices::{DeviceError, Pose, Robot};
+
+/// Brings a robot from wherever it is to `target`: first straight up to the target's height if
+/// it is lower, then along a straight line in steps of at most `max_step_mm` and
+/// `max_rotation_deg`, so that no single command is a long blind move. Runs before the safety
+/// envelope of the task takes over (the robot may start outside it).
+pub fn approach(
+    robot: &mut dyn Robot,
+    target: &Pose,
+    max_step_mm: f64,
+    max_rotation_deg: f64,
+) -> Result<(), DeviceError> {
+    let mut current = robot.pose()?;
+    if current.position_mm.z < target.position_mm.z {
+        let mut up = current;
+        up.position_mm.z = target.position_mm.z;
+        robot.move_linear(&up)?;
+        current = up;
+    }
+    let distance = (target.position_mm - current.position_mm).norm();
+    let rotation = current
+        .orientation
+        .angle_to(&target.orientation)
+        .to_degrees();
+    let steps = ((distance / max_step_mm)
+        .max(rotation / max_rotation_deg)
+        .ceil() as usize)
+        .max(1);
+    for k in 1..=steps {
+        let t = k as f64 / steps as f64;
+        let orientation = current
+            .orientation
+            .try_slerp(&target.orientation, t, 1e-9)
+            .unwrap_or(target.orientation);
+        robot.move_linear(&Pose {
+            position_mm: current.position_mm + (target.position_mm - current.position_mm) * t,
+            orientation,
+        })?;
+    }
+    Ok(())
+}
+
+/// The envelope limit a refusal names, and where that limit is set (`how`: e.g. "--max-step-mm
+/// or `max_step_mm` in the setup's [follow]").
+pub fn explain_refusal(error: &DeviceError, box_how: &str, step_how: &str) -> Option<String> {
+    let DeviceError::Refused { reason, .. } = error else {
+        return None;
+    };
+    let how = if reason.contains("exceeds the maximum of") && reason.contains("mm per command") {
+        step_how
+    } else if reason.contains("outside the workspace box")
+        || reason.contains("outside the envelope")
+    {
+        box_how
+    } else {
+        return None;
+    };
+    Some(format!(
+        "the safety envelope refused a move: {reason}; to change that limit: {how}"
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use activetouch_devices::{RecordingRobot, RobotCommand};
+    use nalgebra::Vector3;
+
+    #[test]
+    fn the_approach_lifts_first_then_travels_in_bounded_steps() {
+        let start = Pose::from_xyz_mm(175.0, 0.0, -20.0);
+        let mut robot = RecordingRobot::at(start);
+        let target = Pose::from_xyz_mm(0.0, 0.0, 5.0);
+        approach(&mut robot, &target, 10.0, 10.0).unwrap();
+        let moves: Vec<Pose> = robot
+            .log()
+            .iter()
+            .filter_map(|c| match c {
+                RobotCommand::MoveLinear { to, .. } => Some(*to),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(moves[0].position_mm, Vector3::new(175.0, 0.0, 5.0));
+        let mut previous = moves[0].position_mm;
+        for m in &moves[1..] {
+            assert!((m.position_mm - previous).norm() <= 10.0 + 1e-9);
+            assert!(
+                (m.position_mm.z - 5.0).abs() < 1e-9,
+                "travels at the safe height"
+            );
+            previous = m.position_mm;
+        }
+        assert_eq!(robot.current_pose().position_mm, target.position_mm);
+    }
+}
