@@ -119,6 +119,7 @@ pub fn save_dataset(path: PathBuf, dataset: &Bound<'_, PyAny>) -> PyResult<()> {
 /// default). Returns the dict `load_dataset` returns.
 #[pyfunction]
 #[pyo3(signature = (sensor, split, seed=0, *, repeats=None, angles=None, location_stride=1, samples=None))]
+#[allow(clippy::too_many_arguments)] // the Python signature: the CLI's flags as keywords
 pub fn simulate_dataset<'py>(
     py: Python<'py>,
     sensor: &str,

@@ -47,7 +47,7 @@ impl Outline {
             length += ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
             area2 += a[0] * b[1] - b[0] * a[1];
         }
-        if !(length > 0.0) {
+        if length.is_nan() || length <= 0.0 {
             return Err("the outline has zero length".into());
         }
         Ok(Self {

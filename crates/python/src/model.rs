@@ -61,6 +61,7 @@ impl HistogramModel {
     /// The same model as `activetouch train` on a .npz holding these arrays.
     #[staticmethod]
     #[pyo3(signature = (taps, location_index, identity_index, locations_mm, identities_deg, bins=100, epsilon=DEFAULT_EPSILON))]
+    #[allow(clippy::too_many_arguments)] // the Python signature: the .npz entries and the CLI's flags
     fn train(
         py: Python<'_>,
         taps: &Bound<'_, PyAny>,
