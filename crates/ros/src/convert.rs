@@ -175,3 +175,65 @@ pub fn depth_frame(image: &Image) -> Result<DepthFrame, String> {
         depth_mm,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn poses_cross_the_boundary_in_metres_with_the_quaternion_reordered() {
+        let q = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI / 3.0);
+        let p = DevicePose {
+            position_mm: Vector3::new(400.0, -12.5, 100.0),
+            orientation: q,
+        };
+        let r = pose(&p);
+        assert_eq!(
+            (r.position.x, r.position.y, r.position.z),
+            (0.4, -0.0125, 0.1)
+        );
+        let wire = p.to_wire();
+        assert_eq!(
+            [
+                r.orientation.w,
+                r.orientation.x,
+                r.orientation.y,
+                r.orientation.z
+            ],
+            [wire[3], wire[4], wire[5], wire[6]]
+        );
+        let back = device_pose(&r).unwrap();
+        assert!((back.position_mm - p.position_mm).norm() < 1e-12);
+        assert!(back.orientation.angle_to(&p.orientation) < 1e-12);
+        let zero = Pose {
+            orientation: Quaternion {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+                w: 0.0,
+            },
+            ..r
+        };
+        assert!(device_pose(&zero).is_none());
+    }
+
+    #[test]
+    fn depth_frames_are_16uc1_millimetres_and_come_back() {
+        let frame = DepthFrame {
+            width: 3,
+            height: 2,
+            depth_mm: vec![0, 500, 65535, 1, 2, 1234],
+        };
+        let image = depth_image(&frame, 5);
+        assert_eq!(image.encoding, "16UC1");
+        assert_eq!(image.step, 6);
+        assert_eq!(&image.data[2..4], &500u16.to_le_bytes());
+        assert_eq!(depth_frame(&image).unwrap(), frame);
+        let mut bad = image.clone();
+        bad.encoding = "32FC1".into();
+        assert!(depth_frame(&bad).unwrap_err().contains("32FC1"));
+        bad = image;
+        bad.data.pop();
+        assert!(depth_frame(&bad).is_err());
+    }
+}
