@@ -18,8 +18,16 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-/// Mutations per target on top of the corpus (each a full decode).
+/// Mutations per target on top of the corpus (each a full decode); `ACTIVETOUCH_FUZZ_MUTATIONS`
+/// runs more (a long mutation run on stable, without coverage guidance).
 pub const MUTATIONS: usize = 3000;
+
+fn mutations() -> usize {
+    std::env::var("ACTIVETOUCH_FUZZ_MUTATIONS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(MUTATIONS)
+}
 
 /// `fuzz/` of this repository, from the including crate's manifest directory.
 pub fn fuzz_dir() -> PathBuf {
@@ -206,13 +214,22 @@ pub fn replay(target: &str, run: fn(&[u8]), seeds: &[Vec<u8>]) -> usize {
         run_one(target, run, what, input);
     }
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15 ^ fnv(target.as_bytes()));
-    for m in 0..MUTATIONS {
+    let mutations = mutations();
+    let started = Instant::now();
+    for m in 0..mutations {
         let (_, base) = &inputs[rng.below(inputs.len())];
         let (_, other) = &inputs[rng.below(inputs.len())];
         let input = mutate(&mut rng, base, other);
         run_one(target, run, &format!("mutation {m}"), &input);
     }
-    inputs.len() + MUTATIONS
+    if mutations > MUTATIONS {
+        println!(
+            "fuzz target `{target}`: {} inputs and {mutations} mutations in {:.1} s, no panic",
+            inputs.len(),
+            started.elapsed().as_secs_f64()
+        );
+    }
+    inputs.len() + mutations
 }
 
 /// CPU time this thread has run (Linux `schedstat`, in ns), so that waiting for the CPU on a

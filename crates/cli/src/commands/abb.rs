@@ -3,7 +3,6 @@
 
 use std::io::Write;
 use std::path::PathBuf;
-use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 use activetouch_abb::{RapidCommand, VirtualController, VirtualControllerConfig, ZoneViolation};
@@ -21,8 +20,8 @@ pub struct AbbArgs {
 pub enum AbbCommand {
     /// Run a virtual ABB controller: the RAPID socket server and/or the EGM robot side.
     ///
-    /// Prints one JSON line with the bound addresses when ready; with --duration-s, prints the
-    /// server statistics as JSON when it stops.
+    /// Prints one JSON line with the bound addresses when ready, and the server statistics as
+    /// JSON when it stops (after --duration-s, or on Ctrl-C / SIGTERM).
     Serve(ServeArgs),
 }
 
@@ -222,27 +221,30 @@ fn serve(a: ServeArgs) -> Result<()> {
     writeln!(out, "{ready}")?;
     out.flush()?;
     tracing::info!("virtual ABB controller running: {ready}");
-    match a.duration_s {
-        Some(s) => {
-            if !(s.is_finite() && s >= 0.0) {
-                bail!("--duration-s must be a non-negative number, got {s}");
-            }
-            let end = Instant::now() + Duration::from_secs_f64(s);
-            while Instant::now() < end {
-                std::thread::sleep(Duration::from_millis(20));
-            }
-            let egm = handle.egm_stats();
-            let stats = serde_json::json!({
-                "rapid": handle.rapid_stats(),
-                "egm": egm,
-                "egm_round_trip_p99_us": egm.round_trip.quantile_us(0.99),
-                "tcp_pose": handle.tcp_pose().to_wire(),
-            });
-            writeln!(out, "{stats}")?;
-            handle.shutdown();
+    // Runs for --duration-s, or until Ctrl-C / SIGTERM; either way the statistics are printed
+    // (the soak tests read them after stopping the server).
+    let end = match a.duration_s {
+        Some(s) if !(s.is_finite() && s >= 0.0) => {
+            bail!("--duration-s must be a non-negative number, got {s}")
         }
-        None => handle.run_until(&AtomicBool::new(false)),
+        Some(s) => Some(Instant::now() + Duration::from_secs_f64(s)),
+        None => None,
+    };
+    let stop = super::stop_on_signal()?;
+    while !stop.load(std::sync::atomic::Ordering::Relaxed) && end.is_none_or(|e| Instant::now() < e)
+    {
+        std::thread::sleep(Duration::from_millis(20));
     }
+    let egm = handle.egm_stats();
+    let stats = serde_json::json!({
+        "rapid": handle.rapid_stats(),
+        "egm": egm,
+        "egm_round_trip_p99_us": egm.round_trip.quantile_us(0.99),
+        "tcp_pose": handle.tcp_pose().to_wire(),
+    });
+    writeln!(out, "{stats}")?;
+    out.flush()?;
+    handle.shutdown();
     Ok(())
 }
 
