@@ -264,8 +264,10 @@ fn bad_camera_input_is_an_error_that_names_it() {
         ))
         .output()
         .unwrap();
-    assert!(
-        named.status.success(),
+    // (three taps spend the budget: exit 3, the run completed)
+    assert_eq!(
+        named.status.code(),
+        Some(3),
         "{}",
         String::from_utf8_lossy(&named.stderr)
     );

@@ -27,6 +27,15 @@ const SIM_SETUP: &str = r#"
 seed = 9
 [robot]
 kind = "sim"
+[robot.safety]
+min_mm = [-40, -40, -10]
+max_mm = [40, 40, 30]
+z_floor_mm = -8
+max_step_mm = 60
+max_rotation_deg = 360
+max_linear_speed_mm_s = 50
+max_angular_speed_deg_s = 360
+allow_frame_changes = true
 [sensor]
 kind = "tactip-edge"
 [grid]
@@ -392,6 +401,20 @@ fn one_setup_drives_follow_collect_and_manipulate_in_simulation() {
     assert_eq!(json(&d.join("f.json"))["status"], "closed");
     let out = ok(d, &["collect", "--setup", "rig.toml", "--out", "c"]);
     assert!(String::from_utf8_lossy(&out.stdout).contains("\"taps_done\":4"));
+    // Without [robot.safety] the default envelope (floor at 40 mm) refuses the first press, and
+    // the message says which limit and where to change it; exit 4.
+    let start = SIM_SETUP.find("[robot.safety]").unwrap();
+    let end = SIM_SETUP.find("[sensor]").unwrap();
+    let tight = format!("{}{}", &SIM_SETUP[..start], &SIM_SETUP[end..]);
+    std::fs::write(d.join("tight.toml"), tight).unwrap();
+    let out = fails(
+        d,
+        &["collect", "--setup", "tight.toml", "--out", "t"],
+        "below the floor z = 40 mm",
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("to change the limit: robot.safety"), "{err}");
+    assert_eq!(out.status.code(), Some(4));
     let roller = fixtures().join("tactip-roller-sim.toml");
     ok(
         d,

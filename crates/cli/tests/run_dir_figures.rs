@@ -17,7 +17,9 @@ fn manifest(run: &Path) -> serde_json::Value {
 /// directory, and that every PNG decodes to the size the manifest gives.
 fn assert_figures(run: &Path, names: &[&str]) {
     let m = manifest(run);
-    assert_eq!(m["config"]["status"], "ok", "{m:#}");
+    let status = m["config"]["status"].as_str().unwrap();
+    // A follow cut short by its budget is `lost` (exit 3); its figures are drawn all the same.
+    assert!(["ok", "lost"].contains(&status), "{m:#}");
     let figures = m["figures"].as_array().expect("a figures list");
     let listed: Vec<&str> = figures
         .iter()
@@ -67,7 +69,8 @@ fn follow_and_manipulate_run_directories_hold_their_figures() {
         serde_json::from_slice(&std::fs::read(run.join("run.json")).unwrap()).unwrap();
     assert_eq!(log["steps"].as_array().unwrap().len(), 40);
 
-    ok(
+    // 10 s after the disturbance is too short to recover: exit 3, status `lost`, figures drawn.
+    let out = activetouch(
         d,
         &[
             "manipulate",
@@ -80,6 +83,11 @@ fn follow_and_manipulate_run_directories_hold_their_figures() {
             "--run-dir",
             "runs/manipulate",
         ],
+    );
+    assert!(
+        matches!(out.status.code(), Some(0 | 3)),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
     );
     let run = d.join("runs/manipulate");
     assert_figures(&run, &["trajectory", "belief", "errors"]);

@@ -43,7 +43,7 @@ pub fn approach(
     Ok(())
 }
 
-/// The envelope limit a refusal names, and where that limit is set (`how`: e.g. "--max-step-mm
+/// Where the envelope limit a refusal names is set, to follow the refusal (which names the limit) (`how`: e.g. "--max-step-mm
 /// or `max_step_mm` in the setup's [follow]").
 pub fn explain_refusal(error: &DeviceError, box_how: &str, step_how: &str) -> Option<String> {
     let DeviceError::Refused { reason, .. } = error else {
@@ -59,7 +59,7 @@ pub fn explain_refusal(error: &DeviceError, box_how: &str, step_how: &str) -> Op
         return None;
     };
     Some(format!(
-        "the safety envelope refused a move: {reason}; to change that limit: {how}"
+        "the safety envelope refused that move; to change the limit: {how}"
     ))
 }
 

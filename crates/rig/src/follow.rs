@@ -487,12 +487,14 @@ impl FollowRig {
     fn report(&self, run: FollowRun, failure: Option<&ControlError>) -> FollowReport {
         let c = &self.config;
         let error = failure.map(|e| match e {
-            ControlError::Device(d) => approach::explain_refusal(
+            ControlError::Device(d) => match approach::explain_refusal(
                 d,
                 "--envelope-margin-mm (or `envelope_margin_mm` in the setup's [follow])",
                 "--max-step-mm (or `max_step_mm` in the setup's [follow])",
-            )
-            .unwrap_or_else(|| e.to_string()),
+            ) {
+                Some(hint) => format!("{e}; {hint}"),
+                None => e.to_string(),
+            },
             _ => e.to_string(),
         });
         FollowReport {

@@ -130,7 +130,7 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
         }
         Err(e @ CollectError::Device { .. }) => {
             let message = match refusal {
-                Some(explained) => format!("{e}: {explained}"),
+                Some(hint) => format!("{e}; {hint}"),
                 None => e.to_string(),
             };
             return Err(failure(ExitKind::DeviceFailure, message));
