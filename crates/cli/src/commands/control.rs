@@ -12,7 +12,8 @@ use std::path::{Path, PathBuf};
 
 const FOLLOW_EXAMPLES: &str = "Examples:
   activetouch follow --object disk:radius=20 --out run.json
-  activetouch follow --object disk:radius=50 --alpha 0.95 --vision sim --sigma 0.3 --out run.json
+  activetouch follow --object disk:radius=50 --vision sim --sigma 0.3 --out run.json
+  activetouch follow --object disk:radius=50 --alpha 0.5 --out run.json
   activetouch follow --setup fixtures/setups/tactip-exploration-sim.toml --object tape --out run.json
   activetouch follow --object disk:radius=20 --robot rapid://127.0.0.1:5000 --work-object-mm 400,0,100 --out run.json
 
