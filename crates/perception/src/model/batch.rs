@@ -21,6 +21,9 @@ pub(super) const BATCH_BLOCK: usize = 256;
 /// leave less idle time at the end of a batch.
 pub(super) const CODED_BATCH_BLOCK: usize = 64;
 
+/// Columns above which the portable level evaluates batches class-blocked.
+pub(super) const PORTABLE_BLOCKED_COLUMNS: usize = 1 << 14;
+
 /// Taps evaluated together by [`HistogramModel::evaluate_by_line_uninit`].
 pub(super) const LINE_TAPS: usize = 16;
 
@@ -123,11 +126,13 @@ impl HistogramModel {
     ) {
         let n_classes = self.grid.n_classes();
         assert_eq!(out.len(), taps.len() * n_classes);
-        // Per tap with the level's single-tap kernel, except at the portable level, whose
-        // single-tap path reads f32 rows and gains from sharing them between taps (blocked).
-        let coded = kernel == BatchKernel::Auto
-            && !self.plan.dense_code.is_empty()
-            && !matches!(self.plan.kernel, Kernel::Portable);
+        // Per tap with the level's single-tap kernel, except at the portable level for models
+        // with many columns (TacTip), whose taps share enough f32 rows that the class-blocked
+        // table gains (measured: ≈ 20 % on TacTip, and slower than per tap on iCub and roller).
+        let blocked_portable = matches!(self.plan.kernel, Kernel::Portable)
+            && self.plan.rows.len() > PORTABLE_BLOCKED_COLUMNS;
+        let coded =
+            kernel == BatchKernel::Auto && !self.plan.dense_code.is_empty() && !blocked_portable;
         let block = if coded {
             CODED_BATCH_BLOCK
         } else {

@@ -185,10 +185,16 @@ fn choose(forced: Option<Level>) -> Result<Level, String> {
     match std::env::var(ENV_VAR) {
         Ok(name) => Level::parse(&name)
             .and_then(Level::check)
-            .map_err(|e| format!("{ENV_VAR}={name}: {e}")),
+            .map_err(|e| match e {
+                PerceptionError::InvalidArgument(m) => format!("{ENV_VAR}={name}: {m}"),
+                other => format!("{ENV_VAR}={name}: {other}"),
+            }),
         Err(std::env::VarError::NotUnicode(_)) => Err(format!("{ENV_VAR} is not valid UTF-8")),
         Err(std::env::VarError::NotPresent) => match forced {
-            Some(level) => level.check().map_err(|e| e.to_string()),
+            Some(level) => level.check().map_err(|e| match e {
+                PerceptionError::InvalidArgument(m) => m,
+                other => other.to_string(),
+            }),
             None => Ok(Level::detect()),
         },
     }
