@@ -17,6 +17,7 @@ use activetouch_devices::{
 use activetouch_experiments::common::{self, BASE_SEED};
 use activetouch_experiments::{angle_position, exploration};
 use activetouch_perception::HistogramModel as RustModel;
+use activetouch_rig::robots::{FrameSupport, OpenContext, RobotRegistry, RobotUrl};
 use activetouch_sim::{EdgeSetup, Object, SensorKind, ShapeSpec, SimWorld};
 use nalgebra::{UnitQuaternion, Vector3};
 use pyo3::exceptions::PyRuntimeError;
@@ -137,15 +138,18 @@ pub fn bring_up_and_follow(req: FollowRequest) -> Result<FollowOutcome, PyErr> {
     };
     let sensor: Box<dyn TactileSensor> =
         Box::new(SimWorld::physics_edge(req.setup.clone(), req.object.clone(), req.seed).sensor());
-    let (robot, monitor) =
-        activetouch_abb::connect_robot_url_with_monitor(&req.robot).map_err(|e| device(&e))?;
+    // The robot comes from the rig's registry of URL schemes, as on the CLI.
+    let url = RobotUrl::parse(&req.robot).map_err(|e| device(&e))?;
+    let opened = RobotRegistry::standard()
+        .open(&url, &OpenContext::default())
+        .map_err(|e| device(&e))?;
+    let monitor = opened.link;
     let [wx, wy, wz] = req.work_object_mm;
     // RAPID sets the work object on the controller; EGM's frame is fixed by EGMActPose in
     // RAPID, so there it is applied on this side.
-    let mut robot: Box<dyn Robot + Send> = if req.robot.starts_with("egm://") {
-        Box::new(LocalWorkObject::new(robot))
-    } else {
-        robot
+    let mut robot: Box<dyn Robot + Send> = match opened.frame {
+        FrameSupport::Fixed => Box::new(LocalWorkObject::new(opened.robot)),
+        FrameSupport::Controller => opened.robot,
     };
     robot
         .set_work_object(&Pose::from_xyz_mm(wx, wy, wz))
@@ -201,9 +205,7 @@ pub fn bring_up_and_follow(req: FollowRequest) -> Result<FollowOutcome, PyErr> {
         Err(ControlError::Interrupted { source, run }) => (*run, Some(source.to_string())),
         Err(e) => return Err(device(&e)),
     };
-    let egm = monitor
-        .as_ref()
-        .map(|m| serde_json::to_value(m.report()).unwrap_or(serde_json::Value::Null));
+    let egm = monitor.as_ref().map(|m| m.report());
     Ok(FollowOutcome {
         run,
         config,
