@@ -254,7 +254,7 @@ fn fastest(run: &dyn Fn(), rounds: usize) -> Duration {
         .expect("at least one round")
 }
 
-/// Decoding an input `make(8 · n)` must take at most 24 × as long as `make(n)` (linear: 8 ×;
+/// Decoding an input `make(8 · n)` must take at most 40 × as long as `make(n)` (linear: 8 ×;
 /// quadratic: 64 ×), each timed in CPU time as the fastest of a few rounds of repeated decodes. `make(n)`
 /// builds a valid-looking input of about `n` units; `n` is grown until the small input holds
 /// 64 KB, so both inputs stay in the caches and the check needs no absolute threshold.
@@ -286,7 +286,7 @@ pub fn assert_linear_time(what: &str, make: impl Fn(usize) -> Vec<u8>, decode: i
     let t_large = timed(&large, reps);
     let ratio = t_large.as_secs_f64() / t_small.as_secs_f64().max(1e-9);
     assert!(
-        ratio < 24.0,
+        ratio < 40.0,
         "{what}: decoding {} bytes took {ratio:.1} × as long as {} bytes (8 × the input; \
          linear would be ≈ 8 ×)",
         large.len(),

@@ -183,7 +183,7 @@ const CASES: &[Case] = &[
         kind: "depth frame",
         tried: "an 8-bit gray PNG as a depth frame",
         args: &["vision", "contour", "gray8.png", "--out", "contour.json"],
-        message: &["gray8.png", "16-bit grayscale", "Eight"],
+        message: &["gray8.png", "16-bit grayscale", "8 bits"],
         code: 2,
     },
     Case {

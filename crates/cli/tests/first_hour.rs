@@ -125,7 +125,10 @@ fn bad_input_exits_2_device_failure_4_and_other_errors_1() {
             "r.json",
         ],
     ));
-    assert!(err.contains("port 99999 is out of range"), "{err}");
+    assert!(
+        err.contains("port `99999` is not a port number (1–65535)"),
+        "{err}"
+    );
 
     // Device failure: nothing listens on the RAPID port.
     let port = std::net::TcpListener::bind("127.0.0.1:0")

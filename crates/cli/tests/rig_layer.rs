@@ -433,3 +433,32 @@ fn one_setup_drives_follow_collect_and_manipulate_in_simulation() {
     assert_eq!(m["seed"], 1);
     assert_eq!(m["disturbance"]["applied"], false);
 }
+
+#[test]
+fn follow_takes_the_infogain_policy_by_name_and_closes_a_disk() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ok(
+        d,
+        &[
+            "follow",
+            "--object",
+            "disk:radius=20",
+            "--sensor",
+            "icub-edge",
+            "--policy",
+            "infogain",
+            "--seed",
+            "1",
+            "--out",
+            "run.json",
+        ],
+    );
+    let run = json(&d.join("run.json"));
+    assert_eq!(run["status"], "closed", "{}", run["reason"]);
+    fails(
+        d,
+        &["follow", "--policy", "wander", "--out", "x.json"],
+        "edge-servo, fixation, infogain",
+    );
+}

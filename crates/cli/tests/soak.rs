@@ -159,9 +159,12 @@ fn check_run_log(what: &str, code: Option<i32>, log: &Value, stderr: &str, loss_
     assert!(log.is_object(), "{what}: no run log; stderr: {stderr}");
     let status = log["status"].as_str().unwrap();
     match status {
-        "budget" | "closed" => assert_eq!(code, Some(0), "{what}: {stderr}"),
+        "closed" => assert_eq!(code, Some(0), "{what}: {stderr}"),
+        // a run that spent its budget or lost the edge completed, but did not succeed
+        "budget" | "lost" => assert_eq!(code, Some(3), "{what}: {stderr}"),
         "failed" => {
-            assert_ne!(code, Some(0), "{what}");
+            // a lost link is a device failure (docs/exit-codes.md)
+            assert_eq!(code, Some(4), "{what}: {stderr}");
             let error = log["error"].as_str().unwrap_or_default();
             assert!(
                 loss_words.iter().any(|w| error.contains(w)),

@@ -162,9 +162,10 @@ options! {
         /// With `--sensor-device`: how many TacTip pins to track (default: all that are found).
         #[cfg_attr(feature = "clap", arg(long))]
         pub sensor_elements: Option<usize>,
-        /// Policy: `edge-servo` (exploration eqs. 4–6: step 3g mm, radial correction g) or
-        /// `fixation` (angle/position eqs. 8–9: 2g mm steps, Δ = target − x_MAP); default
-        /// edge-servo for the TacTip, fixation for the iCub.
+        /// Policy: `edge-servo` (exploration eqs. 4–6: step 3g mm, radial correction g),
+        /// `fixation` (angle/position eqs. 8–9: 2g mm steps, Δ = target − x_MAP) or `infogain`
+        /// (the radial move expected to tell the angle best, docs/infogain.md; 2g mm steps);
+        /// default edge-servo for the TacTip, fixation for the iCub.
         #[cfg_attr(feature = "clap", arg(long))]
         pub policy: Option<String>,
         /// Gain g of the policy (default 1).

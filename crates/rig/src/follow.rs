@@ -379,7 +379,7 @@ impl FollowRig {
                 sensor::grid_size(setup.grid()),
             )));
         }
-        let policy = config.policy.build(config.gain);
+        let policy = config.policy.build(config.gain, &model)?;
         let mut loop_config = production_follow_config(config.sensor, &setup);
         if let Some(t) = config.threshold {
             loop_config.threshold = t;

@@ -3,7 +3,7 @@
 //! (piped, redirected, CI logs) one plain status line every few seconds, with no escape codes.
 //!
 //! ```
-//! use activetouch_workflow::progress::Reporter;
+//! use activetouch_workflow::progress::{Progress, Reporter};
 //! let progress = Reporter::stderr("simulate dataset", Some(100), "taps");
 //! for _ in 0..100 {
 //!     progress.inc(1); // from any thread
