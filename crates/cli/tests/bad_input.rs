@@ -26,32 +26,7 @@ struct Case {
 /// Rows whose command still exits with 1 (a generic error) where the contract asks for 2: the
 /// commands' failures are being classified one by one. A row leaves this list, and its status
 /// is then checked exactly, as soon as its command returns a bad-input failure.
-const NOT_YET_CLASSIFIED: &[&str] = &[
-    "a text file named .npz",
-    "a dataset cut short (first 4 KB)",
-    "an .npz without the `taps` entry",
-    "a `taps` header declaring 10¹² × 10¹² × 10 values (a 700-byte file)",
-    "a file that does not exist",
-    "a text file as the model",
-    "a model cut short (first 100 bytes)",
-    "TOML with an unclosed table header",
-    "a setup with only a [robot] table",
-    "a disk of radius −5 mm",
-    "JSON cut off mid-object",
-    "an 8-bit gray PNG as a depth frame",
-    "a 16-bit depth PNG cut short",
-    "text named .png",
-    "vertices without a `z` property",
-    "3 vertices declared, 1 present",
-    "a vertex count of 2⁶⁴ − 1",
-    "a log of corrupt lines only",
-    "a PNG cut short",
-    "resuming a collection whose journal is not one",
-    "`--bins 0`",
-    "`--epsilon nan`",
-    "`--threshold 1.5`",
-    "`--alpha 2`",
-];
+const NOT_YET_CLASSIFIED: &[&str] = &["resuming a collection whose journal is not one"];
 
 const CASES: &[Case] = &[
     // datasets

@@ -124,7 +124,7 @@ fn train_likelihood_validate_end_to_end() {
     assert_eq!(arrays["location_index"].shape, vec![test_data.len()]);
     assert!(matches!(arrays["identity_index"].data, NpyData::I32(_)));
 
-    for mode in ["passive", "active"] {
+    for mode in ["passive", "active", "infogain"] {
         let out = run(&[
             "validate",
             "--model",
@@ -173,7 +173,7 @@ fn train_likelihood_validate_end_to_end() {
         "--data",
         s(&test),
         "--mode",
-        "active",
+        "infogain",
         "--thresholds",
         "0.2,0.5,0.9",
         "--iterations",
@@ -187,7 +187,7 @@ fn train_likelihood_validate_end_to_end() {
     assert_eq!(
         first,
         std::fs::read_to_string(&again).unwrap(),
-        "same seed, same result"
+        "same seed, same result (infogain, the loop's last mode)"
     );
 }
 

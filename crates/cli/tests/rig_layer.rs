@@ -458,7 +458,15 @@ fn follow_takes_the_infogain_policy_by_name_and_closes_a_disk() {
     assert_eq!(run["status"], "closed", "{}", run["reason"]);
     fails(
         d,
-        &["follow", "--policy", "wander", "--out", "x.json"],
+        &[
+            "follow",
+            "--object",
+            "disk:radius=20",
+            "--policy",
+            "wander",
+            "--out",
+            "x.json",
+        ],
         "edge-servo, fixation, infogain",
     );
 }
