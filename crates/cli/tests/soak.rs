@@ -315,10 +315,15 @@ fn egm_episode(episode: u64, dir: &std::path::Path, totals: &mut Totals) {
         "{what}: {c}"
     );
     let s = &stats["egm"];
-    assert_eq!(
-        n(s, "answers") + n(s, "extra_answers") + n(s, "bad_answers"),
-        n(c, "answered"),
-        "{what}: answers sent by the client and received by the controller: {c} {s}"
+    // The run log's counters are read when the run ends; the client keeps answering (holding
+    // the pose) until the process exits, so the controller may count a few cycles more — never
+    // fewer (loopback loses nothing), and not more than a second's worth (250 cycles).
+    let at_controller = n(s, "answers") + n(s, "extra_answers") + n(s, "bad_answers");
+    let answered = n(c, "answered");
+    assert!(
+        (answered..=answered + 250).contains(&at_controller),
+        "{what}: answers sent by the client ({answered}) and received by the controller \
+         ({at_controller}): {c} {s}"
     );
     assert_eq!(n(s, "bad_answers"), 0, "{what}: {s}");
     assert!(n(c, "malformed") <= n(s, "corrupted"), "{what}: {c} {s}");

@@ -113,6 +113,11 @@ pub fn bring_up_and_follow(req: FollowRequest) -> Result<FollowOutcome, PyErr> {
         }
     };
     let mut config = req.config;
+    if req.start_mm.is_none() {
+        // At an outline's rightmost point the counter-clockwise tangent points along +y; the
+        // rig records this start angle in the run log's config, and so does this run.
+        config.start_angle_deg.get_or_insert(90.0);
+    }
     if req.robot == "sim" {
         let run = common::follow_on_physics(
             &req.setup,

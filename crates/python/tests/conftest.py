@@ -39,9 +39,13 @@ def cli() -> pathlib.Path:
     return binary
 
 
-def run_cli(cli, *args):
+def run_cli(cli, *args, ok_codes=(0,)):
+    """Runs the CLI; `ok_codes` are the exit statuses that count as success (docs/exit-codes.md:
+    3 is a run that completed without closing, e.g. a spent tap budget)."""
     done = subprocess.run([str(cli), *map(str, args)], capture_output=True, text=True)
-    assert done.returncode == 0, f"activetouch {' '.join(map(str, args))} failed:\n{done.stderr}"
+    assert done.returncode in ok_codes, (
+        f"activetouch {' '.join(map(str, args))} exited {done.returncode}:\n{done.stderr}"
+    )
     return done.stdout
 
 

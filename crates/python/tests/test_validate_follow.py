@@ -43,7 +43,9 @@ def test_follow_on_sim_closes_a_disk():
 
 def test_follow_matches_the_cli_run_log(cli, tmp_path):
     out = tmp_path / "run.json"
-    run_cli(cli, "follow", "--object", "disk:radius=20", "--seed", 2, "--max-taps", 60, "--out", out)
+    # 60 taps do not close the disk: the CLI exits 3 (budget spent) and still writes the log
+    run_cli(cli, "follow", "--object", "disk:radius=20", "--seed", 2, "--max-taps", 60, "--out", out,
+            ok_codes=(0, 3))
     expected = json.loads(out.read_text())
     got = at.follow("disk:radius=20", seed=2, max_taps=60)
     assert got == expected
