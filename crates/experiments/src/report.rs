@@ -1,6 +1,6 @@
 //! The reproduction report: per paper, a table "claim · paper value · ours · holds", and "by the
 //! numbers": every number a paper states that the run also computes, with its ratio to the
-//! paper and a verdict (within 25 %, within 2×, off), all computed from the runs (DESIGN §6).
+//! paper and a verdict (within 25 %, within 2×, off), all computed from the runs (docs/simulation.md).
 
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;

@@ -1,4 +1,4 @@
-//! Labelled tap datasets and their `.npz` file format (DESIGN §4).
+//! Labelled tap datasets and their `.npz` file format (README.md, "Datasets").
 //!
 //! File layout (every entry loads with plain `numpy.load`):
 //!

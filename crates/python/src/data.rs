@@ -1,4 +1,4 @@
-//! Datasets (the DESIGN §4 `.npz` layout) as dicts of numpy arrays, simulated datasets, and the
+//! Datasets (the `.npz` layout of README.md) as dicts of numpy arrays, simulated datasets, and the
 //! offline Monte Carlo validation — each through the same library call as the CLI's `simulate
 //! dataset`, `validate`.
 
@@ -98,7 +98,7 @@ fn model_arg(obj: &Bound<'_, PyAny>) -> PyResult<RustModel> {
     RustModel::load(&path).map_err(perception)
 }
 
-/// Loads a dataset `.npz` (DESIGN §4; as numpy and MATLAB-via-scipy save it) as a dict:
+/// Loads a dataset `.npz` (README.md, "Datasets"; as numpy and MATLAB-via-scipy save it) as a dict:
 /// taps float32 [n_taps, n_samples, n_dims], location_index and identity_index int32 [n_taps],
 /// locations_mm [n_locations] and identities_deg [n_identities] float64, metadata a dict.
 #[pyfunction]

@@ -1,6 +1,6 @@
 //! The unit boundary between activetouch and ROS 2.
 //!
-//! activetouch speaks millimetres and degrees (DESIGN §4, as RAPID and EGM do); ROS 2 speaks
+//! activetouch speaks millimetres and degrees (as RAPID and EGM do); ROS 2 speaks
 //! metres and radians (REP-103). Every message this crate writes is converted here, and only
 //! here: positions ÷ 1000, angles × π/180, quaternions unchanged but reordered from the
 //! project's scalar-first wire order `(qw, qx, qy, qz)` to ROS's `(x, y, z, w)`. Frames: poses

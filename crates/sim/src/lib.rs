@@ -1,7 +1,7 @@
 //! Simulated tactile sensors and worlds: TacTip, iCub fingertip, rolling cylinder, Kinect V2, replay.
 //!
 //! The embedded default every experiment runs on. Taps come from contact geometry and mechanics,
-//! not from per-class templates (DESIGN §6):
+//! not from per-class templates (docs/simulation.md):
 //! - [`geometry`]: objects on the table (straight edges, disks, ellipses, rounded rectangles,
 //!   JSON polygons, the tape dispenser) with nearest-point / signed-distance / tangent /
 //!   curvature queries on parry2d.

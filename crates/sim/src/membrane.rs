@@ -2,7 +2,7 @@
 //!
 //! The pad (radius `R`) is rasterised into cells on its projected (camera) plane in the sensor
 //! frame. A contact gives an indentation depth `I(c)` per cell (mm). Each pin's x/y displacement
-//! is (DESIGN §6):
+//! is (docs/simulation.md):
 //! 1. **shear**: `k_s · (−∇(G_σ * I))(pin)`, the gradient of the indentation smoothed by an
 //!    elastic Gaussian kernel of width σ — markers move tangentially away from where the gel is
 //!    compressed; and

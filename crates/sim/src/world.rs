@@ -1,5 +1,5 @@
 //! Simulated environments behind the device traits, so the perceive–act loop cannot tell them
-//! from hardware (DESIGN §3).
+//! from hardware (docs/ARCHITECTURE.md).
 //!
 //! A [`SimWorld`] holds the scene (an object on the table, or the rolling cylinder), the true
 //! sensor pose and a sensor backend; [`SimWorld::robot`] and [`SimWorld::sensor`] hand out a

@@ -1,4 +1,4 @@
-//! Calibration checks (DESIGN §6): passive single-tap maximum-likelihood perception on the
+//! Calibration checks (docs/simulation.md): passive single-tap maximum-likelihood perception on the
 //! simulated data is neither perfect nor chance, and best where the papers found it (TacTip and
 //! iCub: near the edge / centre of the range; roller: U-shaped, sub-mm in the centre, several
 //! mm at the ends — manipulation paper Fig. 6). Uses the perception crate's `HistogramModel`
