@@ -23,11 +23,6 @@ struct Case {
     code: i32,
 }
 
-/// Rows whose command still exits with 1 (a generic error) where the contract asks for 2: the
-/// commands' failures are being classified one by one. A row leaves this list, and its status
-/// is then checked exactly, as soon as its command returns a bad-input failure.
-const NOT_YET_CLASSIFIED: &[&str] = &["resuming a collection whose journal is not one"];
-
 const CASES: &[Case] = &[
     // datasets
     Case {
@@ -244,7 +239,11 @@ const CASES: &[Case] = &[
         kind: "journal",
         tried: "resuming a collection whose journal is not one",
         args: &["collect", "--setup", "setup.toml", "--out", "resume"],
-        message: &["collection.journal", "not a collection journal"],
+        message: &[
+            "collection.journal",
+            "not a collection journal",
+            "new output directory",
+        ],
         code: 2,
     },
     // numbers on the command line
@@ -551,9 +550,7 @@ fn every_bad_input_gets_a_clear_message_and_its_exit_status_and_changes_no_file(
             first_line,
             code.map_or("signal".to_string(), |c| c.to_string())
         ));
-        let pending = NOT_YET_CLASSIFIED.contains(&case.tried);
-        let code_ok = code == Some(case.code) || (pending && code == Some(1));
-        if !code_ok {
+        if code != Some(case.code) {
             problems.push(format!(
                 "{row}: exit status {code:?}, expected {}",
                 case.code
@@ -571,15 +568,4 @@ fn every_bad_input_gets_a_clear_message_and_its_exit_status_and_changes_no_file(
     // the table of docs/reliability.md, as the binary answers today
     println!("{table}");
     assert!(problems.is_empty(), "{}", problems.join("\n"));
-}
-
-/// The classification list only names rows of the table.
-#[test]
-fn the_pending_list_names_rows_of_the_table() {
-    for name in NOT_YET_CLASSIFIED {
-        assert!(
-            CASES.iter().any(|c| c.tried == *name),
-            "{name} is not a row"
-        );
-    }
 }

@@ -70,9 +70,9 @@ pub enum JournalError {
         #[source]
         source: std::io::Error,
     },
-    #[error("{path}: not a collection journal (bad magic)")]
+    #[error("{path}: not a collection journal (it does not begin with the journal signature ATJOURN1); move the file away or collect into a new output directory")]
     NotAJournal { path: PathBuf },
-    #[error("{path}: corrupt journal: {reason}")]
+    #[error("{path}: corrupt collection journal: {reason}; move the file away or collect into a new output directory")]
     Corrupt { path: PathBuf, reason: String },
     #[error("{path}: the journal was written by a different setup ({reason}); use a new output directory or the original setup")]
     Mismatch { path: PathBuf, reason: String },

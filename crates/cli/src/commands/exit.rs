@@ -129,6 +129,16 @@ pub fn library_kind(error: &(dyn std::error::Error + 'static)) -> Option<ExitKin
             _ => ExitKind::BadInput,
         }
     }
+    /// A journal on disk that is not one, is corrupt or belongs to another setup is a file the
+    /// user must move away: bad input. Failing to read or append is an I/O error.
+    fn journal_kind(error: &JournalError) -> ExitKind {
+        match error {
+            JournalError::Mismatch { .. }
+            | JournalError::NotAJournal { .. }
+            | JournalError::Corrupt { .. } => ExitKind::BadInput,
+            _ => ExitKind::Error,
+        }
+    }
     if let Some(e) = error.downcast_ref::<PerceptionError>() {
         return Some(match e {
             // Writing an output; reading a missing input is bad input.
@@ -159,13 +169,13 @@ pub fn library_kind(error: &(dyn std::error::Error + 'static)) -> Option<ExitKin
         return Some(match e {
             CollectError::Device { source, .. } => device(source),
             CollectError::Perception(_) => ExitKind::BadInput,
-            CollectError::Journal(JournalError::Mismatch { .. }) => ExitKind::BadInput,
+            CollectError::Journal(journal) => journal_kind(journal),
             CollectError::Interrupted { .. } => ExitKind::Stopped,
             _ => ExitKind::Error,
         });
     }
-    if let Some(JournalError::Mismatch { .. }) = error.downcast_ref::<JournalError>() {
-        return Some(ExitKind::BadInput);
+    if let Some(journal) = error.downcast_ref::<JournalError>() {
+        return Some(journal_kind(journal));
     }
     if let Some(e) = error.downcast_ref::<ExperimentError>() {
         return match e {
