@@ -25,6 +25,9 @@ struct Cli {
     /// take their own `--setup`.
     #[arg(long, value_name = "FILE", hide = true)]
     setup: Option<std::path::PathBuf>,
+    /// No progress bar or status lines on stderr (errors, warnings and `--log` output remain).
+    #[arg(long, short = 'q', global = true)]
+    quiet: bool,
     /// Log filter (tracing `EnvFilter` syntax), e.g. `info` or `activetouch_control=debug`.
     #[arg(long, global = true, default_value = "warn", env = "ACTIVETOUCH_LOG")]
     log: String,
@@ -36,16 +39,18 @@ struct Cli {
 enum Command {
     // -- perception: train, likelihood, validate
     /// Train a histogram likelihood model from a dataset (.npz).
-    #[command(after_help = "Example:\n  activetouch train --data train.npz --out model.bin")]
+    #[command(
+        after_help = "Example:\n  activetouch train --data train.npz --out model.bin\n\nFlags can come from a setup: --setup FILE takes any of them from its [train] table\n(snake_case keys; the command line wins)."
+    )]
     Train(commands::perception::TrainArgs),
     /// Evaluate a model on a dataset: log-likelihoods of every tap (.npz).
     #[command(
-        after_help = "Example:\n  activetouch likelihood --model model.bin --data test.npz --out loglik.npz"
+        after_help = "Example:\n  activetouch likelihood --model model.bin --data test.npz --out loglik.npz\n\nFlags can come from a setup: --setup FILE takes any of them from its [likelihood] table\n(snake_case keys; the command line wins)."
     )]
     Likelihood(commands::perception::LikelihoodArgs),
     /// Offline Monte Carlo validation, passive or active (JSON).
     #[command(
-        after_help = "Example:\n  activetouch validate --model model.bin --data test.npz --mode active \\\n      --thresholds 0.5,0.8,0.95 --iterations 2000 --seed 3 --out active.json"
+        after_help = "Example:\n  activetouch validate --model model.bin --data test.npz --mode active \\\n      --thresholds 0.5,0.8,0.95 --iterations 2000 --seed 3 --out active.json\n\nFlags can come from a setup: --setup FILE takes any of them from its [validate] table\n(snake_case keys; its seed fills --seed; the command line wins)."
     )]
     Validate(commands::perception::ValidateArgs),
     // -- simulation: simulate
@@ -105,6 +110,7 @@ fn main() -> std::process::ExitCode {
         eprintln!("error: --log (or ACTIVETOUCH_LOG) `{}`: {error}", cli.log);
         return std::process::ExitCode::from(commands::exit::ExitKind::BadInput.code());
     }
+    activetouch_workflow::progress::set_quiet(cli.quiet);
     let run = match commands::run_config::begin(&expanded) {
         Ok(run) => run,
         Err(error) => return exit_with(&error, commands::exit::ExitKind::Error),

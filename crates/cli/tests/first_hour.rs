@@ -276,6 +276,182 @@ fn long_work_reports_progress_on_a_plain_stderr() {
     );
 }
 
+/// `activetouch <args>` in `dir` with status lines every `interval_s` seconds off a terminal.
+fn run_with_progress(dir: &Path, interval_s: &str, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_activetouch"))
+        .current_dir(dir)
+        .env("ACTIVETOUCH_PROGRESS_S", interval_s)
+        .env_remove("ACTIVETOUCH_LOG")
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// The stderr lines of one reporter (`label: …`), checked to be plain text.
+fn status_lines(out: &Output, label: &str) -> Vec<String> {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.stderr.contains(&0x1b),
+        "escape codes off a terminal: {err:?}"
+    );
+    err.lines()
+        .filter(|l| l.starts_with(&format!("{label}: ")))
+        .map(str::to_string)
+        .collect()
+}
+
+#[test]
+fn train_and_follow_report_progress_on_stderr_and_keep_stdout_for_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    common::simulate_icub_datasets(d);
+    let out = run_with_progress(d, "0", &["train", "--data", "train.npz", "--out", "m.bin"]);
+    assert!(out.status.success(), "{:?}", out);
+    let lines = status_lines(&out, "train");
+    assert!(
+        lines.iter().any(|l| l.ends_with("— loading train.npz"))
+            && lines.iter().any(|l| l.contains("— training on ")),
+        "{lines:#?}"
+    );
+    let last = lines.last().unwrap();
+    assert!(
+        last.contains("3/3 steps (100%)") && last.contains("done in"),
+        "{last}"
+    );
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        stdout.starts_with("trained ") && stdout.lines().count() == 1,
+        "{stdout}"
+    );
+
+    // --quiet: the same command shows no progress at all
+    let quiet = run_with_progress(
+        d,
+        "0",
+        &["--quiet", "train", "--data", "train.npz", "--out", "m2.bin"],
+    );
+    assert!(quiet.status.success());
+    assert!(status_lines(&quiet, "train").is_empty(), "{quiet:?}");
+
+    // follow: the rig being opened (its model trained) and every tap, up to the budget
+    let out = run_with_progress(
+        d,
+        "0",
+        &[
+            "follow",
+            "--object",
+            "disk:radius=20",
+            "--max-taps",
+            "12",
+            "--out",
+            "f.json",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(3), "the budget is spent: {out:?}");
+    let lines = status_lines(&out, "follow");
+    assert!(lines[0].contains("— opening the rig"), "{lines:#?}");
+    for taps in 1..=12 {
+        assert!(
+            lines
+                .iter()
+                .any(|l| l.starts_with(&format!("follow: {taps} taps,"))),
+            "no line at {taps} taps: {lines:#?}"
+        );
+    }
+    let last = lines.last().unwrap();
+    assert!(
+        last.starts_with("follow: 12 taps,") && last.contains("done in"),
+        "{last}"
+    );
+    assert!(last.ends_with("budget"), "{last}");
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        stdout.starts_with("disk") && stdout.contains("12 taps"),
+        "stdout holds the result line only: {stdout}"
+    );
+}
+
+#[test]
+fn collect_reports_progress_of_this_run_and_names_a_resumed_journal() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let setup = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../fixtures/setups/icub-angle-position-sim.toml"),
+    )
+    .unwrap()
+    .replace(
+        "locations = { start_mm = 0, step_mm = 1, count = 18 }",
+        "locations = { start_mm = 0, step_mm = 1, count = 3 }",
+    )
+    .replace(
+        "identities = { start_deg = 0, step_deg = 5, count = 72 }",
+        "identities = { start_deg = 0, step_deg = 30, count = 4 }",
+    )
+    .replace("repeats = 5", "repeats = 2");
+    std::fs::write(d.join("small.toml"), setup).unwrap();
+    let collect = |extra: &[&str]| {
+        let mut args = vec!["collect", "--setup", "small.toml", "--out", "c"];
+        args.extend_from_slice(extra);
+        run_with_progress(d, "0", &args)
+    };
+    let first = collect(&["--max-taps", "10"]);
+    assert!(first.status.success(), "{first:?}");
+    let lines = status_lines(&first, "collect");
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.starts_with("collect: 10/24 taps (41%)")),
+        "{lines:#?}"
+    );
+    let report: serde_json::Value = serde_json::from_slice(&first.stdout).unwrap();
+    assert_eq!(report["taps_done"], 10, "{report}");
+
+    let second = collect(&[]);
+    assert!(second.status.success(), "{second:?}");
+    let lines = status_lines(&second, "collect");
+    let last = lines.last().unwrap();
+    assert!(
+        last.starts_with("collect: 14/14 taps (100%)")
+            && last.contains("done in")
+            && last.ends_with("— resumed after the journal's 10 taps"),
+        "{lines:#?}"
+    );
+    let report: serde_json::Value = serde_json::from_slice(&second.stdout).unwrap();
+    assert_eq!(report["taps"], 24, "{report}");
+}
+
+#[test]
+fn setup_is_offered_where_it_is_read_and_refused_elsewhere() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for command in ["train", "likelihood", "validate"] {
+        let out = run(d, &[command, "--help"]);
+        let help = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            help.contains("--setup FILE") && help.contains(&format!("[{command}]")),
+            "{command} --help does not offer --setup:\n{help}"
+        );
+    }
+    std::fs::copy(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../fixtures/setups/icub-angle-position-sim.toml"),
+        d.join("s.toml"),
+    )
+    .unwrap();
+    let out = run(
+        d,
+        &["simulate", "dataset", "--setup", "s.toml", "--out", "x.npz"],
+    );
+    let (code, err) = code_and_error(&out);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--setup applies to train, likelihood, validate"),
+        "{err}"
+    );
+    assert!(!d.join("x.npz").exists());
+}
+
 #[test]
 fn every_flag_is_described_and_every_command_shows_an_example() {
     let dir = tempfile::tempdir().unwrap();

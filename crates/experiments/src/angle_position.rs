@@ -53,12 +53,14 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
         ..Default::default()
     };
     let setup = EdgeSetup::icub_edge();
+    crate::progress::stage("Fig. 5: example taps");
     crate::examples::fig5(
         dir,
         SensorKind::IcubEdge,
         "angle_position_fig5",
         &mut section,
     )?;
+    crate::progress::stage("training the iCub edge model");
     let trained = common::train_edge(&setup, BASE_SEED)?;
     section.notes.push(format!(
         "Measurement model: eq. 1 histograms ({} bins) with a vanishing regularising count \
@@ -67,8 +69,11 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
         trained.model.epsilon()
     ));
     let table = LikelihoodTable::from_model(&trained.model, &trained.test)?;
+    crate::progress::stage("Fig. 6: passive perception by class");
     fig6(dir, &table, effort, &mut section)?;
+    crate::progress::stage("Fig. 7: active vs passive perception");
     fig7(dir, &table, effort, &mut section)?;
+    crate::progress::stage("Fig. 8: contour following");
     fig8(dir, &setup, &trained.model, effort, &mut section)?;
     Ok(section)
 }

@@ -64,6 +64,7 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
         ),
     ];
     for (label, stem, setup, target_mm) in setups {
+        crate::progress::stage(&format!("{label}: training the model"));
         let trained = common::train_edge(&setup, BASE_SEED)?;
         let table = LikelihoodTable::from_model(&trained.model, &trained.test)?;
         let config = InfoGainConfig::default();
@@ -71,6 +72,9 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
             InfoGain::new(&trained.model, config)?,
             InfoGain::from_training(&trained.model, &trained.train, config)?,
         ];
+        crate::progress::stage(&format!(
+            "{label}: passive, active and info-gain validation"
+        ));
         let results = compare(&table, &policies, target_mm, effort)?;
         write(dir, stem, &results)?;
         let curves: Vec<ErrorCurve> = results

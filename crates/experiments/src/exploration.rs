@@ -249,15 +249,18 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
         ..Default::default()
     };
     let setup = EdgeSetup::tactip_edge();
+    crate::progress::stage("Fig. 5: example taps");
     crate::examples::fig5(
         dir,
         SensorKind::TactipEdge,
         "exploration_fig5",
         &mut section,
     )?;
+    crate::progress::stage("training the TacTip edge model");
     let trained = common::train_edge(&setup, BASE_SEED)?;
     let disk = Object::disk([0.0, 0.0], DISK_RADIUS_MM)?;
     let _ = effort;
+    crate::progress::stage("Fig. 9A: the visual contour");
     let contour = match visual_contour(&disk, BASE_SEED + 200) {
         Ok(c) => Some(c),
         Err(e) => {
@@ -294,6 +297,11 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
     }
     let mut sweep: Vec<(Option<f64>, FollowRun)> = Vec::new();
     for (k, s) in conditions.iter().enumerate() {
+        crate::progress::stage(&format!(
+            "Figs. 9-10: sigma sweep, run {} of {}",
+            k + 1,
+            conditions.len()
+        ));
         let run = run_one(
             &setup,
             &trained.model,
@@ -658,7 +666,9 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
     type MeanSe = Option<(f64, f64)>;
     let mut table2_errors: Vec<(f64, MeanSe, MeanSe)> = Vec::new();
     let mut touch_g2: Option<FollowRun> = None;
+    let n_gains = gains.len();
     for (k, g) in gains.into_iter().enumerate() {
+        crate::progress::stage(&format!("Fig. 11: gain {} of {n_gains}", k + 1));
         let t = run_one(
             &setup,
             &trained.model,
@@ -793,6 +803,11 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
     // (a run that does not get lost counts as never lost, above every lost one).
     let mut contacts: Vec<f64> = Vec::new();
     for k in 0..loss_seeds(effort) {
+        crate::progress::stage(&format!(
+            "contacts before the loss at g = 2, seed {} of {}",
+            k + 1,
+            loss_seeds(effort)
+        ));
         let run = if let (0, Some(r)) = (k, touch_g2.as_ref()) {
             r.clone()
         } else {

@@ -14,9 +14,10 @@ pub mod exploration;
 pub mod manipulation;
 pub mod output;
 pub mod plot;
+pub mod progress;
 pub mod report;
 mod reproduce;
 pub mod run_figures;
 
 pub use error::ExperimentError;
-pub use reproduce::reproduce;
+pub use reproduce::{reproduce, reproduce_with_progress};

@@ -113,15 +113,19 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
         ..Default::default()
     };
     let setup = RollerSetup::tactip_roller();
+    crate::progress::stage("Fig. 5: example taps");
     crate::examples::fig5(
         dir,
         SensorKind::TactipRoller,
         "manipulation_fig5",
         &mut section,
     )?;
+    crate::progress::stage("training the roller model");
     let trained = common::train_roller(&setup, BASE_SEED)?;
     let table = LikelihoodTable::from_model(&trained.model, &trained.test)?;
+    crate::progress::stage("Fig. 6: perception along the roller");
     fig6(dir, &table, effort, &mut section)?;
+    crate::progress::stage("Figs. 7-9: tracking on recorded taps");
     tracking(
         dir,
         &setup,
@@ -130,6 +134,7 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
         effort,
         &mut section,
     )?;
+    crate::progress::stage("tracking on the physics model");
     tracking(dir, &setup, &trained.model, None, effort, &mut section)?;
     Ok(section)
 }

@@ -2,13 +2,25 @@
 
 use crate::common::Effort;
 use crate::output::{ensure_dir, json};
+use crate::progress::{Observer, Observing};
 use crate::report::{markdown, PaperSection};
 use crate::ExperimentError;
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Runs all papers' runners into `out` and writes the report; returns the sections.
 pub fn reproduce(out: &Path, quick: bool) -> Result<Vec<PaperSection>, ExperimentError> {
+    reproduce_with_progress(out, quick, Arc::new(|_| {}))
+}
+
+/// [`reproduce`], telling `observer` as each paper starts, reaches each figure of its runner
+/// and ends (see [`crate::progress`]). The results are the same.
+pub fn reproduce_with_progress(
+    out: &Path,
+    quick: bool,
+    observer: Arc<Observer>,
+) -> Result<Vec<PaperSection>, ExperimentError> {
     ensure_dir(out)?;
     let effort = Effort { quick };
     let start = Instant::now();
@@ -23,18 +35,13 @@ pub fn reproduce(out: &Path, quick: bool) -> Result<Vec<PaperSection>, Experimen
             crate::beyond::run,
         ),
     ];
-    // One line per paper on stderr, terminal or not: each takes from seconds to minutes.
+    let observing = Observing::start(observer, papers.len());
     for (k, (name, run)) in papers.iter().enumerate() {
-        eprintln!("reproduce [{}/{}]: {name} …", k + 1, papers.len());
-        let paper_start = Instant::now();
+        observing.paper(k + 1, name);
         sections.push(run(out, effort)?);
-        eprintln!(
-            "reproduce [{}/{}]: {name} done in {:.0} s",
-            k + 1,
-            papers.len(),
-            paper_start.elapsed().as_secs_f64()
-        );
+        observing.paper_done();
     }
+    drop(observing);
     let elapsed = start.elapsed().as_secs_f64();
     json(out, "report", &sections)?;
     let path = out.join("REPORT.md");

@@ -14,8 +14,8 @@
 //! Library code that should not depend on how progress is shown takes a `&dyn Progress`.
 
 use std::io::{IsTerminal, Write};
-use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 /// Environment variable: seconds between status lines off a terminal (default 5).
@@ -23,6 +23,14 @@ pub const INTERVAL_ENV: &str = "ACTIVETOUCH_PROGRESS_S";
 const DEFAULT_INTERVAL: Duration = Duration::from_secs(5);
 const UNKNOWN: u64 = u64::MAX;
 const QUIET_BELOW: Duration = Duration::from_secs(2);
+
+/// Set by [`set_quiet`]: [`Reporter::stderr`] then shows nothing.
+static QUIET: AtomicBool = AtomicBool::new(false);
+
+/// Turns every later [`Reporter::stderr`] of the process silent (the CLI's `--quiet`).
+pub fn set_quiet(quiet: bool) {
+    QUIET.store(quiet, Ordering::Relaxed);
+}
 
 /// Something that reports how far work has got; callable from any thread.
 pub trait Progress: Send + Sync {
@@ -42,12 +50,20 @@ impl Progress for Silent {
 
 /// Shows progress on a terminal bar or as periodic status lines.
 pub struct Reporter {
+    state: Arc<State>,
+    bar: Option<indicatif::ProgressBar>,
+    /// Off a terminal: the thread that prints a status line while no work is counted (a long
+    /// phase such as training a model still shows that it is alive).
+    ticker: Option<Ticker>,
+}
+
+/// What the status lines are made of; shared with the ticker thread.
+struct State {
     label: String,
     unit: String,
     /// `UNKNOWN` until known.
     total: AtomicU64,
     started: Instant,
-    bar: Option<indicatif::ProgressBar>,
     lines: Option<Mutex<Lines>>,
 }
 
@@ -60,10 +76,20 @@ struct Lines {
     printed: bool,
 }
 
+struct Ticker {
+    /// `true` once the reporter is finished or dropped.
+    stop: Arc<(Mutex<bool>, Condvar)>,
+    thread: std::thread::JoinHandle<()>,
+}
+
 impl Reporter {
     /// Progress on stderr: a bar when stderr is a terminal, else a line every
-    /// [`INTERVAL_ENV`] seconds (5 by default). `total` is the number of `unit`s, if known.
+    /// [`INTERVAL_ENV`] seconds (5 by default), also while no unit is done. Nothing at all
+    /// after [`set_quiet`]. `total` is the number of `unit`s, if known.
     pub fn stderr(label: &str, total: Option<u64>, unit: &str) -> Self {
+        if QUIET.load(Ordering::Relaxed) {
+            return Self::new(label, total, unit, None, None);
+        }
         if std::io::stderr().is_terminal() {
             let bar = match total {
                 Some(total) => indicatif::ProgressBar::new(total),
@@ -86,11 +112,20 @@ impl Reporter {
             .and_then(|s| s.parse::<f64>().ok())
             .filter(|s| s.is_finite() && *s >= 0.0)
             .map_or(DEFAULT_INTERVAL, Duration::from_secs_f64);
-        Self::lines(label, total, unit, interval, Box::new(std::io::stderr()))
+        Self::lines(label, total, unit, interval, Box::new(std::io::stderr())).ticking()
     }
 
-    /// Status lines to `out` at most every `interval`, and a last one at [`Reporter::finish`]
-    /// unless the work was done in under 2 s without a line.
+    /// Status lines also while no unit is done (every `interval` of [`Reporter::lines`]).
+    pub fn ticking(mut self) -> Self {
+        if let (Some(lines), None) = (&self.state.lines, &self.ticker) {
+            let interval = lines.lock().unwrap_or_else(|e| e.into_inner()).interval;
+            self.ticker = Some(Ticker::start(&self.state, interval));
+        }
+        self
+    }
+
+    /// Status lines to `out` at most every `interval` as work is counted, and a last one at
+    /// [`Reporter::finish`] unless the work was done in under 2 s without a line.
     pub fn lines(
         label: &str,
         total: Option<u64>,
@@ -117,23 +152,26 @@ impl Reporter {
         lines: Option<Mutex<Lines>>,
     ) -> Self {
         Self {
-            label: label.to_string(),
-            unit: unit.to_string(),
-            total: AtomicU64::new(total.unwrap_or(UNKNOWN)),
-            started: Instant::now(),
+            state: Arc::new(State {
+                label: label.to_string(),
+                unit: unit.to_string(),
+                total: AtomicU64::new(total.unwrap_or(UNKNOWN)),
+                started: Instant::now(),
+                lines,
+            }),
             bar,
-            lines,
+            ticker: None,
         }
     }
 
     /// Sets the total once it is known (a spinner becomes a bar with an ETA).
     pub fn set_length(&self, total: u64) {
-        self.total.store(total, Ordering::Relaxed);
+        self.state.total.store(total, Ordering::Relaxed);
         if let Some(bar) = &self.bar {
             bar.set_length(total);
             let template = format!(
                 "{} [{{bar:30}}] {{pos}}/{{len}} {} · {{per_sec}} · ETA {{eta}} {{msg}}",
-                self.label, self.unit
+                self.state.label, self.state.unit
             );
             if let Ok(style) = indicatif::ProgressStyle::with_template(&template) {
                 bar.set_style(style.progress_chars("=> "));
@@ -141,23 +179,67 @@ impl Reporter {
         }
     }
 
-    fn total(&self) -> Option<u64> {
-        Some(self.total.load(Ordering::Relaxed)).filter(|&t| t != UNKNOWN)
-    }
-
     /// Ends the bar (leaving its last state) or prints the final status line.
     pub fn finish(&self) {
+        if let Some(ticker) = &self.ticker {
+            ticker.stop();
+        }
         if let Some(bar) = &self.bar {
             bar.finish();
         }
-        if let Some(lines) = &self.lines {
+        if let Some(lines) = &self.state.lines {
             let mut lines = lines.lock().unwrap_or_else(|e| e.into_inner());
             // Work that took less than this and printed nothing needs no summary line.
-            if lines.printed || self.started.elapsed() >= QUIET_BELOW {
-                let line = self.status_line(&lines, true);
+            if lines.printed || self.state.started.elapsed() >= QUIET_BELOW {
+                let line = self.state.status_line(&lines, true);
                 let _ = writeln!(lines.out, "{line}");
             }
         }
+    }
+}
+
+impl Drop for Reporter {
+    fn drop(&mut self) {
+        if let Some(ticker) = self.ticker.take() {
+            ticker.stop();
+            let _ = ticker.thread.join();
+        }
+    }
+}
+
+impl Ticker {
+    /// Wakes a few times per `interval` (at most every second, at least every 50 ms) and prints
+    /// a line when none was printed for `interval`.
+    fn start(state: &Arc<State>, interval: Duration) -> Self {
+        let stop = Arc::new((Mutex::new(false), Condvar::new()));
+        let period = (interval / 4).clamp(Duration::from_millis(50), Duration::from_secs(1));
+        let (state, signal) = (Arc::clone(state), Arc::clone(&stop));
+        let thread = std::thread::spawn(move || {
+            let (stopped, wake) = &*signal;
+            let mut stopped = stopped.lock().unwrap_or_else(|e| e.into_inner());
+            while !*stopped {
+                stopped = wake
+                    .wait_timeout(stopped, period)
+                    .unwrap_or_else(|e| e.into_inner())
+                    .0;
+                if !*stopped {
+                    state.maybe_print();
+                }
+            }
+        });
+        Self { stop, thread }
+    }
+
+    fn stop(&self) {
+        let (stopped, wake) = &*self.stop;
+        *stopped.lock().unwrap_or_else(|e| e.into_inner()) = true;
+        wake.notify_all();
+    }
+}
+
+impl State {
+    fn total(&self) -> Option<u64> {
+        Some(self.total.load(Ordering::Relaxed)).filter(|&t| t != UNKNOWN)
     }
 
     /// `label: 120/1296 taps (9%), 35.2 taps/s, ETA 33 s — message`.
@@ -184,7 +266,11 @@ impl Reporter {
             if rate > 0.0 && total > lines.done {
                 let eta = (total - lines.done) as f64 / rate;
                 line += &format!(", ETA {}", human_duration(eta));
+            } else {
+                line += &format!(", {} so far", human_duration(elapsed));
             }
+        } else {
+            line += &format!(", {} so far", human_duration(elapsed));
         }
         if !lines.message.is_empty() {
             line += &format!(" — {}", lines.message);
@@ -192,7 +278,15 @@ impl Reporter {
         line
     }
 
-    fn maybe_print(&self, lines: &mut Lines) {
+    /// Locks the lines and prints one if `interval` has passed since the last.
+    fn maybe_print(&self) {
+        if let Some(lines) = &self.lines {
+            let mut lines = lines.lock().unwrap_or_else(|e| e.into_inner());
+            self.print_if_due(&mut lines);
+        }
+    }
+
+    fn print_if_due(&self, lines: &mut Lines) {
         if lines.last.elapsed() >= lines.interval {
             lines.last = Instant::now();
             lines.printed = true;
@@ -208,10 +302,10 @@ impl Progress for Reporter {
         if let Some(bar) = &self.bar {
             bar.inc(n);
         }
-        if let Some(lines) = &self.lines {
+        if let Some(lines) = &self.state.lines {
             let mut lines = lines.lock().unwrap_or_else(|e| e.into_inner());
             lines.done += n;
-            self.maybe_print(&mut lines);
+            self.state.print_if_due(&mut lines);
         }
     }
 
@@ -219,10 +313,10 @@ impl Progress for Reporter {
         if let Some(bar) = &self.bar {
             bar.set_message(message.to_string());
         }
-        if let Some(lines) = &self.lines {
+        if let Some(lines) = &self.state.lines {
             let mut lines = lines.lock().unwrap_or_else(|e| e.into_inner());
             lines.message = message.to_string();
-            self.maybe_print(&mut lines);
+            self.state.print_if_due(&mut lines);
         }
     }
 }
@@ -312,6 +406,46 @@ mod tests {
             text.lines().last().unwrap().ends_with("— location 3"),
             "{text}"
         );
+    }
+
+    #[test]
+    fn a_ticking_reporter_prints_while_no_work_is_counted() {
+        let out = Shared::default();
+        let progress = Reporter::lines(
+            "follow",
+            None,
+            "taps",
+            Duration::from_millis(10),
+            Box::new(out.clone()),
+        )
+        .ticking();
+        progress.set_message("training the edge model");
+        // Wait (without timing anything) until the ticker has printed twice.
+        let deadline = Instant::now() + Duration::from_secs(60);
+        let count = || {
+            String::from_utf8(out.0.lock().unwrap().clone())
+                .unwrap()
+                .lines()
+                .count()
+        };
+        while count() < 2 && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        progress.finish();
+        drop(progress);
+        let text = String::from_utf8(out.0.lock().unwrap().clone()).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert!(lines.len() >= 3, "{text}");
+        assert!(
+            lines[0].starts_with("follow: 0 taps")
+                && lines[0].ends_with("— training the edge model"),
+            "{text}"
+        );
+        assert!(lines.last().unwrap().contains("done in"), "{text}");
+        // finished: the ticker has stopped and prints nothing more
+        let after = text.len();
+        std::thread::sleep(Duration::from_millis(50));
+        assert_eq!(out.0.lock().unwrap().len(), after);
     }
 
     #[test]

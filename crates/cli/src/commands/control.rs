@@ -6,6 +6,7 @@ use activetouch_control::RunStatus;
 use activetouch_rig::config::{self, FollowOptions, LoadedSetup, ManipulateOptions};
 use activetouch_rig::manipulate::{self as manipulation_rig, ManipulateRigConfig};
 use activetouch_rig::{FollowRig, FollowRigConfig, RigError, VisionInput};
+use activetouch_workflow::progress::{Progress, Reporter};
 use anyhow::{Context, Result};
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -116,12 +117,35 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
     let config =
         FollowRigConfig::resolve(options, setup.as_ref().map(|s| &s.setup)).map_err(rig_failure)?;
     let vision = vision_input(&config)?;
+    let progress = Reporter::stderr("follow", None, "taps");
+    progress
+        .set_message("opening the rig (the edge model is trained first unless --model is given)");
     let mut rig = FollowRig::open(&config, vision).map_err(rig_failure)?;
+    progress.set_message(&format!(
+        "following the edge, budget {} taps",
+        config.max_taps
+    ));
     // Ctrl-C stops the run between taps (a real robot is left above the object) and keeps its log.
     let stop_flag = super::stop_on_signal()?;
-    let stop = || stop_flag.load(std::sync::atomic::Ordering::Relaxed);
+    // The loop polls `stop` before every tap: each poll after the first follows a tap.
+    let (polls, counted) = (std::cell::Cell::new(0u64), std::cell::Cell::new(0u64));
+    let stop = || {
+        if polls.replace(polls.get() + 1) > 0 {
+            progress.inc(1);
+            counted.set(counted.get() + 1);
+        }
+        stop_flag.load(std::sync::atomic::Ordering::Relaxed)
+    };
     let outcome = rig.run(Some(&stop)).map_err(rig_failure)?;
     let report = &outcome.report;
+    // The last tap of a run that ended after it (closed, lost) is followed by no poll.
+    progress.inc((report.steps.len() as u64).saturating_sub(counted.get()));
+    progress.set_message(&format!(
+        "{} decisions, {}",
+        report.summary.n_decisions,
+        format!("{:?}", report.status).to_lowercase()
+    ));
+    progress.finish();
     if let Some(warning) = report.vision.as_ref().and_then(|v| v.warning.as_ref()) {
         eprintln!("warning: {warning}");
     }
@@ -299,7 +323,29 @@ pub fn manipulate(args: &ManipulateArgs) -> Result<()> {
 }
 
 pub fn reproduce(args: &ReproduceArgs) -> Result<()> {
-    let sections = activetouch_experiments::reproduce(&args.out, args.quick)?;
+    use activetouch_experiments::progress::ReproduceProgress;
+    let progress = std::sync::Arc::new(Reporter::stderr("reproduce", None, "papers"));
+    let shown = std::sync::Arc::clone(&progress);
+    let observer = move |p: &ReproduceProgress<'_>| {
+        if p.papers_done == p.paper {
+            shown.inc(1);
+            return;
+        }
+        if p.paper == 1 && p.stage.is_none() {
+            shown.set_length(p.papers as u64);
+        }
+        let paper = format!("paper {}/{}: {}", p.paper, p.papers, p.paper_name);
+        match p.stage {
+            Some(stage) => shown.set_message(&format!("{paper} · {stage}")),
+            None => shown.set_message(&paper),
+        }
+    };
+    let sections = activetouch_experiments::reproduce_with_progress(
+        &args.out,
+        args.quick,
+        std::sync::Arc::new(observer),
+    )?;
+    progress.finish();
     let total: usize = sections.iter().map(|s| s.claims.len()).sum();
     let holds: usize = sections
         .iter()

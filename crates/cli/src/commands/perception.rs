@@ -108,14 +108,26 @@ pub fn train(args: &TrainArgs) -> Result<()> {
     }
     super::refuse_same_path("--out", &args.out, &[("--data", &args.data)])?;
     super::warn_on_extension("--out", &args.out, &["bin"], "a model (.bin)");
+    let progress = Reporter::stderr("train", Some(3), "steps");
+    progress.set_message(&format!("loading {}", args.data.display()));
     let data = Dataset::load_npz(&args.data).context("loading the training data")?;
+    progress.inc(1);
     let config = HistogramConfig {
         n_bins: args.bins,
         epsilon: args.epsilon,
     };
+    progress.set_message(&format!(
+        "training on {} taps of {} classes",
+        data.len(),
+        data.grid().n_classes()
+    ));
     let model = HistogramModel::train(&data, &config)
         .with_context(|| format!("training on {}", args.data.display()))?;
+    progress.inc(1);
+    progress.set_message(&format!("writing {}", args.out.display()));
     model.save(&args.out)?;
+    progress.inc(1);
+    progress.finish();
     println!(
         "trained {} classes ({} locations × {} identities), {} dims, {} bins, epsilon {} -> {}",
         model.n_classes(),

@@ -6,6 +6,7 @@ use super::exit::{failure, ExitKind};
 use activetouch_perception::DatasetMetadata;
 use activetouch_rig::collect::{CollectRig, CollectRigConfig};
 use activetouch_rig::config::CollectOptions;
+use activetouch_workflow::progress::{Progress, Reporter};
 use activetouch_workflow::{collect, CollectError, TapShape};
 use anyhow::Result;
 use clap::Args;
@@ -54,16 +55,22 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
     let mut rig = CollectRig::open(&config).map_err(rig_failure)?;
 
     let stop = super::stop_on_signal()?;
-    let bar = indicatif::ProgressBar::new(0);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} taps  {elapsed_precise} elapsed, ETA {eta_precise}",
-        )
-        .expect("static template"),
-    );
-    let mut progress = |done: u64, total: u64| {
-        bar.set_length(total);
-        bar.set_position(done);
+    // Counts this run's taps (the rate and ETA are this run's); a resumed journal's taps are
+    // named in the message.
+    let shown = Reporter::stderr("collect", None, "taps");
+    let mut counted: Option<u64> = None;
+    let mut progress = |done: u64, total: u64| match counted {
+        None => {
+            shown.set_length(total.saturating_sub(done));
+            if done > 0 {
+                shown.set_message(&format!("resumed after the journal's {done} taps"));
+            }
+            counted = Some(done);
+        }
+        Some(before) => {
+            shown.inc(done.saturating_sub(before));
+            counted = Some(done);
+        }
     };
     let recorded = std::cell::Cell::new(0u64);
     let limit_reached = || config.max_taps.is_some_and(|limit| recorded.get() >= limit);
@@ -95,7 +102,7 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
         &mut progress,
         &should_stop,
     );
-    bar.finish_and_clear();
+    shown.finish();
     // The EGM link's report: a digest for people on stderr, the whole of it in the summary.
     let link = rig.link_report();
     if let Some((_, digest)) = &link {
