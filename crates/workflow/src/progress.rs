@@ -259,7 +259,12 @@ impl State {
         } else {
             line += &format!(" {}", self.unit);
         }
-        line += &format!(", {:.1} {}/s", rate, self.unit);
+        // No rate before the first unit; slow work (papers, stages) per minute.
+        if lines.done > 0 && rate < 0.1 {
+            line += &format!(", {:.1} {}/min", rate * 60.0, self.unit);
+        } else if lines.done > 0 {
+            line += &format!(", {:.1} {}/s", rate, self.unit);
+        }
         if finished {
             line += &format!(", done in {}", human_duration(elapsed));
         } else if let Some(total) = self.total() {
@@ -441,6 +446,7 @@ mod tests {
                 && lines[0].ends_with("— training the edge model"),
             "{text}"
         );
+        assert!(!lines[0].contains("taps/"), "no rate before a tap: {text}");
         assert!(lines.last().unwrap().contains("done in"), "{text}");
         // finished: the ticker has stopped and prints nothing more
         let after = text.len();
