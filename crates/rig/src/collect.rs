@@ -7,7 +7,7 @@ use crate::approach::{approach, explain_refusal};
 use crate::config::{CollectOptions, LoadedSetup};
 use crate::follow::{APPROACH_ROTATION_DEG, APPROACH_STEP_MM};
 use crate::robots::{FrameSupport, LinkMonitor, OpenContext, RobotRegistry, RobotUrl};
-use crate::{sensor, RigError, SensorKind};
+use crate::{sensor, RigError, RunWrappers, SensorKind};
 use activetouch_devices::{
     DeviceError, LocalWorkObject, Pose, Robot, SafeRobot, TactileSensor, Tapper,
 };
@@ -110,6 +110,15 @@ pub struct CollectRig {
 
 impl CollectRig {
     pub fn open(config: &CollectRigConfig) -> Result<Self, RigError> {
+        Self::open_wrapped(config, None)
+    }
+
+    /// [`CollectRig::open`], with the robot (in the work object's frame, inside the safety
+    /// envelope) and the sensor wrapped by `wrappers`.
+    pub fn open_wrapped(
+        config: &CollectRigConfig,
+        wrappers: Option<&dyn RunWrappers>,
+    ) -> Result<Self, RigError> {
         let setup = &config.setup;
         let registry = RobotRegistry::standard();
         let (robot, sensor, world, frame, link): (
@@ -151,7 +160,11 @@ impl CollectRig {
             (opened.robot, sensor, None, opened.frame, opened.link)
         };
         let n_dims = sensor.n_dims();
-        let tapper = make_tapper(setup, robot, frame, sensor)?;
+        let sensor = match wrappers {
+            Some(w) => w.sensor(sensor),
+            None => sensor,
+        };
+        let tapper = make_tapper(setup, robot, frame, sensor, wrappers)?;
         Ok(Self {
             tapper,
             world,
@@ -214,6 +227,7 @@ fn make_tapper(
     robot: Box<dyn Robot + Send>,
     frame: FrameSupport,
     sensor: Box<dyn TactileSensor>,
+    wrappers: Option<&dyn RunWrappers>,
 ) -> Result<CollectTapper, RigError> {
     let tool = Pose::from_wire(setup.robot.tool).expect("validated");
     let work_object = Pose::from_wire(setup.robot.work_object).expect("validated");
@@ -237,6 +251,9 @@ fn make_tapper(
     };
     robot.set_work_object(&work_object)?;
     robot.set_speed(setup.robot.speed)?;
+    if let Some(w) = wrappers {
+        robot = w.robot(robot);
+    }
     let safe = SafeRobot::try_new(robot, setup.robot.safety)?;
     Ok(Tapper::new(safe, sensor, setup.tap)?)
 }

@@ -9,7 +9,7 @@
 use crate::config::FollowOptions;
 use crate::robots::{FrameSupport, LinkMonitor, OpenContext, RobotRegistry, RobotUrl};
 use crate::sensor::{self, SensorKind};
-use crate::{approach, object, PolicyKind, RigError};
+use crate::{approach, object, PolicyKind, RigError, RunWrappers};
 use activetouch_control::{
     follow_edge, BayesPerceiver, ControlError, EdgePolicy, FollowConfig, FollowHooks, FollowRun,
     RunStatus,
@@ -317,6 +317,7 @@ pub struct FollowRig {
     tapper: DynTapper,
     link: Option<Box<dyn LinkMonitor>>,
     prior_use: exploration::PriorUse,
+    wrappers: Option<std::sync::Arc<dyn RunWrappers>>,
 }
 
 /// How a run ended: its log, and the device failure that interrupted it, if one did.
@@ -356,6 +357,16 @@ impl FollowRig {
     /// calibrates in the air first) and the robot — which, if real, gets its work object, is
     /// brought above the start in small steps and is then wrapped in the safety envelope.
     pub fn open(config: &FollowRigConfig, vision: Option<VisionInput>) -> Result<Self, RigError> {
+        Self::open_wrapped(config, vision, None)
+    }
+
+    /// [`FollowRig::open`], with the robot and sensor (once brought to the start) and every
+    /// run's perceiver wrapped by `wrappers`.
+    pub fn open_wrapped(
+        config: &FollowRigConfig,
+        vision: Option<VisionInput>,
+        wrappers: Option<std::sync::Arc<dyn RunWrappers>>,
+    ) -> Result<Self, RigError> {
         let setup = sensor::edge_setup(config.sensor)?;
         let object = object::load(&config.object)?;
         let (contour, vision_warning) = match (&vision, &config.vision) {
@@ -432,6 +443,14 @@ impl FollowRig {
                 opened.link,
             )
         };
+        let tapper = match &wrappers {
+            Some(w) => Tapper {
+                robot: w.robot(tapper.robot),
+                sensor: w.sensor(tapper.sensor),
+                motion: tapper.motion,
+            },
+            None => tapper,
+        };
         Ok(Self {
             config: config.clone(),
             setup,
@@ -445,13 +464,18 @@ impl FollowRig {
             tapper,
             link,
             prior_use: exploration::PriorUse::default(),
+            wrappers,
         })
     }
 
     /// Runs the loop until the contour closes, the edge is lost, the budget is spent or `stop`
     /// says so. A device failing mid-run is the outcome's `failure`, with the log so far.
     pub fn run(&mut self, stop: Option<&dyn Fn() -> bool>) -> Result<FollowOutcome, RigError> {
-        let mut perceiver = BayesPerceiver::new(self.model.clone());
+        let bayes = BayesPerceiver::new(self.model.clone());
+        let mut perceiver: Box<dyn activetouch_control::Perceiver> = match &self.wrappers {
+            Some(w) => w.perceiver(bayes),
+            None => Box::new(bayes),
+        };
         let object = &self.object;
         let truth = |p: [f64; 2]| Some(common::true_edge(object, p));
         let prior = match (&self.contour, &self.config.vision) {
@@ -465,7 +489,7 @@ impl FollowRig {
         };
         let result = follow_edge(
             &mut self.tapper,
-            &mut perceiver,
+            perceiver.as_mut(),
             self.policy.as_ref(),
             &self.loop_config,
             self.start_mm,

@@ -14,6 +14,7 @@
 //!   approach and safety envelope — and its run, with the typed run log.
 //! - [`approach`]: the safe approach every robot command sequence starts with.
 //! - [`hardware`]: opening real tactile sensors (TacTip camera / frames, iCub CAN / candump).
+//! - [`wrap`]: [`RunWrappers`], what a command wraps the devices and perceiver in (recording).
 
 pub mod approach;
 pub mod collect;
@@ -25,11 +26,13 @@ pub mod object;
 pub mod policy;
 pub mod robots;
 pub mod sensor;
+pub mod wrap;
 
 pub use follow::{FollowOutcome, FollowReport, FollowRig, FollowRigConfig, VisionInput};
 pub use policy::PolicyKind;
 pub use robots::{RobotRegistry, RobotUrl};
 pub use sensor::SensorKind;
+pub use wrap::RunWrappers;
 
 /// Why a rig could not be set up or run, by whose fault.
 #[derive(Debug, thiserror::Error)]

@@ -60,8 +60,18 @@ def compare(reader, messages, log):
             q = m.pose.orientation
             check(close(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w, 1.0, 1e-9), f"{reader}: unit quaternion")
     taps = messages.get("/activetouch/tap", [])
-    for m in taps:
+    if taps:
+        check(len(taps) == len(steps), f"{reader}: {len(taps)} taps, {len(steps)} steps")
+    for m, s in zip(taps, steps):
         check(len(m.values) == m.n_samples * m.n_dims, f"{reader}: tap {m.index} size")
+        p = m.pose.position
+        check(close(p.x * 1000, s["sensor_mm"][0], 1e-6) and close(p.y * 1000, s["sensor_mm"][1], 1e-6), f"{reader}: tap {m.index} pose")
+    commanded = [(m.pose.position.x * 1000, m.pose.position.y * 1000) for m in messages.get("/activetouch/pose/commanded", [])]
+    if commanded:
+        it = iter(commanded)
+        for s in steps:
+            x, y = s["commanded_mm"]
+            check(any(close(cx, x, 1e-6) and close(cy, y, 1e-6) for cx, cy in it), f"{reader}: step {s['tap']} commanded pose")
     status = messages.get("/activetouch/status", [])
     check(len(status) == 1 and status[0].status == log["status"], f"{reader}: status")
     return {

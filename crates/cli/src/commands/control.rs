@@ -2,6 +2,7 @@
 //! into the rig's typed configuration (`activetouch_rig`), runs, and writes its typed log.
 
 use super::exit::{failure, ExitKind, WithExitKind};
+use super::record::Recording;
 use activetouch_control::RunStatus;
 use activetouch_rig::config::{self, FollowOptions, LoadedSetup, ManipulateOptions};
 use activetouch_rig::manipulate::{self as manipulation_rig, ManipulateRigConfig};
@@ -14,6 +15,7 @@ const FOLLOW_EXAMPLES: &str = "Examples:
   activetouch follow --object disk:radius=20 --out run.json
   activetouch follow --object disk:radius=50 --vision sim --sigma 0.3 --out run.json
   activetouch follow --object disk:radius=50 --alpha 0.5 --out run.json
+  activetouch follow --object disk:radius=20 --out run.json --record run.mcap
   activetouch follow --setup fixtures/setups/tactip-exploration-sim.toml --object tape --out run.json
   activetouch follow --object disk:radius=20 --robot rapid://127.0.0.1:5000 --work-object-mm 400,0,100 --out run.json
 
@@ -23,6 +25,7 @@ const MANIPULATE_EXAMPLES: &str = "Examples:
   activetouch manipulate --alpha 0.95 --disturbance 20@50 --out run.json
   activetouch manipulate --setup fixtures/setups/tactip-roller-sim.toml --duration-s 20 --out run.json
   activetouch manipulate --robot replay --alpha 0.5 --out run.json
+  activetouch manipulate --duration-s 20 --out run.json --record run.mcap
 
 Exit status: 0 tracked (and recovered from a disturbance), 3 never recovered, 2 bad input.";
 
@@ -34,6 +37,10 @@ pub struct FollowArgs {
     /// are these flags' snake_case names (`max_taps = 200`); the command line wins.
     #[arg(long, value_name = "FILE")]
     pub setup: Option<PathBuf>,
+    /// Also record the run as MCAP (ROS 2 messages, CDR; read by Foxglove, rosbag2, `mcap`):
+    /// every tap, commanded and measured pose and belief as they happen, and the run log. With --run-dir a relative path is inside the run directory.
+    #[arg(long, value_name = "FILE")]
+    pub record: Option<PathBuf>,
     #[command(flatten)]
     pub options: FollowOptions,
 }
@@ -46,6 +53,10 @@ pub struct ManipulateArgs {
     /// are these flags' snake_case names (`duration_s = 20`); the command line wins.
     #[arg(long, value_name = "FILE")]
     pub setup: Option<PathBuf>,
+    /// Also record the run as MCAP (ROS 2 messages, CDR; read by Foxglove, rosbag2, `mcap`):
+    /// the trajectory steps, and the run log. With --run-dir a relative path is inside the run directory.
+    #[arg(long, value_name = "FILE")]
+    pub record: Option<PathBuf>,
     #[command(flatten)]
     pub options: ManipulateOptions,
 }
@@ -116,11 +127,27 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
     let config =
         FollowRigConfig::resolve(options, setup.as_ref().map(|s| &s.setup)).map_err(rig_failure)?;
     let vision = vision_input(&config)?;
-    let mut rig = FollowRig::open(&config, vision).map_err(rig_failure)?;
+    let recording = args
+        .record
+        .as_deref()
+        .map(|path| Recording::create(path, Some(&out)))
+        .transpose()?;
+    let wrappers = recording
+        .clone()
+        .map(|r| std::sync::Arc::new(r) as std::sync::Arc<dyn activetouch_rig::RunWrappers>);
+    let abandon = |e: anyhow::Error| {
+        if let Some(r) = &recording {
+            r.abandon("follow", &e);
+        }
+        e
+    };
+    let mut rig = FollowRig::open_wrapped(&config, vision, wrappers)
+        .map_err(rig_failure)
+        .map_err(abandon)?;
     // Ctrl-C stops the run between taps (a real robot is left above the object) and keeps its log.
-    let stop_flag = super::stop_on_signal()?;
+    let stop_flag = super::stop_on_signal().map_err(abandon)?;
     let stop = || stop_flag.load(std::sync::atomic::Ordering::Relaxed);
-    let outcome = rig.run(Some(&stop)).map_err(rig_failure)?;
+    let outcome = rig.run(Some(&stop)).map_err(rig_failure).map_err(abandon)?;
     let report = &outcome.report;
     if let Some(warning) = report.vision.as_ref().and_then(|v| v.warning.as_ref()) {
         eprintln!("warning: {warning}");
@@ -145,7 +172,11 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
             v.episodes_with_visual_prior + v.episodes_with_uniform_prior
         );
     }
-    write_json(&out, report)?;
+    let written = write_json(&out, report);
+    if let Some(r) = &recording {
+        r.finish("follow", &serde_json::to_value(report)?);
+    }
+    written?;
     if let Some(digest) = &report.link_digest {
         println!("egm: {digest}");
     }
@@ -272,7 +303,18 @@ pub fn manipulate(args: &ManipulateArgs) -> Result<()> {
             config.duration_s
         );
     }
-    let report = manipulation_rig::run(&config).map_err(rig_failure)?;
+    let recording = args
+        .record
+        .as_deref()
+        .map(|path| Recording::create(path, Some(&out)))
+        .transpose()?;
+    let report = manipulation_rig::run(&config)
+        .map_err(rig_failure)
+        .inspect_err(|e| {
+            if let Some(r) = &recording {
+                r.abandon("manipulate", e);
+            }
+        })?;
     println!(
         "alpha {}: {} steps, mean tracking error {} mm, mean perception error {} mm{}",
         report.alpha,
@@ -285,7 +327,11 @@ pub fn manipulate(args: &ManipulateArgs) -> Result<()> {
             (None, _) => String::new(),
         }
     );
-    write_json(&out, &report)?;
+    let written = write_json(&out, &report);
+    if let Some(r) = &recording {
+        r.finish("manipulate", &serde_json::to_value(&report)?);
+    }
+    written?;
     if report.recovered == Some(false) {
         return Err(failure(
             ExitKind::RunLost,

@@ -3,6 +3,7 @@ pub mod abb;
 pub mod control;
 pub mod exit;
 pub mod perception;
+pub mod record;
 pub mod run_config;
 pub mod sensors;
 pub mod simulate;

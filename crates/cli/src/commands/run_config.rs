@@ -12,7 +12,7 @@
 //!   error of a run that did not succeed) and elapsed time, plus a copy of the command's output
 //!   (or the output itself when `--out` is not given) and figures drawn from it under
 //!   `figures/` (SVG + PNG; see `activetouch_experiments::run_figures`), which the manifest
-//!   lists.
+//!   lists. A relative `--record FILE` (the MCAP recording) is written inside the directory.
 //!
 //! Both are global options: before the subcommand or after it. `--setup` on a command that
 //! reads no setup (`simulate`, `vision`, …) is an error, not ignored. A run directory holds one
@@ -103,6 +103,9 @@ pub fn expand(argv: Vec<OsString>) -> Result<Expanded> {
             }
         }
     }
+    if let Some(dir) = &run_dir {
+        place_in_run_dir(&mut args[sub + 1..], "--record", dir);
+    }
     let out = find_option(&args[sub + 1..], "--out").map(PathBuf::from);
     Ok(Expanded {
         argv: args.into_iter().map(OsString::from).collect(),
@@ -169,6 +172,22 @@ fn take_option(args: &mut Vec<String>, from: usize, name: &str) -> Result<Option
         k += 1;
     }
     Ok(None)
+}
+
+/// Puts a relative path given to option `name` inside the run directory `dir`.
+fn place_in_run_dir(args: &mut [String], name: &str, dir: &Path) {
+    let prefix = format!("{name}=");
+    let inside = |value: &str| match Path::new(value) {
+        p if p.is_relative() => dir.join(p).display().to_string(),
+        _ => value.to_string(),
+    };
+    for k in 0..args.len() {
+        if args[k] == name && k + 1 < args.len() {
+            args[k + 1] = inside(&args[k + 1]);
+        } else if let Some(value) = args[k].strip_prefix(&prefix) {
+            args[k] = format!("{prefix}{}", inside(value));
+        }
+    }
 }
 
 fn find_option(args: &[String], name: &str) -> Option<String> {

@@ -3,6 +3,7 @@
 
 use super::control::{load_options, rig_failure};
 use super::exit::{failure, ExitKind};
+use super::record::Recording;
 use activetouch_perception::DatasetMetadata;
 use activetouch_rig::collect::{CollectRig, CollectRigConfig};
 use activetouch_rig::config::CollectOptions;
@@ -17,7 +18,10 @@ const COLLECT_EXAMPLES: &str = "Examples:
   activetouch collect --setup fixtures/setups/tactip-exploration-sim.toml --out collection --max-taps 20
   activetouch collect --setup fixtures/setups/tactip-exploration-abb.toml --robot rapid://127.0.0.1:5000 --out collection
 
-Running the same command again resumes an interrupted collection.";
+  activetouch collect --setup fixtures/setups/tactip-exploration-sim.toml --out collection --max-taps 20 --record collection.mcap
+
+Running the same command again resumes an interrupted collection (a --record file holds the
+taps of the latest run only).";
 
 #[derive(Args, Debug)]
 #[command(after_help = COLLECT_EXAMPLES)]
@@ -26,6 +30,11 @@ pub struct CollectArgs {
     /// hold any of these flags (snake_case keys); the command line wins.
     #[arg(long, value_name = "FILE")]
     pub setup: PathBuf,
+    /// Also record this run's taps and the robot's commanded and measured poses as MCAP (ROS 2
+    /// messages, CDR), with the summary; a resumed collection records the taps it adds. With
+    /// --run-dir a relative path is inside the run directory.
+    #[arg(long, value_name = "FILE")]
+    pub record: Option<PathBuf>,
     #[command(flatten)]
     pub options: CollectOptions,
 }
@@ -51,7 +60,34 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
     let (setup, options) = load_options(Some(&args.setup), "collect", args.options.clone())?;
     let setup = setup.expect("collect always has a setup");
     let config = CollectRigConfig::resolve(&setup, options).map_err(rig_failure)?;
-    let mut rig = CollectRig::open(&config).map_err(rig_failure)?;
+    let recording = args
+        .record
+        .as_deref()
+        .map(|path| Recording::create(path, None))
+        .transpose()?;
+    let result = collect_run(&config, recording.as_ref());
+    if let Some(r) = &recording {
+        match &result {
+            Ok(report) => {
+                let mut log = serde_json::to_value(report)?;
+                let status = if report.paused == Some(true) {
+                    "paused"
+                } else {
+                    "finished"
+                };
+                log["status"] = status.into();
+                r.finish("collect", &log)
+            }
+            Err(e) => r.abandon("collect", e),
+        }
+    }
+    println!("{}", serde_json::to_string(&result?)?);
+    Ok(())
+}
+
+fn collect_run(config: &CollectRigConfig, recording: Option<&Recording>) -> Result<CollectReport> {
+    let wrappers = recording.map(|r| r as &dyn activetouch_rig::RunWrappers);
+    let mut rig = CollectRig::open_wrapped(config, wrappers).map_err(rig_failure)?;
 
     let stop = super::stop_on_signal()?;
     let bar = indicatif::ProgressBar::new(0);
@@ -137,6 +173,5 @@ pub fn collect_command(args: &CollectArgs) -> Result<()> {
         }
         Err(e) => return Err(e.into()),
     };
-    println!("{}", serde_json::to_string(&report)?);
-    Ok(())
+    Ok(report)
 }
