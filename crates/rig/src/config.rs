@@ -38,6 +38,12 @@ macro_rules! options {
             }
         }
 
+        impl Overlay for $name {
+            fn overlay_with(self, over: Self) -> Self {
+                self.overlay(over)
+            }
+        }
+
         impl CommandOptions for $name {
             fn keys() -> &'static [&'static str] {
                 Self::KEYS
@@ -292,6 +298,90 @@ options! {
     }
 }
 
+/// How `validate` moves the sensor between taps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "lowercase")]
+pub enum ValidateMode {
+    /// Sensor fixed during each perception.
+    Passive,
+    /// After each tap move by target − x_MAP (fixation), shifting the belief.
+    Active,
+    /// After each tap move where the next tap is expected to reduce the angle entropy most.
+    Infogain,
+}
+
+options! {
+    /// Options of `train` (a histogram likelihood model from a dataset).
+    pub struct TrainOptions {
+        /// Training dataset (.npz: taps, location_index, identity_index, locations_mm,
+        /// identities_deg).
+        #[cfg_attr(feature = "clap", arg(long))]
+        pub data: Option<PathBuf>,
+        /// Number of equal bins per data dimension (default 100).
+        #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
+        pub bins: Option<usize>,
+        /// Regularising count ε added to every bin (eq. 3; default 0.01).
+        #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
+        pub epsilon: Option<f64>,
+        /// Where to write the model (bincode with a magic + format-version header).
+        #[cfg_attr(feature = "clap", arg(long))]
+        pub out: Option<PathBuf>,
+    }
+}
+
+options! {
+    /// Options of `likelihood` (a model evaluated on every tap of a dataset).
+    pub struct LikelihoodOptions {
+        /// Model written by `activetouch train` (.bin).
+        #[cfg_attr(feature = "clap", arg(long))]
+        pub model: Option<PathBuf>,
+        /// Dataset to evaluate (.npz, with the model's class grid and tap dimensions).
+        #[cfg_attr(feature = "clap", arg(long))]
+        pub data: Option<PathBuf>,
+        /// Output .npz: loglik, location_index, identity_index, locations_mm, identities_deg.
+        #[cfg_attr(feature = "clap", arg(long))]
+        pub out: Option<PathBuf>,
+    }
+}
+
+options! {
+    /// Options of `validate` (the offline Monte Carlo validation).
+    pub struct ValidateOptions {
+        /// Model written by `activetouch train` (.bin).
+        #[cfg_attr(feature = "clap", arg(long))]
+        pub model: Option<PathBuf>,
+        /// Test dataset (.npz; every class needs at least one tap).
+        #[cfg_attr(feature = "clap", arg(long))]
+        pub data: Option<PathBuf>,
+        /// passive: the sensor stays put; active: it moves to the fixation target after each
+        /// tap; infogain: where the next tap is expected to tell the angle best.
+        #[cfg_attr(feature = "clap", arg(long, value_enum))]
+        pub mode: Option<ValidateMode>,
+        /// Comma-separated decision thresholds, each in (0, 1] (in a setup: a list).
+        #[cfg_attr(feature = "clap", arg(long, value_delimiter = ',', num_args = 1.., allow_negative_numbers = true))]
+        pub thresholds: Option<Vec<f64>>,
+        /// Trials per threshold (default 10000).
+        #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
+        pub iterations: Option<usize>,
+        /// Active-mode fixation target in mm, on the grid's location axis (default: the grid's
+        /// centre location; the nearest location class is fixated).
+        #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
+        pub target_location_mm: Option<f64>,
+        /// Safeguard: a trial stops and decides by MAP after this many taps (default 200).
+        #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
+        pub max_taps: Option<usize>,
+        /// Seed of the Monte Carlo draws (default: the setup's seed, else 0): the same seed
+        /// gives the same results on any thread count.
+        #[cfg_attr(feature = "clap", arg(long))]
+        pub seed: Option<u64>,
+        /// Output JSON: per threshold mean angle error (deg), position error (mm), reaction
+        /// time (taps).
+        #[cfg_attr(feature = "clap", arg(long))]
+        pub out: Option<PathBuf>,
+    }
+}
+
 /// A setup file read once, with its path for messages.
 pub struct LoadedSetup {
     pub path: PathBuf,
@@ -329,22 +419,6 @@ pub fn merged<O: CommandOptions + Overlay>(
 /// The overlay of the options structs, as a trait for [`merged`].
 pub trait Overlay {
     fn overlay_with(self, over: Self) -> Self;
-}
-
-impl Overlay for FollowOptions {
-    fn overlay_with(self, over: Self) -> Self {
-        self.overlay(over)
-    }
-}
-impl Overlay for ManipulateOptions {
-    fn overlay_with(self, over: Self) -> Self {
-        self.overlay(over)
-    }
-}
-impl Overlay for CollectOptions {
-    fn overlay_with(self, over: Self) -> Self {
-        self.overlay(over)
-    }
 }
 
 #[cfg(test)]

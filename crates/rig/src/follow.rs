@@ -356,16 +356,27 @@ impl FollowRig {
     /// calibrates in the air first) and the robot — which, if real, gets its work object, is
     /// brought above the start in small steps and is then wrapped in the safety envelope.
     pub fn open(config: &FollowRigConfig, vision: Option<VisionInput>) -> Result<Self, RigError> {
+        Self::open_with_model(config, vision, None)
+    }
+
+    /// [`FollowRig::open`] with a model already in memory (a library caller's, e.g. the
+    /// Python package's), which then takes the place of `config.model`.
+    pub fn open_with_model(
+        config: &FollowRigConfig,
+        vision: Option<VisionInput>,
+        model: Option<HistogramModel>,
+    ) -> Result<Self, RigError> {
         let setup = sensor::edge_setup(config.sensor)?;
         let object = object::load(&config.object)?;
         let (contour, vision_warning) = match (&vision, &config.vision) {
             (Some(input), Some(_)) => run_vision(input, &object, config.seed)?,
             _ => (None, None),
         };
-        let model = match &config.model {
-            Some(p) => HistogramModel::load(p)
+        let model = match (model, &config.model) {
+            (Some(m), _) => m,
+            (None, Some(p)) => HistogramModel::load(p)
                 .map_err(|e| RigError::config(format!("--model {}: {e}", p.display())))?,
-            None => common::train_edge(&setup, BASE_SEED)?.model,
+            (None, None) => common::train_edge(&setup, BASE_SEED)?.model,
         };
         if model.grid() != setup.grid() {
             let fits = sensor::kind_of_grid(model.grid())
