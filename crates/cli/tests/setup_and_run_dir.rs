@@ -1,5 +1,5 @@
-//! `--setup FILE` supplies a command's flags from the setup's `[<command>]` table (the command
-//! line wins), and `--run-dir DIR` writes a self-describing run directory.
+//! `--setup FILE` supplies a command's options from the setup's `[<command>]` table as typed
+//! values (the command line wins), and `--run-dir DIR` writes a self-describing run directory.
 
 mod common;
 
@@ -28,7 +28,7 @@ fn setup_tables_supply_flags_and_run_dirs_describe_the_run() {
     let d = dir.path();
     std::fs::write(d.join("rig.toml"), SETUP).unwrap();
     simulate_icub_datasets(d);
-    ok(
+    let train = ok(
         d,
         &[
             "train",
@@ -40,14 +40,17 @@ fn setup_tables_supply_flags_and_run_dirs_describe_the_run() {
             "runs/train",
         ],
     );
+    assert!(
+        String::from_utf8_lossy(&train.stdout).contains(" 40 bins,"),
+        "the setup's bins = 40: {}",
+        String::from_utf8_lossy(&train.stdout)
+    );
     let manifest: serde_json::Value =
         serde_json::from_slice(&std::fs::read(d.join("runs/train/manifest.json")).unwrap())
             .unwrap();
     assert_eq!(manifest["command"], "train");
     assert_eq!(manifest["config"]["status"], "ok");
-    let args: Vec<String> =
-        serde_json::from_value(manifest["config"]["arguments"].clone()).unwrap();
-    assert!(args.windows(2).any(|w| w == ["--bins", "40"]), "{args:?}");
+    assert_eq!(manifest["config"]["setup"]["path"], "rig.toml");
     assert!(d.join("runs/train/model.bin").is_file());
     assert!(d.join("runs/train/setup.toml").is_file());
 
@@ -80,8 +83,66 @@ fn setup_tables_supply_flags_and_run_dirs_describe_the_run() {
     assert_eq!(manifest["seed"], 5);
 }
 
+/// Flags win over the setup's table for `train`, `likelihood` and `validate`, and the table
+/// may hold any of their flags, `seed` included (it was refused as a repeated `--seed`).
 #[test]
-fn a_bad_setup_table_is_an_error_naming_the_flag() {
+fn flags_override_the_setup_and_seed_may_be_a_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let setup = SETUP.replace(
+        "iterations = 50",
+        "iterations = 50\nseed = 9\nout = \"v.json\"",
+    ) + "[likelihood]\nmodel = \"m.bin\"\ndata = \"test.npz\"\nout = \"ll.npz\"\n";
+    std::fs::write(d.join("rig.toml"), setup).unwrap();
+    simulate_icub_datasets(d);
+    let train = ok(
+        d,
+        &[
+            "train",
+            "--setup",
+            "rig.toml",
+            "--data",
+            "train.npz",
+            "--bins",
+            "20",
+            "--out",
+            "m.bin",
+        ],
+    );
+    assert!(
+        String::from_utf8_lossy(&train.stdout).contains(" 20 bins,"),
+        "--bins 20 over the setup's 40: {}",
+        String::from_utf8_lossy(&train.stdout)
+    );
+    // every key of [likelihood] from the setup, none on the command line
+    ok(d, &["likelihood", "--setup", "rig.toml"]);
+    assert!(d.join("ll.npz").is_file());
+    let validate = |extra: &[&str]| {
+        let mut args = vec![
+            "validate", "--setup", "rig.toml", "--model", "m.bin", "--data", "test.npz",
+        ];
+        args.extend(extra);
+        ok(d, &args);
+        serde_json::from_slice::<serde_json::Value>(&std::fs::read(d.join("v.json")).unwrap())
+            .unwrap()
+    };
+    let from_table = validate(&[]);
+    assert_eq!(
+        (
+            &from_table["seed"],
+            &from_table["mode"],
+            &from_table["iterations"]
+        ),
+        (&9.into(), &"active".into(), &50.into())
+    );
+    let flagged = validate(&["--seed", "4", "--iterations", "30", "--thresholds", "0.7"]);
+    assert_eq!(flagged["seed"], 4);
+    assert_eq!(flagged["iterations"], 30);
+    assert_eq!(flagged["results"].as_array().unwrap().len(), 1);
+}
+
+#[test]
+fn a_bad_setup_table_is_an_error_naming_file_table_key_and_the_accepted_keys() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     std::fs::write(d.join("rig.toml"), SETUP.replace("bins = 40", "binz = 40")).unwrap();
@@ -91,9 +152,52 @@ fn a_bad_setup_table_is_an_error_naming_the_flag() {
             "train", "--setup", "rig.toml", "--data", "x.npz", "--out", "m.bin",
         ],
     );
-    assert!(!out.status.success());
+    assert_eq!(out.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("--binz"), "{stderr}");
+    assert!(
+        stderr.contains("rig.toml: [train] `binz`: unknown key")
+            && stderr.contains("data, bins, epsilon, out"),
+        "{stderr}"
+    );
+    // a wrong type names the key and the value it got
+    for (table, from, to, command) in [
+        ("train", "bins = 40", "bins = \"many\"", "train"),
+        (
+            "validate",
+            "iterations = 50",
+            "iterations = 2.5",
+            "validate",
+        ),
+        (
+            "validate",
+            "mode = \"active\"",
+            "mode = \"sideways\"",
+            "validate",
+        ),
+    ] {
+        std::fs::write(d.join("typed.toml"), SETUP.replace(from, to)).unwrap();
+        let mut args = vec![
+            command,
+            "--setup",
+            "typed.toml",
+            "--data",
+            "x.npz",
+            "--out",
+            "o",
+        ];
+        if command == "validate" {
+            args.extend(["--model", "m.bin"]);
+        }
+        let out = activetouch(d, &args);
+        let key = from.split(' ').next().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{stderr}");
+        assert!(
+            stderr.contains(&format!("typed.toml: [{table}] `{key}`"))
+                && stderr.contains(to.split(" = ").nth(1).unwrap()),
+            "{stderr}"
+        );
+    }
     let out = activetouch(
         d,
         &[
@@ -119,7 +223,7 @@ fn global_options_before_the_subcommand_are_honoured() {
     let d = dir.path();
     std::fs::write(d.join("rig.toml"), SETUP).unwrap();
     simulate_icub_datasets(d);
-    ok(
+    let train = ok(
         d,
         &[
             "--run-dir",
@@ -131,12 +235,11 @@ fn global_options_before_the_subcommand_are_honoured() {
             "train.npz",
         ],
     );
+    assert!(String::from_utf8_lossy(&train.stdout).contains(" 40 bins,"));
     let manifest: serde_json::Value =
         serde_json::from_slice(&std::fs::read(d.join("runs/before/manifest.json")).unwrap())
             .unwrap();
-    let args: Vec<String> =
-        serde_json::from_value(manifest["config"]["arguments"].clone()).unwrap();
-    assert!(args.windows(2).any(|w| w == ["--bins", "40"]), "{args:?}");
+    assert_eq!(manifest["config"]["setup"]["path"], "rig.toml");
     assert!(d.join("runs/before/model.bin").is_file());
 
     let rig = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -14,7 +14,12 @@ fn mode_name(mode: Mode) -> &'static str {
         Mode::Infogain => "infogain",
     }
 }
-use clap::{Args, ValueEnum};
+use super::control::load_options;
+use activetouch_rig::config::{LikelihoodOptions, TrainOptions, ValidateOptions};
+use clap::Args;
+
+// How `validate` moves the sensor: the rig's typed option, one vocabulary for flag and key.
+use activetouch_rig::config::ValidateMode as Mode;
 
 use activetouch_perception::npy::{write_npz, NpyArray, NpyData};
 use activetouch_perception::validation::{
@@ -28,78 +33,111 @@ use activetouch_perception::{
 /// Train a histogram likelihood model (manipulation paper eq. 3) from a dataset.
 #[derive(Args, Debug)]
 pub struct TrainArgs {
-    /// Training dataset (.npz: taps, location_index, identity_index, locations_mm, identities_deg).
-    #[arg(long)]
-    pub data: PathBuf,
-    /// Number of equal bins per data dimension.
-    #[arg(long, default_value_t = DEFAULT_N_BINS)]
-    pub bins: usize,
-    /// Regularising count ε added to every bin (eq. 3).
-    #[arg(long, default_value_t = DEFAULT_EPSILON, allow_negative_numbers = true)]
-    pub epsilon: f64,
-    /// Where to write the model (bincode with a magic + format-version header).
-    #[arg(long)]
-    pub out: PathBuf,
+    /// A setup file (TOML): its [train] table, whose keys are these flags' snake_case names
+    /// (`bins = 40`); the command line wins.
+    #[arg(long, value_name = "FILE")]
+    pub setup: Option<PathBuf>,
+    #[command(flatten)]
+    pub options: TrainOptions,
 }
 
 /// Evaluate a model on every tap of a dataset; writes loglik f64 [n_taps, n_locations, n_identities].
 #[derive(Args, Debug)]
 pub struct LikelihoodArgs {
-    /// Model written by `activetouch train` (.bin).
-    #[arg(long)]
-    pub model: PathBuf,
-    /// Dataset to evaluate (.npz, with the model's class grid and tap dimensions).
-    #[arg(long)]
-    pub data: PathBuf,
-    /// Output .npz: loglik, location_index, identity_index, locations_mm, identities_deg.
-    #[arg(long)]
-    pub out: PathBuf,
-}
-
-#[derive(ValueEnum, Clone, Copy, Debug)]
-pub enum Mode {
-    /// Sensor fixed during each perception.
-    Passive,
-    /// After each tap move by target − x_MAP (fixation), shifting the belief.
-    Active,
-    /// After each tap move where the next tap is expected to reduce the angle entropy most.
-    Infogain,
+    /// A setup file (TOML): its [likelihood] table, whose keys are these flags' snake_case
+    /// names; the command line wins.
+    #[arg(long, value_name = "FILE")]
+    pub setup: Option<PathBuf>,
+    #[command(flatten)]
+    pub options: LikelihoodOptions,
 }
 
 /// Offline Monte Carlo validation (angle/position paper §III-B/C) writing JSON results.
 #[derive(Args, Debug)]
 pub struct ValidateArgs {
-    /// Model written by `activetouch train` (.bin).
-    #[arg(long)]
-    pub model: PathBuf,
-    /// Test dataset (.npz; every class needs at least one tap).
-    #[arg(long)]
-    pub data: PathBuf,
-    /// passive: the sensor stays put; active: it moves to the fixation target after each tap.
-    #[arg(long, value_enum)]
-    pub mode: Mode,
-    /// Comma-separated decision thresholds, each in (0, 1].
-    #[arg(long, value_delimiter = ',', required = true, num_args = 1..)]
-    pub thresholds: Vec<f64>,
-    /// Trials per threshold.
-    #[arg(long, default_value_t = 10_000)]
-    pub iterations: usize,
-    /// Active-mode fixation target in mm, on the grid's location axis (default: the grid's
-    /// centre location; the nearest location class is fixated).
-    #[arg(long)]
-    pub target_location_mm: Option<f64>,
-    /// Safeguard: a trial stops and decides by MAP after this many taps.
-    #[arg(long, default_value_t = DEFAULT_MAX_TAPS)]
-    pub max_taps: usize,
-    /// Seed of the Monte Carlo draws: the same seed gives the same results on any thread count.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Output JSON: per threshold mean angle error (deg), position error (mm), reaction time (taps).
-    #[arg(long)]
-    pub out: PathBuf,
+    /// A setup file (TOML): its seed and its [validate] table, whose keys are these flags'
+    /// snake_case names (`thresholds = [0.5, 0.9]`, `seed = 3`); the command line wins.
+    #[arg(long, value_name = "FILE")]
+    pub setup: Option<PathBuf>,
+    #[command(flatten)]
+    pub options: ValidateOptions,
+}
+
+/// `train`'s settings after the merge, every default filled in.
+struct Train {
+    data: PathBuf,
+    bins: usize,
+    epsilon: f64,
+    out: PathBuf,
+}
+
+/// `likelihood`'s settings after the merge.
+struct Likelihood {
+    model: PathBuf,
+    data: PathBuf,
+    out: PathBuf,
+}
+
+/// `validate`'s settings after the merge, every default filled in.
+struct Validate {
+    model: PathBuf,
+    data: PathBuf,
+    mode: Mode,
+    thresholds: Vec<f64>,
+    iterations: usize,
+    target_location_mm: Option<f64>,
+    max_taps: usize,
+    seed: u64,
+    out: PathBuf,
+}
+
+/// A value the merge of setup and flags left unset, though the command needs it.
+fn required<T>(value: Option<T>, command: &str, key: &str) -> Result<T> {
+    match value {
+        Some(v) => Ok(v),
+        None => bad_input!(
+            "{command}: --{} is required (or `{key}` in the setup's [{command}])",
+            key.replace('_', "-")
+        ),
+    }
 }
 
 pub fn train(args: &TrainArgs) -> Result<()> {
+    let (_, o) = load_options(args.setup.as_deref(), "train", args.options.clone())?;
+    run_train(&Train {
+        data: required(o.data, "train", "data")?,
+        bins: o.bins.unwrap_or(DEFAULT_N_BINS),
+        epsilon: o.epsilon.unwrap_or(DEFAULT_EPSILON),
+        out: required(o.out, "train", "out")?,
+    })
+}
+
+pub fn likelihood(args: &LikelihoodArgs) -> Result<()> {
+    let (_, o) = load_options(args.setup.as_deref(), "likelihood", args.options.clone())?;
+    run_likelihood(&Likelihood {
+        model: required(o.model, "likelihood", "model")?,
+        data: required(o.data, "likelihood", "data")?,
+        out: required(o.out, "likelihood", "out")?,
+    })
+}
+
+pub fn validate(args: &ValidateArgs) -> Result<()> {
+    let (setup, o) = load_options(args.setup.as_deref(), "validate", args.options.clone())?;
+    run_validate(&Validate {
+        model: required(o.model, "validate", "model")?,
+        data: required(o.data, "validate", "data")?,
+        mode: required(o.mode, "validate", "mode")?,
+        thresholds: required(o.thresholds, "validate", "thresholds")?,
+        iterations: o.iterations.unwrap_or(10_000),
+        target_location_mm: o.target_location_mm,
+        max_taps: o.max_taps.unwrap_or(DEFAULT_MAX_TAPS),
+        // The setup's own seed where neither its [validate] table nor the flags give one.
+        seed: o.seed.or(setup.map(|s| s.setup.seed)).unwrap_or(0),
+        out: required(o.out, "validate", "out")?,
+    })
+}
+
+fn run_train(args: &Train) -> Result<()> {
     if args.bins == 0 {
         bad_input!("--bins must be at least 1");
     }
@@ -154,7 +192,7 @@ fn load_pair(model: &PathBuf, data: &PathBuf) -> Result<(HistogramModel, Dataset
     Ok((m, d))
 }
 
-pub fn likelihood(args: &LikelihoodArgs) -> Result<()> {
+fn run_likelihood(args: &Likelihood) -> Result<()> {
     super::refuse_same_path(
         "--out",
         &args.out,
@@ -208,7 +246,7 @@ pub fn likelihood(args: &LikelihoodArgs) -> Result<()> {
     Ok(())
 }
 
-pub fn validate(args: &ValidateArgs) -> Result<()> {
+fn run_validate(args: &Validate) -> Result<()> {
     if let Some(t) = args.thresholds.iter().find(|t| !(**t > 0.0 && **t <= 1.0)) {
         bad_input!("--thresholds: {t} is outside (0, 1]");
     }

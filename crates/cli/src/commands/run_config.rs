@@ -1,11 +1,9 @@
-//! `--setup FILE` for the perception commands and `--run-dir DIR` for every run command.
+//! `--setup FILE` and `--run-dir DIR`, the global options of the run commands.
 //!
-//! - `--setup FILE` on `train`, `likelihood`, `validate`: the setup's `[<command>]` table
-//!   supplies flags — a key is the long flag name (`bins = 100`, `thresholds = [0.5, 0.8]`),
-//!   `true` is a bare switch — and the setup's `seed` fills `--seed` where the command has one
-//!   and neither the table nor the command line gives it. Flags on the command line win.
-//!   `follow`, `manipulate` and `collect` take `--setup` themselves and merge it as typed
-//!   options (`activetouch_rig::config`); here it is only moved after the subcommand.
+//! - `--setup FILE`: the commands that read a setup (`train`, `likelihood`, `validate`,
+//!   `follow`, `manipulate`, `collect`) take it themselves and merge its `[<command>]` table
+//!   as typed options (`activetouch_rig::config`: setup values first, flags win); here it is
+//!   only moved after the subcommand, wherever it was given, and read for the run directory.
 //! - `--run-dir DIR` (any run command): a self-describing run directory — `manifest.json` with the
 //!   command, the fully resolved arguments, the version, seed, setup, status (the word of the
 //!   exit status: `ok`, `lost`, `device-failure`, `stopped`, `bad-input`, `failed`, with the
@@ -25,10 +23,15 @@ use anyhow::{bail, Context, Result};
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 
-/// Commands whose `[<command>]` table becomes flags here.
-const SETUP_COMMANDS: [&str; 3] = ["train", "likelihood", "validate"];
 /// Commands that read `--setup` themselves, as typed options.
-const TYPED_SETUP_COMMANDS: [&str; 3] = ["follow", "manipulate", "collect"];
+const SETUP_COMMANDS: [&str; 6] = [
+    "train",
+    "likelihood",
+    "validate",
+    "follow",
+    "manipulate",
+    "collect",
+];
 
 /// Arguments after `--setup` / `--run-dir` expansion.
 pub struct Expanded {
@@ -69,26 +72,17 @@ pub fn expand(argv: Vec<OsString>) -> Result<Expanded> {
     let sub = subcommand_index(&args).expect("only options were removed");
     let mut setup = None;
     match setup_path {
-        Some(path) if SETUP_COMMANDS.contains(&command.as_str()) => {
-            let path = PathBuf::from(path);
-            let loaded = Setup::load(&path)?;
-            let injected = injected_flags(&loaded, &command, &args[sub + 1..])
-                .with_context(|| format!("{}: [{command}]", path.display()))?;
-            args.splice(sub + 1..sub + 1, injected);
-            setup = Some((path, loaded));
-        }
-        // A typed command's own `--setup`, wherever it was given, goes back right after the
+        // The command's own `--setup`, wherever it was given, goes back right after the
         // subcommand; it is kept here for the run directory's copy.
-        Some(path) if TYPED_SETUP_COMMANDS.contains(&command.as_str()) => {
+        Some(path) if SETUP_COMMANDS.contains(&command.as_str()) => {
             args.splice(sub + 1..sub + 1, ["--setup".to_string(), path.clone()]);
             let path = PathBuf::from(path);
             let loaded = Setup::load(&path)?;
             setup = Some((path, loaded));
         }
         Some(_) => bail!(
-            "--setup applies to {}, {}, not to `{command}`",
-            SETUP_COMMANDS.join(", "),
-            TYPED_SETUP_COMMANDS.join(", ")
+            "--setup applies to {}, not to `{command}`",
+            SETUP_COMMANDS.join(", ")
         ),
         None => {}
     }
@@ -182,53 +176,6 @@ fn find_option(args: &[String], name: &str) -> Option<String> {
     })
 }
 
-/// Flags the setup contributes, skipping any the user gave explicitly.
-fn injected_flags(setup: &Setup, command: &str, user: &[String]) -> Result<Vec<String>> {
-    let given = |flag: &str| {
-        user.iter()
-            .any(|a| a == flag || a.starts_with(&format!("{flag}=")))
-    };
-    let mut out = Vec::new();
-    if let Some(table) = setup.command_table(command) {
-        for (key, value) in table {
-            let flag = format!("--{}", key.replace('_', "-"));
-            if given(&flag) {
-                continue;
-            }
-            match value {
-                toml::Value::Boolean(true) => out.push(flag),
-                toml::Value::Boolean(false) => {}
-                toml::Value::String(s) => out.extend([flag, s.clone()]),
-                toml::Value::Integer(n) => out.extend([flag, n.to_string()]),
-                toml::Value::Float(x) => out.extend([flag, x.to_string()]),
-                toml::Value::Array(items) => {
-                    let parts: Result<Vec<String>> = items
-                        .iter()
-                        .map(|v| match v {
-                            toml::Value::String(s) => Ok(s.clone()),
-                            toml::Value::Integer(n) => Ok(n.to_string()),
-                            toml::Value::Float(x) => Ok(x.to_string()),
-                            other => {
-                                bail!("`{key}`: list items must be numbers or strings, not {other}")
-                            }
-                        })
-                        .collect();
-                    out.extend([flag, parts?.join(",")]);
-                }
-                other => bail!("`{key}` = {other}: expected a string, number, boolean or list"),
-            }
-        }
-    }
-    // The setup's seed, unless the table or the command line gives one.
-    let table_has_seed = setup
-        .command_table(command)
-        .is_some_and(|t| t.contains_key("seed"));
-    if command == "validate" && !given("--seed") && !table_has_seed {
-        out.extend(["--seed".to_string(), setup.seed.to_string()]);
-    }
-    Ok(out)
-}
-
 /// Starts the run directory (if requested) before the command runs.
 pub fn begin(expanded: &Expanded) -> Result<Option<(RunDir, std::time::Instant)>> {
     let Some(dir) = &expanded.run_dir else {
@@ -301,8 +248,17 @@ pub fn finish(
         .filter(|out| result.is_ok() || written_by_this_run(out));
     if let Some(out) = output {
         copy_into(out, run.root())?;
+        // The training data: the flag, else the setup's [train] `data`.
         let data = (expanded.command == "train")
-            .then(|| find_option(&string_args(expanded), "--data").map(PathBuf::from))
+            .then(|| {
+                find_option(&string_args(expanded), "--data")
+                    .or_else(|| {
+                        let (_, setup) = expanded.setup.as_ref()?;
+                        let table = setup.command_table("train")?;
+                        table.get("data")?.as_str().map(str::to_string)
+                    })
+                    .map(PathBuf::from)
+            })
             .flatten();
         match run_figures::figures_for_run(&expanded.command, out, data.as_deref(), run.root()) {
             Ok(written) => figures = written,
