@@ -415,3 +415,96 @@ fn realtime_answering_thread_converges_or_reports_why_it_was_refused() {
     let plain = EgmRobot::bind("127.0.0.1:0", tolerant()).unwrap();
     assert_eq!(plain.client().realtime(), &RealtimeStatus::NotRequested);
 }
+
+/// The number before `label` in a timeout message (`… 57 received, …`).
+fn count_before(message: &str, label: &str) -> u64 {
+    let at = message
+        .find(label)
+        .unwrap_or_else(|| panic!("no {label:?} in {message}"));
+    message[..at]
+        .rsplit(' ')
+        .next()
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no count before {label:?} in {message}"))
+}
+
+/// A controller that keeps streaming but whose arm never moves (it ignores the set-points):
+/// `move_linear` times out, and the message says what the client last saw — the measured pose
+/// and its distance to the target, the target, the set-point, link, readiness and the counts.
+#[test]
+fn a_move_that_never_arrives_times_out_saying_what_the_client_last_saw() {
+    let mut robot = EgmRobot::bind(
+        "127.0.0.1:0",
+        EgmConfig {
+            move_slack_ms: 300,
+            ..tolerant()
+        },
+    )
+    .unwrap();
+    let c = RawController::new(robot.client().local_addr());
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let streaming = {
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            let mut i = 0u32;
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                c.send(&RawController::robot_msg(i, 4 * i, true));
+                i += 1;
+                std::thread::sleep(Duration::from_millis(4));
+            }
+        })
+    };
+    let err = robot
+        .move_linear(&Pose::from_xyz_mm(410.0, 0.0, 200.0))
+        .unwrap_err();
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    streaming.join().unwrap();
+    assert!(matches!(err, DeviceError::CommandFailed { .. }), "{err:?}");
+    let m = err.to_string();
+    for says in [
+        "`move_linear` failed: timed out after",
+        "without reaching the target",
+        "measured pose (400.0, 0.0, 200.0) mm, 10.0 mm away",
+        "target (410.0, 0.0, 200.0) mm",
+        "link alive",
+        "readiness ready",
+        "last message 0.",
+    ] {
+        assert!(m.contains(says), "{says:?} missing from: {m}");
+    }
+    // The set-point sent last lies between the start and the target (rate-limited), not `none`.
+    assert!(!m.contains("set-point none"), "{m}");
+    let (received, answered) = (count_before(&m, " received"), count_before(&m, " answered"));
+    assert!(received > 10 && answered > 10, "{m}");
+    assert_eq!(count_before(&m, " malformed"), 0, "{m}");
+}
+
+/// A controller that never sends: `move_linear` times out waiting for a live link and says the
+/// client has seen nothing (no pose, link waiting, 0 received) and where it listens.
+#[test]
+fn a_move_with_no_controller_times_out_saying_nothing_was_received() {
+    let mut robot = EgmRobot::bind(
+        "127.0.0.1:0",
+        EgmConfig {
+            link_wait_ms: 300,
+            ..tolerant()
+        },
+    )
+    .unwrap();
+    let addr = robot.client().local_addr().to_string();
+    let err = robot
+        .move_linear(&Pose::from_xyz_mm(410.0, 0.0, 200.0))
+        .unwrap_err();
+    let m = err.to_string();
+    for says in [
+        "`move_linear` failed: timed out after 0.3 s waiting for a live EGM link",
+        &format!("sending to {addr}"),
+        "measured pose nothing",
+        "link waiting for the first message",
+        "readiness unknown",
+        "last message never",
+        "0 received, 0 answered",
+    ] {
+        assert!(m.contains(says), "{says:?} missing from: {m}");
+    }
+}

@@ -734,9 +734,10 @@ impl EgmRobot {
         }
     }
 
-    /// The client's view for a timeout message: the measured pose, the target and the set-point
-    /// sent, readiness, and the messages received, answered and refused.
-    fn last_seen(&self, goal: &Pose) -> String {
+    /// The client's view for a timeout message: the measured pose (and how far from `goal`, when
+    /// moving), the target and the set-point sent, the link, readiness, and the messages
+    /// received, answered and refused.
+    fn last_seen(&self, goal: Option<&Pose>) -> String {
         let inner = self.client.shared.lock();
         let xyz = |p: &Pose| {
             format!(
@@ -753,20 +754,23 @@ impl EgmRobot {
             ),
             None => ("nothing".into(), "unknown".into(), "never".into()),
         };
-        let distance = inner
-            .latest
-            .as_ref()
-            .and_then(|s| s.feedback)
-            .map_or(String::new(), |fb| {
-                format!(
-                    ", {:.1} mm away",
-                    (fb.position_mm - goal.position_mm).norm()
-                )
-            });
+        let distance = match (goal, inner.latest.as_ref().and_then(|s| s.feedback)) {
+            (Some(goal), Some(fb)) => format!(
+                ", {:.1} mm away",
+                (fb.position_mm - goal.position_mm).norm()
+            ),
+            _ => String::new(),
+        };
+        let link = match &inner.link {
+            LinkState::Waiting => "waiting for the first message".to_string(),
+            LinkState::Alive => "alive".to_string(),
+            LinkState::Lost { reason } => format!("lost ({reason})"),
+        };
         format!(
-            "measured pose {measured}{distance}; target {}; set-point {}; readiness {readiness}; \
-             last message {age}; {} received, {} answered, {} malformed, {} rejected",
-            xyz(goal),
+            "measured pose {measured}{distance}; target {}; set-point {}; link {link}; \
+             readiness {readiness}; last message {age}; {} received, {} answered, {} malformed, \
+             {} rejected",
+            goal.map_or("none".into(), xyz),
             inner.setpoint.as_ref().map_or("none".into(), xyz),
             c.received,
             c.answered,
@@ -786,10 +790,16 @@ impl EgmRobot {
         match result {
             Ok(Ok(state)) => Ok(state),
             Ok(Err(reason)) => Err(self.lost(command, &reason)),
-            Err(()) => Err(DeviceError::Timeout {
+            Err(()) => Err(DeviceError::CommandFailed {
                 device: self.client.name.clone(),
                 command: command.into(),
-                timeout: wait,
+                reason: format!(
+                    "timed out after {:.1} s waiting for a live EGM link (is the controller \
+                     sending to {}?); last seen: {}",
+                    wait.as_secs_f64(),
+                    self.client.local_addr(),
+                    self.last_seen(None)
+                ),
             }),
         }
     }
@@ -865,7 +875,7 @@ impl Robot for EgmRobot {
             }
             Err(()) => {
                 // What the client last saw, read before holding (which changes the set-point).
-                let seen = self.last_seen(&goal);
+                let seen = self.last_seen(Some(&goal));
                 self.client.hold();
                 Err(DeviceError::CommandFailed {
                     device: self.client.name.clone(),
