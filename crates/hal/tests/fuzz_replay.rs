@@ -122,3 +122,68 @@ fn png_frame_decoding_time_is_linear_in_the_input() {
         },
     );
 }
+
+/// A header's size is the file's claim: a frame larger than `PNG_MAX_EXPANSION` × the file is
+/// refused by its size before the frame buffer is allocated (libFuzzer found a valid
+/// 2 809 958 × 520 093 720 header that aborted the process).
+#[test]
+fn png_frame_headers_larger_than_their_data_are_refused() {
+    let path = replay::fuzz_dir().join("regressions/tactip_png/huge-header.png");
+    let bytes = std::fs::read(&path).unwrap();
+    let err = GrayFrame::decode_png(&bytes).unwrap_err();
+    assert_eq!(
+        err,
+        format!(
+            "PNG header claims 2809958 × 520093720 pixels, more than its {} bytes of data can \
+             hold; the file is corrupt",
+            bytes.len()
+        )
+    );
+    // through the file reader, the message names the file
+    let err = GrayFrame::load_png(&path).unwrap_err().to_string();
+    assert!(
+        err.contains("huge-header.png") && err.contains("2809958 × 520093720"),
+        "{err}"
+    );
+}
+
+/// PNG bytes of `width × height` pixels of one colour/type, compressed as hard as the encoder can.
+fn png_tightest(width: u32, height: u32, color: png::ColorType, depth: png::BitDepth) -> Vec<u8> {
+    let mut out = Vec::new();
+    let mut encoder = png::Encoder::new(&mut out, width, height);
+    encoder.set_color(color);
+    encoder.set_depth(depth);
+    encoder.set_compression(png::Compression::High);
+    if color == png::ColorType::Indexed {
+        encoder.set_palette(vec![0u8, 0, 0, 255, 255, 255]);
+        encoder.set_trns(vec![0u8, 255]);
+    }
+    let line = (width as usize * color.samples() * depth as usize).div_ceil(8);
+    let mut writer = encoder.write_header().unwrap();
+    writer
+        .write_image_data(&vec![0u8; line * height as usize])
+        .unwrap();
+    writer.finish().unwrap();
+    out
+}
+
+/// Legitimate frames compress as far as PNG allows (all black; 1-bit; a palette with
+/// transparency that widens to RGBA) and still decode under the size check.
+#[test]
+fn highly_compressed_png_frames_still_decode() {
+    let black = png_of(&GrayFrame::filled(640, 480, 0).unwrap());
+    let frame = GrayFrame::decode_png(&black).unwrap();
+    assert_eq!((frame.width(), frame.height()), (640, 480));
+    assert!(frame.pixels().iter().all(|&p| p == 0));
+    for (color, depth) in [
+        (png::ColorType::Grayscale, png::BitDepth::Eight),
+        (png::ColorType::Grayscale, png::BitDepth::One),
+        (png::ColorType::Rgba, png::BitDepth::Sixteen),
+        (png::ColorType::Indexed, png::BitDepth::One),
+    ] {
+        let bytes = png_tightest(1920, 1080, color, depth);
+        let frame = GrayFrame::decode_png(&bytes)
+            .unwrap_or_else(|e| panic!("{color:?} {depth:?} ({} bytes): {e}", bytes.len()));
+        assert_eq!((frame.width(), frame.height()), (1920, 1080), "{color:?}");
+    }
+}

@@ -62,3 +62,24 @@ fn shape_parsing_time_is_linear_in_the_input() {
         },
     );
 }
+
+/// A polygon of more vertices than the geometry handles (100 000) is refused by its count, with
+/// a message saying so, rather than built.
+#[test]
+fn a_polygon_of_too_many_vertices_is_refused() {
+    let n = 100_001;
+    // closed: the first vertex repeated at the end
+    let vertices: Vec<String> = (0..=n)
+        .map(|i| {
+            let a = std::f64::consts::TAU * (i % n) as f64 / n as f64;
+            format!("[{:.6}, {:.6}]", 50.0 * a.cos(), 50.0 * a.sin())
+        })
+        .collect();
+    let text = format!(
+        r#"{{"type": "polygon", "units": "mm", "vertices_mm": [{}]}}"#,
+        vertices.join(", ")
+    );
+    let spec: ShapeSpec = serde_json::from_str(&text).unwrap();
+    let err = spec.build().unwrap_err().to_string();
+    assert!(err.contains("more than 100000 vertices"), "{err}");
+}

@@ -51,9 +51,22 @@ pub fn decode_depth_png(bytes: &[u8], path: &Path) -> Result<DepthImage> {
             ),
         ));
     }
+    // The header's size is only the file's claim: a frame larger than zlib's largest
+    // expansion (1032:1) of the file's bytes is refused before anything is allocated for it.
+    const DEFLATE_MAX_EXPANSION: usize = 1032;
     let size = reader
         .output_buffer_size()
-        .ok_or_else(|| fmt_err(path, "PNG too large"))?;
+        .filter(|&size| size <= bytes.len().saturating_mul(DEFLATE_MAX_EXPANSION))
+        .ok_or_else(|| {
+            fmt_err(
+                path,
+                format!(
+                    "PNG header claims {w} × {h} pixels, more than its {} bytes of data can \
+                     hold; the file is corrupt",
+                    bytes.len()
+                ),
+            )
+        })?;
     let mut buf = vec![0u8; size];
     let out = reader
         .next_frame(&mut buf)

@@ -10,7 +10,9 @@ mod depth_png_target;
 #[path = "../../../fuzz/targets/ply.rs"]
 mod ply_target;
 
-use activetouch_vision::io::{decode_depth_png, decode_ply_points, write_depth_png_u16, write_ply};
+use activetouch_vision::io::{
+    decode_depth_png, decode_ply_points, read_depth_png, write_depth_png_u16, write_ply,
+};
 use std::path::{Path, PathBuf};
 
 /// A file path of this test process that no other test uses.
@@ -133,5 +135,57 @@ fn ply_headers_declaring_huge_counts_are_refused_quickly() {
             .unwrap_err()
             .to_string();
         assert!(err.contains("ends inside"), "{format}: {err}");
+    }
+}
+
+/// A header's size is the file's claim: a frame larger than 1032 × the file (zlib's largest
+/// expansion) is refused by its size before the frame buffer is allocated (libFuzzer found a
+/// valid 16 392 × 134 217 734 header that aborted the process).
+#[test]
+fn depth_png_headers_larger_than_their_data_are_refused() {
+    let path = replay::fuzz_dir().join("regressions/depth_png/huge-header.png");
+    let bytes = std::fs::read(&path).unwrap();
+    let err = decode_depth_png(&bytes, Path::new("huge.png"))
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        err,
+        format!(
+            "huge.png: PNG header claims 16392 × 134217734 pixels, more than its {} bytes of \
+             data can hold; the file is corrupt",
+            bytes.len()
+        )
+    );
+    let err = read_depth_png(&path).unwrap_err().to_string();
+    assert!(
+        err.contains("huge-header.png") && err.contains("16392 × 134217734"),
+        "{err}"
+    );
+}
+
+/// A legitimate depth frame compresses as far as PNG allows (all zero, the Kinect's 512 × 424,
+/// and a 1920 × 1080 one) and still decodes under the size check, written by this crate and by
+/// the encoder at its highest compression.
+#[test]
+fn highly_compressed_depth_pngs_still_decode() {
+    let flat = scratch("flat.png");
+    write_depth_png_u16(&flat, 512, 424, &vec![0u16; 512 * 424]).unwrap();
+    let depth = read_depth_png(&flat).unwrap();
+    assert_eq!((depth.width(), depth.height()), (512, 424));
+    assert!(depth.to_u16_mm().iter().all(|&d| d == 0));
+    for (w, h) in [(512u32, 424u32), (1920, 1080)] {
+        let mut bytes = Vec::new();
+        let mut encoder = png::Encoder::new(&mut bytes, w, h);
+        encoder.set_color(png::ColorType::Grayscale);
+        encoder.set_depth(png::BitDepth::Sixteen);
+        encoder.set_compression(png::Compression::High);
+        let mut writer = encoder.write_header().unwrap();
+        writer
+            .write_image_data(&vec![0u8; (w * h * 2) as usize])
+            .unwrap();
+        writer.finish().unwrap();
+        let depth = decode_depth_png(&bytes, Path::new("zeros.png"))
+            .unwrap_or_else(|e| panic!("{w} × {h} ({} bytes): {e}", bytes.len()));
+        assert_eq!((depth.width(), depth.height()), (w as usize, h as usize));
     }
 }

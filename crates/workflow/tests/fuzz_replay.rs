@@ -125,3 +125,27 @@ fn a_setup_declaring_a_huge_grid_is_refused_before_allocating() {
         .to_string();
     assert!(err.contains("taps a collection can plan"), "{err}");
 }
+
+/// A journal header whose tap shape overflows the record size (`n_samples · n_dims · 4` past
+/// `usize`) is refused as corrupt, without a record size computed or anything reserved for it.
+#[test]
+fn a_journal_header_declaring_a_huge_tap_shape_is_refused() {
+    let json = format!(
+        r#"{{"n_samples":{},"n_dims":4,"planned_taps":1,"setup_fingerprint":"0123456789abcdef"}}"#,
+        usize::MAX / 2
+    );
+    let mut bytes = journal_bytes(0)[..8].to_vec();
+    bytes.extend((json.len() as u32).to_le_bytes());
+    bytes.extend(json.as_bytes());
+    bytes.extend(activetouch_workflow::journal::crc32(json.as_bytes()).to_le_bytes());
+    bytes.extend([0u8; 64]);
+    let err = decode(Path::new("huge.journal"), &bytes)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("huge.journal")
+            && err.contains("corrupt collection journal")
+            && err.contains("tap shape too large"),
+        "{err}"
+    );
+}

@@ -14,6 +14,12 @@ pub struct GrayFrame {
     pixels: Vec<u8>,
 }
 
+/// How many decoded bytes one byte of a PNG file can justify: zlib's largest expansion (1032:1)
+/// times the largest widening decoding does (a 1-bit palette index with transparency becomes 4
+/// bytes of RGBA: 32 ×). The header's size is only the file's claim; a frame larger than its
+/// data can hold is refused unallocated.
+pub const PNG_MAX_EXPANSION: usize = 1032 * 32;
+
 impl GrayFrame {
     /// Checks that `pixels` fills `width × height` (both at least 1).
     pub fn new(width: usize, height: usize, pixels: Vec<u8>) -> Result<Self, HalError> {
@@ -108,16 +114,26 @@ impl GrayFrame {
         })
     }
 
-    /// Decodes PNG bytes; the error says what is wrong with them.
+    /// Decodes PNG bytes; the error says what is wrong with them. A header whose frame would
+    /// take more than [`PNG_MAX_EXPANSION`] × the file's size decoded is refused before anything
+    /// is allocated.
     pub fn decode_png(bytes: &[u8]) -> Result<Self, String> {
         let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
         decoder.set_transformations(png::Transformations::normalize_to_color8());
         let mut reader = decoder
             .read_info()
             .map_err(|e| format!("not a readable PNG: {e}"))?;
+        let (width, height) = (reader.info().width, reader.info().height);
         let size = reader
             .output_buffer_size()
-            .ok_or_else(|| "PNG too large for this machine".to_string())?;
+            .filter(|&size| size <= bytes.len().saturating_mul(PNG_MAX_EXPANSION))
+            .ok_or_else(|| {
+                format!(
+                    "PNG header claims {width} × {height} pixels, more than its {} bytes of \
+                     data can hold; the file is corrupt",
+                    bytes.len()
+                )
+            })?;
         let mut buf = vec![0u8; size];
         let info = reader
             .next_frame(&mut buf)

@@ -16,7 +16,7 @@ pub mod stream;
 mod track;
 
 pub use detect::{DetectorConfig, Dome, Pin, PinDetector};
-pub use frame::GrayFrame;
+pub use frame::{GrayFrame, PNG_MAX_EXPANSION};
 pub use render::{hex_lattice, render_frame, RenderConfig};
 pub use sensor::{process_frame, TacTipSensor};
 pub use sequence::{track_frames, TrackResult};
