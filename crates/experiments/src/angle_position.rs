@@ -8,11 +8,12 @@ use crate::output::{csv, json, Cell};
 use crate::plot::{self, Chart, Ring, Series, PALETTE};
 use crate::report::{Claim, PaperSection, Stated};
 use crate::ExperimentError;
-use activetouch_control::{Fixation, FollowConfig, FollowRun, RunStatus};
+use activetouch_control::{FollowRun, RunStatus};
 use activetouch_perception::validation::{
     passive_class_errors, run_validation, LikelihoodTable, ThresholdResult, ValidationConfig,
     ValidationMode, ValidationResult,
 };
+use activetouch_rig::SimFollow;
 use activetouch_sim::{EdgeSetup, Object, SensorKind};
 use std::path::Path;
 
@@ -23,27 +24,9 @@ pub fn thresholds() -> Vec<f64> {
     t
 }
 
-/// Decision threshold of the paper's contour following.
-pub const FOLLOW_THRESHOLD: f64 = 0.8;
-/// Exploratory step of the paper's contour following (mm).
-pub const FOLLOW_STEP_MM: f64 = 2.0;
-
-/// The contour-following setup of the paper: active fixation on the edge (the sensor's centre
-/// class, r = 0) during perception, 2 mm along the decided edge after each decision.
-pub fn follow_policy() -> Fixation {
-    Fixation {
-        target_mm: 0.0,
-        exploratory_step_mm: FOLLOW_STEP_MM,
-    }
-}
-
-pub fn follow_config(setup: &EdgeSetup) -> FollowConfig {
-    FollowConfig {
-        threshold: FOLLOW_THRESHOLD,
-        radial: common::radial_axis(setup),
-        ..FollowConfig::default()
-    }
-}
+pub use activetouch_rig::defaults::angle_position::{
+    follow_config, follow_policy, FOLLOW_STEP_MM, FOLLOW_THRESHOLD,
+};
 
 /// Runs every figure of the paper into `dir`.
 pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> {
@@ -601,17 +584,15 @@ fn fig8(
     let config = follow_config(setup);
     let mut runs: Vec<(String, FollowRun)> = Vec::new();
     for (k, (name, object)) in objects.iter().enumerate() {
-        let run = common::follow_on_physics(
+        let run = SimFollow::new(
             setup,
             model,
             object,
             &policy,
             &config,
-            None,
-            0.0,
             BASE_SEED + 80 + k as u64,
-            None,
-        )?;
+        )
+        .run(None)?;
         runs.push((name.to_string(), run));
     }
     let _ = effort;

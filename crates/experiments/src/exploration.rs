@@ -12,103 +12,28 @@ use crate::output::{csv, json, Cell};
 use crate::plot::{self, Chart, Series, PALETTE};
 use crate::report::{Claim, PaperSection, Stated};
 use crate::ExperimentError;
-use activetouch_control::{EdgeServo, Fill, FollowConfig, FollowRun, RunStatus};
+use activetouch_control::{EdgeServo, FollowRun, RunStatus};
 use activetouch_perception::HistogramModel;
-use activetouch_sim::kinect::{ExtrudedObject, KinectNoise, SimKinect};
+use activetouch_rig::SimFollow;
 use activetouch_sim::{EdgeSetup, Object, SensorKind};
-use activetouch_vision::{
-    extract_contour, visual_prior_weights, DepthImage, Extrinsics, Intrinsics, PipelineParams,
-    PipelineStats, PixelRect, PriorParams, Seeds, VisionError, VisualContour,
-};
+use activetouch_vision::{Intrinsics, VisualContour};
 use std::path::Path;
 
-/// The paper's decision threshold, 2 / N_θ.
-pub fn threshold(setup: &EdgeSetup) -> f64 {
-    2.0 / setup.grid().n_identities() as f64
-}
+pub use activetouch_rig::defaults::exploration::{
+    follow_config, paper_config, threshold, SWEEP_SIGMA,
+};
+pub use activetouch_rig::prior::{
+    contour_from_depth, prior_at, sim_depth_frame, visual_prior, PriorUse, DISK_THICKNESS_MM,
+    K_NEAREST,
+};
 
-/// The loop settings of the exploration paper shared by the runners and `activetouch follow`:
-/// threshold 2/N_θ (eq. 3), the setup's radial axis, and eq. 6's belief shift with the beliefs
-/// shifted in from outside the location range uniform over location, keeping the angle belief
-/// ([`Fill::UniformLocation`]).
-pub fn follow_config(setup: &EdgeSetup) -> FollowConfig {
-    FollowConfig {
-        threshold: threshold(setup),
-        radial: common::radial_axis(setup),
-        shift_fill: Fill::UniformLocation,
-        ..FollowConfig::default()
-    }
-}
-
-/// The paper's algorithm as the runners use it: [`follow_config`] without the follower's bound on
-/// the radial excursion of one decision episode (`max_episode_excursion_mm`, not in the paper;
-/// `activetouch follow` keeps it). Every eq. 5 correction `[g (r_fix − r_est)]_l` is applied in
-/// full, which at g = 2 is what loses touch alone (docs/reproduction.md).
-pub fn paper_config(setup: &EdgeSetup) -> FollowConfig {
-    FollowConfig {
-        max_episode_excursion_mm: Some(f64::INFINITY),
-        ..follow_config(setup)
-    }
-}
-
-/// The disk of the experiments (radius, mm) and its thickness for the camera (mm).
+/// The disk of the experiments (radius, mm); its thickness for the camera is
+/// [`DISK_THICKNESS_MM`].
 pub const DISK_RADIUS_MM: f64 = 50.0;
-pub const DISK_THICKNESS_MM: f64 = 20.0;
-/// Nearest contour points of the visual estimate (paper: k = 5).
-pub const K_NEAREST: usize = 5;
-/// σ of the gain sweep (paper: 0.3, the optimum of Fig. 10A).
-pub const SWEEP_SIGMA: f64 = 0.3;
 
 /// The σ sweep of Fig. 10: 10^-2 … 10^2.
 pub fn sigmas() -> Vec<f64> {
     vec![0.01, 0.03, 0.1, 0.18, 0.3, 0.5, 1.0, 2.0, 5.0, 10.0, 100.0]
-}
-
-/// A simulated oblique Kinect V2 frame of `object` extruded to [`DISK_THICKNESS_MM`] on the
-/// table (z = 0), with the camera-to-robot extrinsics of the simulated camera (the robot frame
-/// is the object frame of the simulation).
-pub fn sim_depth_frame(
-    object: &Object,
-    seed: u64,
-) -> Result<(DepthImage, Extrinsics), ExperimentError> {
-    let kin =
-        |e: activetouch_sim::kinect::KinectError| ExperimentError::Other(format!("kinect: {e}"));
-    let extruded = ExtrudedObject::new(object.outline_mm(), DISK_THICKNESS_MM).map_err(kin)?;
-    let mut cam = SimKinect::oblique(extruded, KinectNoise::default(), seed).map_err(kin)?;
-    let frame = cam.render();
-    let pose = *cam.pose();
-    let extrinsics = Extrinsics {
-        rotation: nalgebra::Rotation3::from_matrix_unchecked(pose.rotation),
-        translation_mm: pose.eye_mm,
-    };
-    let depth =
-        DepthImage::from_u16_mm(frame.width as usize, frame.height as usize, &frame.depth_mm)
-            .map_err(|e| ExperimentError::Other(format!("vision: {e}")))?;
-    Ok((depth, extrinsics))
-}
-
-/// The exploration paper's visual pipeline on one depth frame (§III-C: PlanePCA normals,
-/// region growing from the lowest-curvature pixel of the central quarter of the image,
-/// perimeter → robot frame). Errors name what is wrong: a frame whose size does not match the
-/// intrinsics, invalid intrinsics, an all-invalid frame, a region that never closes.
-pub fn contour_from_depth(
-    depth: &DepthImage,
-    intrinsics: &Intrinsics,
-    extrinsics: &Extrinsics,
-) -> Result<(VisualContour, PipelineStats), VisionError> {
-    intrinsics.validate()?;
-    let params = PipelineParams {
-        seeds: Seeds::Auto {
-            roi: Some(PixelRect::central(
-                intrinsics.width,
-                intrinsics.height,
-                0.25,
-            )),
-        },
-        ..PipelineParams::default()
-    };
-    let out = extract_contour(depth, intrinsics, extrinsics, &params)?;
-    Ok((out.visual_contour()?, out.stats))
 }
 
 /// The visual contour of an object seen by the simulated oblique Kinect V2.
@@ -119,60 +44,8 @@ pub fn visual_contour(object: &Object, seed: u64) -> Result<VisualContour, Exper
         .map_err(|e| ExperimentError::Other(format!("vision: {e}")))
 }
 
-/// Eq. 9 prior weights at a sensor position, on the tactile grid of `setup` (None when vision
-/// has no estimate there — the loop then starts from the uniform prior).
-pub fn prior_at(
-    setup: &EdgeSetup,
-    contour: &VisualContour,
-    sigma: f64,
-    p: [f64; 2],
-) -> Option<Vec<f64>> {
-    let est = contour.estimate_at(p, K_NEAREST).ok()?;
-    // The vision estimate's radial axis is positive on the object, like the sim's r.
-    let locs: Vec<f64> = setup
-        .grid()
-        .locations_mm()
-        .iter()
-        .map(|&l| setup.distance_mm(l))
-        .collect();
-    visual_prior_weights(
-        &est,
-        &locs,
-        setup.grid().identities_deg(),
-        &PriorParams::paper(sigma),
-    )
-    .ok()
-}
-
-/// How often a run's decision episodes started from the visual prior and how often vision had
-/// no estimate (uniform prior instead).
-#[derive(Debug, Default)]
-pub struct PriorUse {
-    pub visual: std::cell::Cell<usize>,
-    pub uniform: std::cell::Cell<usize>,
-}
-
-/// The belief re-initialisation hook of §III-B for [`activetouch_control::follow_edge`]: at
-/// every new decision episode, the eq. 9 visual prior (precision `sigma`) at the sensor
-/// position, from `contour`; uniform where vision has no estimate. Counts the episodes of each
-/// kind in `uses`. Used by the exploration runners and by `activetouch follow --vision`.
-pub fn visual_prior<'a>(
-    setup: &'a EdgeSetup,
-    contour: &'a VisualContour,
-    sigma: f64,
-    uses: Option<&'a PriorUse>,
-) -> Box<activetouch_control::follow::PriorFn<'a>> {
-    Box::new(move |p: [f64; 2], _| {
-        let w = prior_at(setup, contour, sigma, p);
-        if let Some(u) = uses {
-            let c = if w.is_some() { &u.visual } else { &u.uniform };
-            c.set(c.get() + 1);
-        }
-        w
-    })
-}
-
-/// One edge-following run around `object`: touch alone (`sigma = None`) or touch + vision.
+/// One edge-following run around `object` on the simulated rig: touch alone (`sigma = None`)
+/// or touch + vision.
 pub fn run_one(
     setup: &EdgeSetup,
     model: &HistogramModel,
@@ -186,17 +59,9 @@ pub fn run_one(
         (Some(c), Some(s)) => Some(visual_prior(setup, c, s, None)),
         _ => None,
     };
-    common::follow_on_physics(
-        setup,
-        model,
-        object,
-        &EdgeServo::paper(gain),
-        &paper_config(setup),
-        None,
-        0.0,
-        seed,
-        prior,
-    )
+    let policy = EdgeServo::paper(gain);
+    let config = paper_config(setup);
+    Ok(SimFollow::new(setup, model, object, &policy, &config, seed).run(prior)?)
 }
 
 /// Mean and standard error of the mean of the per-decision angle (`angle = true`) or radial

@@ -12,99 +12,21 @@ use crate::output::{csv, json, Cell};
 use crate::plot::{self, Chart, Series, PALETTE};
 use crate::report::{Claim, PaperSection, Stated};
 use crate::ExperimentError;
-use activetouch_control::{
-    manipulate, BayesPerceiver, ManipulateConfig, ManipulateHooks, ManipulateRun, SineRamp,
-    Trajectory,
-};
-use activetouch_devices::{TapMotion, Tapper};
+use activetouch_control::ManipulateRun;
 use activetouch_perception::validation::{passive_class_errors, LikelihoodTable};
 use activetouch_perception::{Dataset, HistogramModel};
-use activetouch_sim::{
-    generate_roller, GenerateOptions, RollerSetup, SensorKind, SimRobot, SimSensor, SimWorld, Split,
-};
+use activetouch_sim::{generate_roller, GenerateOptions, RollerSetup, SensorKind, Split};
 use std::path::Path;
 
 /// Disturbance of the paper: 20 mm of sweep location at t = 50 s.
 pub const DISTURBANCE_MM: f64 = 20.0;
 pub const DISTURBANCE_AT_S: f64 = 50.0;
-/// Robot x/y placement noise of the online (physics) runs (sd, mm): the world's, not the
-/// sensor's, so it is the same for every online run.
-pub const ONLINE_ROBOT_NOISE_SD_MM: f64 = 0.1;
-/// Tracking tolerance (mm) that counts as "back on the trajectory".
-pub const RECOVERY_TOLERANCE_MM: f64 = 3.0;
 
-/// The paper's manipulation settings on a roller grid (trajectory centred on the range).
-pub fn config(setup: &RollerSetup, alpha: f64) -> ManipulateConfig {
-    let l = setup.grid().locations_mm();
-    let centre = (l[0] + l[l.len() - 1]) / 2.0;
-    ManipulateConfig {
-        policy: Trajectory {
-            target: SineRamp::paper(centre),
-            max_move_mm: 10.0,
-        },
-        alpha,
-        duration_s: 100.0,
-        dt_s: 1.0,
-        // Robot x of location 0, so that the sensor starts at the centre location with the
-        // cylinder at its home position (in contact the location moves 1:1 with the sensor).
-        origin_mm: [
-            activetouch_sim::world::CYLINDER_HOME_X_MM
-                - activetouch_sim::roller::offset_of_location_mm(centre)
-                - centre,
-            0.0,
-        ],
-        start_location_mm: centre,
-        keep_contact: true,
-    }
-}
-
-pub fn motion(setup: &RollerSetup) -> TapMotion {
-    TapMotion {
-        approach_height_mm: 5.0,
-        press_depth_mm: setup.depth_mm(),
-        n_samples: setup.n_samples(),
-    }
-}
-
-/// One manipulation run on a replay (`test = Some`) or physics world, optionally disturbed.
-pub fn run_once(
-    setup: &RollerSetup,
-    model: &HistogramModel,
-    test: Option<&Dataset>,
-    config: &ManipulateConfig,
-    disturbance: Option<(f64, f64)>,
-    robot_noise_sd_mm: f64,
-    seed: u64,
-) -> Result<ManipulateRun, ExperimentError> {
-    let world = match test {
-        Some(t) => SimWorld::replay_roller(setup.clone(), t.clone(), seed)?,
-        None => SimWorld::physics_roller(setup.clone(), seed),
-    }
-    .with_robot_noise(robot_noise_sd_mm);
-    let mut tapper: Tapper<SimRobot, SimSensor> =
-        Tapper::new(world.robot(), world.sensor(), motion(setup))?;
-    let mut perceiver = BayesPerceiver::new(model.clone());
-    let w1 = world.clone();
-    let mut truth = move |_: &mut Tapper<SimRobot, SimSensor>| w1.roller_location_mm();
-    let mut applied = false;
-    let mut disturb = move |t: f64, _: &mut Tapper<SimRobot, SimSensor>| {
-        if let Some((at, mm)) = disturbance {
-            if !applied && t >= at {
-                world.disturb_roller_location_mm(mm);
-                applied = true;
-            }
-        }
-    };
-    Ok(manipulate(
-        &mut tapper,
-        &mut perceiver,
-        config,
-        ManipulateHooks {
-            truth: Some(&mut truth),
-            disturbance: Some(&mut disturb),
-        },
-    )?)
-}
+pub use activetouch_rig::defaults::manipulation::{
+    config, motion, ONLINE_ROBOT_NOISE_SD_MM, RECOVERY_TOLERANCE_MM,
+};
+/// One manipulation run goes through the rig's simulated path.
+pub use activetouch_rig::manipulate::run_once;
 
 pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> {
     let mut section = PaperSection {

@@ -7,6 +7,7 @@
 use activetouch_control::{EdgeServo, RunStatus};
 use activetouch_experiments::{angle_position, common, exploration};
 use activetouch_perception::HistogramModel;
+use activetouch_rig::SimFollow;
 use activetouch_sim::{EdgeSetup, Object};
 
 /// A small deterministic generator (the outlines only need to be unlike anything stored).
@@ -57,29 +58,20 @@ fn trace(
     seed: u64,
 ) -> (RunStatus, f64) {
     let run = if tactip {
-        common::follow_on_physics(
+        let config = exploration::paper_config(setup);
+        SimFollow::new(
             setup,
             model,
             object,
             &EdgeServo::paper(1.0),
-            &exploration::paper_config(setup),
-            None,
-            0.0,
+            &config,
             seed + 1,
-            None,
         )
+        .run(None)
     } else {
-        common::follow_on_physics(
-            setup,
-            model,
-            object,
-            &angle_position::follow_policy(),
-            &angle_position::follow_config(setup),
-            None,
-            0.0,
-            seed + 1,
-            None,
-        )
+        let config = angle_position::follow_config(setup);
+        let policy = angle_position::follow_policy();
+        SimFollow::new(setup, model, object, &policy, &config, seed + 1).run(None)
     }
     .unwrap();
     (

@@ -2,14 +2,19 @@
 //! [`FollowRig::open`] (model, perceiver, policy, vision prior, robot, sensor, approach, safety
 //! envelope), then [`FollowRig::run`] and the typed run log [`FollowReport`].
 //!
-//! The production defaults of the follower live here ([`production_follow_config`]): the
-//! papers' loop settings plus the two guards a general follower needs (backtracking after
-//! overshooting a sharp convex corner, and the bound on one episode's radial excursion).
+//! The production defaults of the follower live in [`crate::defaults`]
+//! ([`production_follow_config`]): the papers' loop settings plus the two guards a general
+//! follower needs (backtracking after overshooting a sharp convex corner, and the bound on one
+//! episode's radial excursion).
 
 use crate::config::FollowOptions;
+pub use crate::defaults::production_follow_config;
+use crate::defaults::{self, exploration, BASE_SEED};
+use crate::prior;
 use crate::robots::{FrameSupport, LinkMonitor, OpenContext, RobotRegistry, RobotUrl};
 use crate::sensor::{self, SensorKind};
 use crate::{approach, object, PolicyKind, RigError, RunWrappers};
+use activetouch_control::follow::PriorFn;
 use activetouch_control::{
     follow_edge, BayesPerceiver, ControlError, EdgePolicy, FollowConfig, FollowHooks, FollowRun,
     RunStatus,
@@ -17,8 +22,6 @@ use activetouch_control::{
 use activetouch_devices::{
     LocalWorkObject, Pose, Robot, SafeRobot, SafetyEnvelope, TactileSensor, Tapper, ViolationPolicy,
 };
-use activetouch_experiments::common::{self, BASE_SEED};
-use activetouch_experiments::{angle_position, exploration};
 use activetouch_perception::HistogramModel;
 use activetouch_sim::{EdgeSetup, GenerateOptions, Object, SimWorld, Split};
 use activetouch_vision::{DepthImage, Extrinsics, Intrinsics, PipelineStats, VisualContour};
@@ -38,24 +41,6 @@ pub const APPROACH_ROTATION_DEG: f64 = 10.0;
 /// The work object of a real robot when none is given (mm): reachable by an IRB 120 with the
 /// tool pointing down.
 pub const DEFAULT_WORK_OBJECT_MM: [f64; 3] = [400.0, 0.0, 100.0];
-
-/// The loop settings `follow` runs with: the paper of the sensor (exploration eqs. 3 and 6 for
-/// the TacTip, the angle/position paper's threshold 0.8 for the iCub) plus backtracking to the
-/// last contact after two free taps (docs/reproduction.md) and the default bound on an
-/// episode's excursion, which the paper runners lift.
-pub fn production_follow_config(kind: SensorKind, setup: &EdgeSetup) -> FollowConfig {
-    let mut config = match kind {
-        SensorKind::IcubEdge | SensorKind::IcubCan => angle_position::follow_config(setup),
-        SensorKind::TactipEdge | SensorKind::TactipCamera | SensorKind::TactipRoller => {
-            FollowConfig {
-                max_episode_excursion_mm: None,
-                ..exploration::paper_config(setup)
-            }
-        }
-    };
-    config.backtrack_after = Some(2);
-    config
-}
 
 /// The visual prior's settings.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -316,7 +301,7 @@ pub struct FollowRig {
     vision_warning: Option<String>,
     tapper: DynTapper,
     link: Option<Box<dyn LinkMonitor>>,
-    prior_use: exploration::PriorUse,
+    prior_use: prior::PriorUse,
     wrappers: Option<std::sync::Arc<dyn RunWrappers>>,
 }
 
@@ -396,7 +381,7 @@ impl FollowRig {
             (Some(m), _) => m,
             (None, Some(p)) => HistogramModel::load(p)
                 .map_err(|e| RigError::config(format!("--model {}: {e}", p.display())))?,
-            (None, None) => common::train_edge(&setup, BASE_SEED)?.model,
+            (None, None) => defaults::train_edge(&setup, BASE_SEED)?.model,
         };
         if model.grid() != setup.grid() {
             let fits = sensor::kind_of_grid(model.grid())
@@ -422,7 +407,7 @@ impl FollowRig {
             None => {
                 // At an outline's rightmost point the counter-clockwise tangent points along +y.
                 loop_config.start_angle_deg.get_or_insert(90.0);
-                common::rightmost_point(&object).0
+                defaults::rightmost_point(&object).0
             }
         };
         let registry = RobotRegistry::standard();
@@ -433,19 +418,13 @@ impl FollowRig {
                     let test = activetouch_sim::generate_edge(
                         &setup,
                         &GenerateOptions::new(BASE_SEED, Split::Test),
-                    )
-                    .map_err(activetouch_experiments::ExperimentError::from)?;
-                    SimWorld::replay_edge(setup.clone(), object.clone(), test, config.seed)
-                        .map_err(activetouch_experiments::ExperimentError::from)?
+                    )?;
+                    SimWorld::replay_edge(setup.clone(), object.clone(), test, config.seed)?
                 }
                 _ => SimWorld::physics_edge(setup.clone(), object.clone(), config.seed),
             }
             .with_robot_noise(config.robot_noise_mm);
-            let sensor: Box<dyn TactileSensor> = Box::new(world.sensor());
-            let context = OpenContext { world: Some(world) };
-            let opened = registry.open(&url, &context)?;
-            let tapper = Tapper::new(opened.robot, sensor, common::edge_motion(&setup))?;
-            (tapper, opened.link)
+            sim_tapper(&registry, &url, world, &setup)?
         } else {
             // The sensor first: a real one calibrates in the air, before the robot moves.
             let sensor = open_sensor(config, &setup, &object, &model)?;
@@ -459,7 +438,7 @@ impl FollowRig {
                 start_mm,
             )?;
             (
-                Tapper::new(robot, sensor, common::edge_motion(&setup))?,
+                Tapper::new(robot, sensor, defaults::edge_motion(&setup))?,
                 opened.link,
             )
         };
@@ -483,7 +462,7 @@ impl FollowRig {
             vision_warning,
             tapper,
             link,
-            prior_use: exploration::PriorUse::default(),
+            prior_use: prior::PriorUse::default(),
             wrappers,
         })
     }
@@ -497,9 +476,9 @@ impl FollowRig {
             None => Box::new(bayes),
         };
         let object = &self.object;
-        let truth = |p: [f64; 2]| Some(common::true_edge(object, p));
+        let truth = |p: [f64; 2]| Some(defaults::true_edge(object, p));
         let prior = match (&self.contour, &self.config.vision) {
-            (Some((c, _)), Some(v)) => Some(exploration::visual_prior(
+            (Some((c, _)), Some(v)) => Some(prior::visual_prior(
                 &self.setup,
                 c,
                 v.sigma,
@@ -573,6 +552,94 @@ impl FollowRig {
     }
 }
 
+/// The tapper of a simulated robot: the world's sensor, and the robot the registry opens on
+/// the world for `url` (`sim`, `replay`), with the setup's tap motion.
+fn sim_tapper(
+    registry: &RobotRegistry,
+    url: &RobotUrl,
+    world: SimWorld,
+    setup: &EdgeSetup,
+) -> Result<(DynTapper, Option<Box<dyn LinkMonitor>>), RigError> {
+    let sensor: Box<dyn TactileSensor> = Box::new(world.sensor());
+    let context = OpenContext { world: Some(world) };
+    let opened = registry.open(url, &context)?;
+    let tapper = Tapper::new(opened.robot, sensor, defaults::edge_motion(setup))?;
+    Ok((tapper, opened.link))
+}
+
+/// One edge-following run of the simulated rig for a caller that already holds the parts — a
+/// trained model, an object, a policy and the loop settings (the paper runners, which sweep
+/// gains, thresholds and priors): the physics world of `object` with world seed `seed` and robot
+/// noise `robot_noise_sd_mm`, the `sim` robot from the registry, the Bayesian perceiver of
+/// `model` and ground truth from the geometry. Without `start_mm` it starts at the outline's
+/// rightmost point heading counter-clockwise (+y), as [`FollowRig::open`] does.
+pub struct SimFollow<'a> {
+    pub setup: &'a EdgeSetup,
+    pub model: &'a HistogramModel,
+    pub object: &'a Object,
+    pub policy: &'a dyn EdgePolicy,
+    pub config: &'a FollowConfig,
+    pub start_mm: Option<[f64; 2]>,
+    pub robot_noise_sd_mm: f64,
+    pub seed: u64,
+}
+
+impl<'a> SimFollow<'a> {
+    /// A run from the rightmost point without robot noise.
+    pub fn new(
+        setup: &'a EdgeSetup,
+        model: &'a HistogramModel,
+        object: &'a Object,
+        policy: &'a dyn EdgePolicy,
+        config: &'a FollowConfig,
+        seed: u64,
+    ) -> Self {
+        Self {
+            setup,
+            model,
+            object,
+            policy,
+            config,
+            start_mm: None,
+            robot_noise_sd_mm: 0.0,
+            seed,
+        }
+    }
+
+    /// Runs the loop with `prior` (e.g. [`prior::visual_prior`]) re-initialising the belief of
+    /// every decision episode, or the uniform prior without one.
+    pub fn run(&self, prior: Option<Box<PriorFn<'_>>>) -> Result<FollowRun, RigError> {
+        let world = SimWorld::physics_edge(self.setup.clone(), self.object.clone(), self.seed)
+            .with_robot_noise(self.robot_noise_sd_mm);
+        let registry = RobotRegistry::standard();
+        let (mut tapper, _) = sim_tapper(&registry, &RobotUrl::parse("sim")?, world, self.setup)?;
+        let mut perceiver = BayesPerceiver::new(self.model.clone());
+        let mut config = self.config.clone();
+        let start = match self.start_mm {
+            Some(p) => p,
+            None => {
+                // At an outline's rightmost point the counter-clockwise tangent points along +y.
+                config.start_angle_deg.get_or_insert(90.0);
+                defaults::rightmost_point(self.object).0
+            }
+        };
+        let object = self.object;
+        let truth = |p: [f64; 2]| Some(defaults::true_edge(object, p));
+        Ok(follow_edge(
+            &mut tapper,
+            &mut perceiver,
+            self.policy,
+            &config,
+            start,
+            FollowHooks {
+                truth: Some(&truth),
+                prior,
+                stop: None,
+            },
+        )?)
+    }
+}
+
 /// The sensor of a run on a real robot: the device, or the simulated sensor tapping at the pose
 /// the controller reports.
 fn open_sensor(
@@ -618,7 +685,7 @@ fn bring_to_start(
     robot
         .set_work_object(&Pose::from_xyz_mm(wx, wy, wz))
         .map_err(|e| RigError::Device(format!("setting the work object: {e}")))?;
-    let motion = common::edge_motion(setup);
+    let motion = defaults::edge_motion(setup);
     // Tool pointing down (180° about x keeps the tool x axis, hence the sensor yaw, at 0).
     let above_start = Pose {
         position_mm: Vector3::new(start[0], start[1], motion.approach_height_mm),
@@ -661,14 +728,14 @@ fn run_vision(
 ) -> Result<(Option<Contour>, Option<String>), RigError> {
     let result = match input {
         VisionInput::Sim => {
-            let (depth, extrinsics) = exploration::sim_depth_frame(object, seed)?;
-            exploration::contour_from_depth(&depth, &Intrinsics::kinect2(), &extrinsics)
+            let (depth, extrinsics) = prior::sim_depth_frame(object, seed)?;
+            prior::contour_from_depth(&depth, &Intrinsics::kinect2(), &extrinsics)
         }
         VisionInput::Frame {
             depth,
             intrinsics,
             extrinsics,
-        } => exploration::contour_from_depth(depth, intrinsics, extrinsics),
+        } => prior::contour_from_depth(depth, intrinsics, extrinsics),
     };
     use activetouch_vision::VisionError as V;
     match result {
@@ -786,10 +853,48 @@ mod tests {
     }
 
     #[test]
+    fn sim_follow_is_the_rig_s_simulated_path() {
+        // A runner's SimFollow with the parts FollowRig::open chose gives the command's run,
+        // tap for tap; another seed gives another run.
+        let model = defaults::train_edge(&EdgeSetup::icub_edge(), 5)
+            .unwrap()
+            .model;
+        let c = resolve(FollowOptions {
+            sensor: Some("icub-edge".into()),
+            max_taps: Some(60),
+            seed: Some(7),
+            ..disk()
+        })
+        .unwrap();
+        let mut rig = FollowRig::open_with_model(&c, None, Some(model.clone())).unwrap();
+        let command = rig.run(None).unwrap().report;
+        let policy = c.policy.build(c.gain, &model).unwrap();
+        let runner = |seed| {
+            SimFollow::new(
+                &rig.setup,
+                &model,
+                &rig.object,
+                policy.as_ref(),
+                &rig.loop_config,
+                seed,
+            )
+            .run(None)
+            .unwrap()
+        };
+        let same = runner(7);
+        assert!(command.summary.n_taps > 0);
+        let positions =
+            |steps: &[activetouch_control::FollowStep]| serde_json::to_string(steps).unwrap();
+        assert_eq!(positions(&same.steps), positions(&command.steps));
+        assert_eq!(same.summary.n_taps, command.summary.n_taps);
+        assert_ne!(positions(&runner(8).steps), positions(&command.steps));
+    }
+
+    #[test]
     fn a_model_for_another_grid_names_both_sizes() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("icub.bin");
-        let icub = common::train_edge(&EdgeSetup::icub_edge(), 3)
+        let icub = defaults::train_edge(&EdgeSetup::icub_edge(), 3)
             .unwrap()
             .model;
         icub.save(&path).unwrap();

@@ -10,8 +10,14 @@
 //! - [`sensor`]: the one sensor vocabulary and what each kind means for the rig.
 //! - [`policy`]: the follow policies by name.
 //! - [`object`]: the one object loader (short forms with checked keys, JSON shapes).
+//! - [`defaults`]: the production defaults — base seed, default models, tap motions, ground
+//!   truth, each paper's loop settings — that `follow`, `manipulate` and the paper runners share.
+//! - [`prior`]: the visual prior (simulated Kinect V2 frame, depth → contour, the eq. 9 hook).
 //! - [`follow`]: [`FollowRig::open`] — model, perceiver, policy, vision prior, robot, sensor,
-//!   approach and safety envelope — and its run, with the typed run log.
+//!   approach and safety envelope — and its run, with the typed run log; [`SimFollow`], the
+//!   simulated path with a model, object, policy, loop settings and prior already in hand (the
+//!   paper runners).
+//! - [`manipulate`]: the roller rig and [`manipulate::run_once`], the simulated manipulation run.
 //! - [`approach`]: the safe approach every robot command sequence starts with.
 //! - [`hardware`]: opening real tactile sensors (TacTip camera / frames, iCub CAN / candump).
 //! - [`wrap`]: [`RunWrappers`], what a command wraps the devices and perceiver in (recording).
@@ -19,16 +25,18 @@
 pub mod approach;
 pub mod collect;
 pub mod config;
+pub mod defaults;
 pub mod follow;
 pub mod hardware;
 pub mod manipulate;
 pub mod object;
 pub mod policy;
+pub mod prior;
 pub mod robots;
 pub mod sensor;
 pub mod wrap;
 
-pub use follow::{FollowOutcome, FollowReport, FollowRig, FollowRigConfig, VisionInput};
+pub use follow::{FollowOutcome, FollowReport, FollowRig, FollowRigConfig, SimFollow, VisionInput};
 pub use policy::PolicyKind;
 pub use robots::{RobotRegistry, RobotUrl};
 pub use sensor::SensorKind;
@@ -43,8 +51,17 @@ pub enum RigError {
     /// A robot, sensor, camera or link that failed to open or failed mid-run.
     #[error("{0}")]
     Device(String),
+    /// The simulated world, its data or its object geometry refused a value.
     #[error(transparent)]
-    Experiment(#[from] activetouch_experiments::ExperimentError),
+    Sim(#[from] activetouch_sim::SimError),
+    #[error(transparent)]
+    Geometry(#[from] activetouch_sim::GeometryError),
+    /// Training or using a model failed.
+    #[error(transparent)]
+    Perception(#[from] activetouch_perception::PerceptionError),
+    /// The simulated camera or the depth pipeline failed to give a frame.
+    #[error("{0}")]
+    Vision(String),
     #[error(transparent)]
     Control(#[from] activetouch_control::ControlError),
 }

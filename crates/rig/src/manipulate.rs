@@ -3,12 +3,15 @@
 //! disturbance, then the run and its typed log.
 
 use crate::config::{parse_disturbance, ManipulateOptions};
+use crate::defaults::{self, manipulation, BASE_SEED};
 use crate::robots::{RobotRegistry, RobotUrl};
 use crate::RigError;
-use activetouch_control::ManipulateConfig;
-use activetouch_experiments::common::{self, BASE_SEED};
-use activetouch_experiments::manipulation;
-use activetouch_sim::RollerSetup;
+use activetouch_control::{
+    manipulate, BayesPerceiver, ManipulateConfig, ManipulateHooks, ManipulateRun,
+};
+use activetouch_devices::Tapper;
+use activetouch_perception::{Dataset, HistogramModel};
+use activetouch_sim::{RollerSetup, SimRobot, SimSensor, SimWorld};
 use serde::Serialize;
 
 /// Every setting of a manipulation run, resolved and checked.
@@ -136,11 +139,11 @@ pub struct ManipulateReport {
 /// Trains the roller model on simulated data and runs the trajectory loop.
 pub fn run(config: &ManipulateRigConfig) -> Result<ManipulateReport, RigError> {
     let setup = RollerSetup::tactip_roller();
-    let trained = common::train_roller(&setup, BASE_SEED)?;
+    let trained = defaults::train_roller(&setup, BASE_SEED)?;
     let mut loop_config = manipulation::config(&setup, config.alpha);
     loop_config.duration_s = config.duration_s;
     let applied = config.applied_disturbance();
-    let run = manipulation::run_once(
+    let run = run_once(
         &setup,
         &trained.model,
         config.replay.then_some(&trained.test),
@@ -168,4 +171,48 @@ pub fn run(config: &ManipulateRigConfig) -> Result<ManipulateReport, RigError> {
         recovered: recovery.map(|r| r.is_some()),
         steps: run.steps,
     })
+}
+
+/// One manipulation run of the simulated rig: the roller world (a replay of `test` when given,
+/// else physics) with robot noise `robot_noise_sd_mm` and world seed `seed`, the tapper with the
+/// roller's tap motion, the Bayesian perceiver of `model`, the trajectory loop of `config`, and
+/// the disturbance `(at_s, mm)` applied once at the first step at or after `at_s`. `manipulate`
+/// and the manipulation paper's runners both run through here.
+pub fn run_once(
+    setup: &RollerSetup,
+    model: &HistogramModel,
+    test: Option<&Dataset>,
+    config: &ManipulateConfig,
+    disturbance: Option<(f64, f64)>,
+    robot_noise_sd_mm: f64,
+    seed: u64,
+) -> Result<ManipulateRun, RigError> {
+    let world = match test {
+        Some(t) => SimWorld::replay_roller(setup.clone(), t.clone(), seed)?,
+        None => SimWorld::physics_roller(setup.clone(), seed),
+    }
+    .with_robot_noise(robot_noise_sd_mm);
+    let mut tapper: Tapper<SimRobot, SimSensor> =
+        Tapper::new(world.robot(), world.sensor(), manipulation::motion(setup))?;
+    let mut perceiver = BayesPerceiver::new(model.clone());
+    let w1 = world.clone();
+    let mut truth = move |_: &mut Tapper<SimRobot, SimSensor>| w1.roller_location_mm();
+    let mut applied = false;
+    let mut disturb = move |t: f64, _: &mut Tapper<SimRobot, SimSensor>| {
+        if let Some((at, mm)) = disturbance {
+            if !applied && t >= at {
+                world.disturb_roller_location_mm(mm);
+                applied = true;
+            }
+        }
+    };
+    Ok(manipulate(
+        &mut tapper,
+        &mut perceiver,
+        config,
+        ManipulateHooks {
+            truth: Some(&mut truth),
+            disturbance: Some(&mut disturb),
+        },
+    )?)
 }

@@ -6,7 +6,7 @@ use activetouch_control::{EdgePolicy, EdgeServo, Fixation, InfoGain, InfoGainCon
 use activetouch_perception::HistogramModel;
 
 /// The exploratory step of the angle/position paper's contour following (mm), per unit gain.
-pub const FIXATION_STEP_MM: f64 = activetouch_experiments::angle_position::FOLLOW_STEP_MM;
+pub const FIXATION_STEP_MM: f64 = crate::defaults::angle_position::FOLLOW_STEP_MM;
 
 /// A policy of the follow loop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -77,7 +77,11 @@ pub(crate) fn rig_failure(error: RigError) -> anyhow::Error {
     let kind = match &error {
         RigError::Config(_) => ExitKind::BadInput,
         RigError::Device(_) => ExitKind::DeviceFailure,
-        RigError::Experiment(_) | RigError::Control(_) => ExitKind::Error,
+        RigError::Sim(_)
+        | RigError::Geometry(_)
+        | RigError::Perception(_)
+        | RigError::Vision(_)
+        | RigError::Control(_) => ExitKind::Error,
     };
     Err::<(), _>(error).exit_kind(kind).unwrap_err()
 }
