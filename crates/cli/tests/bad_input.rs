@@ -289,7 +289,7 @@ const CASES: &[Case] = &[
             "--bins",
             "-3",
         ],
-        message: &["unexpected argument '-3'"],
+        message: &["invalid value '-3' for '--bins <BINS>'"],
         code: 2,
     },
     Case {

@@ -12,7 +12,6 @@ use crate::output::{csv, json, Cell};
 use crate::plot::{self, Chart, Series, PALETTE};
 use crate::report::{Claim, PaperSection, Stated};
 use crate::ExperimentError;
-use activetouch_control::ManipulateRun;
 use activetouch_perception::validation::{passive_class_errors, LikelihoodTable};
 use activetouch_perception::{Dataset, HistogramModel};
 use activetouch_sim::{generate_roller, GenerateOptions, RollerSetup, SensorKind, Split};
