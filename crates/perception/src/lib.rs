@@ -53,7 +53,7 @@ pub use model::{
     DELTA_RELATIVE_ERROR, MODEL_FORMAT_VERSION, MODEL_MAGIC,
 };
 pub use prior::Prior;
-pub use tap::Tap;
+pub use tap::{Tap, TapBatch, TapView};
 
 /// The SIMD level of the likelihood kernel: which levels this CPU can run, which one models
 /// are built for (chosen once per process; `ACTIVETOUCH_SIMD` forces it), and forcing one.

@@ -1,15 +1,16 @@
 //! numpy arrays ⇄ the perception crate's taps, labels and grids.
 //!
-//! Taps are read from float32 or float64 arrays in any memory order: a C-contiguous float32
-//! array is copied into each [`Tap`] with one `memcpy` per tap straight from numpy's buffer (the
-//! perception crate's taps own their values); any other layout or float64 is converted in the
-//! same single pass over a strided view. Nothing else is accepted: an integer or object array is
+//! Taps are read from float32 or float64 arrays in any memory order. To evaluate, a
+//! C-contiguous float32 array is borrowed as it is ([`TapArray`]: numpy's buffer is read in
+//! place, no value copied); any other layout or float64 is converted once into one buffer. To
+//! train or build a dataset, the values are copied into owned [`Tap`]s in the same single pass. Nothing else is accepted: an integer or object array is
 //! a `ValueError` naming its dtype, so a silently truncated or rescaled tap cannot happen.
 
-use activetouch_perception::{ClassGrid, Tap};
+use activetouch_perception::{ClassGrid, Tap, TapBatch};
 use numpy::ndarray::{ArrayViewD, Axis};
 use numpy::{
-    dtype, PyArrayDescrMethods, PyArrayDyn, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods,
+    dtype, PyArrayDescrMethods, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArray,
+    PyUntypedArrayMethods,
 };
 use pyo3::prelude::*;
 
@@ -84,11 +85,13 @@ fn taps_from_view<T: Copy + Into<f64>>(
     Ok(taps)
 }
 
-/// Reads taps from a float32/float64 array of 2 (one tap) or 3 (a batch) dimensions; when
-/// `n_dims` is given the last axis must have that length.
-pub fn taps(obj: &Bound<'_, PyAny>, name: &str, n_dims: Option<usize>) -> PyResult<TapInput> {
-    let py = obj.py();
-    let array = ndarray(obj, name)?;
+/// The shape checks of [`taps`] and [`tap_array`]: 2 or 3 axes, none empty, the last of
+/// `n_dims` when given. Returns `(n_taps, n_samples, n_dims)`.
+fn checked_shape(
+    array: &Bound<'_, PyUntypedArray>,
+    name: &str,
+    n_dims: Option<usize>,
+) -> PyResult<(usize, usize, usize)> {
     let shape = array.shape().to_vec();
     if !(shape.len() == 2 || shape.len() == 3) {
         return Err(value_error(format!(
@@ -109,7 +112,19 @@ pub fn taps(obj: &Bound<'_, PyAny>, name: &str, n_dims: Option<usize>) -> PyResu
             )));
         }
     }
-    let batch = shape.len() == 3;
+    Ok(match shape.len() {
+        2 => (1, shape[0], shape[1]),
+        _ => (shape[0], shape[1], shape[2]),
+    })
+}
+
+/// Reads taps from a float32/float64 array of 2 (one tap) or 3 (a batch) dimensions; when
+/// `n_dims` is given the last axis must have that length.
+pub fn taps(obj: &Bound<'_, PyAny>, name: &str, n_dims: Option<usize>) -> PyResult<TapInput> {
+    let py = obj.py();
+    let array = ndarray(obj, name)?;
+    checked_shape(array, name, n_dims)?;
+    let batch = array.shape().len() == 3;
     let c_order = array.is_c_contiguous();
     let taps = if array.dtype().is_equiv_to(&dtype::<f32>(py)) {
         let a = array.cast::<PyArrayDyn<f32>>()?.readonly();
@@ -190,4 +205,76 @@ pub fn grid(
         floats(identities_deg, "identities_deg")?,
     )
     .map_err(perception)
+}
+
+/// The values of taps to evaluate: numpy's own buffer (C-contiguous float32) or one converted copy.
+enum TapValues<'py> {
+    Borrowed(PyReadonlyArrayDyn<'py, f32>),
+    Converted(Vec<f32>),
+}
+
+/// An array of one tap or a batch, read for evaluation ([`tap_array`]).
+pub struct TapArray<'py> {
+    values: TapValues<'py>,
+    /// `(n_taps, n_samples, n_dims)`; one tap is a batch of 1.
+    pub shape: (usize, usize, usize),
+    /// `true` for a 3-d batch (the result keeps the leading axis).
+    pub batch: bool,
+}
+
+impl TapArray<'_> {
+    /// All values, tap by tap, row-major.
+    pub fn values(&self) -> &[f32] {
+        match &self.values {
+            // a C-contiguous array (checked when it was read)
+            TapValues::Borrowed(a) => a.as_slice().expect("C-contiguous"),
+            TapValues::Converted(v) => v,
+        }
+    }
+
+    /// The taps as a checked batch over [`TapArray::values`] (every value finite: the error
+    /// names the first one that is not, by tap, sample and dim). Runs without the GIL.
+    pub fn checked<'a>(
+        values: &'a [f32],
+        shape: (usize, usize, usize),
+    ) -> Result<TapBatch<'a>, activetouch_perception::PerceptionError> {
+        TapBatch::new(shape.0, shape.1, shape.2, values)
+    }
+}
+
+/// Reads taps to evaluate from a float32/float64 array of 2 (one tap) or 3 (a batch)
+/// dimensions, with the same checks and messages as [`taps`]; a C-contiguous float32 array is
+/// borrowed, not copied. Finiteness is checked by [`TapArray::checked`].
+pub fn tap_array<'py>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+    n_dims: Option<usize>,
+) -> PyResult<TapArray<'py>> {
+    let py = obj.py();
+    let array = ndarray(obj, name)?;
+    let shape = checked_shape(array, name, n_dims)?;
+    let batch = array.shape().len() == 3;
+    // `as_slice` also takes a Fortran-ordered array, whose memory order is not the taps'
+    let c_order = array.is_c_contiguous();
+    let values = if array.dtype().is_equiv_to(&dtype::<f32>(py)) {
+        let a = array.cast::<PyArrayDyn<f32>>()?.readonly();
+        if c_order && a.as_slice().is_ok() {
+            TapValues::Borrowed(a)
+        } else {
+            TapValues::Converted(a.as_array().iter().copied().collect())
+        }
+    } else if array.dtype().is_equiv_to(&dtype::<f64>(py)) {
+        let a = array.cast::<PyArrayDyn<f64>>()?.readonly();
+        TapValues::Converted(a.as_array().iter().map(|&v| v as f32).collect())
+    } else {
+        return Err(value_error(format!(
+            "{name} must be a float32 or float64 array, got dtype {}",
+            array.dtype()
+        )));
+    };
+    Ok(TapArray {
+        values,
+        shape,
+        batch,
+    })
 }

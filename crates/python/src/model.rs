@@ -23,28 +23,31 @@ pub struct HistogramModel {
 }
 
 impl HistogramModel {
-    /// The log-likelihoods of `taps` (read by [`arrays::taps`]) as a numpy array; the
-    /// evaluation runs with the GIL released.
+    /// The log-likelihoods of `taps` (read by [`arrays::tap_array`]: numpy's buffer itself
+    /// when it is C-contiguous float32) as a numpy array; the checks and the evaluation run
+    /// with the GIL released.
     fn evaluate<'py>(
         &self,
         py: Python<'py>,
         taps: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let input = arrays::taps(taps, "taps", Some(self.inner.n_dims()))?;
+        let input = arrays::tap_array(taps, "taps", Some(self.inner.n_dims()))?;
         let model = &self.inner;
         let (n_loc, n_id) = (model.grid().n_locations(), model.grid().n_identities());
+        let (values, shape, batch) = (input.values(), input.shape, input.batch);
         let values = py
             .detach(|| {
-                if input.batch {
-                    model.log_likelihood_batch(&input.taps)
+                let taps = arrays::TapArray::checked(values, shape)?;
+                if batch {
+                    model.log_likelihood_batch_view(taps)
                 } else {
-                    model.log_likelihood(&input.taps[0])
+                    model.log_likelihood_view(taps.get(0))
                 }
             })
             .map_err(perception)?;
         let flat = PyArray1::from_vec(py, values);
-        Ok(if input.batch {
-            flat.reshape([input.taps.len(), n_loc, n_id])?.into_any()
+        Ok(if batch {
+            flat.reshape([shape.0, n_loc, n_id])?.into_any()
         } else {
             flat.reshape([n_loc, n_id])?.into_any()
         })

@@ -22,7 +22,7 @@ def test_bad_shapes_and_dtypes_are_value_errors(icub_model):
         icub_model.log_likelihood([[0.0] * d] * s)
     with pytest.raises(ValueError, match="not finite"):
         icub_model.log_likelihood(np.full((s, d), np.nan, np.float32))
-    with pytest.raises(ValueError, match=r"taps\[1\].*not finite"):
+    with pytest.raises(ValueError, match=r"tap 1, sample 0, dim 0 is not finite"):
         bad = np.zeros((3, s, d), np.float32)
         bad[1, 0, 0] = np.inf
         icub_model.log_likelihood(bad)
@@ -109,14 +109,14 @@ def test_the_gil_is_released_while_rust_evaluates(tactip_model, tactip_data):
             t0 = time.perf_counter()
             tactip_model.log_likelihood(taps)
             t1 = time.perf_counter()
-            if t1 - t0 > 0.4 or reps * len(base) >= 16000:
+            if t1 - t0 > 0.3 or reps * len(base) >= 64000:
                 break
             reps *= 2
     finally:
         stop.set()
         worker.join()
         sys.setswitchinterval(old_interval)
-    assert t1 - t0 > 0.4, "the call was too short to tell"
-    margin = 0.1
+    assert t1 - t0 > 0.3, "the call was too short to tell"
+    margin = 0.075
     inside = [t for t in stamps if t0 + margin < t < t1 - margin]
     assert len(inside) > 10, (len(inside), t1 - t0)

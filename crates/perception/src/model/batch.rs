@@ -10,7 +10,7 @@ use super::evaluate::prefetch_slice;
 #[cfg(target_arch = "x86_64")]
 use super::evaluate::{CodedRuns, Scratch, SCRATCH};
 use super::HistogramModel;
-use crate::{PerceptionError, Tap};
+use crate::{PerceptionError, Tap, TapBatch, TapView};
 
 /// Taps per batch block of [`HistogramModel::log_likelihood_batch`] (the blocked f64 and the
 /// matrix-product kernels: the table rows a block uses are gathered once per block).
@@ -30,6 +30,55 @@ pub(super) const LINE_TAPS: usize = 16;
 /// Largest one-line slice of a model's columns (64 bytes each) for which batches are
 /// evaluated line by line (see [`HistogramModel::batches_by_line`]).
 pub(super) const LINE_SLICE_BYTES: usize = 256 * 1024;
+
+/// The taps of a batch: owned [`Tap`]s, or taps stored back to back ([`TapBatch`]).
+#[derive(Debug, Clone, Copy)]
+pub(super) enum Taps<'a> {
+    Owned(&'a [Tap]),
+    Flat(TapBatch<'a>),
+}
+
+impl<'a> Taps<'a> {
+    pub(super) fn len(&self) -> usize {
+        match self {
+            Taps::Owned(t) => t.len(),
+            Taps::Flat(b) => b.len(),
+        }
+    }
+
+    /// Tap `i` (panics when `i ≥ len`).
+    pub(super) fn get(&self, i: usize) -> TapView<'a> {
+        match self {
+            Taps::Owned(t) => t[i].view(),
+            Taps::Flat(b) => b.get(i),
+        }
+    }
+
+    /// The taps `range` (panics outside `0..=len`).
+    pub(super) fn slice(&self, range: std::ops::Range<usize>) -> Taps<'a> {
+        match self {
+            Taps::Owned(t) => Taps::Owned(&t[range]),
+            Taps::Flat(b) => Taps::Flat(b.slice(range)),
+        }
+    }
+
+    pub(super) fn iter(&self) -> impl Iterator<Item = TapView<'a>> + '_ {
+        (0..self.len()).map(|i| self.get(i))
+    }
+
+    /// Consecutive pieces of at most `size` taps (`size` ≥ 1).
+    pub(super) fn chunks(&self, size: usize) -> impl Iterator<Item = Taps<'a>> + '_ {
+        (0..self.len())
+            .step_by(size)
+            .map(move |start| self.slice(start..(start + size).min(self.len())))
+    }
+}
+
+impl<'a> From<&'a [Tap]> for Taps<'a> {
+    fn from(taps: &'a [Tap]) -> Self {
+        Taps::Owned(taps)
+    }
+}
 
 /// Which kernel [`HistogramModel::log_likelihood_batch`] uses (`Blocked` and `Matmul` only to
 /// test and compare them).
@@ -57,12 +106,21 @@ impl HistogramModel {
     /// the zero counts. Equals [`HistogramModel::log_likelihood`] within [`BATCH_TOLERANCE`](super::BATCH_TOLERANCE);
     /// deterministic (the block split does not depend on the thread count).
     pub fn log_likelihood_batch(&self, taps: &[Tap]) -> Result<Vec<f64>, PerceptionError> {
-        self.batch(taps, BatchKernel::Auto)
+        self.batch(Taps::Owned(taps), BatchKernel::Auto)
+    }
+
+    /// As [`HistogramModel::log_likelihood_batch`], of taps stored back to back and borrowed
+    /// (a numpy array's buffer): no value is copied. The same numbers, bit for bit.
+    pub fn log_likelihood_batch_view(
+        &self,
+        taps: TapBatch<'_>,
+    ) -> Result<Vec<f64>, PerceptionError> {
+        self.batch(Taps::Flat(taps), BatchKernel::Auto)
     }
 
     /// As [`HistogramModel::log_likelihood_batch`], always as a faer matrix product per block.
     pub fn log_likelihood_batch_matmul(&self, taps: &[Tap]) -> Result<Vec<f64>, PerceptionError> {
-        self.batch(taps, BatchKernel::Matmul)
+        self.batch(Taps::Owned(taps), BatchKernel::Matmul)
     }
 
     /// As [`HistogramModel::log_likelihood_batch`], into `out` (`n_taps × n_classes`, every
@@ -84,6 +142,7 @@ impl HistogramModel {
                 self.grid.n_classes()
             )));
         }
+        let taps = Taps::Owned(taps);
         self.check_taps(taps)?;
         // SAFETY: `MaybeUninit<f64>` has the layout of f64, and the evaluation only ever
         // writes initialised values into it, so `out` stays initialised.
@@ -92,7 +151,14 @@ impl HistogramModel {
         Ok(())
     }
 
-    fn check_taps(&self, taps: &[Tap]) -> Result<(), PerceptionError> {
+    fn check_taps(&self, taps: Taps<'_>) -> Result<(), PerceptionError> {
+        if let Taps::Flat(b) = taps {
+            // one shape for all
+            return match b.is_empty() {
+                true => Ok(()),
+                false => self.check_tap(b.get(0)),
+            };
+        }
         for (i, tap) in taps.iter().enumerate() {
             self.check_tap(tap)
                 .map_err(|e| PerceptionError::InvalidTap(format!("tap {i}: {e}")))?;
@@ -102,7 +168,7 @@ impl HistogramModel {
 
     pub(super) fn batch(
         &self,
-        taps: &[Tap],
+        taps: Taps<'_>,
         kernel: BatchKernel,
     ) -> Result<Vec<f64>, PerceptionError> {
         self.check_taps(taps)?;
@@ -120,7 +186,7 @@ impl HistogramModel {
     /// piece with zeros just before evaluating it.
     fn batch_into(
         &self,
-        taps: &[Tap],
+        taps: Taps<'_>,
         out: &mut [std::mem::MaybeUninit<f64>],
         kernel: BatchKernel,
     ) {
@@ -140,7 +206,11 @@ impl HistogramModel {
         };
         let blocks = out
             .par_chunks_mut(block * n_classes)
-            .zip(taps.par_chunks(block));
+            .enumerate()
+            .map(|(i, piece)| {
+                let start = i * block;
+                (piece, taps.slice(start..(start + block).min(taps.len())))
+            });
         if coded {
             // The byte-coded kernel reads a quarter of the bytes of the f32 table and adds 64
             // entries per instruction: faster than the blocked f64 kernel, and equal to
@@ -157,11 +227,11 @@ impl HistogramModel {
                 }
                 for (i, (row, tap)) in out_block
                     .chunks_exact_mut(n_classes)
-                    .zip(tap_block)
+                    .zip(tap_block.iter())
                     .enumerate()
                 {
-                    if let Some(next) = tap_block.get(i + 1) {
-                        prefetch_slice(next.values());
+                    if i + 1 < tap_block.len() {
+                        prefetch_slice(tap_block.get(i + 1).values());
                     }
                     self.evaluate_into(tap, zero_filled(row));
                 }
@@ -189,7 +259,7 @@ impl HistogramModel {
 
     /// [`HistogramModel::evaluate_by_line_uninit`] into an initialised `out` (for tests).
     #[cfg(test)]
-    pub(super) fn evaluate_by_line(&self, taps: &[Tap], out: &mut [f64]) {
+    pub(super) fn evaluate_by_line(&self, taps: Taps<'_>, out: &mut [f64]) {
         // SAFETY: `MaybeUninit<f64>` has the layout of f64, and the evaluation only writes
         // initialised values, so `out` stays initialised.
         let slots = unsafe { &mut *(out as *mut [f64] as *mut [std::mem::MaybeUninit<f64>]) };
@@ -203,7 +273,7 @@ impl HistogramModel {
     /// entry is initialised: the kernel writes each one, so there is no zero fill before it.
     pub(super) fn evaluate_by_line_uninit(
         &self,
-        taps: &[Tap],
+        taps: Taps<'_>,
         out: &mut [std::mem::MaybeUninit<f64>],
     ) {
         assert!(taps.len() <= LINE_TAPS);
@@ -226,7 +296,7 @@ impl HistogramModel {
                 }
                 let tables = self.code_tables();
                 let mut scales = [0.0; LINE_TAPS];
-                for (scale, t) in scales.iter_mut().zip(taps) {
+                for (scale, t) in scales.iter_mut().zip(taps.iter()) {
                     *scale = 1.0 / (t.n_samples() * t.n_dims()) as f64;
                 }
                 // the kernel checks the counts and the rows against their tables
@@ -240,12 +310,12 @@ impl HistogramModel {
             });
             return;
         }
-        for (row, tap) in out.chunks_exact_mut(n_classes).zip(taps) {
+        for (row, tap) in out.chunks_exact_mut(n_classes).zip(taps.iter()) {
             self.evaluate_into(tap, zero_filled(row));
         }
     }
 
-    pub(super) fn batch_block(&self, taps: &[Tap], out: &mut [f64], force_matmul: bool) {
+    pub(super) fn batch_block(&self, taps: Taps<'_>, out: &mut [f64], force_matmul: bool) {
         let n_classes = self.grid.n_classes();
         let nb = self.config.n_bins;
         // Compact the (dim, bin) columns used by this block.
@@ -253,7 +323,7 @@ impl HistogramModel {
         let mut used: Vec<u32> = Vec::new();
         let mut tap_runs = Vec::with_capacity(taps.len());
         let mut scratch = BinScratch::default();
-        for tap in taps {
+        for tap in taps.iter() {
             self.tap_runs(tap, &mut scratch);
             let runs = scratch.runs.clone();
             for &(col, _) in &runs {
@@ -271,7 +341,7 @@ impl HistogramModel {
         }
         let mut lhs = faer::Mat::<f64>::zeros(taps.len(), n_used);
         for (t, runs) in tap_runs.iter().enumerate() {
-            let scale = 1.0 / (taps[t].n_samples() * taps[t].n_dims()) as f64;
+            let scale = 1.0 / (taps.get(t).n_samples() * taps.get(t).n_dims()) as f64;
             for &(col, count) in runs {
                 lhs[(t, column_of[col as usize] as usize)] = f64::from(count) * scale;
             }
@@ -306,7 +376,7 @@ impl HistogramModel {
     /// table byte is fetched from memory once per block of taps instead of once per tap.
     pub(super) fn batch_block_blocked(
         &self,
-        taps: &[Tap],
+        taps: Taps<'_>,
         tap_runs: &[Vec<(u32, u32)>],
         out: &mut [f64],
     ) {

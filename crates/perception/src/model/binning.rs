@@ -9,7 +9,7 @@ use super::evaluate::CodedRuns;
 #[cfg(target_arch = "x86_64")]
 use super::ColumnCode;
 use super::HistogramModel;
-use crate::Tap;
+use crate::TapView;
 
 /// Buffers of [`HistogramModel::tap_runs`]; the cell tables are all zero between calls.
 #[derive(Default)]
@@ -66,14 +66,14 @@ impl HistogramModel {
     /// [`HistogramModel::bin`], by the same f64 operations vectorised over a block of dims.
     /// Samples are counted in a per-cell table (no sort)
     /// whose occupied cells are read back 64 at a time and cleared (see `count_runs`).
-    pub(super) fn tap_runs(&self, tap: &Tap, scratch: &mut BinScratch) {
+    pub(super) fn tap_runs(&self, tap: TapView<'_>, scratch: &mut BinScratch) {
         self.plan
             .kernel
             .vectorize(|| self.tap_runs_generic(tap, scratch));
     }
 
     #[inline(always)]
-    pub(super) fn tap_runs_generic(&self, tap: &Tap, scratch: &mut BinScratch) {
+    pub(super) fn tap_runs_generic(&self, tap: TapView<'_>, scratch: &mut BinScratch) {
         let BinScratch {
             cells,
             wide_cells,
@@ -93,13 +93,13 @@ impl HistogramModel {
     /// Whether [`HistogramModel::tap_runs_sorted`] can take `tap`: a coded model on a CPU with
     /// the kernel and the sorting instructions, and counts that fit the kernel (at most 127
     /// samples, and `255 · samples · dims < 2³¹`).
-    pub(super) fn sorts_while_binning(&self, tap: &Tap) -> bool {
+    pub(super) fn sorts_while_binning(&self, tap: TapView<'_>) -> bool {
         self.sorter(tap).is_some()
     }
 
     /// The sorting witness, when [`HistogramModel::sorts_while_binning`] holds.
     #[cfg(target_arch = "x86_64")]
-    pub(super) fn sorter(&self, tap: &Tap) -> Option<Avx512Sort> {
+    pub(super) fn sorter(&self, tap: TapView<'_>) -> Option<Avx512Sort> {
         let Kernel::Avx512(t) = self.plan.kernel else {
             return None;
         };
@@ -110,7 +110,7 @@ impl HistogramModel {
     }
 
     #[cfg(not(target_arch = "x86_64"))]
-    pub(super) fn sorter(&self, _tap: &Tap) -> Option<std::convert::Infallible> {
+    pub(super) fn sorter(&self, _tap: TapView<'_>) -> Option<std::convert::Infallible> {
         None
     }
 
@@ -121,7 +121,7 @@ impl HistogramModel {
     #[cfg(target_arch = "x86_64")]
     pub(super) fn tap_runs_sorted(
         &self,
-        tap: &Tap,
+        tap: TapView<'_>,
         scratch: &mut BinScratch,
         coded: &mut CodedRuns,
     ) {
@@ -153,7 +153,7 @@ impl HistogramModel {
     #[inline(always)]
     pub(super) fn count_runs<C: CellCount, S: RunSink<C>>(
         &self,
-        tap: &Tap,
+        tap: TapView<'_>,
         cells: &mut Vec<C>,
         pass_cells: &mut Vec<u32>,
         sink: &mut S,

@@ -61,7 +61,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::{ClassGrid, Dataset, PerceptionError, Tap};
+use crate::{ClassGrid, Dataset, PerceptionError, Tap, TapView};
 
 pub(crate) mod arch;
 mod batch;
@@ -536,7 +536,7 @@ impl HistogramModel {
         Binner::new(&self.mins, &self.maxs, self.config.n_bins).bin(dim, v)
     }
 
-    fn check_tap(&self, tap: &Tap) -> Result<(), PerceptionError> {
+    fn check_tap(&self, tap: TapView<'_>) -> Result<(), PerceptionError> {
         if tap.n_dims() != self.n_dims {
             return Err(PerceptionError::InvalidTap(format!(
                 "tap has {} dims, the model was trained on {}",
@@ -549,13 +549,27 @@ impl HistogramModel {
 
     /// Log-likelihood of every class for one tap (eq. 7), in class order.
     pub fn log_likelihood(&self, tap: &Tap) -> Result<Vec<f64>, PerceptionError> {
+        self.log_likelihood_view(tap.view())
+    }
+
+    /// As [`HistogramModel::log_likelihood`], of a tap borrowed from elsewhere.
+    pub fn log_likelihood_view(&self, tap: TapView<'_>) -> Result<Vec<f64>, PerceptionError> {
         let mut out = vec![0.0; self.grid.n_classes()];
-        self.log_likelihood_into(tap, &mut out)?;
+        self.log_likelihood_view_into(tap, &mut out)?;
         Ok(out)
     }
 
     /// As [`HistogramModel::log_likelihood`], into `out` (length `n_classes`).
     pub fn log_likelihood_into(&self, tap: &Tap, out: &mut [f64]) -> Result<(), PerceptionError> {
+        self.log_likelihood_view_into(tap.view(), out)
+    }
+
+    /// As [`HistogramModel::log_likelihood_view`], into `out` (length `n_classes`).
+    pub fn log_likelihood_view_into(
+        &self,
+        tap: TapView<'_>,
+        out: &mut [f64],
+    ) -> Result<(), PerceptionError> {
         self.check_tap(tap)?;
         let n_classes = self.grid.n_classes();
         if out.len() != n_classes {
@@ -569,7 +583,7 @@ impl HistogramModel {
     }
 
     /// [`HistogramModel::log_likelihood_into`] after its checks, at the plan's level.
-    fn evaluate_into(&self, tap: &Tap, out: &mut [f64]) {
+    fn evaluate_into(&self, tap: TapView<'_>, out: &mut [f64]) {
         let scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
         SCRATCH.with(|scratch| {
             let mut scratch = scratch.borrow_mut();

@@ -1,5 +1,5 @@
 use super::arch::portable::ROW_TILE;
-use super::batch::{BatchKernel, LINE_TAPS};
+use super::batch::{BatchKernel, Taps, LINE_TAPS};
 use super::binning::{BinScratch, PlainRuns};
 use super::evaluate::{CodedRuns, SumScratch};
 use super::*;
@@ -150,7 +150,7 @@ fn batch_tiles_padding_and_blocks_agree_with_single_taps() {
     assert!(!m.plan.sparse_class.is_empty());
     assert!(!m.plan.dense_code.is_empty());
     let auto = m.log_likelihood_batch(test.taps()).unwrap();
-    let batch = m.batch(test.taps(), BatchKernel::Blocked).unwrap();
+    let batch = m.batch(test.taps().into(), BatchKernel::Blocked).unwrap();
     let matmul = m.log_likelihood_batch_matmul(test.taps()).unwrap();
     // every output entry is written (the output starts uninitialised), by every kernel
     for out in [&auto, &batch, &matmul] {
@@ -158,7 +158,7 @@ fn batch_tiles_padding_and_blocks_agree_with_single_taps() {
         assert!(out.iter().all(|v| v.is_finite()));
     }
     for kernel in [BatchKernel::Auto, BatchKernel::Blocked, BatchKernel::Matmul] {
-        assert!(m.batch(&[], kernel).unwrap().is_empty());
+        assert!(m.batch(Taps::Owned(&[]), kernel).unwrap().is_empty());
     }
     for (i, tap) in test.taps().iter().enumerate().step_by(7) {
         let single = m.log_likelihood(tap).unwrap();
@@ -272,7 +272,7 @@ fn check_coded_rows_and_sums(m: &HistogramModel, test: &Dataset) -> [usize; 4] {
     let mut partial = Vec::new();
     let mut used = [0usize; 4];
     for tap in test.taps().iter().step_by(11) {
-        m.tap_runs(tap, &mut scratch);
+        m.tap_runs(tap.view(), &mut scratch);
         let runs = &scratch.runs.clone();
         let coded: Vec<(u32, u32)> = runs
             .iter()
@@ -315,8 +315,8 @@ fn check_coded_rows_and_sums(m: &HistogramModel, test: &Dataset) -> [usize; 4] {
             used[v] += want.len();
         }
         #[cfg(target_arch = "x86_64")]
-        if m.sorts_while_binning(tap) {
-            m.tap_runs_sorted(tap, &mut scratch, &mut while_binning);
+        if m.sorts_while_binning(tap.view()) {
+            m.tap_runs_sorted(tap.view(), &mut scratch, &mut while_binning);
             for v in 0..3 {
                 assert_eq!(while_binning.rows(v), sorted.rows(v));
             }
@@ -398,7 +398,7 @@ fn check_coded_rows_and_sums(m: &HistogramModel, test: &Dataset) -> [usize; 4] {
         .chunks_mut(LINE_TAPS * n_classes)
         .zip(taps.chunks(LINE_TAPS))
     {
-        m.evaluate_by_line(chunk, rows);
+        m.evaluate_by_line(chunk.into(), rows);
     }
     for (tap, row) in taps.iter().zip(by_line.chunks_exact(n_classes)) {
         assert_eq!(m.log_likelihood(tap).unwrap(), row);
@@ -494,17 +494,17 @@ fn fast_binning_is_exact_at_bin_edges() {
                 }
             }
             let mut scratch = BinScratch::default();
-            m.tap_runs(&tap, &mut scratch);
+            m.tap_runs(tap.view(), &mut scratch);
             assert_eq!(scratch.runs, want.into_iter().collect::<Vec<_>>());
             // the portable build of the same code (what CPUs without AVX2 run) agrees
             let dispatched = scratch.runs.clone();
-            m.tap_runs_generic(&tap, &mut scratch);
+            m.tap_runs_generic(tap.view(), &mut scratch);
             assert_eq!(scratch.runs, dispatched);
         }
         // a long tap (the four-byte cell table) counts every sample
         let long = Tap::new(values.len() / 4, 4, values.clone()).unwrap();
         let mut scratch = BinScratch::default();
-        m.tap_runs(&long, &mut scratch);
+        m.tap_runs(long.view(), &mut scratch);
         let total: u32 = scratch.runs.iter().map(|&(_, n)| n).sum();
         assert_eq!(total as usize, values.len());
     }
@@ -527,7 +527,7 @@ fn fast_binning_is_exact_at_bin_edges() {
     .unwrap();
     let m = HistogramModel::train(&train, &HistogramConfig::default()).unwrap();
     let mut scratch = BinScratch::default();
-    m.tap_runs(&Tap::new(1, 4, v.to_vec()).unwrap(), &mut scratch);
+    m.tap_runs(Tap::new(1, 4, v.to_vec()).unwrap().view(), &mut scratch);
     let want: Vec<(u32, u32)> = (0..4)
         .map(|k| ((k * 100 + m.bin(k, v[k])) as u32, 1))
         .collect();
@@ -555,7 +555,7 @@ fn tap_runs_count_the_defined_bins() {
     let tap = Tap::new(40, 3, values).unwrap();
     // the four-byte cell table of long taps, forced on a short one
     let mut sink = PlainRuns(Vec::new());
-    m.count_runs::<u32, _>(&tap, &mut Vec::new(), &mut Vec::new(), &mut sink);
+    m.count_runs::<u32, _>(tap.view(), &mut Vec::new(), &mut Vec::new(), &mut sink);
     let runs = sink.0;
     let mut want = std::collections::BTreeMap::new();
     for row in tap.values().chunks_exact(3) {
@@ -568,7 +568,7 @@ fn tap_runs_count_the_defined_bins() {
     let want: Vec<_> = want.into_iter().collect();
     assert_eq!(runs, want);
     let mut scratch = BinScratch::default();
-    m.tap_runs(&tap, &mut scratch);
+    m.tap_runs(tap.view(), &mut scratch);
     assert_eq!(scratch.runs, want);
     assert!(runs.iter().any(|&(c, _)| c == 0) && runs.iter().any(|&(c, _)| c == 99));
 }
@@ -744,4 +744,50 @@ fn models_are_built_for_the_chosen_level() {
         .contains("avx3"));
     assert_eq!(Level::parse("AVX2").unwrap(), Level::Avx2);
     assert!(Level::supported().contains(&Level::Scalar) && Level::Portable.is_supported());
+}
+
+/// Taps stored back to back and borrowed evaluate to the owned batch's bits, through every
+/// batch kernel's block split (599 taps: several blocks, a short last one), one by one too;
+/// a batch of bad shape or with a non-finite value is refused naming the tap, sample and dim.
+#[test]
+fn a_borrowed_batch_equals_the_owned_batch_bit_for_bit() {
+    use crate::{TapBatch, TapView};
+    let (m, test) = synthetic_model(599, (8, 40, 0.6), (20, 0.01), 4);
+    let (n_samples, n_dims) = (test.taps()[0].n_samples(), test.taps()[0].n_dims());
+    let flat: Vec<f32> = test
+        .taps()
+        .iter()
+        .flat_map(|t| t.values().to_vec())
+        .collect();
+    let view = TapBatch::new(test.len(), n_samples, n_dims, &flat).unwrap();
+    let owned = m.log_likelihood_batch(test.taps()).unwrap();
+    let borrowed = m.log_likelihood_batch_view(view).unwrap();
+    assert_eq!(owned.len(), borrowed.len());
+    assert!(owned
+        .iter()
+        .zip(&borrowed)
+        .all(|(a, b)| a.to_bits() == b.to_bits()));
+    for kernel in [BatchKernel::Blocked, BatchKernel::Matmul] {
+        let a = m.batch(test.taps().into(), kernel).unwrap();
+        let b = m.batch(Taps::Flat(view), kernel).unwrap();
+        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+    }
+    let i = 311;
+    let one = TapView::new(n_samples, n_dims, view.get(i).values()).unwrap();
+    let single = m.log_likelihood_view(one).unwrap();
+    assert_eq!(single, m.log_likelihood(&test.taps()[i]).unwrap());
+
+    let mut bad = flat.clone();
+    bad[2 * n_samples * n_dims + 3 * n_dims + 5] = f32::NAN;
+    let err = TapBatch::new(test.len(), n_samples, n_dims, &bad).unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("NaN at tap 2, sample 3, dim 5 is not finite"),
+        "{err}"
+    );
+    let err = TapBatch::new(test.len() + 1, n_samples, n_dims, &flat).unwrap_err();
+    assert!(err.to_string().contains("do not fill 600 taps"), "{err}");
+    // a batch of another dim count than the model's is refused by the model
+    let other = TapBatch::new(1, 1, n_dims * n_samples, &flat[..n_dims * n_samples]).unwrap();
+    assert!(m.log_likelihood_batch_view(other).is_err());
 }
