@@ -15,6 +15,7 @@ timeit reports, so a busy spell of a shared machine hits both. Prints the CPU an
 """
 
 import argparse
+import os
 import platform
 import time
 
@@ -54,7 +55,8 @@ def main():
     taps = test["taps"]
     tap = np.ascontiguousarray(taps[len(taps) // 2])
     n = len(taps)
-    print(f"{cpu_name()}; {args.sensor}: {model.n_locations * model.n_identities} classes, "
+    level = os.environ.get("ACTIVETOUCH_SIMD", "the best the CPU has")
+    print(f"{cpu_name()}, SIMD level {level}; {args.sensor}: {model.n_locations * model.n_identities} classes, "
           f"{model.n_samples} samples × {model.n_dims} dims, {n} test taps")
 
     py_single, rust_single, py_batch, rust_batch = [], [], [], []
@@ -62,8 +64,11 @@ def main():
     for _ in range(args.rounds):
         py_single.append(best_per_call(lambda: model.log_likelihood(tap), args.single_calls))
         t0 = time.perf_counter()
-        model.log_likelihood(taps)
-        py_batch.append((time.perf_counter() - t0) / n)
+        out = model.log_likelihood(taps)
+        t1 = time.perf_counter()
+        # freed outside the timing, as the Rust side's output is
+        del out
+        py_batch.append((t1 - t0) / n)
         single, batch = at._activetouch.rust_likelihood_seconds(model, tap, taps, args.single_calls)
         rust_single.append(single)
         rust_batch.append(batch)
