@@ -8,7 +8,8 @@ use super::arch::Kernel;
 use super::binning::BinScratch;
 use super::evaluate::prefetch_slice;
 #[cfg(target_arch = "x86_64")]
-use super::evaluate::{CodedRuns, Scratch, SCRATCH};
+use super::evaluate::CodedRuns;
+use super::evaluate::{Scratch, SCRATCH};
 use super::HistogramModel;
 use crate::{PerceptionError, Tap};
 
@@ -26,6 +27,10 @@ pub(super) const PORTABLE_BLOCKED_COLUMNS: usize = 1 << 14;
 
 /// Taps evaluated together by [`HistogramModel::evaluate_by_line_uninit`].
 pub(super) const LINE_TAPS: usize = 16;
+
+/// Taps evaluated together, class chunk by class chunk, by the plane kernels of the AVX2 and
+/// portable levels (see [`HistogramModel::evaluate_planes_uninit`]).
+pub(super) const PLANE_TAPS: usize = 16;
 
 /// Largest one-line slice of a model's columns (64 bytes each) for which batches are
 /// evaluated line by line (see [`HistogramModel::batches_by_line`]).
@@ -126,6 +131,20 @@ impl HistogramModel {
     ) {
         let n_classes = self.grid.n_classes();
         assert_eq!(out.len(), taps.len() * n_classes);
+        if kernel == BatchKernel::Auto && self.uses_planes() {
+            // The plane kernels (AVX2, portable): blocks of taps share the work out between
+            // threads; within a block, groups of taps go class chunk by class chunk together.
+            let blocks = out
+                .par_chunks_mut(CODED_BATCH_BLOCK * n_classes)
+                .zip(taps.par_chunks(CODED_BATCH_BLOCK));
+            blocks.for_each(|(out_block, tap_block)| {
+                let pieces = out_block.chunks_mut(PLANE_TAPS * n_classes);
+                for (rows, taps) in pieces.zip(tap_block.chunks(PLANE_TAPS)) {
+                    self.evaluate_planes_uninit(taps, rows);
+                }
+            });
+            return;
+        }
         // Per tap with the level's single-tap kernel, except at the portable level for models
         // with many columns (TacTip), whose taps share enough f32 rows that the class-blocked
         // table gains (measured: ≈ 20 % on TacTip, and slower than per tap on iCub and roller).
@@ -242,6 +261,43 @@ impl HistogramModel {
         }
         for (row, tap) in out.chunks_exact_mut(n_classes).zip(taps) {
             self.evaluate_into(tap, zero_filled(row));
+        }
+    }
+
+    /// The log-likelihoods of at most [`PLANE_TAPS`] taps (`out`: one row per tap, possibly
+    /// uninitialised; every entry is written) by the plane kernels, chunk by chunk over all of
+    /// them ([`HistogramModel::evaluate_planes`]); tap by tap when a tap's runs do not fit
+    /// them. Equal to [`HistogramModel::evaluate_into`] bit for bit.
+    pub(super) fn evaluate_planes_uninit(
+        &self,
+        taps: &[Tap],
+        out: &mut [std::mem::MaybeUninit<f64>],
+    ) {
+        assert!(taps.len() <= PLANE_TAPS);
+        let n_classes = self.grid.n_classes();
+        let done = SCRATCH.with(|scratch| {
+            let mut scratch = scratch.borrow_mut();
+            let Scratch { bins, sums, .. } = &mut *scratch;
+            // grown only, so a short last group keeps the others' buffers
+            if sums.paired.len() < taps.len() {
+                sums.paired.resize_with(taps.len(), Default::default);
+            }
+            let mut scales = [0.0; PLANE_TAPS];
+            for ((tap, paired), scale) in taps.iter().zip(&mut sums.paired).zip(&mut scales) {
+                self.tap_runs(tap, bins);
+                paired.prepare(&bins.runs);
+                if !paired.fit(&self.plan.planes) {
+                    return false;
+                }
+                *scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
+            }
+            self.evaluate_planes(&sums.paired[..taps.len()], &scales[..taps.len()], out);
+            true
+        });
+        if !done {
+            for (row, tap) in out.chunks_exact_mut(n_classes).zip(taps) {
+                self.evaluate_into(tap, zero_filled(row));
+            }
         }
     }
 

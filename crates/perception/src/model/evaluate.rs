@@ -2,11 +2,9 @@
 //! (the scalar reference of the AVX-512 kernel) and the per-thread buffers they reuse.
 
 #[cfg(target_arch = "x86_64")]
-use super::arch::{
-    avx2::{Avx2, PairedRuns},
-    avx512::Avx512,
-    Kernel,
-};
+use super::arch::avx512::Avx512;
+use super::arch::portable::{plane_sums_chunk, PairedRuns, PLANE_CHUNK};
+use super::arch::Kernel;
 use super::binning::BinScratch;
 use super::{code_pos, ColumnCode, HistogramModel, Row, CODE_LUT};
 
@@ -144,45 +142,43 @@ impl HistogramModel {
         t.finish(out, total, &self.base, self.plan.fixed_unit, scale);
     }
 
-    /// The AVX2 level's log-likelihoods of a tap's runs: the nibble-coded columns' exact
-    /// integer sums from [`Avx2::nibble_sums`], the other columns from their f32 rows in f64
-    /// (exact as well), finished as [`HistogramModel::finish_fixed`] does.
-    #[cfg(target_arch = "x86_64")]
-    pub(super) fn evaluate_avx2(
+    /// Whether the AVX2 or portable level's plane kernels evaluate this model.
+    pub(super) fn uses_planes(&self) -> bool {
+        !self.plan.planes.is_empty()
+    }
+
+    /// The log-likelihoods of taps from their prepared runs by the plane kernels (AVX2 or
+    /// portable level): class chunk by class chunk, every tap of `runs` at each chunk, so the
+    /// chunk's slab of the table is shared by the taps while it is in cache. Per class `c`,
+    /// `out[t][c] = base + (Σ count · q · 2^−s) · scale[t]`, as
+    /// [`HistogramModel::finish_fixed`] writes it; `out` holds one row per tap. The caller
+    /// checks that every tap's runs [`fit`](PairedRuns::fit) the table.
+    pub(super) fn evaluate_planes(
         &self,
-        t: Avx2,
-        out: &mut [f64],
-        runs: &[(u32, u32)],
-        sums: &mut SumScratch,
-        scale: f64,
+        runs: &[PairedRuns],
+        scales: &[f64],
+        out: &mut [std::mem::MaybeUninit<f64>],
     ) {
-        let SumScratch {
-            coded_list,
-            uncoded,
-            total,
-            paired,
-            ..
-        } = sums;
-        coded_list.clear();
-        uncoded.clear();
-        for &(col, count) in runs {
-            if self.plan.column_code[col as usize] == ColumnCode::Nibble {
-                coded_list.push((col, count));
-            } else {
-                uncoded.push((col, count));
+        let n = self.grid.n_classes();
+        let (table, unit) = (&self.plan.planes, self.plan.fixed_unit);
+        assert!(runs.len() == scales.len() && out.len() == runs.len() * n);
+        let mut sums = [0u64; PLANE_CHUNK];
+        for chunk in 0..table.n_chunks() {
+            let classes = chunk * PLANE_CHUNK..n.min((chunk + 1) * PLANE_CHUNK);
+            for ((r, &scale), row) in runs.iter().zip(scales).zip(out.chunks_exact_mut(n)) {
+                match self.plan.kernel {
+                    #[cfg(target_arch = "x86_64")]
+                    Kernel::Avx2(t) => t.plane_sums_chunk(table, r, chunk, &mut sums),
+                    _ => plane_sums_chunk(table, r, chunk, &mut sums),
+                }
+                let rows = row[classes.clone()]
+                    .iter_mut()
+                    .zip(&self.base[classes.clone()]);
+                for ((o, b), &t) in rows.zip(&sums) {
+                    o.write(b + (t as f64 * unit) * scale);
+                }
             }
         }
-        paired.prepare(coded_list);
-        out.fill(0.0);
-        total.clear();
-        total.resize(out.len(), 0);
-        if paired.fit() {
-            t.nibble_sums(&self.plan.avx2, &self.plan.code_q, paired, total);
-        } else {
-            self.dense_sums_generic(coded_list, total);
-        }
-        self.accumulate_f32_rows(out, uncoded);
-        self.finish_fixed(out, total, !uncoded.is_empty(), scale);
     }
 
     /// `out = base + (out + total · 2^−s) · scale` (`out` ignored unless `has_f32_part`).
@@ -365,9 +361,8 @@ pub(super) struct SumScratch {
     pub(super) coded_list: Vec<(u32, u32)>,
     pub(super) uncoded: Vec<(u32, u32)>,
     pub(super) total: Vec<u64>,
-    /// The AVX2 kernel's paired runs.
-    #[cfg(target_arch = "x86_64")]
-    pub(super) paired: PairedRuns,
+    /// The plane kernels' paired runs, per tap.
+    pub(super) paired: Vec<PairedRuns>,
     /// The kernel's per-line lane sums.
     pub(super) partial: Vec<[i32; 16]>,
 }

@@ -586,10 +586,22 @@ impl HistogramModel {
             }
             self.tap_runs(tap, &mut scratch.bins);
             let runs = std::mem::take(&mut scratch.bins.runs);
+            if self.uses_planes() {
+                let paired = &mut scratch.sums.paired;
+                paired.resize_with(paired.len().max(1), Default::default);
+                paired[0].prepare(&runs);
+                if paired[0].fit(&self.plan.planes) {
+                    // SAFETY: `MaybeUninit<f64>` has the layout of f64, and the evaluation
+                    // only writes initialised values, so `out` stays initialised.
+                    let slots =
+                        unsafe { &mut *(out as *mut [f64] as *mut [std::mem::MaybeUninit<f64>]) };
+                    self.evaluate_planes(&paired[..1], &[scale], slots);
+                    scratch.bins.runs = runs;
+                    return;
+                }
+            }
             match self.plan.kernel {
                 _ if self.plan.dense_code.is_empty() => self.evaluate_f32(out, &runs, scale),
-                #[cfg(target_arch = "x86_64")]
-                Kernel::Avx2(t) => self.evaluate_avx2(t, out, &runs, &mut scratch.sums, scale),
                 Kernel::Portable => self.evaluate_f32(out, &runs, scale),
                 _ => self.evaluate_fixed(out, &runs, &mut scratch.sums, scale),
             }

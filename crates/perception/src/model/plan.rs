@@ -3,6 +3,7 @@
 //! model file holds only the definition; a plan is rebuilt from it exactly, so a model saved
 //! and loaded evaluates the same at every level.
 
+use super::arch::portable::PlaneTable;
 use super::arch::{Kernel, Level};
 use super::binning::{DIM_BLOCK, PASS_VALUES};
 use super::{
@@ -91,16 +92,44 @@ pub(super) struct Plan {
     pub(super) cell_stride: usize,
     /// Per value of a binning pass: where its dim's cells start (`dim in block · cell_stride`).
     pub(super) cell_offset: Vec<u32>,
-    /// The AVX2 level's nibble table (empty at the other levels).
-    #[cfg(target_arch = "x86_64")]
-    pub(super) avx2: super::arch::avx2::NibbleTable,
+    /// The plane table of the AVX2 and portable levels' kernels (empty at the other levels,
+    /// and for a model whose table would exceed [`MAX_CODE_BYTES`]).
+    pub(super) planes: PlaneTable,
+}
+
+/// `q(n) = round(δ(n) · 2^s)`, `δ(n) = ln(n + ε) − ln ε` (eq. 3's log-probability of a bin
+/// with `n` training samples above that of an empty one), `s` = [`fixed_shift`]; `q(0)` = 0.
+fn quantizer(d: &Definition) -> impl Fn(u32) -> u32 {
+    let (epsilon, ln_eps) = (d.epsilon, d.epsilon.ln());
+    let scale = 2f64.powi(fixed_shift(d.max_delta));
+    move |n: u32| {
+        if n > 0 {
+            (((f64::from(n) + epsilon).ln() - ln_eps) * scale).round() as u32
+        } else {
+            0
+        }
+    }
+}
+
+/// The fixed-point deltas `q` of every column as byte planes ([`PlaneTable`]), or an empty
+/// table when it would exceed [`MAX_CODE_BYTES`].
+pub(super) fn plane_table(d: &Definition) -> PlaneTable {
+    let n_columns = d.n_dims * d.n_bins;
+    if !PlaneTable::bytes(n_columns, d.n_classes).is_some_and(|b| b <= MAX_CODE_BYTES) {
+        return PlaneTable::default();
+    }
+    let q = quantizer(d);
+    let (n_bins, n_dims) = (d.n_bins, d.n_dims);
+    PlaneTable::build(n_columns, d.n_classes, |col, c| {
+        let (k, b) = (col / n_bins, col % n_bins);
+        q(d.counts[(c * n_dims + k) * n_bins + b])
+    })
 }
 
 impl Plan {
     pub(super) fn build(d: &Definition, kernel: Kernel) -> Plan {
         let (n_classes, n_bins, n_dims, counts) = (d.n_classes, d.n_bins, d.n_dims, d.counts);
         let (mins, maxs) = (d.mins, d.maxs);
-        let ln_eps = d.epsilon.ln();
         let (mut rows, mut dense, mut sparse_class, mut sparse_delta) = (
             Vec::with_capacity(n_dims * n_bins),
             Vec::new(),
@@ -109,16 +138,8 @@ impl Plan {
         );
         let mut column = vec![0u32; n_classes];
         let sparse_allowed = n_classes <= usize::from(u16::MAX) + 1;
-        let delta = |n: u32| (f64::from(n) + d.epsilon).ln() - ln_eps;
-        let shift = fixed_shift(d.max_delta);
-        let (scale, fixed_unit) = (2f64.powi(shift), 2f64.powi(-shift));
-        let quant = |n: u32| {
-            if n > 0 {
-                (delta(n) * scale).round() as u32
-            } else {
-                0
-            }
-        };
+        let fixed_unit = 2f64.powi(-fixed_shift(d.max_delta));
+        let quant = quantizer(d);
         let code_lines = n_classes.div_ceil(64);
         let n_columns = n_dims * n_bins;
         let column_max = |col: usize| {
@@ -245,15 +266,11 @@ impl Plan {
                 plane[n] = (*q >> (8 * j)) as u8;
             }
         }
-        #[cfg(target_arch = "x86_64")]
-        let avx2 = match kernel {
-            Kernel::Avx2(_) => super::arch::avx2::NibbleTable::build(
-                &column_code,
-                &dense_code,
-                code_lines,
-                n_classes,
-            ),
-            _ => Default::default(),
+        let planes = match kernel {
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2(_) => plane_table(d),
+            Kernel::Portable => plane_table(d),
+            _ => PlaneTable::default(),
         };
         Plan {
             kernel,
@@ -277,8 +294,7 @@ impl Plan {
             rows_per_pass,
             cell_stride,
             cell_offset,
-            #[cfg(target_arch = "x86_64")]
-            avx2,
+            planes,
         }
     }
 

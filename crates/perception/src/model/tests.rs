@@ -1,4 +1,4 @@
-use super::arch::portable::ROW_TILE;
+use super::arch::portable::{plane_sums_chunk, PairedRuns, PLANE_CHUNK, ROW_TILE};
 use super::batch::{BatchKernel, LINE_TAPS};
 use super::binning::{BinScratch, PlainRuns};
 use super::evaluate::{CodedRuns, SumScratch};
@@ -353,25 +353,25 @@ fn check_coded_rows_and_sums(m: &HistogramModel, test: &Dataset) -> [usize; 4] {
         } else {
             eprintln!("AVX-512 kernel sums not checked: this CPU lacks AVX-512 (VBMI/VNNI)");
         }
+        // the plane kernels (every column, uncoded ones included) give the same integers
+        let planes = plan::plane_table(&m.definition());
+        let mut paired = PairedRuns::default();
+        paired.prepare(runs);
+        assert!(paired.fit(&planes));
+        let plane_sums = |chunk_sums: &dyn Fn(usize, &mut [u64; PLANE_CHUNK])| {
+            let mut all = vec![0u64; planes.n_chunks() * PLANE_CHUNK];
+            for (chunk, piece) in all.chunks_exact_mut(PLANE_CHUNK).enumerate() {
+                chunk_sums(chunk, piece.try_into().unwrap());
+            }
+            all.truncate(n_classes);
+            all
+        };
+        let portable = plane_sums(&|chunk, s| plane_sums_chunk(&planes, &paired, chunk, s));
+        assert_eq!(portable, with_uncoded);
         #[cfg(target_arch = "x86_64")]
         if let Some(t) = super::arch::avx2::Avx2::new() {
-            let nibble: Vec<(u32, u32)> = runs
-                .iter()
-                .filter(|&&(col, _)| m.plan.column_code[col as usize] == ColumnCode::Nibble)
-                .copied()
-                .collect();
-            let table = super::arch::avx2::NibbleTable::build(
-                &m.plan.column_code,
-                &m.plan.dense_code,
-                m.plan.code_lines,
-                n_classes,
-            );
-            let mut paired = super::arch::avx2::PairedRuns::default();
-            paired.prepare(&nibble);
-            let (mut fast, mut want) = (vec![0u64; n_classes], vec![0u64; n_classes]);
-            t.nibble_sums(&table, &m.plan.code_q, &paired, &mut fast);
-            m.dense_sums_generic(&nibble, &mut want);
-            assert_eq!(fast, want);
+            let fast = plane_sums(&|chunk, s| t.plane_sums_chunk(&planes, &paired, chunk, s));
+            assert_eq!(fast, with_uncoded);
         } else {
             eprintln!("AVX2 kernel sums not checked: this CPU lacks AVX2/FMA/BMI2");
         }

@@ -1,10 +1,13 @@
-//! The portable level: no `core::arch`, only plain loops over slices that the compiler
-//! vectorises for the target it builds (SSE2 on any x86-64, NEON on aarch64) — the f32 rows
-//! of the plan summed in f64 (`HistogramModel::accumulate_runs_generic`: four dense rows per
-//! pass over the output) for single taps, and the class-blocked f64 table
-//! (`add_blocked_generic`) for batches. Both sums are exact (every stored delta is a multiple of
-//! the fixed-point unit, and the sums stay below 2⁵³ units), so this level returns the same
-//! bits as the integer sums of the scalar reference.
+//! The portable level: no `core::arch`, only plain loops over fixed-size arrays that the
+//! compiler vectorises for the target it builds (SSE2 on any x86-64, NEON on aarch64).
+//!
+//! Its kernel, [`plane_sums_chunk`], forms the exact integer sums `Σ count · q` of a tap's
+//! runs over the [`PlaneTable`] (the three byte planes of every column's fixed-point deltas,
+//! 32 classes per slot) in 16-bit lanes, widened to 32 bits before they could overflow — the
+//! same integers as the scalar reference, so the same bits. The AVX2 level reads the same
+//! table with `vpmaddubsw`. The class-blocked f64 sums of the f32 rows
+//! ([`add_blocked_generic`], compiled for the plan's level by its caller) serve the batch
+//! path of every level without a plane table.
 
 use crate::model::{Line, CLASS_BLOCK};
 
@@ -99,4 +102,195 @@ pub(in crate::model) const ROW_TILE: usize = 256;
 pub(in crate::model) struct DenseRuns {
     pub(in crate::model) ones: Vec<u32>,
     pub(in crate::model) weighted: Vec<(u32, f64)>,
+}
+
+/// Classes per chunk of a [`PlaneTable`].
+pub(in crate::model) const PLANE_CHUNK: usize = 32;
+
+/// Bytes of a fixed-point delta `q` (below 2²⁴): three byte planes.
+const PLANES: usize = 3;
+
+/// One column's deltas for one chunk of classes: byte `p` of `q` of class `32 · chunk + i` at
+/// `[p][i]` (aligned so that each plane is one 32-byte load).
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(32))]
+pub(in crate::model) struct Slot(pub(in crate::model) [[u8; PLANE_CHUNK]; PLANES]);
+
+/// Every (dim, bin) column's fixed-point deltas `q` as three byte planes, for the plane
+/// kernels of the AVX2 and portable levels: `[class chunk of 32][column]` slots, so that a
+/// pass over one chunk reads each run's 96 bytes from one slab of the table, walked in
+/// column order (a tap's runs are sorted by column). Counts of any size are stored (no byte
+/// code, no lookup): a run adds `count · byte` per plane, exactly, in 16-bit lanes.
+#[derive(Debug, Clone, Default)]
+pub(in crate::model) struct PlaneTable {
+    slots: Vec<Slot>,
+    n_columns: usize,
+    n_chunks: usize,
+}
+
+impl PlaneTable {
+    /// Bytes the table of `n_columns` columns and `n_classes` classes takes.
+    pub(in crate::model) fn bytes(n_columns: usize, n_classes: usize) -> Option<usize> {
+        n_columns
+            .checked_mul(n_classes.div_ceil(PLANE_CHUNK))?
+            .checked_mul(std::mem::size_of::<Slot>())
+    }
+
+    /// The table of `q(column, class)` (each below 2²⁴; padding classes are 0).
+    pub(in crate::model) fn build(
+        n_columns: usize,
+        n_classes: usize,
+        q: impl Fn(usize, usize) -> u32,
+    ) -> Self {
+        let n_chunks = n_classes.div_ceil(PLANE_CHUNK);
+        let mut slots = vec![Slot([[0; PLANE_CHUNK]; PLANES]); n_chunks * n_columns];
+        for col in 0..n_columns {
+            for c in 0..n_classes {
+                let v = q(col, c);
+                debug_assert!(v < 1 << 24);
+                let slot = &mut slots[(c / PLANE_CHUNK) * n_columns + col];
+                for (p, plane) in slot.0.iter_mut().enumerate() {
+                    plane[c % PLANE_CHUNK] = (v >> (8 * p)) as u8;
+                }
+            }
+        }
+        Self {
+            slots,
+            n_columns,
+            n_chunks,
+        }
+    }
+
+    pub(in crate::model) fn is_empty(&self) -> bool {
+        self.slots.is_empty()
+    }
+
+    pub(in crate::model) fn n_chunks(&self) -> usize {
+        self.n_chunks
+    }
+
+    pub(in crate::model) fn n_columns(&self) -> usize {
+        self.n_columns
+    }
+
+    /// The slots of chunk `chunk`, one per column.
+    pub(in crate::model) fn slab(&self, chunk: usize) -> &[Slot] {
+        &self.slots[chunk * self.n_columns..(chunk + 1) * self.n_columns]
+    }
+}
+
+/// Largest count of one run in the plane kernels: two runs' `count · byte` must fit a signed
+/// 16-bit lane (`255 · (64 + 64) < 2¹⁵`, for `vpmaddubsw`); longer runs are split.
+const MAX_RUN: u32 = 64;
+
+/// Largest sum of counts added into the 16-bit lanes between two widenings:
+/// `255 · 257 = 65535`, the largest unsigned 16-bit value.
+const WINDOW: u32 = 257;
+
+/// A pair of runs for the plane kernels: their columns and counts.
+#[derive(Debug, Clone, Copy, Default)]
+pub(in crate::model) struct RunPair {
+    pub(in crate::model) a: u32,
+    pub(in crate::model) b: u32,
+    /// The two counts, as the two bytes of `vpmaddubsw`'s second operand (each ≤ 64).
+    pub(in crate::model) weights: [u8; 2],
+}
+
+/// A tap's runs prepared for the plane kernels: pairs (counts above [`MAX_RUN`] split), and
+/// the pair ranges whose counts fit the 16-bit lanes together.
+#[derive(Debug, Default, Clone)]
+pub(in crate::model) struct PairedRuns {
+    pub(in crate::model) pairs: Vec<RunPair>,
+    pub(in crate::model) windows: Vec<(u32, u32)>,
+    weight_sum: u64,
+    /// One past the largest column of the runs.
+    column_end: usize,
+}
+
+impl PairedRuns {
+    /// Pairs the runs `(column, count)` of a tap.
+    pub(in crate::model) fn prepare(&mut self, runs: &[(u32, u32)]) {
+        self.pairs.clear();
+        self.windows.clear();
+        self.weight_sum = runs.iter().map(|&(_, w)| u64::from(w)).sum();
+        self.column_end = runs
+            .iter()
+            .map(|&(col, _)| col as usize + 1)
+            .max()
+            .unwrap_or(0);
+        let mut pending: Option<(u32, u32)> = None;
+        let (mut start, mut sum) = (0u32, 0u32);
+        let mut push = |this: &mut Self, a: (u32, u32), b: (u32, u32)| {
+            let w = a.1 + b.1;
+            if sum + w > WINDOW {
+                this.windows.push((start, this.pairs.len() as u32));
+                (start, sum) = (this.pairs.len() as u32, 0);
+            }
+            sum += w;
+            this.pairs.push(RunPair {
+                a: a.0,
+                b: b.0,
+                weights: [a.1 as u8, b.1 as u8],
+            });
+        };
+        for &(col, count) in runs {
+            let mut left = count;
+            while left > 0 {
+                let w = left.min(MAX_RUN);
+                left -= w;
+                match pending.take() {
+                    None => pending = Some((col, w)),
+                    Some(a) => push(self, a, (col, w)),
+                }
+            }
+        }
+        if let Some(a) = pending {
+            push(self, a, (a.0, 0));
+        }
+        if !self.pairs.is_empty() {
+            self.windows.push((start, self.pairs.len() as u32));
+        }
+    }
+
+    /// Whether the kernels can take these runs on `table`: every column inside it, and the
+    /// 32-bit sums hold them (`255 · Σ counts < 2³²`).
+    pub(in crate::model) fn fit(&self, table: &PlaneTable) -> bool {
+        self.weight_sum * 255 <= u64::from(u32::MAX) && self.column_end <= table.n_columns()
+    }
+}
+
+/// `sums[i] = Σ count · q(class 32 · chunk + i)` over the prepared runs, from `table`'s slab
+/// of `chunk` — the plain-loop plane kernel (any target). Panics when a run's column is
+/// outside the table (see [`PairedRuns::fit`]).
+#[inline(always)]
+pub(in crate::model) fn plane_sums_chunk(
+    table: &PlaneTable,
+    runs: &PairedRuns,
+    chunk: usize,
+    sums: &mut [u64; PLANE_CHUNK],
+) {
+    let slab = table.slab(chunk);
+    let mut wide = [[0u32; PLANE_CHUNK]; PLANES];
+    for &(start, end) in &runs.windows {
+        // 16-bit lanes: at most 255 · 257 per window, so the wrapping adds never wrap
+        let mut acc = [[0u16; PLANE_CHUNK]; PLANES];
+        for pair in &runs.pairs[start as usize..end as usize] {
+            let (a, b) = (&slab[pair.a as usize].0, &slab[pair.b as usize].0);
+            let (wa, wb) = (u16::from(pair.weights[0]), u16::from(pair.weights[1]));
+            for ((acc, a), b) in acc.iter_mut().zip(a).zip(b) {
+                for i in 0..PLANE_CHUNK {
+                    let add = u16::from(a[i]) * wa + u16::from(b[i]) * wb;
+                    acc[i] = acc[i].wrapping_add(add);
+                }
+            }
+        }
+        for (wide, acc) in wide.iter_mut().zip(&acc) {
+            for i in 0..PLANE_CHUNK {
+                wide[i] += u32::from(acc[i]);
+            }
+        }
+    }
+    for (i, s) in sums.iter_mut().enumerate() {
+        *s = u64::from(wide[0][i]) + (u64::from(wide[1][i]) << 8) + (u64::from(wide[2][i]) << 16);
+    }
 }
