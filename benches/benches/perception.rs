@@ -64,6 +64,36 @@ fn bench_single(
     });
 }
 
+/// Median CPU time (µs) of one single-tap likelihood over 7 batches of 256 taps (cycling over
+/// `taps`), printed and written to `target/criterion/summary-extra.txt`: on the shared machine
+/// wall-clock times swing with the load, this thread's CPU time much less.
+fn single_cpu_time(name: &str, model: &HistogramModel, taps: &[Tap]) {
+    let mut out = vec![0.0; model.n_classes()];
+    let mut batches = Vec::new();
+    for _ in 0..7 {
+        let Some(t0) = activetouch_benches::thread_cpu_ns() else {
+            return;
+        };
+        for k in 0..256 {
+            model
+                .log_likelihood_into(black_box(&taps[k % taps.len()]), &mut out)
+                .unwrap();
+            black_box(out[0]);
+        }
+        let Some(t1) = activetouch_benches::thread_cpu_ns() else {
+            return;
+        };
+        batches.push((t1 - t0) as f64 * 1e-3 / 256.0);
+    }
+    batches.sort_by(f64::total_cmp);
+    let line = format!(
+        "perception single tap CPU time ({name}): {:.1} us per tap (median of 7 batches of 256)",
+        batches[3]
+    );
+    println!("{line}");
+    activetouch_benches::write_summary_line(&line);
+}
+
 struct Setup {
     name: &'static str,
     grid: ClassGrid,
@@ -152,6 +182,7 @@ fn likelihood(c: &mut Criterion) {
         for level in Level::supported() {
             let at = model.clone().with_level(level).unwrap();
             bench_single(&mut group, &format!("{level}/{name}"), &at, &spread(&test));
+            single_cpu_time(&format!("{level}/{name}"), &at, &spread(&test));
         }
     }
     group.finish();

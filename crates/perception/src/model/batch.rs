@@ -28,9 +28,10 @@ pub(super) const PORTABLE_BLOCKED_COLUMNS: usize = 1 << 14;
 /// Taps evaluated together by [`HistogramModel::evaluate_by_line_uninit`].
 pub(super) const LINE_TAPS: usize = 16;
 
-/// Taps evaluated together, class chunk by class chunk, by the plane kernels of the AVX2 and
-/// portable levels (see [`HistogramModel::evaluate_planes_uninit`]).
-pub(super) const PLANE_TAPS: usize = 16;
+/// Taps evaluated together, class chunk by class chunk and column tile by column tile, by
+/// the plane kernels of the AVX2 level (see [`HistogramModel::evaluate_planes_uninit`]): a
+/// whole block, so that a tile of the table (in L2) serves as many taps as possible.
+pub(super) const PLANE_TAPS: usize = CODED_BATCH_BLOCK;
 
 /// Largest one-line slice of a model's columns (64 bytes each) for which batches are
 /// evaluated line by line (see [`HistogramModel::batches_by_line`]).
@@ -132,7 +133,7 @@ impl HistogramModel {
         let n_classes = self.grid.n_classes();
         assert_eq!(out.len(), taps.len() * n_classes);
         if kernel == BatchKernel::Auto && self.uses_planes() {
-            // The plane kernels (AVX2, portable): blocks of taps share the work out between
+            // The plane kernels (AVX2): blocks of taps share the work out between
             // threads; within a block, groups of taps go class chunk by class chunk together.
             let blocks = out
                 .par_chunks_mut(CODED_BATCH_BLOCK * n_classes)
@@ -285,8 +286,7 @@ impl HistogramModel {
             let mut scales = [0.0; PLANE_TAPS];
             for ((tap, paired), scale) in taps.iter().zip(&mut sums.paired).zip(&mut scales) {
                 self.tap_runs(tap, bins);
-                paired.prepare(&bins.runs);
-                if !paired.fit(&self.plan.planes) {
+                if !self.prepare_planes(&bins.runs, paired) {
                     return false;
                 }
                 *scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;

@@ -3,8 +3,11 @@
 
 #[cfg(target_arch = "x86_64")]
 use super::arch::avx512::Avx512;
-use super::arch::portable::{plane_sums_chunk, PairedRuns, PLANE_CHUNK};
+use super::arch::portable::{
+    combine, plane_add_windows, PairedRuns, WideSums, PLANE_CHUNK, PLANE_TILE,
+};
 use super::arch::Kernel;
+use super::batch::PLANE_TAPS;
 use super::binning::BinScratch;
 use super::{code_pos, ColumnCode, HistogramModel, Row, CODE_LUT};
 
@@ -142,39 +145,91 @@ impl HistogramModel {
         t.finish(out, total, &self.base, self.plan.fixed_unit, scale);
     }
 
-    /// Whether the AVX2 or portable level's plane kernels evaluate this model.
+    /// Whether the AVX2 level's plane kernels evaluate this model.
     pub(super) fn uses_planes(&self) -> bool {
         !self.plan.planes.is_empty()
     }
 
-    /// The log-likelihoods of taps from their prepared runs by the plane kernels (AVX2 or
-    /// portable level): class chunk by class chunk, every tap of `runs` at each chunk, so the
-    /// chunk's slab of the table is shared by the taps while it is in cache. Per class `c`,
+    /// Splits a tap's runs for the plane kernels: nibble-coded columns to the nibble kernel
+    /// when the plan has its table, every other column to the plane table. Whether the runs
+    /// fit the kernels.
+    pub(super) fn prepare_planes(&self, runs: &[(u32, u32)], tap: &mut TapPairs) -> bool {
+        let [planes, nibbles] = &mut tap.split;
+        planes.clear();
+        nibbles.clear();
+        #[cfg(target_arch = "x86_64")]
+        let has_nibbles = !self.plan.nibbles.is_empty();
+        #[cfg(not(target_arch = "x86_64"))]
+        let has_nibbles = false;
+        for &run in runs {
+            if has_nibbles && self.plan.column_code[run.0 as usize] == ColumnCode::Nibble {
+                nibbles.push(run);
+            } else {
+                planes.push(run);
+            }
+        }
+        tap.planes.prepare(planes);
+        tap.nibbles.prepare(nibbles);
+        let n_columns = self.plan.planes.n_columns();
+        // both kernels add into the same 32-bit sums
+        let both = tap.planes.weight_sum() + tap.nibbles.weight_sum();
+        tap.planes.fit(&self.plan.planes)
+            && tap.nibbles.fit_columns(n_columns)
+            && both * 255 <= u64::from(u32::MAX)
+    }
+
+    /// The log-likelihoods of at most [`PLANE_TAPS`] taps from their prepared runs by the
+    /// plane kernels (AVX2 level): class chunk by class chunk, and within a chunk column tile
+    /// by column tile ([`PLANE_TILE`]), every tap of `runs` at each tile, so the tile's piece
+    /// of the tables is shared by the taps while it is in L2. Per class `c`,
     /// `out[t][c] = base + (Σ count · q · 2^−s) · scale[t]`, as
     /// [`HistogramModel::finish_fixed`] writes it; `out` holds one row per tap. The caller
-    /// checks that every tap's runs [`fit`](PairedRuns::fit) the table.
+    /// checks that every tap's runs fit ([`HistogramModel::prepare_planes`]).
     pub(super) fn evaluate_planes(
         &self,
-        runs: &[PairedRuns],
+        runs: &[TapPairs],
         scales: &[f64],
         out: &mut [std::mem::MaybeUninit<f64>],
     ) {
         let n = self.grid.n_classes();
         let (table, unit) = (&self.plan.planes, self.plan.fixed_unit);
         assert!(runs.len() == scales.len() && out.len() == runs.len() * n);
+        assert!(runs.len() <= PLANE_TAPS);
+        let tiles = table.n_columns().div_ceil(PLANE_TILE).max(1);
         let mut sums = [0u64; PLANE_CHUNK];
+        let mut wide: [WideSums; PLANE_TAPS] = [[[0; PLANE_CHUNK]; 3]; PLANE_TAPS];
         for chunk in 0..table.n_chunks() {
-            let classes = chunk * PLANE_CHUNK..n.min((chunk + 1) * PLANE_CHUNK);
-            for ((r, &scale), row) in runs.iter().zip(scales).zip(out.chunks_exact_mut(n)) {
-                match self.plan.kernel {
-                    #[cfg(target_arch = "x86_64")]
-                    Kernel::Avx2(t) => t.plane_sums_chunk(table, r, chunk, &mut sums),
-                    _ => plane_sums_chunk(table, r, chunk, &mut sums),
+            let wide = &mut wide[..runs.len()];
+            wide.iter_mut().for_each(|w| *w = [[0; PLANE_CHUNK]; 3]);
+            // per tap: the next window of its plane runs and of its nibble runs
+            let mut at = [(0usize, 0usize); PLANE_TAPS];
+            for tile in 0..tiles {
+                let last = tile + 1 == tiles;
+                for ((r, w), at) in runs.iter().zip(wide.iter_mut()).zip(&mut at) {
+                    let planes = at.0..r.planes.tile_end(at.0, tile, last);
+                    let nibbles = at.1..r.nibbles.tile_end(at.1, tile, last);
+                    *at = (planes.end, nibbles.end);
+                    match self.plan.kernel {
+                        #[cfg(target_arch = "x86_64")]
+                        Kernel::Avx2(t) => {
+                            t.plane_add_windows(table, &r.planes, planes, chunk, w);
+                            if !nibbles.is_empty() {
+                                let (table, q) = (&self.plan.nibbles, &self.plan.code_q);
+                                t.nibble_add_windows(table, q, &r.nibbles, nibbles, chunk, w);
+                            }
+                        }
+                        _ => plane_add_windows(table, &r.planes, planes, chunk, w),
+                    }
                 }
-                let rows = row[classes.clone()]
+            }
+            let classes = chunk * PLANE_CHUNK..n.min((chunk + 1) * PLANE_CHUNK);
+            let rows = out.chunks_exact_mut(n).zip(scales).zip(wide.iter());
+            for ((row, &scale), w) in rows {
+                combine(w, &mut sums);
+                let row = row[classes.clone()]
                     .iter_mut()
                     .zip(&self.base[classes.clone()]);
-                for ((o, b), &t) in rows.zip(&sums) {
+                for ((o, b), &t) in row.zip(&sums) {
                     o.write(b + (t as f64 * unit) * scale);
                 }
             }
@@ -345,6 +400,14 @@ pub(super) fn kernel_fits(runs: &[(u32, u32)]) -> bool {
     runs.iter().all(|&(_, w)| w <= 127) && weight_sum * 255 < i32::MAX as u64
 }
 
+/// A tap's runs prepared for the plane kernels ([`HistogramModel::prepare_planes`]).
+#[derive(Default)]
+pub(super) struct TapPairs {
+    pub(super) planes: PairedRuns,
+    pub(super) nibbles: PairedRuns,
+    split: [Vec<(u32, u32)>; 2],
+}
+
 /// Reused per-thread buffers of the single-tap path (no allocation per tap once warm).
 #[derive(Default)]
 pub(super) struct Scratch {
@@ -362,7 +425,7 @@ pub(super) struct SumScratch {
     pub(super) uncoded: Vec<(u32, u32)>,
     pub(super) total: Vec<u64>,
     /// The plane kernels' paired runs, per tap.
-    pub(super) paired: Vec<PairedRuns>,
+    pub(super) paired: Vec<TapPairs>,
     /// The kernel's per-line lane sums.
     pub(super) partial: Vec<[i32; 16]>,
 }

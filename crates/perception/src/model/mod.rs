@@ -589,8 +589,7 @@ impl HistogramModel {
             if self.uses_planes() {
                 let paired = &mut scratch.sums.paired;
                 paired.resize_with(paired.len().max(1), Default::default);
-                paired[0].prepare(&runs);
-                if paired[0].fit(&self.plan.planes) {
+                if self.prepare_planes(&runs, &mut paired[0]) {
                     // SAFETY: `MaybeUninit<f64>` has the layout of f64, and the evaluation
                     // only writes initialised values, so `out` stays initialised.
                     let slots =

@@ -92,9 +92,13 @@ pub(super) struct Plan {
     pub(super) cell_stride: usize,
     /// Per value of a binning pass: where its dim's cells start (`dim in block · cell_stride`).
     pub(super) cell_offset: Vec<u32>,
-    /// The plane table of the AVX2 and portable levels' kernels (empty at the other levels,
-    /// and for a model whose table would exceed [`MAX_CODE_BYTES`]).
+    /// The plane table of the AVX2 level's kernel (empty at the other levels, and for a model
+    /// whose table would exceed [`MAX_CODE_BYTES`]).
     pub(super) planes: PlaneTable,
+    /// The AVX2 level's nibble table: the nibble-coded columns' counts, which its kernel
+    /// looks up (a third of the plane table's bytes for those columns); empty elsewhere.
+    #[cfg(target_arch = "x86_64")]
+    pub(super) nibbles: super::arch::avx2::NibbleTable,
 }
 
 /// `q(n) = round(δ(n) · 2^s)`, `δ(n) = ln(n + ε) − ln ε` (eq. 3's log-probability of a bin
@@ -115,7 +119,7 @@ fn quantizer(d: &Definition) -> impl Fn(u32) -> u32 {
 /// table when it would exceed [`MAX_CODE_BYTES`].
 pub(super) fn plane_table(d: &Definition) -> PlaneTable {
     let n_columns = d.n_dims * d.n_bins;
-    if !PlaneTable::bytes(n_columns, d.n_classes).is_some_and(|b| b <= MAX_CODE_BYTES) {
+    if PlaneTable::bytes(n_columns, d.n_classes).is_none_or(|b| b > MAX_CODE_BYTES) {
         return PlaneTable::default();
     }
     let q = quantizer(d);
@@ -269,8 +273,17 @@ impl Plan {
         let planes = match kernel {
             #[cfg(target_arch = "x86_64")]
             Kernel::Avx2(_) => plane_table(d),
-            Kernel::Portable => plane_table(d),
             _ => PlaneTable::default(),
+        };
+        #[cfg(target_arch = "x86_64")]
+        let nibbles = match kernel {
+            Kernel::Avx2(_) if !planes.is_empty() => super::arch::avx2::NibbleTable::build(
+                &column_code,
+                &dense_code,
+                code_lines,
+                n_classes,
+            ),
+            _ => Default::default(),
         };
         Plan {
             kernel,
@@ -295,6 +308,8 @@ impl Plan {
             cell_stride,
             cell_offset,
             planes,
+            #[cfg(target_arch = "x86_64")]
+            nibbles,
         }
     }
 

@@ -1,4 +1,4 @@
-use super::arch::portable::{plane_sums_chunk, PairedRuns, PLANE_CHUNK, ROW_TILE};
+use super::arch::portable::{plane_sums_chunk, PairedRuns, PLANE_CHUNK, PLANE_TILE, ROW_TILE};
 use super::batch::{BatchKernel, LINE_TAPS};
 use super::binning::{BinScratch, PlainRuns};
 use super::evaluate::{CodedRuns, SumScratch};
@@ -744,4 +744,47 @@ fn models_are_built_for_the_chosen_level() {
         .contains("avx3"));
     assert_eq!(Level::parse("AVX2").unwrap(), Level::Avx2);
     assert!(Level::supported().contains(&Level::Scalar) && Level::Portable.is_supported());
+}
+
+/// Runs over several column tiles of the plane kernels: no pair or window straddles two
+/// tiles, every count is kept, and the walk tile by tile meets every window once, in order —
+/// also for runs that are not sorted by column.
+#[test]
+fn paired_runs_keep_their_windows_inside_column_tiles() {
+    let t = PLANE_TILE as u32;
+    let runs = [
+        (3, 200),
+        (t - 1, 1),
+        (t, 5),
+        (t + 7, 64),
+        (3 * t + 1, 130),
+        (3 * t + 2, 1),
+    ];
+    let mut p = PairedRuns::default();
+    p.prepare(&runs);
+    let mut per_column = std::collections::BTreeMap::new();
+    for &(s, e) in &p.windows {
+        let tile = p.pairs[s as usize].a / t;
+        for pair in &p.pairs[s as usize..e as usize] {
+            assert_eq!((pair.a / t, pair.b / t), (tile, tile), "{pair:?}");
+            *per_column.entry(pair.a).or_insert(0) += u32::from(pair.weights[0]);
+            *per_column.entry(pair.b).or_insert(0) += u32::from(pair.weights[1]);
+        }
+    }
+    per_column.retain(|_, w| *w > 0);
+    assert_eq!(per_column, runs.iter().copied().collect());
+    let tiles = 4;
+    let mut at = 0;
+    for tile in 0..tiles {
+        let end = p.tile_end(at, tile, tile + 1 == tiles);
+        for &(s, _) in &p.windows[at..end] {
+            assert_eq!(p.pairs[s as usize].a as usize / PLANE_TILE, tile);
+        }
+        at = end;
+    }
+    assert_eq!(at, p.windows.len());
+    // not sorted by column: the first tile's walk takes every window
+    let mut q = PairedRuns::default();
+    q.prepare(&[(3 * t, 1), (2, 1)]);
+    assert!(q.windows.len() == 2 && q.tile_end(0, 0, false) == 2);
 }

@@ -1,18 +1,24 @@
 //! The AVX2 level (x86-64-v3: AVX2, FMA, BMI2).
 //!
-//! Every column is summed exactly in integers from the plan's [`PlaneTable`] (the three byte
-//! planes of each fixed-point delta `q`, 32 classes per slot): per two runs and plane, the
-//! runs' delta bytes are interleaved (`vpunpck*bw`: one 16-bit lane per class holding both
-//! runs' bytes), and `vpmaddubsw` forms `count_a · byte_a + count_b · byte_b` per class,
-//! added in 16-bit lanes (widened to 32 bits before they could overflow) — the same integers
-//! as the plain-loop kernel of the portable level and the scalar reference.
+//! Every column is summed exactly in integers, 32 classes at a time: per two runs and byte
+//! `p` of the fixed-point delta `q`, the runs' bytes are interleaved (`vpunpck*bw`: one
+//! 16-bit lane per class holding both runs' bytes), and `vpmaddubsw` forms
+//! `count_a · byte_a + count_b · byte_b` per class, added in 16-bit lanes (widened to 32 bits
+//! before they could overflow). The bytes come from the plan's [`PlaneTable`] (the three byte
+//! planes of each column's `q`), or, for the nibble-coded columns (every count below 16), by
+//! an in-lane lookup (`vpshufb`, 16 entries) of their counts in the [`NibbleTable`], a third
+//! of the bytes. The same integers as the scalar reference, so the same bits.
 //!
 //! Every entry point is a safe method of the witness [`Avx2`], which only exists where the CPU
 //! has the features.
 
 use std::arch::x86_64::*;
 
-use super::portable::{PairedRuns, PlaneTable, Slot, PLANE_CHUNK};
+use super::portable::{combine, PairedRuns, PlaneTable, Slot, WideSums, PLANE_CHUNK};
+use crate::model::{CodeLine, ColumnCode, CODE_LUT};
+
+/// Classes per lookup vector of the nibble kernel.
+const CHUNK: usize = PLANE_CHUNK;
 
 /// The features of the level, as `is_x86_feature_detected!` names them.
 fn features() -> [(&'static str, bool); 3] {
@@ -35,6 +41,54 @@ pub(super) fn missing_features() -> Vec<&'static str> {
 /// Witness that the CPU has AVX2, FMA and BMI2 (zero-sized; only [`Avx2::new`] makes one).
 #[derive(Debug, Clone, Copy)]
 pub(in crate::model) struct Avx2(());
+
+/// The nibble-coded columns' counts, one byte per class, for the AVX2 kernel: `[class chunk
+/// of 32][column][32 bytes]`, so that one pass over a chunk reads each run's 32 bytes from a
+/// slab of the table that is walked in column order (a tap's runs are sorted by column).
+/// Columns that are not nibble-coded stay zero here.
+#[derive(Debug, Clone, Default)]
+pub(in crate::model) struct NibbleTable {
+    data: Vec<[u8; CHUNK]>,
+    n_columns: usize,
+    n_chunks: usize,
+}
+
+impl NibbleTable {
+    /// Built from the byte codes of the plan (`lines` 64-class lines per column, class
+    /// `64 L + c` at byte `code_pos(c)` of line `L`); empty when there are none.
+    pub(in crate::model) fn build(
+        column_code: &[ColumnCode],
+        dense_code: &[CodeLine],
+        lines: usize,
+        n_classes: usize,
+    ) -> Self {
+        if dense_code.is_empty() {
+            return Self::default();
+        }
+        let (n_columns, n_chunks) = (column_code.len(), n_classes.div_ceil(CHUNK));
+        let mut data = vec![[0u8; CHUNK]; n_columns * n_chunks];
+        for (col, &code) in column_code.iter().enumerate() {
+            if code != ColumnCode::Nibble {
+                continue;
+            }
+            let column = &dense_code[col * lines..(col + 1) * lines];
+            for c in 0..n_classes {
+                let byte = column[c / 64].0[crate::model::code_pos(c % 64)];
+                data[(c / CHUNK) * n_columns + col][c % CHUNK] = byte;
+            }
+        }
+        Self {
+            data,
+            n_columns,
+            n_chunks,
+        }
+    }
+
+    #[allow(dead_code)]
+    pub(in crate::model) fn is_empty(&self) -> bool {
+        self.data.is_empty()
+    }
+}
 
 impl Avx2 {
     pub(in crate::model) fn new() -> Option<Self> {
@@ -66,28 +120,152 @@ impl Avx2 {
         chunk: usize,
         sums: &mut [u64; PLANE_CHUNK],
     ) {
+        let mut wide = [[0u32; PLANE_CHUNK]; 3];
+        self.plane_add_windows(table, runs, 0..runs.windows.len(), chunk, &mut wide);
+        combine(&wide, sums);
+    }
+
+    /// `wide[p][i] += Σ count · byte p of q(class 32 · chunk + i)` over the runs of the
+    /// windows `windows`, from `table`'s slab of `chunk`. Panics when the runs do not
+    /// [`fit`](PairedRuns::fit) the table, `chunk` is not one of its chunks or `windows` is
+    /// not a range of the runs' windows.
+    #[inline(always)]
+    pub(in crate::model) fn plane_add_windows(
+        self,
+        table: &PlaneTable,
+        runs: &PairedRuns,
+        windows: std::ops::Range<usize>,
+        chunk: usize,
+        wide: &mut WideSums,
+    ) {
         assert!(runs.fit(table));
         let slab = table.slab(chunk);
+        let windows = &runs.windows[windows];
         // SAFETY: the witness proves the CPU features; `fit` checked every column against
         // the slab's length (one slot per column), and the windows are `prepare`'s.
-        unsafe { plane_sums_chunk(slab, runs, sums) }
+        unsafe { plane_add_windows(slab, runs, windows, wide) }
+    }
+}
+
+impl Avx2 {
+    /// `wide[p][i] += Σ count · byte p of q(code of class 32 · chunk + i)` over the runs of
+    /// the windows `windows` (nibble-coded columns), looked up from their count bytes in
+    /// `table` (`code_q`: `q` per count; only its first 16 entries are read). Panics when the
+    /// runs do not fit the table or `windows` is not a range of their windows.
+    #[inline(always)]
+    pub(in crate::model) fn nibble_add_windows(
+        self,
+        table: &NibbleTable,
+        code_q: &[u32; CODE_LUT],
+        runs: &PairedRuns,
+        windows: std::ops::Range<usize>,
+        chunk: usize,
+        wide: &mut WideSums,
+    ) {
+        assert!(runs.fit_columns(table.n_columns) && chunk < table.n_chunks);
+        let slab = &table.data[chunk * table.n_columns..(chunk + 1) * table.n_columns];
+        let windows = &runs.windows[windows];
+        // SAFETY: the witness proves the CPU features; every column indexes the slab.
+        unsafe { nibble_add_windows(slab, code_q, runs, windows, wide) }
+    }
+}
+
+/// Adds the four 8-class vectors of one plane (`wide[0]`: classes 0..8, `[1]`: 16..24,
+/// `[2]`: 8..16, `[3]`: 24..32) to `out` in class order.
+///
+/// # Safety
+/// The CPU has AVX2.
+#[target_feature(enable = "avx2")]
+unsafe fn add_plane(out: &mut [u32; CHUNK], v: [__m256i; 4]) {
+    for (v, first) in v.into_iter().zip([0usize, 16, 8, 24]) {
+        let p = out[first..first + 8].as_mut_ptr().cast::<__m256i>();
+        // SAFETY: 8 u32 of the 32-entry array from `first` (at most 24).
+        unsafe { _mm256_storeu_si256(p, _mm256_add_epi32(_mm256_loadu_si256(p), v)) };
+    }
+}
+
+/// See [`Avx2::nibble_add_windows`].
+///
+/// # Safety
+/// The CPU has AVX2; every pair's columns index `slab`, and the windows lie inside the pairs.
+#[target_feature(enable = "avx2,fma,bmi1,bmi2")]
+unsafe fn nibble_add_windows(
+    slab: &[[u8; CHUNK]],
+    code_q: &[u32; CODE_LUT],
+    runs: &PairedRuns,
+    windows: &[(u32, u32)],
+    out: &mut WideSums,
+) {
+    let luts: [__m256i; 3] = std::array::from_fn(|p| {
+        let bytes: [u8; 16] = std::array::from_fn(|n| (code_q[n] >> (8 * p)) as u8);
+        // SAFETY: 16 bytes.
+        let lane = unsafe { _mm_loadu_si128(bytes.as_ptr().cast()) };
+        _mm256_broadcastsi128_si256(lane)
+    });
+    let base = slab.as_ptr();
+    let mut wide = [[_mm256_setzero_si256(); 4]; 3];
+    for &(start, end) in windows {
+        let mut acc = [[_mm256_setzero_si256(); 2]; 3];
+        for i in start as usize..end as usize {
+            // SAFETY: the windows lie inside the pairs.
+            let pair = unsafe { runs.pairs.get_unchecked(i) };
+            if let Some(ahead) = runs.pairs.get(i + PREFETCH_PAIRS) {
+                // SAFETY: prefetch never faults; the rows are inside the slab anyway.
+                unsafe {
+                    _mm_prefetch::<_MM_HINT_T0>(base.add(ahead.a as usize).cast());
+                    _mm_prefetch::<_MM_HINT_T0>(base.add(ahead.b as usize).cast());
+                }
+            }
+            // SAFETY: both columns index the slab (checked by the caller).
+            let (va, vb) = unsafe {
+                (
+                    _mm256_loadu_si256(base.add(pair.a as usize).cast()),
+                    _mm256_loadu_si256(base.add(pair.b as usize).cast()),
+                )
+            };
+            let (lo, hi) = (_mm256_unpacklo_epi8(va, vb), _mm256_unpackhi_epi8(va, vb));
+            let w = _mm256_set1_epi16(i16::from_le_bytes(pair.weights));
+            for (a, lut) in acc.iter_mut().zip(&luts) {
+                let ql = _mm256_shuffle_epi8(*lut, lo);
+                let qh = _mm256_shuffle_epi8(*lut, hi);
+                a[0] = _mm256_add_epi16(a[0], _mm256_maddubs_epi16(ql, w));
+                a[1] = _mm256_add_epi16(a[1], _mm256_maddubs_epi16(qh, w));
+            }
+        }
+        for (wp, ap) in wide.iter_mut().zip(&acc) {
+            for (h, &a) in ap.iter().enumerate() {
+                let low = _mm256_cvtepu16_epi32(_mm256_castsi256_si128(a));
+                let high = _mm256_cvtepu16_epi32(_mm256_extracti128_si256::<1>(a));
+                wp[2 * h] = _mm256_add_epi32(wp[2 * h], low);
+                wp[2 * h + 1] = _mm256_add_epi32(wp[2 * h + 1], high);
+            }
+        }
+    }
+    for (o, wp) in out.iter_mut().zip(wide) {
+        // SAFETY: the CPU has AVX2.
+        unsafe { add_plane(o, wp) };
     }
 }
 
 /// Pairs of runs prefetched ahead of the pair being added.
 const PREFETCH_PAIRS: usize = 8;
 
-/// See [`Avx2::plane_sums_chunk`].
+/// See [`Avx2::plane_add_windows`].
 ///
 /// # Safety
 /// The CPU has AVX2; every pair's columns index `slab`, and the windows lie inside the pairs.
 #[target_feature(enable = "avx2,fma,bmi1,bmi2")]
-unsafe fn plane_sums_chunk(slab: &[Slot], runs: &PairedRuns, sums: &mut [u64; PLANE_CHUNK]) {
+unsafe fn plane_add_windows(
+    slab: &[Slot],
+    runs: &PairedRuns,
+    windows: &[(u32, u32)],
+    out: &mut WideSums,
+) {
     let base = slab.as_ptr();
     // per plane: classes 0..8, 16..24 | 8..16, 24..32, as 32-bit sums
     let mut wide = [[_mm256_setzero_si256(); 2]; 3];
     let mut wide_hi = [[_mm256_setzero_si256(); 2]; 3];
-    for &(start, end) in &runs.windows {
+    for &(start, end) in windows {
         let mut acc = [[_mm256_setzero_si256(); 2]; 3];
         let (start, end) = (start as usize, end as usize);
         for i in start..end {
@@ -129,19 +307,10 @@ unsafe fn plane_sums_chunk(slab: &[Slot], runs: &PairedRuns, sums: &mut [u64; PL
             }
         }
     }
-    let mut planes = [[0u32; PLANE_CHUNK]; 3];
-    for ((s, wl), wh) in planes.iter_mut().zip(&wide).zip(&wide_hi) {
+    for ((o, wl), wh) in out.iter_mut().zip(wide).zip(wide_hi) {
         // acc[0] (lo): lane 0 classes 0..8, lane 1 classes 16..24; acc[1] (hi): 8..16, 24..32.
         // cvtepu16 of the low 128 bits gives lane 0's classes, of the high 128 bits lane 1's.
-        let order = [(wl[0], 0usize), (wh[0], 16), (wl[1], 8), (wh[1], 24)];
-        for (v, first) in order {
-            // SAFETY: 8 u32 into the 32-entry array from `first` (at most 24).
-            unsafe { _mm256_storeu_si256(s[first..].as_mut_ptr().cast(), v) };
-        }
-    }
-    for (i, t) in sums.iter_mut().enumerate() {
-        *t = u64::from(planes[0][i])
-            + (u64::from(planes[1][i]) << 8)
-            + (u64::from(planes[2][i]) << 16);
+        // SAFETY: the CPU has AVX2.
+        unsafe { add_plane(o, [wl[0], wh[0], wl[1], wh[1]]) };
     }
 }

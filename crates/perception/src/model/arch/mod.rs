@@ -3,11 +3,11 @@
 //!
 //! * [`Level::Avx512`] — AVX-512 F/BW/DQ/VBMI/VNNI (+ VBMI2 to sort runs while binning): the
 //!   byte-code kernel of `avx512`.
-//! * [`Level::Avx2`] — x86-64-v3 (AVX2, FMA, BMI2): `vpmaddubsw` integer sums over the byte
-//!   planes of the fixed-point deltas (the plan's `PlaneTable`) in `avx2`.
-//! * [`Level::Portable`] — no `core::arch` at all: the same integer sums over the same table
-//!   as plain loops the compiler vectorises for whatever target it builds (SSE2 on x86-64,
-//!   NEON on aarch64), in `portable`.
+//! * [`Level::Avx2`] — x86-64-v3 (AVX2, FMA, BMI2): `vpmaddubsw` integer sums, nibble-coded
+//!   columns by in-lane lookups (`vpshufb`) of their counts, every other column from the byte
+//!   planes of its fixed-point deltas (the plan's `PlaneTable`), in `avx2`.
+//! * [`Level::Portable`] — no `core::arch` at all: plain loops the compiler vectorises for
+//!   whatever target it builds (SSE2 on x86-64, NEON on aarch64), in `portable`.
 //! * [`Level::Scalar`] — the reference: one class at a time, integer sums.
 //!
 //! Every level forms the same exact integer sums `Σ count · q` (or exact f64 sums of the

@@ -1,13 +1,17 @@
 //! The portable level: no `core::arch`, only plain loops over fixed-size arrays that the
 //! compiler vectorises for the target it builds (SSE2 on any x86-64, NEON on aarch64).
 //!
-//! Its kernel, [`plane_sums_chunk`], forms the exact integer sums `Σ count · q` of a tap's
-//! runs over the [`PlaneTable`] (the three byte planes of every column's fixed-point deltas,
-//! 32 classes per slot) in 16-bit lanes, widened to 32 bits before they could overflow — the
-//! same integers as the scalar reference, so the same bits. The AVX2 level reads the same
-//! table with `vpmaddubsw`. The class-blocked f64 sums of the f32 rows
-//! ([`add_blocked_generic`], compiled for the plan's level by its caller) serve the batch
-//! path of every level without a plane table.
+//! The level sums the f32 rows of the plan in f64 (`HistogramModel::accumulate_runs_generic`)
+//! for single taps and the class-blocked f64 table ([`add_blocked_generic`]) or per-tap sums
+//! for batches; both are exact (every stored delta is a multiple of the fixed-point unit, and
+//! the sums stay below 2⁵³ units), so the same bits as the scalar reference.
+//!
+//! This module also holds what the AVX2 level's plane kernel shares with plain code: the
+//! [`PlaneTable`] (the three byte planes of every column's fixed-point deltas, 32 classes per
+//! slot), the runs paired for it ([`PairedRuns`]), and [`plane_sums_chunk`], the same exact
+//! integer sums as plain u16/u32 loops — tested against the scalar sums, but not chosen for
+//! the portable level: compiled for SSE2 it measured slower than the f32 rows (TacTip 1.38 ms
+//! against 0.51 ms of CPU per tap on AMD EPYC Zen 3).
 
 use crate::model::{Line, CLASS_BLOCK};
 
@@ -187,6 +191,24 @@ const MAX_RUN: u32 = 64;
 /// `255 · 257 = 65535`, the largest unsigned 16-bit value.
 const WINDOW: u32 = 257;
 
+/// Columns per tile of the plane kernels: a tile's slots of one chunk (`96 B` each, plus `32 B`
+/// of the AVX2 nibble table) take 256 KiB, so while the taps of a group add their runs of one
+/// tile, that piece of the table stays in L2 and is fetched from memory once per group, not
+/// once per tap. A tap's windows never straddle two tiles.
+pub(in crate::model) const PLANE_TILE: usize = 2048;
+
+/// Per-plane 32-bit sums of one chunk's classes (`[plane][class in chunk]`), which the plane
+/// kernels add to.
+pub(in crate::model) type WideSums = [[u32; PLANE_CHUNK]; PLANES];
+
+/// `Σ_p wide[p][i] · 2^(8p)` per class: the exact integer sums `Σ count · q`.
+#[inline(always)]
+pub(in crate::model) fn combine(wide: &WideSums, sums: &mut [u64; PLANE_CHUNK]) {
+    for (i, s) in sums.iter_mut().enumerate() {
+        *s = u64::from(wide[0][i]) + (u64::from(wide[1][i]) << 8) + (u64::from(wide[2][i]) << 16);
+    }
+}
+
 /// A pair of runs for the plane kernels: their columns and counts.
 #[derive(Debug, Clone, Copy, Default)]
 pub(in crate::model) struct RunPair {
@@ -197,11 +219,15 @@ pub(in crate::model) struct RunPair {
 }
 
 /// A tap's runs prepared for the plane kernels: pairs (counts above [`MAX_RUN`] split), and
-/// the pair ranges whose counts fit the 16-bit lanes together.
+/// the pair ranges whose counts fit the 16-bit lanes together, each inside one column tile
+/// ([`PLANE_TILE`]).
 #[derive(Debug, Default, Clone)]
 pub(in crate::model) struct PairedRuns {
     pub(in crate::model) pairs: Vec<RunPair>,
     pub(in crate::model) windows: Vec<(u32, u32)>,
+    /// The column tile of each window: non-decreasing (all 0 when the runs were not sorted
+    /// by column, so that a walk tile by tile still meets every window).
+    window_tile: Vec<u32>,
     weight_sum: u64,
     /// One past the largest column of the runs.
     column_end: usize,
@@ -212,20 +238,25 @@ impl PairedRuns {
     pub(in crate::model) fn prepare(&mut self, runs: &[(u32, u32)]) {
         self.pairs.clear();
         self.windows.clear();
+        self.window_tile.clear();
         self.weight_sum = runs.iter().map(|&(_, w)| u64::from(w)).sum();
         self.column_end = runs
             .iter()
             .map(|&(col, _)| col as usize + 1)
             .max()
             .unwrap_or(0);
+        let tile_of = |col: u32| col / PLANE_TILE as u32;
         let mut pending: Option<(u32, u32)> = None;
-        let (mut start, mut sum) = (0u32, 0u32);
+        let (mut start, mut sum, mut tile) = (0u32, 0u32, 0u32);
         let mut push = |this: &mut Self, a: (u32, u32), b: (u32, u32)| {
             let w = a.1 + b.1;
-            if sum + w > WINDOW {
-                this.windows.push((start, this.pairs.len() as u32));
-                (start, sum) = (this.pairs.len() as u32, 0);
+            let len = this.pairs.len() as u32;
+            if len > start && (sum + w > WINDOW || tile_of(a.0) != tile) {
+                this.windows.push((start, len));
+                this.window_tile.push(tile);
+                (start, sum) = (len, 0);
             }
+            tile = tile_of(a.0);
             sum += w;
             this.pairs.push(RunPair {
                 a: a.0,
@@ -240,7 +271,11 @@ impl PairedRuns {
                 left -= w;
                 match pending.take() {
                     None => pending = Some((col, w)),
-                    Some(a) => push(self, a, (col, w)),
+                    Some(a) if tile_of(a.0) == tile_of(col) => push(self, a, (col, w)),
+                    Some(a) => {
+                        push(self, a, (a.0, 0));
+                        pending = Some((col, w));
+                    }
                 }
             }
         }
@@ -249,13 +284,37 @@ impl PairedRuns {
         }
         if !self.pairs.is_empty() {
             self.windows.push((start, self.pairs.len() as u32));
+            self.window_tile.push(tile);
         }
+        if !self.window_tile.is_sorted() {
+            self.window_tile.fill(0);
+        }
+    }
+
+    /// The sum of the runs' counts.
+    pub(in crate::model) fn weight_sum(&self) -> u64 {
+        self.weight_sum
+    }
+
+    /// One past the last window of tile `tile`, from window `from` (all the windows left when
+    /// `last`: the walk tile by tile then meets every window whatever the tiles).
+    pub(in crate::model) fn tile_end(&self, from: usize, tile: usize, last: bool) -> usize {
+        if last {
+            return self.windows.len();
+        }
+        let tiles = self.window_tile.get(from..).unwrap_or(&[]);
+        from + tiles.iter().take_while(|&&t| t as usize <= tile).count()
     }
 
     /// Whether the kernels can take these runs on `table`: every column inside it, and the
     /// 32-bit sums hold them (`255 · Σ counts < 2³²`).
     pub(in crate::model) fn fit(&self, table: &PlaneTable) -> bool {
-        self.weight_sum * 255 <= u64::from(u32::MAX) && self.column_end <= table.n_columns()
+        self.fit_columns(table.n_columns())
+    }
+
+    /// Whether the kernels can take these runs on a table of `n_columns` columns.
+    pub(in crate::model) fn fit_columns(&self, n_columns: usize) -> bool {
+        self.weight_sum * 255 <= u64::from(u32::MAX) && self.column_end <= n_columns
     }
 }
 
@@ -269,9 +328,23 @@ pub(in crate::model) fn plane_sums_chunk(
     chunk: usize,
     sums: &mut [u64; PLANE_CHUNK],
 ) {
-    let slab = table.slab(chunk);
     let mut wide = [[0u32; PLANE_CHUNK]; PLANES];
-    for &(start, end) in &runs.windows {
+    plane_add_windows(table, runs, 0..runs.windows.len(), chunk, &mut wide);
+    combine(&wide, sums);
+}
+
+/// `wide[p][i] += Σ count · byte p of q(class 32 · chunk + i)` over the runs of the windows
+/// `windows` — the plain-loop plane kernel. Panics when a run's column is outside the table.
+#[inline(always)]
+pub(in crate::model) fn plane_add_windows(
+    table: &PlaneTable,
+    runs: &PairedRuns,
+    windows: std::ops::Range<usize>,
+    chunk: usize,
+    wide: &mut WideSums,
+) {
+    let slab = table.slab(chunk);
+    for &(start, end) in &runs.windows[windows] {
         // 16-bit lanes: at most 255 · 257 per window, so the wrapping adds never wrap
         let mut acc = [[0u16; PLANE_CHUNK]; PLANES];
         for pair in &runs.pairs[start as usize..end as usize] {
@@ -289,8 +362,5 @@ pub(in crate::model) fn plane_sums_chunk(
                 wide[i] += u32::from(acc[i]);
             }
         }
-    }
-    for (i, s) in sums.iter_mut().enumerate() {
-        *s = u64::from(wide[0][i]) + (u64::from(wide[1][i]) << 8) + (u64::from(wide[2][i]) << 16);
     }
 }
