@@ -1,4 +1,4 @@
-use super::arch::portable::ROW_TILE;
+use super::arch::portable::{plane_sums_chunk, PairedRuns, PLANE_CHUNK, PLANE_TILE, ROW_TILE};
 use super::batch::{BatchKernel, Taps, LINE_TAPS};
 use super::binning::{BinScratch, PlainRuns};
 use super::evaluate::{CodedRuns, SumScratch};
@@ -353,25 +353,25 @@ fn check_coded_rows_and_sums(m: &HistogramModel, test: &Dataset) -> [usize; 4] {
         } else {
             eprintln!("AVX-512 kernel sums not checked: this CPU lacks AVX-512 (VBMI/VNNI)");
         }
+        // the plane kernels (every column, uncoded ones included) give the same integers
+        let planes = plan::plane_table(&m.definition());
+        let mut paired = PairedRuns::default();
+        paired.prepare(runs);
+        assert!(paired.fit(&planes));
+        let plane_sums = |chunk_sums: &dyn Fn(usize, &mut [u64; PLANE_CHUNK])| {
+            let mut all = vec![0u64; planes.n_chunks() * PLANE_CHUNK];
+            for (chunk, piece) in all.chunks_exact_mut(PLANE_CHUNK).enumerate() {
+                chunk_sums(chunk, piece.try_into().unwrap());
+            }
+            all.truncate(n_classes);
+            all
+        };
+        let portable = plane_sums(&|chunk, s| plane_sums_chunk(&planes, &paired, chunk, s));
+        assert_eq!(portable, with_uncoded);
         #[cfg(target_arch = "x86_64")]
         if let Some(t) = super::arch::avx2::Avx2::new() {
-            let nibble: Vec<(u32, u32)> = runs
-                .iter()
-                .filter(|&&(col, _)| m.plan.column_code[col as usize] == ColumnCode::Nibble)
-                .copied()
-                .collect();
-            let table = super::arch::avx2::NibbleTable::build(
-                &m.plan.column_code,
-                &m.plan.dense_code,
-                m.plan.code_lines,
-                n_classes,
-            );
-            let mut paired = super::arch::avx2::PairedRuns::default();
-            paired.prepare(&nibble);
-            let (mut fast, mut want) = (vec![0u64; n_classes], vec![0u64; n_classes]);
-            t.nibble_sums(&table, &m.plan.code_q, &paired, &mut fast);
-            m.dense_sums_generic(&nibble, &mut want);
-            assert_eq!(fast, want);
+            let fast = plane_sums(&|chunk, s| t.plane_sums_chunk(&planes, &paired, chunk, s));
+            assert_eq!(fast, with_uncoded);
         } else {
             eprintln!("AVX2 kernel sums not checked: this CPU lacks AVX2/FMA/BMI2");
         }
@@ -790,4 +790,47 @@ fn a_borrowed_batch_equals_the_owned_batch_bit_for_bit() {
     // a batch of another dim count than the model's is refused by the model
     let other = TapBatch::new(1, 1, n_dims * n_samples, &flat[..n_dims * n_samples]).unwrap();
     assert!(m.log_likelihood_batch_view(other).is_err());
+}
+
+/// Runs over several column tiles of the plane kernels: no pair or window straddles two
+/// tiles, every count is kept, and the walk tile by tile meets every window once, in order —
+/// also for runs that are not sorted by column.
+#[test]
+fn paired_runs_keep_their_windows_inside_column_tiles() {
+    let t = PLANE_TILE as u32;
+    let runs = [
+        (3, 200),
+        (t - 1, 1),
+        (t, 5),
+        (t + 7, 64),
+        (3 * t + 1, 130),
+        (3 * t + 2, 1),
+    ];
+    let mut p = PairedRuns::default();
+    p.prepare(&runs);
+    let mut per_column = std::collections::BTreeMap::new();
+    for &(s, e) in &p.windows {
+        let tile = p.pairs[s as usize].a / t;
+        for pair in &p.pairs[s as usize..e as usize] {
+            assert_eq!((pair.a / t, pair.b / t), (tile, tile), "{pair:?}");
+            *per_column.entry(pair.a).or_insert(0) += u32::from(pair.weights[0]);
+            *per_column.entry(pair.b).or_insert(0) += u32::from(pair.weights[1]);
+        }
+    }
+    per_column.retain(|_, w| *w > 0);
+    assert_eq!(per_column, runs.iter().copied().collect());
+    let tiles = 4;
+    let mut at = 0;
+    for tile in 0..tiles {
+        let end = p.tile_end(at, tile, tile + 1 == tiles);
+        for &(s, _) in &p.windows[at..end] {
+            assert_eq!(p.pairs[s as usize].a as usize / PLANE_TILE, tile);
+        }
+        at = end;
+    }
+    assert_eq!(at, p.windows.len());
+    // not sorted by column: the first tile's walk takes every window
+    let mut q = PairedRuns::default();
+    q.prepare(&[(3 * t, 1), (2, 1)]);
+    assert!(q.windows.len() == 2 && q.tile_end(0, 0, false) == 2);
 }
