@@ -388,6 +388,80 @@ fn collect_with_every_shipped_abb_setup_completes_a_bounded_run_over_rapid_and_e
     assert!(ran >= 1, "no shipped *-abb.toml setups");
 }
 
+/// The shipped roller setup drives `manipulate` in simulation and, with `--robot`, on one
+/// `abb serve` controller over RAPID and then over EGM: the arm follows the trajectory and
+/// the cylinder simulated under the poses it reports rolls with it, so every run tracks the
+/// paper's trajectory. Options that cannot apply to a controller are refused by name.
+#[test]
+fn the_roller_setup_drives_manipulate_in_simulation_and_over_rapid_and_egm() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let setup = fixtures().join("tactip-roller-sim.toml");
+    let setup = setup.to_str().unwrap();
+    let egm_port = free_udp_port();
+    let (_server, rapid) = serve(egm_port);
+    let rapid_url = format!("rapid://{rapid}");
+    for (robot, out) in [
+        ("sim".to_string(), "sim.json"),
+        (rapid_url.clone(), "rapid.json"),
+        (format!("egm://127.0.0.1:{egm_port}"), "egm.json"),
+    ] {
+        ok(
+            d,
+            &[
+                "manipulate",
+                "--setup",
+                setup,
+                "--robot",
+                &robot,
+                "--duration-s",
+                "12",
+                "--out",
+                out,
+            ],
+        );
+        let log = json(&d.join(out));
+        let what = format!("{robot}: {}", log["summary"]);
+        assert_eq!(log["status"], "finished", "{what}");
+        // one tap a second, at t = 0 and at the end
+        assert_eq!(log["steps"].as_array().unwrap().len(), 13, "{what}");
+        // every step knows where the cylinder really is, and the loop keeps it on the
+        // trajectory (the paper's online runs: a few mm)
+        assert!(log["steps"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|s| s["true_mm"].is_number()));
+        let tracking = log["summary"]["mean_tracking_error_mm"].as_f64().unwrap();
+        assert!(tracking < 3.0, "{what}");
+    }
+    fails(
+        d,
+        &[
+            "manipulate",
+            "--robot",
+            &rapid_url,
+            "--replay",
+            "--out",
+            "x.json",
+        ],
+        "--replay replays the simulated test set",
+    );
+    fails(
+        d,
+        &[
+            "manipulate",
+            "--robot",
+            &rapid_url,
+            "--robot-noise-mm",
+            "0.2",
+            "--out",
+            "x.json",
+        ],
+        "--robot-noise-mm is the simulated robot's placement noise",
+    );
+}
+
 #[test]
 fn one_setup_drives_follow_collect_and_manipulate_in_simulation() {
     let dir = tempfile::tempdir().unwrap();

@@ -248,10 +248,23 @@ options! {
         /// at 50 s).
         #[cfg_attr(feature = "clap", arg(long, allow_hyphen_values = true))]
         pub disturbance: Option<String>,
-        /// `sim` (the physics world, default) or `replay` (taps from the simulated test set,
-        /// the papers' offline validation).
+        /// `sim` (the physics world, default), `replay` (taps from the simulated test set,
+        /// the papers' offline validation), or a controller (`rapid://HOST:PORT`,
+        /// `egm://HOST:PORT`): the arm moves for real and the cylinder under the fingertip is
+        /// simulated at the poses the controller reports.
         #[cfg_attr(feature = "clap", arg(long))]
         pub robot: Option<String>,
+        /// On a controller: the work object (the roller rig's frame) `x,y,z` in mm in the
+        /// robot base frame (default 400,0,100).
+        #[cfg_attr(feature = "clap", arg(long, value_parser = parse_xyz, allow_negative_numbers = true))]
+        pub work_object_mm: Option<[f64; 3]>,
+        /// On a controller: the safety box is the trajectory's range grown by this margin (mm,
+        /// default 60).
+        #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
+        pub envelope_margin_mm: Option<f64>,
+        /// On a controller: the largest single move the safety envelope admits (mm, default 40).
+        #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
+        pub max_step_mm: Option<f64>,
         /// The same as `--robot replay`.
         #[cfg_attr(feature = "clap", arg(long, num_args = 0..=1, default_missing_value = "true"))]
         pub replay: Option<bool>,

@@ -1,22 +1,34 @@
 //! `manipulate` as one rig: the roller setup, its trained model, the trajectory policy with the
 //! power-law prior α (manipulation eqs. 6, 9, 10), the world (physics or replay) and the
-//! disturbance, then the run and its typed log.
+//! disturbance, then the run and its typed log. On a controller (`rapid://`, `egm://`) the arm
+//! moves for real and the cylinder under the fingertip is simulated at the poses it reports
+//! ([`RollingTwin`]).
 
 use crate::config::{parse_disturbance, ManipulateOptions};
 use crate::defaults::{self, manipulation, BASE_SEED};
-use crate::robots::{RobotRegistry, RobotUrl};
-use crate::RigError;
+use crate::follow::{
+    APPROACH_ROTATION_DEG, APPROACH_STEP_MM, DEFAULT_ENVELOPE_MARGIN_MM, DEFAULT_MAX_STEP_MM,
+    DEFAULT_WORK_OBJECT_MM,
+};
+use crate::robots::{FrameSupport, OpenContext, RobotRegistry, RobotUrl};
+use crate::{approach, RigError};
 use activetouch_control::{
     manipulate, BayesPerceiver, ManipulateConfig, ManipulateHooks, ManipulateRun,
 };
-use activetouch_devices::Tapper;
+use activetouch_devices::{
+    DeviceError, LocalWorkObject, Pose, Robot, SafeRobot, SafetyEnvelope, Speed, Tapper,
+    ViolationPolicy,
+};
 use activetouch_perception::{Dataset, HistogramModel};
 use activetouch_sim::{RollerSetup, SimRobot, SimSensor, SimWorld};
+use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
 
 /// Every setting of a manipulation run, resolved and checked.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ManipulateRigConfig {
+    /// `sim`, `replay` or a controller URL.
+    pub robot: String,
     pub alpha: f64,
     /// `(mm, at_s)` as asked.
     pub disturbance: Option<(f64, f64)>,
@@ -24,6 +36,12 @@ pub struct ManipulateRigConfig {
     pub duration_s: f64,
     pub robot_noise_mm: f64,
     pub seed: u64,
+    /// On a controller: the work object (the roller rig's frame) in the robot base frame, mm.
+    pub work_object_mm: [f64; 3],
+    /// On a controller: the safety box is the trajectory's x range (and y ± 0) grown by this.
+    pub envelope_margin_mm: f64,
+    /// On a controller: the largest single move the safety envelope admits (mm).
+    pub max_step_mm: f64,
 }
 
 impl ManipulateRigConfig {
@@ -33,10 +51,37 @@ impl ManipulateRigConfig {
     ) -> Result<Self, RigError> {
         let robot = o.robot.unwrap_or_else(|| "sim".into());
         let url = RobotUrl::parse(&robot)?;
-        if !RobotRegistry::standard().is_simulated(&url)? {
+        let on_controller = !RobotRegistry::standard().is_simulated(&url)?;
+        if on_controller && o.replay == Some(true) {
             return Err(RigError::config(format!(
-                "--robot {robot}: manipulation runs on the simulated roller (`sim` or `replay`); \
-                 hardware needs the roller rig"
+                "--replay replays the simulated test set; it cannot drive the controller \
+                 --robot {robot} (drop one of them)"
+            )));
+        }
+        if on_controller && o.robot_noise_mm.is_some() {
+            return Err(RigError::config(format!(
+                "--robot-noise-mm is the simulated robot's placement noise; --robot {robot} is \
+                 a real controller, whose placement is its own"
+            )));
+        }
+        let positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(v)
+            } else {
+                Err(RigError::config(format!(
+                    "--{name} must be a positive number of mm, got {v}"
+                )))
+            }
+        };
+        let envelope_margin_mm = positive(
+            "envelope-margin-mm",
+            o.envelope_margin_mm.unwrap_or(DEFAULT_ENVELOPE_MARGIN_MM),
+        )?;
+        let max_step_mm = positive("max-step-mm", o.max_step_mm.unwrap_or(DEFAULT_MAX_STEP_MM))?;
+        let work_object_mm = o.work_object_mm.unwrap_or(DEFAULT_WORK_OBJECT_MM);
+        if work_object_mm.iter().any(|v| !v.is_finite()) {
+            return Err(RigError::config(format!(
+                "--work-object-mm must be three finite numbers (mm), got {work_object_mm:?}"
             )));
         }
         if let Some(s) = setup {
@@ -60,7 +105,7 @@ impl ManipulateRigConfig {
                 "--duration-s must be positive, got {duration_s}"
             )));
         }
-        let robot_noise_mm = o.robot_noise_mm.unwrap_or(if replay {
+        let robot_noise_mm = o.robot_noise_mm.unwrap_or(if replay || on_controller {
             0.0
         } else {
             manipulation::ONLINE_ROBOT_NOISE_SD_MM
@@ -88,6 +133,7 @@ impl ManipulateRigConfig {
             }
         }
         Ok(Self {
+            robot,
             alpha,
             disturbance,
             replay,
@@ -97,7 +143,16 @@ impl ManipulateRigConfig {
                 .seed
                 .or(setup.map(|s| s.seed))
                 .unwrap_or(crate::follow::DEFAULT_SEED),
+            work_object_mm,
+            envelope_margin_mm,
+            max_step_mm,
         })
+    }
+
+    /// Whether the run drives a controller (not `sim` or `replay`).
+    pub fn on_controller(&self) -> Result<bool, RigError> {
+        let url = RobotUrl::parse(&self.robot)?;
+        Ok(!RobotRegistry::standard().is_simulated(&url)?)
     }
 
     /// The disturbance the run applies, `(at_s, mm)`: none when it is set for a later time
@@ -143,15 +198,19 @@ pub fn run(config: &ManipulateRigConfig) -> Result<ManipulateReport, RigError> {
     let mut loop_config = manipulation::config(&setup, config.alpha);
     loop_config.duration_s = config.duration_s;
     let applied = config.applied_disturbance();
-    let run = run_once(
-        &setup,
-        &trained.model,
-        config.replay.then_some(&trained.test),
-        &loop_config,
-        applied,
-        config.robot_noise_mm,
-        config.seed,
-    )?;
+    let run = if config.on_controller()? {
+        run_on_controller(config, &setup, &trained.model, &loop_config, applied)?
+    } else {
+        run_once(
+            &setup,
+            &trained.model,
+            config.replay.then_some(&trained.test),
+            &loop_config,
+            applied,
+            config.robot_noise_mm,
+            config.seed,
+        )?
+    };
     let recovery =
         applied.map(|(t, _)| run.recovery_time_s(t, manipulation::RECOVERY_TOLERANCE_MM, 5));
     Ok(ManipulateReport {
@@ -192,13 +251,24 @@ pub fn run_once(
         None => SimWorld::physics_roller(setup.clone(), seed),
     }
     .with_robot_noise(robot_noise_sd_mm);
-    let mut tapper: Tapper<SimRobot, SimSensor> =
+    let tapper: Tapper<SimRobot, SimSensor> =
         Tapper::new(world.robot(), world.sensor(), manipulation::motion(setup))?;
+    run_loop(tapper, world, model, config, disturbance)
+}
+
+/// The trajectory loop on `tapper`, with the truth and the disturbance taken from `world`.
+fn run_loop<R: Robot>(
+    mut tapper: Tapper<R, SimSensor>,
+    world: SimWorld,
+    model: &HistogramModel,
+    config: &ManipulateConfig,
+    disturbance: Option<(f64, f64)>,
+) -> Result<ManipulateRun, RigError> {
     let mut perceiver = BayesPerceiver::new(model.clone());
     let w1 = world.clone();
-    let mut truth = move |_: &mut Tapper<SimRobot, SimSensor>| w1.roller_location_mm();
+    let mut truth = move |_: &mut Tapper<R, SimSensor>| w1.roller_location_mm();
     let mut applied = false;
-    let mut disturb = move |t: f64, _: &mut Tapper<SimRobot, SimSensor>| {
+    let mut disturb = move |t: f64, _: &mut Tapper<R, SimSensor>| {
         if let Some((at, mm)) = disturbance {
             if !applied && t >= at {
                 world.disturb_roller_location_mm(mm);
@@ -215,4 +285,119 @@ pub fn run_once(
             disturbance: Some(&mut disturb),
         },
     )?)
+}
+
+/// A manipulation run on a controller: the work object set, the arm brought above the start in
+/// small steps, then every move inside the safety envelope (the trajectory's x range at the
+/// loop's y, grown by the margin, from below the press depth to above the approach height),
+/// the simulated cylinder rolling under the poses the controller reports.
+fn run_on_controller(
+    config: &ManipulateRigConfig,
+    setup: &RollerSetup,
+    model: &HistogramModel,
+    loop_config: &ManipulateConfig,
+    disturbance: Option<(f64, f64)>,
+) -> Result<ManipulateRun, RigError> {
+    let url = RobotUrl::parse(&config.robot)?;
+    let opened = RobotRegistry::standard().open(&url, &OpenContext::default())?;
+    // kept open for the run (an EGM link's monitor)
+    let _link = opened.link;
+    let mut robot: Box<dyn Robot + Send> = match opened.frame {
+        FrameSupport::Fixed => Box::new(LocalWorkObject::new(opened.robot)),
+        FrameSupport::Controller => opened.robot,
+    };
+    let [wx, wy, wz] = config.work_object_mm;
+    robot
+        .set_work_object(&Pose::from_xyz_mm(wx, wy, wz))
+        .map_err(|e| RigError::Device(format!("setting the work object: {e}")))?;
+    let motion = manipulation::motion(setup);
+    let [ox, oy] = loop_config.origin_mm;
+    let above_start = Pose {
+        position_mm: Vector3::new(
+            ox + loop_config.start_location_mm,
+            oy,
+            motion.approach_height_mm,
+        ),
+        orientation: UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
+    };
+    approach::approach(
+        robot.as_mut(),
+        &above_start,
+        APPROACH_STEP_MM,
+        APPROACH_ROTATION_DEG,
+    )
+    .map_err(|e| {
+        RigError::Device(format!(
+            "approaching the start of the trajectory from the robot's current pose: {e}"
+        ))
+    })?;
+    let locations = setup.grid().locations_mm();
+    let (lo, hi) = (ox + locations[0], ox + locations[locations.len() - 1]);
+    let m = config.envelope_margin_mm;
+    let mut envelope = SafetyEnvelope::with_box(
+        [lo - m, oy - m, -motion.press_depth_mm - 1.0],
+        [hi + m, oy + m, motion.approach_height_mm + 50.0],
+    );
+    envelope.max_step_mm = config.max_step_mm;
+    envelope.policy = ViolationPolicy::Refuse;
+    let robot = SafeRobot::try_new(robot, envelope)?;
+    let world = SimWorld::physics_roller(setup.clone(), config.seed);
+    let mut twin = RollingTwin {
+        robot: Box::new(robot),
+        twin: world.robot(),
+    };
+    // the cylinder's twin starts where the arm is
+    let at = twin.robot.pose()?;
+    twin.twin.move_linear(&at)?;
+    let tapper = Tapper::new(twin, world.sensor(), motion)?;
+    run_loop(tapper, world, model, loop_config, disturbance)
+}
+
+/// A controller's arm whose linear moves also move the simulated roller world's robot to the
+/// pose the controller then reports, so that the simulated cylinder rolls under the real
+/// trajectory (a roller rig's physics where there is no roller: `abb serve`, or an arm tried
+/// out before the cylinder is mounted).
+struct RollingTwin {
+    robot: Box<dyn Robot + Send>,
+    twin: SimRobot,
+}
+
+impl Robot for RollingTwin {
+    fn name(&self) -> &str {
+        self.robot.name()
+    }
+
+    fn pose(&mut self) -> Result<Pose, DeviceError> {
+        self.robot.pose()
+    }
+
+    fn move_linear(&mut self, target: &Pose) -> Result<(), DeviceError> {
+        self.robot.move_linear(target)?;
+        let reached = self.robot.pose()?;
+        self.twin.move_linear(&reached)
+    }
+
+    fn move_joints(&mut self, _joints_deg: &[f64; 6]) -> Result<(), DeviceError> {
+        Err(DeviceError::CommandFailed {
+            device: self.robot.name().to_string(),
+            command: "move_joints".into(),
+            reason: "the rolling cylinder follows linear moves only".into(),
+        })
+    }
+
+    fn set_speed(&mut self, speed: Speed) -> Result<(), DeviceError> {
+        self.robot.set_speed(speed)
+    }
+
+    fn set_tcp(&mut self, tool: &Pose) -> Result<(), DeviceError> {
+        self.robot.set_tcp(tool)
+    }
+
+    fn set_work_object(&mut self, work_object: &Pose) -> Result<(), DeviceError> {
+        self.robot.set_work_object(work_object)
+    }
+
+    fn stop(&mut self) -> Result<(), DeviceError> {
+        self.robot.stop()
+    }
 }
