@@ -521,10 +521,13 @@ fn answer_loop(socket: UdpSocket, shared: Arc<Shared>, config: EgmConfig) {
         let t_recv = Instant::now();
         let msg = decode_robot(&buf[..n]);
         let mut inner = shared.lock();
-        inner.counters.received += 1;
+        // `received` is counted in the same locked section as the datagram's outcome
+        // (malformed, rejected, answered), so that a snapshot of the counters never sees a
+        // datagram received and not yet classified: received = answered + malformed + rejected.
         let msg = match msg {
             Ok(m) => m,
             Err(e) => {
+                inner.counters.received += 1;
                 inner.counters.malformed += 1;
                 tracing::debug!("egm: ignored malformed datagram from {src}: {e}");
                 drop(inner);
@@ -536,6 +539,7 @@ fn answer_loop(socket: UdpSocket, shared: Arc<Shared>, config: EgmConfig) {
         let previous_tm = inner.latest.as_ref().and_then(|l| l.tm_ms);
         match session.observe(&header) {
             SessionVerdict::Reject { reason } => {
+                inner.counters.received += 1;
                 inner.counters.rejected += 1;
                 tracing::debug!("egm: refused message from {src}: {reason:?}");
                 drop(inner);
@@ -613,6 +617,7 @@ fn answer_loop(socket: UdpSocket, shared: Arc<Shared>, config: EgmConfig) {
         inner.setpoint = next;
         let Some(target) = next else {
             // No feedback and no set-point yet: nothing sensible to send.
+            inner.counters.received += 1;
             drop(inner);
             shared.changed.notify_all();
             continue;
@@ -638,6 +643,7 @@ fn answer_loop(socket: UdpSocket, shared: Arc<Shared>, config: EgmConfig) {
         let sent = socket.send_to(&out, src);
         let latency = t_recv.elapsed();
         let mut inner = shared.lock();
+        inner.counters.received += 1;
         match sent {
             Ok(_) => {
                 own_seqno = own_seqno.wrapping_add(1);

@@ -318,63 +318,8 @@ fn contour(a: &ContourArgs) -> Result<()> {
         Some(p) => load_extrinsics(p)?,
         None => Extrinsics::identity(),
     };
-    let seeds = if let Some(text) = &a.seed_mm {
-        if !a.seed_px.is_empty() {
-            bad_input!("give --seed-mm or --seed-px, not both");
-        }
-        let p = parse_list::<3>(text, "--seed-mm")?;
-        let px = pixel_of_robot_point(&intrinsics, &extrinsics, p).with_context(|| {
-            format!("--seed-mm {text}: the point does not project into the image")
-        })?;
-        Seeds::Pixels(vec![px])
-    } else if !a.seed_px.is_empty() {
-        Seeds::Pixels(
-            a.seed_px
-                .iter()
-                .map(|s| parse_pixel(s, "--seed-px"))
-                .collect::<Result<_>>()?,
-        )
-    } else {
-        let roi = match &a.roi {
-            Some(text) => {
-                let [u0, v0, u1, v1] = parse_list::<4>(text, "--roi")?;
-                if [u0, v0, u1, v1]
-                    .iter()
-                    .any(|x| *x < 0.0 || x.fract() != 0.0)
-                {
-                    bad_input!("--roi: pixel bounds must be non-negative integers, got {text:?}");
-                }
-                PixelRect {
-                    u0: u0 as usize,
-                    v0: v0 as usize,
-                    u1: u1 as usize,
-                    v1: v1 as usize,
-                }
-            }
-            None => PixelRect::central(intrinsics.width, intrinsics.height, 0.25),
-        };
-        Seeds::Auto { roi: Some(roi) }
-    };
-    let normals = NormalParams {
-        search: match a.search.as_str() {
-            "wknn" => NeighbourSearch::WindowKnn {
-                half_width: a.window,
-                k: a.k,
-            },
-            "window" => NeighbourSearch::Window {
-                half_width: a.window,
-            },
-            "kdtree" => NeighbourSearch::KdTree { k: a.k },
-            other => bad_input!("--search {other:?}: expected wknn, window or kdtree"),
-        },
-        ..NormalParams::default()
-    };
-    let region = RegionParams {
-        d0_percent_of_range: a.d0_percent,
-        curvature_max: a.curvature_max,
-        normal_angle_max_deg: a.angle_max_deg,
-        ..RegionParams::default()
-    };
+    let seeds = contour_seeds(a, &intrinsics, &extrinsics)?;
+    let (normals, region) = contour_params(a)?;
     let params = PipelineParams {
         normals,
         region,
@@ -388,18 +333,7 @@ fn contour(a: &ContourArgs) -> Result<()> {
         None => None,
     };
     if let Some(p) = &a.cloud_out {
-        let robot = out.cloud.transformed(&extrinsics);
-        let normals_robot: Vec<[f64; 3]> = out
-            .normals
-            .normals
-            .iter()
-            .map(|n| (extrinsics.rotation * nalgebra::Vector3::from(*n)).into())
-            .collect();
-        write_ply(
-            p,
-            robot.points(),
-            Some((&normals_robot, &out.normals.curvature)),
-        )?;
+        write_robot_cloud(p, &out, &extrinsics)?;
     }
     let report = ContourReport {
         units: "mm",
@@ -433,6 +367,98 @@ fn contour(a: &ContourArgs) -> Result<()> {
             .map(|t| format!(", {:.2} mm inside the true outline (mean)", t.mean_inside_mm))
             .unwrap_or_default()
     );
+    Ok(())
+}
+
+/// The region-growing seeds of `vision contour`: `--seed-mm` (a robot point projected into
+/// the image), `--seed-px`, or automatic ones inside `--roi` (default: the central quarter).
+fn contour_seeds(
+    a: &ContourArgs,
+    intrinsics: &Intrinsics,
+    extrinsics: &Extrinsics,
+) -> Result<Seeds> {
+    Ok(if let Some(text) = &a.seed_mm {
+        if !a.seed_px.is_empty() {
+            bad_input!("give --seed-mm or --seed-px, not both");
+        }
+        let p = parse_list::<3>(text, "--seed-mm")?;
+        let px = pixel_of_robot_point(intrinsics, extrinsics, p).with_context(|| {
+            format!("--seed-mm {text}: the point does not project into the image")
+        })?;
+        Seeds::Pixels(vec![px])
+    } else if !a.seed_px.is_empty() {
+        Seeds::Pixels(
+            a.seed_px
+                .iter()
+                .map(|s| parse_pixel(s, "--seed-px"))
+                .collect::<Result<_>>()?,
+        )
+    } else {
+        let roi = match &a.roi {
+            Some(text) => {
+                let [u0, v0, u1, v1] = parse_list::<4>(text, "--roi")?;
+                if [u0, v0, u1, v1]
+                    .iter()
+                    .any(|x| *x < 0.0 || x.fract() != 0.0)
+                {
+                    bad_input!("--roi: pixel bounds must be non-negative integers, got {text:?}");
+                }
+                PixelRect {
+                    u0: u0 as usize,
+                    v0: v0 as usize,
+                    u1: u1 as usize,
+                    v1: v1 as usize,
+                }
+            }
+            None => PixelRect::central(intrinsics.width, intrinsics.height, 0.25),
+        };
+        Seeds::Auto { roi: Some(roi) }
+    })
+}
+
+/// The normal-estimation and region-growing parameters of `vision contour`.
+fn contour_params(a: &ContourArgs) -> Result<(NormalParams, RegionParams)> {
+    let normals = NormalParams {
+        search: match a.search.as_str() {
+            "wknn" => NeighbourSearch::WindowKnn {
+                half_width: a.window,
+                k: a.k,
+            },
+            "window" => NeighbourSearch::Window {
+                half_width: a.window,
+            },
+            "kdtree" => NeighbourSearch::KdTree { k: a.k },
+            other => bad_input!("--search {other:?}: expected wknn, window or kdtree"),
+        },
+        ..NormalParams::default()
+    };
+    let region = RegionParams {
+        d0_percent_of_range: a.d0_percent,
+        curvature_max: a.curvature_max,
+        normal_angle_max_deg: a.angle_max_deg,
+        ..RegionParams::default()
+    };
+    Ok((normals, region))
+}
+
+/// Writes the cloud and its normals, in the robot frame, as PLY.
+fn write_robot_cloud(
+    path: &std::path::Path,
+    out: &activetouch_vision::PipelineOutput,
+    extrinsics: &Extrinsics,
+) -> Result<()> {
+    let robot = out.cloud.transformed(extrinsics);
+    let normals_robot: Vec<[f64; 3]> = out
+        .normals
+        .normals
+        .iter()
+        .map(|n| (extrinsics.rotation * nalgebra::Vector3::from(*n)).into())
+        .collect();
+    write_ply(
+        path,
+        robot.points(),
+        Some((&normals_robot, &out.normals.curvature)),
+    )?;
     Ok(())
 }
 

@@ -112,13 +112,7 @@ fn collect_run(config: &CollectRigConfig, recording: Option<&Recording>) -> Resu
     let limit_reached = || config.max_taps.is_some_and(|limit| recorded.get() >= limit);
     let should_stop = || stop.load(Ordering::Relaxed) || limit_reached();
     let s = &config.setup;
-    let metadata = DatasetMetadata {
-        sensor: s.sensor.kind.name().into(),
-        seed: Some(s.seed),
-        units: "pin displacements in mm (TacTip) or taxel pressures (iCub)".into(),
-        generator: format!("activetouch collect {}", env!("CARGO_PKG_VERSION")),
-        extra: serde_json::json!({ "setup": s.name, "robot": format!("{:?}", s.robot.kind) }),
-    };
+    let metadata = collect_metadata(s);
     let shape = TapShape {
         n_samples: s.tap.n_samples,
         n_dims: rig.n_dims,
@@ -145,6 +139,30 @@ fn collect_run(config: &CollectRigConfig, recording: Option<&Recording>) -> Resu
         eprintln!("egm: {digest}");
     }
     let egm = link.map(|(report, _)| report);
+    let paused = limit_reached() && !stop.load(Ordering::Relaxed);
+    collect_report(result, paused, refusal, egm)
+}
+
+/// The dataset metadata of a collection with setup `s`.
+fn collect_metadata(s: &activetouch_workflow::Setup) -> DatasetMetadata {
+    DatasetMetadata {
+        sensor: s.sensor.kind.name().into(),
+        seed: Some(s.seed),
+        units: "pin displacements in mm (TacTip) or taxel pressures (iCub)".into(),
+        generator: format!("activetouch collect {}", env!("CARGO_PKG_VERSION")),
+        extra: serde_json::json!({ "setup": s.name, "robot": format!("{:?}", s.robot.kind) }),
+    }
+}
+
+/// The summary of a collection from its result: a finished dataset, a pause at `--max-taps`
+/// (`paused`: the limit stopped it, not a signal), or the failure with its exit kind (a
+/// refused move with `refusal`, the hint naming the limit).
+fn collect_report(
+    result: std::result::Result<activetouch_workflow::CollectSummary, CollectError>,
+    paused: bool,
+    refusal: Option<String>,
+    egm: Option<serde_json::Value>,
+) -> Result<CollectReport> {
     let report = match result {
         Ok(summary) => CollectReport {
             dataset: Some(summary.dataset),
@@ -155,19 +173,15 @@ fn collect_run(config: &CollectRigConfig, recording: Option<&Recording>) -> Resu
             taps_done: None,
             egm,
         },
-        Err(CollectError::Interrupted { done, total })
-            if limit_reached() && !stop.load(Ordering::Relaxed) =>
-        {
-            CollectReport {
-                dataset: None,
-                taps: total,
-                resumed_from: None,
-                recorded: None,
-                paused: Some(true),
-                taps_done: Some(done),
-                egm,
-            }
-        }
+        Err(CollectError::Interrupted { done, total }) if paused => CollectReport {
+            dataset: None,
+            taps: total,
+            resumed_from: None,
+            recorded: None,
+            paused: Some(true),
+            taps_done: Some(done),
+            egm,
+        },
         Err(e @ CollectError::Interrupted { .. }) => {
             return Err(failure(ExitKind::Stopped, e.to_string()))
         }
