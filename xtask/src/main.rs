@@ -81,10 +81,17 @@ fn reproduce(args: &[String]) -> Result<()> {
 
 fn bench(args: &[String]) -> Result<()> {
     let mut command = Command::new(cargo());
-    command.args(["bench", "--package", "activetouch-benches"]);
-    if !args.is_empty() {
-        command.arg("--").args(args);
-    }
+    // No HTML plots: the summary below is the output, and criterion's plotting panics on a
+    // machine without fonts (a bare server or container).
+    command.args([
+        "bench",
+        "--package",
+        "activetouch-benches",
+        "--benches",
+        "--",
+        "--noplot",
+    ]);
+    command.args(args);
     run(&mut command)?;
     let criterion_dir = workspace_root().join("target").join("criterion");
     print_summary(&criterion_dir)
