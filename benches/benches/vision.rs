@@ -1,4 +1,4 @@
-//! Vision pipeline budget (DESIGN §7): PlanePCA normals + region growing on a 512×424 frame
+//! Vision pipeline budget (docs/STATUS.md): PlanePCA normals + region growing on a 512×424 frame
 //! ≤ 30 ms on one core. The frame is a simulated Kinect V2 view of a 50 mm disk (default oblique
 //! setup), rendered once outside the timed loops. Also reports the median CPU time per frame
 //! (robust to the shared machine's load) to `target/criterion/summary-extra.txt`.
