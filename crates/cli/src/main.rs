@@ -92,6 +92,10 @@ enum Command {
     // -- workflow: collect
     /// Collect a dataset over a setup's class grid (resumable; simulated or real rig).
     Collect(commands::workflow::CollectArgs),
+    // -- distributed: node (feature zenoh)
+    /// Serve a robot or a tactile sensor on Zenoh for a rig split across machines.
+    #[cfg(feature = "zenoh")]
+    Node(commands::node::NodeArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -129,6 +133,8 @@ fn main() -> std::process::ExitCode {
         Command::Icub(args) => commands::sensors::icub(&args),
         // -- workflow
         Command::Collect(args) => commands::workflow::collect_command(&args),
+        #[cfg(feature = "zenoh")]
+        Command::Node(args) => commands::node::run(&args),
     };
     let result = match (
         commands::run_config::finish(&expanded, run, &result),

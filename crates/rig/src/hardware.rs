@@ -37,6 +37,10 @@ pub fn open_sensor(
     device: &str,
     elements: Option<usize>,
 ) -> Result<Box<dyn TactileSensor>> {
+    #[cfg(feature = "zenoh")]
+    if device.starts_with("zenoh/") {
+        return Ok(Box::new(crate::robots::zenoh::open_sensor(device)?));
+    }
     match kind {
         SensorKind::TactipCamera => {
             if Path::new(device).is_dir() {

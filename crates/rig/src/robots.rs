@@ -2,7 +2,9 @@
 //!
 //! `sim` and `replay` are the simulated world (physics taps, or the papers' replay of the
 //! simulated test set); `rapid://host[:port]` and `egm://addr[:port][?realtime=N]` are the ABB
-//! drivers of `activetouch-abb`. A third party adds a scheme with [`RobotRegistry::register`]
+//! drivers of `activetouch-abb`; with the feature `zenoh`, `zenoh/NAME[?connect=tcp/HOST:PORT]`
+//! is the robot node `NAME` of a rig split across machines (`activetouch_ros::zenoh_link`).
+//! A third party adds a scheme with [`RobotRegistry::register`]
 //! (one line), without touching any of those crates.
 
 use crate::RigError;
@@ -26,6 +28,9 @@ pub struct RobotUrl {
 impl RobotUrl {
     pub fn parse(text: &str) -> Result<Self, RigError> {
         let Some((scheme, rest)) = text.split_once("://") else {
+            if let Some(url) = Self::parse_named(text) {
+                return Ok(url);
+            }
             if !text.is_empty() && text.chars().all(|c| c.is_ascii_alphanumeric() || c == '-') {
                 return Ok(Self {
                     text: text.into(),
@@ -58,6 +63,37 @@ impl RobotUrl {
             text: text.into(),
             scheme: scheme.into(),
             address: address.into(),
+            options,
+        })
+    }
+
+    /// `scheme/NAME[?options]`: a device named on a middleware (`zenoh/arm`).
+    fn parse_named(text: &str) -> Option<Self> {
+        let (scheme, rest) = text.split_once('/')?;
+        let (name, query) = match rest.split_once('?') {
+            Some((name, query)) => (name, Some(query)),
+            None => (rest, None),
+        };
+        let word = |w: &str| {
+            !w.is_empty()
+                && w.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+        };
+        if !word(scheme) || !name.split('/').all(word) {
+            return None;
+        }
+        let options = query
+            .into_iter()
+            .flat_map(|q| q.split('&'))
+            .map(|pair| {
+                let (k, v) = pair.split_once('=').unwrap_or((pair, ""));
+                (k.to_string(), v.to_string())
+            })
+            .collect();
+        Some(Self {
+            text: text.into(),
+            scheme: scheme.into(),
+            address: name.into(),
             options,
         })
     }
@@ -161,6 +197,12 @@ impl RobotRegistry {
             "egm",
             "egm://addr[:6510][?realtime=1..99]",
             Box::new(open_egm),
+        );
+        #[cfg(feature = "zenoh")]
+        r.register(
+            "zenoh",
+            "zenoh/NAME[?connect=tcp/HOST:PORT&listen=…&timeout_s=S]",
+            Box::new(zenoh::open_robot),
         );
         r
     }
@@ -288,6 +330,72 @@ fn open_egm(url: &RobotUrl, _: &OpenContext) -> Result<OpenedRobot, RigError> {
         frame: FrameSupport::Fixed,
         link: Some(Box::new(monitor)),
     })
+}
+
+/// The devices of a rig split across machines: `zenoh/NAME?connect=…&listen=…&timeout_s=…`.
+#[cfg(feature = "zenoh")]
+pub mod zenoh {
+    use super::{FrameSupport, OpenContext, OpenedRobot, RobotUrl};
+    use crate::RigError;
+    use activetouch_ros::zenoh_link::{LinkConfig, ZenohRobot, ZenohSensor};
+    use std::time::Duration;
+
+    /// The session endpoints and reply timeout a `zenoh/NAME?…` URL gives.
+    pub fn link_of(url: &RobotUrl, default_timeout: Duration) -> Result<(LinkConfig, Duration), RigError> {
+        let mut link = LinkConfig::default();
+        let mut timeout = default_timeout;
+        for (k, v) in &url.options {
+            match k.as_str() {
+                "connect" => link.connect.push(v.clone()),
+                "listen" => link.listen.push(v.clone()),
+                "timeout_s" => {
+                    timeout = v
+                        .parse::<f64>()
+                        .ok()
+                        .filter(|t| t.is_finite() && *t > 0.0)
+                        .map(Duration::from_secs_f64)
+                        .ok_or_else(|| {
+                            RigError::config(format!(
+                                "`{}`: timeout_s={v} is not a positive number of seconds",
+                                url.text
+                            ))
+                        })?
+                }
+                other => {
+                    return Err(RigError::config(format!(
+                        "`{}`: unknown option `{other}` (zenoh/NAME takes connect=, listen=, timeout_s=)",
+                        url.text
+                    )))
+                }
+            }
+        }
+        Ok((link, timeout))
+    }
+
+    pub(super) fn open_robot(url: &RobotUrl, _: &OpenContext) -> Result<OpenedRobot, RigError> {
+        let (link, timeout) = link_of(url, activetouch_ros::zenoh_link::ROBOT_TIMEOUT)?;
+        let session = link
+            .open()
+            .map_err(|e| RigError::Device(format!("robot `{}`: {e}", url.text)))?;
+        let robot = ZenohRobot::connect(session, &url.address, timeout)
+            .map_err(|e| RigError::Device(format!("robot `{}`: {e}", url.text)))?;
+        Ok(OpenedRobot {
+            robot: Box::new(robot),
+            frame: FrameSupport::Controller,
+            link: None,
+        })
+    }
+
+    /// The sensor node of `--sensor-device zenoh/NAME?…`.
+    pub fn open_sensor(device: &str) -> Result<ZenohSensor, RigError> {
+        let url = RobotUrl::parse(device)?;
+        let (link, timeout) = link_of(&url, activetouch_ros::zenoh_link::SENSOR_TIMEOUT)?;
+        let session = link
+            .open()
+            .map_err(|e| RigError::Device(format!("sensor `{device}`: {e}")))?;
+        ZenohSensor::connect(session, &url.address, timeout)
+            .map_err(|e| RigError::Device(format!("sensor `{device}`: {e}")))
+    }
 }
 
 #[cfg(test)]

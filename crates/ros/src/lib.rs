@@ -9,12 +9,16 @@
 //! - [`convert`]: the unit boundary (the project's millimetres and degrees, ROS's metres and
 //!   radians, REP-103);
 //! - [`record`]: MCAP run recordings with `ros2msg` schemas, written live through device and
-//!   perceiver wrappers and from a run's JSON log, and read back.
+//!   perceiver wrappers and from a run's JSON log, and read back;
+//! - `zenoh_link` (feature `zenoh`): device nodes and their clients over Zenoh, key expressions
+//!   and payloads after rmw_zenoh's conventions.
 
 pub mod cdr;
 pub mod convert;
 pub mod msg;
 pub mod record;
+#[cfg(feature = "zenoh")]
+pub mod zenoh_link;
 
 pub use cdr::{CdrError, CdrReader, CdrWriter};
 pub use msg::RosMessage;

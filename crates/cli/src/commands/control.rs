@@ -41,6 +41,11 @@ pub struct FollowArgs {
     /// every tap, commanded and measured pose and belief as they happen, and the run log. With --run-dir a relative path is inside the run directory.
     #[arg(long, value_name = "FILE")]
     pub record: Option<PathBuf>,
+    /// A Zenoh peer to connect to (`tcp/HOST:PORT`) for `--robot zenoh/NAME` and
+    /// `--sensor-device zenoh/NAME`; repeatable.
+    #[cfg(feature = "zenoh")]
+    #[arg(long = "zenoh-connect", value_name = "LOCATOR")]
+    pub zenoh_connect: Vec<String>,
     #[command(flatten)]
     pub options: FollowOptions,
 }
@@ -122,7 +127,18 @@ fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
 }
 
 pub fn follow(args: &FollowArgs) -> Result<()> {
-    let (setup, options) = load_options(args.setup.as_deref(), "follow", args.options.clone())?;
+    #[allow(unused_mut)]
+    let mut flags = args.options.clone();
+    #[cfg(feature = "zenoh")]
+    {
+        let add = |u: &Option<String>| {
+            u.as_deref()
+                .map(|u| super::node::with_endpoints(u, &args.zenoh_connect))
+        };
+        flags.robot = add(&flags.robot);
+        flags.sensor_device = add(&flags.sensor_device);
+    }
+    let (setup, options) = load_options(args.setup.as_deref(), "follow", flags)?;
     let out = required_out(options.out.clone(), "follow")?;
     let config =
         FollowRigConfig::resolve(options, setup.as_ref().map(|s| &s.setup)).map_err(rig_failure)?;

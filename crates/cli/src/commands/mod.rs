@@ -2,6 +2,8 @@
 pub mod abb;
 pub mod control;
 pub mod exit;
+#[cfg(feature = "zenoh")]
+pub mod node;
 pub mod perception;
 pub mod record;
 pub mod run_config;
