@@ -1,5 +1,5 @@
-//! Every command shown in a fenced `sh` block of README.md, docs/getting-started.md and
-//! docs/hardware.md is run here, so that the documentation cannot drift from the tool.
+//! Every command shown in a fenced `sh` block of README.md, docs/getting-started.md,
+//! docs/hardware.md and docs/distributed.md is run here, so that the documentation cannot drift from the tool.
 //!
 //! How each line of a block is treated (the harness knows no command by name beyond this list,
 //! so whatever the docs say is what runs):
@@ -24,6 +24,10 @@
 //!   setup file it reads): the command must fail with an `error:` line, exit status 1 (built
 //!   without the device's feature) or 4 (device failure), no usage error and no panic; the rest
 //!   of that block, which works on what the device would have produced, is skipped.
+//! - A rig split over Zenoh — `activetouch node …`, or a command naming a `zenoh/NAME` device —
+//!   needs its node processes running at once: built with the feature `zenoh`, its command line
+//!   must parse (`ARGS --help` succeeds, so a renamed flag fails here); without the feature it is
+//!   skipped with a note. crates/cli/tests/zenoh_rig.rs runs that rig itself.
 //! - `cargo run [--release] -p activetouch -- ARGS` runs `activetouch ARGS`.
 //!   `cargo xtask reproduce [--quick]` is checked for existence (`activetouch reproduce --help`
 //!   and the xtask's `reproduce` subcommand), not run: it takes minutes; CI runs it on its own.
@@ -321,6 +325,10 @@ fn run_document(name: &str) -> Vec<String> {
             }
             other => panic!("{at}: no rule for a `{other}` command in the docs: {words:?}"),
         };
+        if is_split_rig(&args) {
+            notes.push(format!("{at}: {}", check_split_rig(dir.path(), &args)));
+            continue;
+        }
         let mut args = args;
         shrink(&mut args);
         if args.len() >= 2 && args[0] == "abb" && args[1] == "serve" {
@@ -411,6 +419,27 @@ fn run_document(name: &str) -> Vec<String> {
         ));
     }
     notes
+}
+
+/// `activetouch node …`, or a command reaching a node through a `zenoh/NAME` device.
+fn is_split_rig(args: &[String]) -> bool {
+    args.first().is_some_and(|a| a == "node") || args.iter().any(|a| a.starts_with("zenoh/"))
+}
+
+/// A split-rig command line must parse in a binary built with `zenoh`.
+fn check_split_rig(dir: &Path, args: &[String]) -> String {
+    if !cfg!(feature = "zenoh") {
+        return "skipped (needs the feature zenoh; zenoh_rig.rs runs the split rig)".into();
+    }
+    let mut help = args.to_vec();
+    help.push("--help".into());
+    let (code, _stdout, stderr) = activetouch(dir, &help);
+    assert_eq!(
+        code,
+        Some(0),
+        "{args:?} is not a valid command line of the zenoh build: {stderr}"
+    );
+    "command line parsed (zenoh build; zenoh_rig.rs runs the split rig)".into()
 }
 
 enum CargoRule {
@@ -526,6 +555,13 @@ fn readme_commands_run() {
 #[test]
 fn getting_started_commands_run() {
     for note in run_document("docs/getting-started.md") {
+        eprintln!("{note}");
+    }
+}
+
+#[test]
+fn distributed_commands_run() {
+    for note in run_document("docs/distributed.md") {
         eprintln!("{note}");
     }
 }

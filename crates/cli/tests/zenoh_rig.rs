@@ -86,8 +86,16 @@ fn model(dir: &Path) {
     common::ok(
         dir,
         &[
-            "simulate", "dataset", "--sensor", "icub-edge", "--split", "train", "--seed", "1",
-            "--out", "train.npz",
+            "simulate",
+            "dataset",
+            "--sensor",
+            "icub-edge",
+            "--split",
+            "train",
+            "--seed",
+            "1",
+            "--out",
+            "train.npz",
         ],
     );
     common::ok(dir, &["train", "--data", "train.npz", "--out", "model.bin"]);
@@ -95,11 +103,17 @@ fn model(dir: &Path) {
 
 fn split_follow(robot_port: u16, sensor_port: u16, out: &str) -> Command {
     let mut c = Command::new(bin());
-    c.args(["follow", "--object", "disk:radius=20", "--sensor", "icub-edge"])
-        .args(["--robot", "zenoh/arm", "--sensor-device", "zenoh/probe"])
-        .args(["--model", "model.bin", "--seed", "1", "--out", out])
-        .args(["--zenoh-connect", &format!("tcp/127.0.0.1:{robot_port}")])
-        .args(["--zenoh-connect", &format!("tcp/127.0.0.1:{sensor_port}")]);
+    c.args([
+        "follow",
+        "--object",
+        "disk:radius=20",
+        "--sensor",
+        "icub-edge",
+    ])
+    .args(["--robot", "zenoh/arm", "--sensor-device", "zenoh/probe"])
+    .args(["--model", "model.bin", "--seed", "1", "--out", out])
+    .args(["--zenoh-connect", &format!("tcp/127.0.0.1:{robot_port}")])
+    .args(["--zenoh-connect", &format!("tcp/127.0.0.1:{sensor_port}")]);
     c
 }
 
@@ -115,8 +129,19 @@ fn three_processes_follow_a_disk_with_the_one_process_decisions() {
     common::ok(
         d,
         &[
-            "follow", "--object", "disk:radius=20", "--sensor", "icub-edge", "--model",
-            "model.bin", "--seed", "1", "--robot-noise-mm", "0", "--out", "one.json",
+            "follow",
+            "--object",
+            "disk:radius=20",
+            "--sensor",
+            "icub-edge",
+            "--model",
+            "model.bin",
+            "--seed",
+            "1",
+            "--robot-noise-mm",
+            "0",
+            "--out",
+            "one.json",
         ],
     );
     let (rp, sp) = (free_port(), free_port());
@@ -125,7 +150,11 @@ fn three_processes_follow_a_disk_with_the_one_process_decisions() {
         .current_dir(d)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let (one, split) = (json(&d.join("one.json")), json(&d.join("split.json")));
     assert_eq!(split["status"], "closed", "{}", split["reason"]);
     let decisions = |log: &Value| -> Vec<(u64, f64)> {
@@ -178,7 +207,11 @@ fn killing_the_sensor_node_mid_run_fails_the_run_and_keeps_its_log() {
     assert_eq!(log["status"], "failed");
     let taps = log["steps"].as_array().unwrap().len();
     assert!(taps >= 3, "{taps} taps kept");
-    assert!(log["error"].as_str().unwrap().contains("zenoh/probe"), "{}", log["error"]);
+    assert!(
+        log["error"].as_str().unwrap().contains("zenoh/probe"),
+        "{}",
+        log["error"]
+    );
     let rec = activetouch_ros::read_recording(&d.join("lost.mcap")).unwrap();
     assert_eq!(rec.taps.len(), taps);
     assert_eq!(rec.status.unwrap().status, "failed");
@@ -195,7 +228,10 @@ fn zenoh_python() -> Option<String> {
         Ok(out) => String::from_utf8_lossy(&out.stderr).trim().to_string(),
         Err(e) => e.to_string(),
     };
-    assert!(!required, "ACTIVETOUCH_REQUIRE_ZENOH_PY=1 but {python}: {why}");
+    assert!(
+        !required,
+        "ACTIVETOUCH_REQUIRE_ZENOH_PY=1 but {python}: {why}"
+    );
     eprintln!("skipped: {python} has no eclipse-zenoh / rosbags ({why})");
     None
 }
@@ -237,10 +273,19 @@ fn a_python_zenoh_peer_decodes_the_pose_topic_as_pose_stamped() {
         .current_dir(dir.path())
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let done = sub.wait_with_output().unwrap();
     let stdout = String::from_utf8_lossy(&done.stdout);
-    assert!(done.status.success(), "{stdout}{}", String::from_utf8_lossy(&done.stderr));
+    assert!(
+        done.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
     let pose: Value = serde_json::from_str(stdout.trim()).unwrap();
     assert_eq!(pose["frame_id"], "work_object");
     let norm: f64 = ["qx", "qy", "qz", "qw"]
@@ -249,6 +294,9 @@ fn a_python_zenoh_peer_decodes_the_pose_topic_as_pose_stamped() {
         .sum();
     assert!((norm - 1.0).abs() < 1e-9, "{pose}");
     // Positions are metres (REP-103): the disk's rim is 0.02 m from its centre.
-    let r = pose["x"].as_f64().unwrap().hypot(pose["y"].as_f64().unwrap());
+    let r = pose["x"]
+        .as_f64()
+        .unwrap()
+        .hypot(pose["y"].as_f64().unwrap());
     assert!(r < 0.2, "{pose}");
 }

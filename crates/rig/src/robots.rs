@@ -341,7 +341,10 @@ pub mod zenoh {
     use std::time::Duration;
 
     /// The session endpoints and reply timeout a `zenoh/NAME?…` URL gives.
-    pub fn link_of(url: &RobotUrl, default_timeout: Duration) -> Result<(LinkConfig, Duration), RigError> {
+    pub fn link_of(
+        url: &RobotUrl,
+        default_timeout: Duration,
+    ) -> Result<(LinkConfig, Duration), RigError> {
         let mut link = LinkConfig::default();
         let mut timeout = default_timeout;
         for (k, v) in &url.options {

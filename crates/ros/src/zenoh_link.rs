@@ -45,7 +45,11 @@ pub mod keys {
     }
     /// The robot's command service.
     pub fn robot_command(name: &str) -> String {
-        key(name, "command", "activetouch_msgs::srv::dds_::RobotCommand_")
+        key(
+            name,
+            "command",
+            "activetouch_msgs::srv::dds_::RobotCommand_",
+        )
     }
     /// The sensor's tap service.
     pub fn sensor_command(name: &str) -> String {
@@ -660,7 +664,9 @@ mod tests {
             command: "move_linear".into(),
             reason: "z below the floor".into(),
         };
-        let back = Reply::failed(&refused).into_result("zenoh/arm").unwrap_err();
+        let back = Reply::failed(&refused)
+            .into_result("zenoh/arm")
+            .unwrap_err();
         assert_eq!(back.to_string(), refused.to_string());
     }
 

@@ -162,7 +162,11 @@ pub fn with_endpoints(url: &str, connect: &[String]) -> String {
     }
     let mut out = url.to_string();
     for (k, c) in connect.iter().enumerate() {
-        let sep = if k == 0 && !url.contains('?') { '?' } else { '&' };
+        let sep = if k == 0 && !url.contains('?') {
+            '?'
+        } else {
+            '&'
+        };
         out.push(sep);
         out.push_str("connect=");
         out.push_str(c);
