@@ -135,6 +135,12 @@ impl FollowRigConfig {
             _ => (SensorKind::TactipEdge, None, None),
         };
         if let Some(name) = &o.sensor {
+            if name.starts_with("zenoh/") {
+                return Err(RigError::config(format!(
+                    "--sensor {name}: --sensor is the sensor's kind; a sensor node is a device: \
+                     give --sensor KIND --sensor-device {name}"
+                )));
+            }
             sensor = name
                 .parse()
                 .map_err(|e: String| RigError::config(format!("--sensor: {e}")))?;
@@ -700,6 +706,13 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("manipulate"), "{e}");
+        let e = resolve(FollowOptions {
+            sensor: Some("zenoh/probe".into()),
+            ..disk()
+        })
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("--sensor-device zenoh/probe"), "{e}");
     }
 
     #[test]
