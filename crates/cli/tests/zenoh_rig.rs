@@ -98,7 +98,20 @@ fn model(dir: &Path) {
             "train.npz",
         ],
     );
-    common::ok(dir, &["train", "--data", "train.npz", "--out", "model.bin"]);
+    // the iCub's regularising count, as the rig's default iCub model has it (with the CLI's
+    // default ε the model cannot follow an edge)
+    common::ok(
+        dir,
+        &[
+            "train",
+            "--data",
+            "train.npz",
+            "--epsilon",
+            "1e-9",
+            "--out",
+            "model.bin",
+        ],
+    );
 }
 
 fn split_follow(robot_port: u16, sensor_port: u16, out: &str) -> Command {
@@ -258,10 +271,10 @@ fn a_python_zenoh_peer_decodes_the_pose_topic_as_pose_stamped() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
+    // kept open: the subscriber prints its pose line here later
+    let mut reader = BufReader::new(sub.stdout.take().unwrap());
     let mut line = String::new();
-    BufReader::new(sub.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
+    reader.read_line(&mut line).unwrap();
     assert_eq!(line.trim(), "subscribed");
     // The loop's side: connect as a robot client and move; the node publishes each pose.
     let dir = tempfile::tempdir().unwrap();
@@ -279,8 +292,9 @@ fn a_python_zenoh_peer_decodes_the_pose_topic_as_pose_stamped() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    let mut stdout = String::new();
+    reader.read_line(&mut stdout).unwrap();
     let done = sub.wait_with_output().unwrap();
-    let stdout = String::from_utf8_lossy(&done.stdout);
     assert!(
         done.status.success(),
         "{stdout}{}",

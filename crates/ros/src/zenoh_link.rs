@@ -318,6 +318,36 @@ fn query(
     reply.into_result(device)
 }
 
+/// How long `connect` keeps asking a node that does not answer yet: a session that has just
+/// opened may not have learnt the node's queryable.
+pub const CONNECT_WINDOW: Duration = Duration::from_secs(5);
+
+/// The first query to a node (its name): repeated every 50 ms while no node answers, for at
+/// most [`CONNECT_WINDOW`] (or `timeout`, if shorter); a node's own error is returned at once.
+fn first_query(
+    session: &zenoh::Session,
+    key: &str,
+    device: &str,
+    timeout: Duration,
+) -> Result<Reply, DeviceError> {
+    let deadline = std::time::Instant::now() + CONNECT_WINDOW.min(timeout);
+    loop {
+        match query(
+            session,
+            key,
+            device,
+            "name",
+            Request::op(OP_NAME).encode(),
+            timeout,
+        ) {
+            Err(DeviceError::Disconnected { .. }) if std::time::Instant::now() < deadline => {
+                std::thread::sleep(Duration::from_millis(50))
+            }
+            other => return other,
+        }
+    }
+}
+
 /// A robot on another process: every [`Robot`] call is a query to its node.
 pub struct ZenohRobot {
     session: zenoh::Session,
@@ -333,15 +363,14 @@ impl ZenohRobot {
         name: &str,
         timeout: Duration,
     ) -> Result<Self, DeviceError> {
-        let mut robot = Self {
+        let key = keys::robot_command(name);
+        let reply = first_query(&session, &key, &format!("zenoh/{name}"), timeout)?;
+        Ok(Self {
             session,
-            key: keys::robot_command(name),
-            name: format!("zenoh/{name}"),
+            key,
+            name: format!("zenoh/{name} ({})", reply.name),
             timeout,
-        };
-        let reply = robot.call("name", Request::op(OP_NAME))?;
-        robot.name = format!("zenoh/{name} ({})", reply.name);
-        Ok(robot)
+        })
     }
 
     fn call(&self, command: &str, request: Request) -> Result<Reply, DeviceError> {
@@ -417,14 +446,7 @@ impl ZenohSensor {
     ) -> Result<Self, DeviceError> {
         let key = keys::sensor_command(name);
         let device = format!("zenoh/{name}");
-        let reply = query(
-            &session,
-            &key,
-            &device,
-            "name",
-            Request::op(OP_NAME).encode(),
-            timeout,
-        )?;
+        let reply = first_query(&session, &key, &device, timeout)?;
         Ok(Self {
             session,
             key,
