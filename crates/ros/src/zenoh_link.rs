@@ -537,7 +537,7 @@ impl Serve for RobotNode<'_> {
             let t = now_ns();
             let stamped = msg::PoseStamped {
                 header: convert::header(t, WORK_OBJECT_FRAME),
-                pose: pose.clone(),
+                pose,
             };
             // A publication nobody receives is not a failure of the command.
             let _ = self.publisher.put(stamped.to_cdr()).wait();
@@ -575,7 +575,7 @@ impl Serve for SensorNode<'_> {
                     header: convert::header(now_ns(), WORK_OBJECT_FRAME),
                     index: self.taps,
                     sensor: reply.name.clone(),
-                    pose: request.pose.clone(),
+                    pose: request.pose,
                     n_samples: tap.n_samples() as u32,
                     n_dims: tap.n_dims() as u32,
                     values: tap.values().to_vec(),
