@@ -63,6 +63,7 @@ fn get_info_reports_serial_version_type_and_ip() {
 fn move_linear_then_get_pose() {
     let vc = controller(100.0);
     let mut c = connect(&vc);
+    c.set_zone(Zone::FINE).unwrap();
     let target = pose_down(400.0, 50.0, 150.0);
     c.move_linear(target).unwrap();
     assert_pose_near(c.pose().unwrap(), target, 1e-3);
@@ -92,6 +93,9 @@ fn move_joints_then_get_joints_and_pose() {
 fn move_circular_ends_at_the_end_pose_via_the_arc() {
     let vc = controller(20.0);
     let mut c = connect(&vc);
+    // A fine point: with the controller's default z0 the ack comes 0.3 mm before the end, and
+    // a pose read right after it may still be on the arc.
+    c.set_zone(Zone::FINE).unwrap();
     c.move_linear(pose_down(400.0, 0.0, 200.0)).unwrap();
     let via = pose_down(450.0, 50.0, 200.0);
     let end = pose_down(500.0, 0.0, 200.0);
