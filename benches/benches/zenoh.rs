@@ -77,12 +77,16 @@ fn zenoh(c: &mut Criterion) {
     };
     let (robot, sensor) = connect();
     let motion = common::edge_motion(&common::edge_setup(SensorKind::IcubEdge));
-    let mut remote: Tapper<Box<dyn Robot>, Box<dyn TactileSensor>> =
-        Tapper::new(Box::new(robot), Box::new(sensor), motion).expect("tapper");
+    let mut remote: Tapper<Box<dyn Robot>, Box<dyn TactileSensor>> = Tapper::new(
+        Box::new(robot) as Box<dyn Robot>,
+        Box::new(sensor) as Box<dyn TactileSensor>,
+        motion,
+    )
+    .expect("tapper");
     let local_world = world();
     let mut local: Tapper<Box<dyn Robot>, Box<dyn TactileSensor>> = Tapper::new(
-        Box::new(local_world.robot()),
-        Box::new(local_world.sensor()),
+        Box::new(local_world.robot()) as Box<dyn Robot>,
+        Box::new(local_world.sensor()) as Box<dyn TactileSensor>,
         motion,
     )
     .expect("tapper");
