@@ -1,4 +1,4 @@
-//! Figures of a single run, for its `--run-dir` run directory (issue #8): drawn from the run's
+//! Figures of a single run, for its `--run-dir` run directory: drawn from the run's
 //! own output (the JSON log of `follow` / `manipulate`, the result of `validate`, the model and
 //! training data of `train`), written as SVG + PNG into `<run dir>/figures/`, and described by
 //! [`RunFigure`]s that the run's manifest lists.

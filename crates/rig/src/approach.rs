@@ -1,7 +1,75 @@
 //! The safe approach that starts every robot command sequence, and envelope refusals in the
 //! user's words.
 
-use activetouch_devices::{DeviceError, Pose, Robot};
+use crate::robots::FrameSupport;
+use crate::RigError;
+use activetouch_devices::{
+    DeviceError, LocalWorkObject, Pose, Robot, SafeRobot, SafetyEnvelope, TapMotion,
+    ViolationPolicy,
+};
+use nalgebra::{UnitQuaternion, Vector3};
+
+/// Where a task on a real robot runs ([`place_for_task`]).
+pub struct TaskPlacement {
+    /// The work object `x, y, z` (mm, robot base frame).
+    pub work_object_mm: [f64; 3],
+    /// The point (work object frame) the approach ends above, at the approach height.
+    pub start_xy_mm: [f64; 2],
+    /// The task's xy range, grown by `margin_mm` into the envelope's box.
+    pub xy_lo_mm: [f64; 2],
+    pub xy_hi_mm: [f64; 2],
+    pub margin_mm: f64,
+    pub max_step_mm: f64,
+    pub motion: TapMotion,
+    /// What the start is, for the error ("the start point", "the start of the trajectory").
+    pub start_name: &'static str,
+}
+
+/// A real robot made ready for a task: the work object set (on this side where the
+/// controller's frame is fixed), the robot brought above the start in small steps with the
+/// tool pointing down, then wrapped in the task's envelope (the xy range grown by the margin,
+/// from below the press depth to above the approach height), refusing what leaves it.
+pub fn place_for_task(
+    robot: Box<dyn Robot + Send>,
+    frame: FrameSupport,
+    place: &TaskPlacement,
+) -> Result<Box<dyn Robot + Send>, RigError> {
+    let mut robot: Box<dyn Robot + Send> = match frame {
+        FrameSupport::Fixed => Box::new(LocalWorkObject::new(robot)),
+        FrameSupport::Controller => robot,
+    };
+    let [wx, wy, wz] = place.work_object_mm;
+    robot
+        .set_work_object(&Pose::from_xyz_mm(wx, wy, wz))
+        .map_err(|e| RigError::Device(format!("setting the work object: {e}")))?;
+    let motion = place.motion;
+    // Tool pointing down (180° about x keeps the tool x axis, hence the sensor yaw, at 0).
+    let [sx, sy] = place.start_xy_mm;
+    let above_start = Pose {
+        position_mm: Vector3::new(sx, sy, motion.approach_height_mm),
+        orientation: UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
+    };
+    approach(
+        robot.as_mut(),
+        &above_start,
+        crate::follow::APPROACH_STEP_MM,
+        crate::follow::APPROACH_ROTATION_DEG,
+    )
+    .map_err(|e| {
+        RigError::Device(format!(
+            "approaching {} from the robot's current pose: {e}",
+            place.start_name
+        ))
+    })?;
+    let (lo, hi, m) = (place.xy_lo_mm, place.xy_hi_mm, place.margin_mm);
+    let mut envelope = SafetyEnvelope::with_box(
+        [lo[0] - m, lo[1] - m, -motion.press_depth_mm - 1.0],
+        [hi[0] + m, hi[1] + m, motion.approach_height_mm + 50.0],
+    );
+    envelope.max_step_mm = place.max_step_mm;
+    envelope.policy = ViolationPolicy::Refuse;
+    Ok(Box::new(SafeRobot::try_new(robot, envelope)?))
+}
 
 /// Brings a robot from wherever it is to `target`: first straight up to the target's height if
 /// it is lower, then along a straight line in steps of at most `max_step_mm` and

@@ -19,13 +19,10 @@ use activetouch_control::{
     follow_edge, BayesPerceiver, ControlError, EdgePolicy, FollowConfig, FollowHooks, FollowRun,
     RunStatus,
 };
-use activetouch_devices::{
-    LocalWorkObject, Pose, Robot, SafeRobot, SafetyEnvelope, TactileSensor, Tapper, ViolationPolicy,
-};
+use activetouch_devices::{Robot, TactileSensor, Tapper};
 use activetouch_perception::HistogramModel;
 use activetouch_sim::{EdgeSetup, GenerateOptions, Object, SimWorld, Split};
 use activetouch_vision::{DepthImage, Extrinsics, Intrinsics, PipelineStats, VisualContour};
-use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
 use std::path::PathBuf;
 
@@ -683,31 +680,6 @@ fn bring_to_start(
     frame: FrameSupport,
     start: [f64; 2],
 ) -> Result<Box<dyn Robot + Send>, RigError> {
-    let mut robot: Box<dyn Robot + Send> = match frame {
-        FrameSupport::Fixed => Box::new(LocalWorkObject::new(robot)),
-        FrameSupport::Controller => robot,
-    };
-    let [wx, wy, wz] = config.work_object_mm;
-    robot
-        .set_work_object(&Pose::from_xyz_mm(wx, wy, wz))
-        .map_err(|e| RigError::Device(format!("setting the work object: {e}")))?;
-    let motion = defaults::edge_motion(setup);
-    // Tool pointing down (180° about x keeps the tool x axis, hence the sensor yaw, at 0).
-    let above_start = Pose {
-        position_mm: Vector3::new(start[0], start[1], motion.approach_height_mm),
-        orientation: UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
-    };
-    approach::approach(
-        robot.as_mut(),
-        &above_start,
-        APPROACH_STEP_MM,
-        APPROACH_ROTATION_DEG,
-    )
-    .map_err(|e| {
-        RigError::Device(format!(
-            "approaching the start point from the robot's current pose: {e}"
-        ))
-    })?;
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for p in object.outline_mm() {
         for k in 0..2 {
@@ -715,14 +687,17 @@ fn bring_to_start(
             hi[k] = hi[k].max(p[k]);
         }
     }
-    let m = config.envelope_margin_mm;
-    let mut envelope = SafetyEnvelope::with_box(
-        [lo[0] - m, lo[1] - m, -motion.press_depth_mm - 1.0],
-        [hi[0] + m, hi[1] + m, motion.approach_height_mm + 50.0],
-    );
-    envelope.max_step_mm = config.max_step_mm;
-    envelope.policy = ViolationPolicy::Refuse;
-    Ok(Box::new(SafeRobot::try_new(robot, envelope)?))
+    let place = approach::TaskPlacement {
+        work_object_mm: config.work_object_mm,
+        start_xy_mm: start,
+        xy_lo_mm: lo,
+        xy_hi_mm: hi,
+        margin_mm: config.envelope_margin_mm,
+        max_step_mm: config.max_step_mm,
+        motion: defaults::edge_motion(setup),
+        start_name: "the start point",
+    };
+    approach::place_for_task(robot, frame, &place)
 }
 
 /// Runs the vision pipeline; when it gives nothing (no valid pixel, no closed region, too short

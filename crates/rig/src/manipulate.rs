@@ -6,22 +6,15 @@
 
 use crate::config::{parse_disturbance, ManipulateOptions};
 use crate::defaults::{self, manipulation, BASE_SEED};
-use crate::follow::{
-    APPROACH_ROTATION_DEG, APPROACH_STEP_MM, DEFAULT_ENVELOPE_MARGIN_MM, DEFAULT_MAX_STEP_MM,
-    DEFAULT_WORK_OBJECT_MM,
-};
-use crate::robots::{FrameSupport, OpenContext, RobotRegistry, RobotUrl};
+use crate::follow::{DEFAULT_ENVELOPE_MARGIN_MM, DEFAULT_MAX_STEP_MM, DEFAULT_WORK_OBJECT_MM};
+use crate::robots::{OpenContext, RobotRegistry, RobotUrl};
 use crate::{approach, RigError};
 use activetouch_control::{
     manipulate, BayesPerceiver, ManipulateConfig, ManipulateHooks, ManipulateRun,
 };
-use activetouch_devices::{
-    DeviceError, LocalWorkObject, Pose, Robot, SafeRobot, SafetyEnvelope, Speed, Tapper,
-    ViolationPolicy,
-};
+use activetouch_devices::{DeviceError, Pose, Robot, Speed, Tapper};
 use activetouch_perception::{Dataset, HistogramModel};
 use activetouch_sim::{RollerSetup, SimRobot, SimSensor, SimWorld};
-use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
 
 /// Every setting of a manipulation run, resolved and checked.
@@ -302,48 +295,23 @@ fn run_on_controller(
     let opened = RobotRegistry::standard().open(&url, &OpenContext::default())?;
     // kept open for the run (an EGM link's monitor)
     let _link = opened.link;
-    let mut robot: Box<dyn Robot + Send> = match opened.frame {
-        FrameSupport::Fixed => Box::new(LocalWorkObject::new(opened.robot)),
-        FrameSupport::Controller => opened.robot,
-    };
-    let [wx, wy, wz] = config.work_object_mm;
-    robot
-        .set_work_object(&Pose::from_xyz_mm(wx, wy, wz))
-        .map_err(|e| RigError::Device(format!("setting the work object: {e}")))?;
     let motion = manipulation::motion(setup);
     let [ox, oy] = loop_config.origin_mm;
-    let above_start = Pose {
-        position_mm: Vector3::new(
-            ox + loop_config.start_location_mm,
-            oy,
-            motion.approach_height_mm,
-        ),
-        orientation: UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
-    };
-    approach::approach(
-        robot.as_mut(),
-        &above_start,
-        APPROACH_STEP_MM,
-        APPROACH_ROTATION_DEG,
-    )
-    .map_err(|e| {
-        RigError::Device(format!(
-            "approaching the start of the trajectory from the robot's current pose: {e}"
-        ))
-    })?;
     let locations = setup.grid().locations_mm();
-    let (lo, hi) = (ox + locations[0], ox + locations[locations.len() - 1]);
-    let m = config.envelope_margin_mm;
-    let mut envelope = SafetyEnvelope::with_box(
-        [lo - m, oy - m, -motion.press_depth_mm - 1.0],
-        [hi + m, oy + m, motion.approach_height_mm + 50.0],
-    );
-    envelope.max_step_mm = config.max_step_mm;
-    envelope.policy = ViolationPolicy::Refuse;
-    let robot = SafeRobot::try_new(robot, envelope)?;
+    let place = approach::TaskPlacement {
+        work_object_mm: config.work_object_mm,
+        start_xy_mm: [ox + loop_config.start_location_mm, oy],
+        xy_lo_mm: [ox + locations[0], oy],
+        xy_hi_mm: [ox + locations[locations.len() - 1], oy],
+        margin_mm: config.envelope_margin_mm,
+        max_step_mm: config.max_step_mm,
+        motion,
+        start_name: "the start of the trajectory",
+    };
+    let robot = approach::place_for_task(opened.robot, opened.frame, &place)?;
     let world = SimWorld::physics_roller(setup.clone(), config.seed);
     let mut twin = RollingTwin {
-        robot: Box::new(robot),
+        robot,
         twin: world.robot(),
     };
     // the cylinder's twin starts where the arm is
