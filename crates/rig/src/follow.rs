@@ -424,7 +424,8 @@ impl FollowRig {
                     )?;
                     SimWorld::replay_edge(setup.clone(), object.clone(), test, config.seed)?
                 }
-                _ => SimWorld::physics_edge(setup.clone(), object.clone(), config.seed),
+                _ => SimWorld::physics_edge(setup.clone(), object.clone(), config.seed)
+                    .with_press_offset_mm(setup.follow_depth_offset_mm()),
             }
             .with_robot_noise(config.robot_noise_mm);
             sim_tapper(&registry, &url, world, &setup)?
@@ -613,6 +614,7 @@ impl<'a> SimFollow<'a> {
     /// every decision episode, or the uniform prior without one.
     pub fn run(&self, prior: Option<Box<PriorFn<'_>>>) -> Result<FollowRun, RigError> {
         let world = SimWorld::physics_edge(self.setup.clone(), self.object.clone(), self.seed)
+            .with_press_offset_mm(self.setup.follow_depth_offset_mm())
             .with_robot_noise(self.robot_noise_sd_mm);
         let registry = RobotRegistry::standard();
         let (mut tapper, _) = sim_tapper(&registry, &RobotUrl::parse("sim")?, world, self.setup)?;
@@ -653,7 +655,9 @@ fn open_sensor(
 ) -> Result<Box<dyn TactileSensor>, RigError> {
     let Some(device) = &config.sensor_device else {
         return Ok(Box::new(
-            SimWorld::physics_edge(setup.clone(), object.clone(), config.seed).sensor(),
+            SimWorld::physics_edge(setup.clone(), object.clone(), config.seed)
+                .with_press_offset_mm(setup.follow_depth_offset_mm())
+                .sensor(),
         ));
     };
     let sensor = crate::hardware::open_sensor(config.sensor, device, config.sensor_elements)

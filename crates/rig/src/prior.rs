@@ -13,16 +13,23 @@ use activetouch_vision::{
 /// The thickness an outline is extruded to for the simulated camera (mm): the disk of the
 /// exploration paper.
 pub const DISK_THICKNESS_MM: f64 = 20.0;
+/// Distance of the exploration rig's simulated Kinect V2 from the object (mm), at the default
+/// 40° elevation. The paper does not give it; it is the camera's one calibration, against
+/// Table I's vision-only radial error of 6.9 mm: the contour lies inside the object by about
+/// three pixel footprints (the PlanePCA window straddling the rim), 7.1 mm at 0.8 m against
+/// 10.4 mm at 1.2 m (docs/simulation.md, "Kinect V2").
+pub const CAMERA_DISTANCE_MM: f64 = 800.0;
 /// Nearest contour points of the visual estimate (paper: k = 5).
 pub const K_NEAREST: usize = 5;
 
 /// A simulated oblique Kinect V2 frame of `object` extruded to [`DISK_THICKNESS_MM`] on the
-/// table (z = 0), with the camera-to-robot extrinsics of the simulated camera (the robot frame
+/// table (z = 0), seen from [`CAMERA_DISTANCE_MM`], with the camera-to-robot extrinsics of the simulated camera (the robot frame
 /// is the object frame of the simulation).
 pub fn sim_depth_frame(object: &Object, seed: u64) -> Result<(DepthImage, Extrinsics), RigError> {
     let kin = |e: activetouch_sim::kinect::KinectError| RigError::Vision(format!("kinect: {e}"));
     let extruded = ExtrudedObject::new(object.outline_mm(), DISK_THICKNESS_MM).map_err(kin)?;
-    let mut cam = SimKinect::oblique(extruded, KinectNoise::default(), seed).map_err(kin)?;
+    let mut cam = SimKinect::oblique_at(extruded, CAMERA_DISTANCE_MM, KinectNoise::default(), seed)
+        .map_err(kin)?;
     let frame = cam.render();
     let pose = *cam.pose();
     let extrinsics = Extrinsics {

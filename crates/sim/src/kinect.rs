@@ -390,6 +390,16 @@ impl SimKinect {
         noise: KinectNoise,
         seed: u64,
     ) -> Result<Self, KinectError> {
+        Self::oblique_at(object, DEFAULT_DISTANCE_MM, noise, seed)
+    }
+
+    /// [`Self::oblique`] with the camera `distance_mm` from the object's top centre.
+    pub fn oblique_at(
+        object: ExtrudedObject,
+        distance_mm: f64,
+        noise: KinectNoise,
+        seed: u64,
+    ) -> Result<Self, KinectError> {
         let (lo, hi) = object.bounds_mm();
         let target = [
             0.5 * (lo[0] + hi[0]),
@@ -398,7 +408,7 @@ impl SimKinect {
         ];
         let pose = CameraPose::orbit(
             target,
-            DEFAULT_DISTANCE_MM,
+            distance_mm,
             DEFAULT_ELEVATION_DEG,
             DEFAULT_AZIMUTH_DEG,
         )?;

@@ -185,6 +185,13 @@ impl EdgeRelative {
 /// [`activetouch_perception::DEFAULT_EPSILON`]. See docs/simulation.md, "iCub reaction times".
 pub const ICUB_EPSILON: f64 = 1e-9;
 
+/// How much deeper the simulated TacTip presses on the objects it follows than on the straight
+/// edge it was trained on (mm): the exploration paper trains on one stimulus and follows a
+/// disk at another height, so its model is biased, not only noisy. The size is the one
+/// calibration of this train/use mismatch, against Table I's touch-alone radial error
+/// (docs/simulation.md, "Train/use depth mismatch").
+pub const TACTIP_FOLLOW_DEPTH_OFFSET_MM: f64 = 1.0;
+
 /// The physical model behind an edge setup.
 #[derive(Debug, Clone)]
 pub enum EdgeSensorModel {
@@ -206,6 +213,9 @@ pub struct EdgeSetup {
     repeats: usize,
     n_samples: usize,
     press_depth_mm: f64,
+    /// How much deeper than in the data collection the pad presses on an object it follows
+    /// (mm): that object's top stands this much above the height the robot was taught.
+    follow_depth_offset_mm: f64,
 }
 
 impl EdgeSetup {
@@ -225,6 +235,7 @@ impl EdgeSetup {
             repeats: 5,
             n_samples: 25,
             press_depth_mm: 3.0,
+            follow_depth_offset_mm: TACTIP_FOLLOW_DEPTH_OFFSET_MM,
         }
     }
 
@@ -245,6 +256,7 @@ impl EdgeSetup {
             repeats: 1,
             n_samples: IcubFingertip::N_SAMPLES,
             press_depth_mm: 3.0,
+            follow_depth_offset_mm: 0.0,
         }
     }
 
@@ -288,6 +300,19 @@ impl EdgeSetup {
             },
             _ => HistogramConfig::default(),
         }
+    }
+
+    /// The same setup pressing `offset_mm` deeper on followed objects than in data collection
+    /// (0 removes the train/use mismatch).
+    pub fn with_follow_depth_offset_mm(mut self, offset_mm: f64) -> Self {
+        self.follow_depth_offset_mm = offset_mm;
+        self
+    }
+
+    /// How much deeper than in the data collection the pad presses on an object it follows
+    /// (mm); applied by the worlds built for following ([`crate::SimWorld::with_press_offset_mm`]).
+    pub fn follow_depth_offset_mm(&self) -> f64 {
+        self.follow_depth_offset_mm
     }
 
     /// Nominal press depth (mm below the object's top) of the data collection.

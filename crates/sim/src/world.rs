@@ -64,6 +64,8 @@ struct State {
     n_taps: u64,
     n_moves: u64,
     replay_rng: ChaCha8Rng,
+    /// Extra press depth of every physics edge tap (mm), see [`SimWorld::with_press_offset_mm`].
+    press_offset_mm: f64,
 }
 
 /// A simulated world; cheap to clone (shared state).
@@ -128,6 +130,7 @@ impl SimWorld {
                 n_taps: 0,
                 n_moves: 0,
                 replay_rng: stream(seed, 0, PURPOSE_REPLAY, 0),
+                press_offset_mm: 0.0,
             })),
         })
     }
@@ -169,6 +172,16 @@ impl SimWorld {
         } else {
             0.0
         };
+        self
+    }
+
+    /// Presses every physics edge tap `offset_mm` deeper than the robot commands: the object's
+    /// top stands that much above the height the robot was taught (an edge setup's
+    /// [`EdgeSetup::follow_depth_offset_mm`] when following). Non-finite values are ignored.
+    pub fn with_press_offset_mm(self, offset_mm: f64) -> Self {
+        if offset_mm.is_finite() {
+            lock(&self.state).press_offset_mm = offset_mm;
+        }
         self
     }
 
@@ -419,6 +432,7 @@ impl TactileSensor for SimSensor {
         let name = self.name.clone();
         let result = match (&s.setup, &s.backend) {
             (Setup::Edge(setup, object), Backend::Physics) => {
+                let depth = depth + s.press_offset_mm;
                 setup.tap(object, &planar, depth, context.n_samples, &mut rng)
             }
             (Setup::Roller(setup), Backend::Physics) => {
