@@ -105,6 +105,35 @@ fn vision_sim_starts_every_episode_from_the_visual_prior_and_closes() {
     assert_eq!(run["status"], "closed", "{}", run["reason"]);
 }
 
+/// The paper's recommended σ = 0.3 traces the 50 mm disk closer than touch alone (Table I: 2.1
+/// against 3.4 mm radial error): the simulated TacTip presses deeper on the disk than on its
+/// training edge and settles outside it, and the visual contour, inside the disk, pulls it back.
+#[test]
+fn the_papers_sigma_traces_the_disk_closer_than_touch_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let (touch, fused) = (dir.path().join("touch.json"), dir.path().join("fused.json"));
+    ran(&follow(&touch, &[], "2000"));
+    ran(&follow(
+        &fused,
+        &["--vision", "sim", "--sigma", "0.3"],
+        "2000",
+    ));
+    let (touch, fused) = (json(&touch), json(&fused));
+    assert_eq!(touch["status"], "closed", "{}", touch["reason"]);
+    assert_eq!(fused["status"], "closed", "{}", fused["reason"]);
+    let error = |run: &serde_json::Value| {
+        run["summary"]["mean_position_error_mm"]
+            .as_f64()
+            .expect("a closed run has a position error")
+    };
+    assert!(
+        error(&fused) < 0.75 * error(&touch),
+        "σ = 0.3: {:.2} mm, touch alone: {:.2} mm",
+        error(&fused),
+        error(&touch)
+    );
+}
+
 #[test]
 fn vision_from_a_depth_png_with_its_extrinsics_matches_the_simulated_camera() {
     let dir = tempfile::tempdir().unwrap();

@@ -61,11 +61,6 @@ pub struct FollowConfig {
     /// Lost when this many consecutive taps put `r_est` at an end of the radial range (free
     /// space, or wholly on the object) even though the corrections should have moved it back.
     pub max_saturated_taps: usize,
-    /// How many classes in from each end of the radial range still count as "at an end" for
-    /// [`Self::max_saturated_taps`]: 0 counts only the two end classes; with a margin, a sensor
-    /// swinging between free space and full contact on alternate taps (the exploration paper's
-    /// high-gain failure, Fig. 11D) has left the edge too.
-    pub saturation_margin_classes: usize,
     /// Recovery from overshooting a sharp convex corner (not in the papers): after
     /// `backtrack_after` consecutive taps that put the sensor in free space (r_est at the outer
     /// end of the range), go back to the last decision's position and continue with half the
@@ -108,7 +103,6 @@ impl Default for FollowConfig {
             max_forced_in_a_row: 3,
             max_taps_per_decision: 50,
             max_saturated_taps: 6,
-            saturation_margin_classes: 0,
             backtrack_after: None,
             max_episode_excursion_mm: None,
             episode_prior_alpha: None,
@@ -385,8 +379,7 @@ where
         let r_est = config.radial.radial_mm(locations[est.location]);
         let map_angle = identities[est.identity];
         let truth = hooks.truth.and_then(|f| f(sensor));
-        let margin = config.saturation_margin_classes;
-        if est.location <= margin || est.location + 1 + margin >= locations.len() {
+        if est.location == 0 || est.location + 1 == locations.len() {
             saturated += 1;
         } else {
             saturated = 0;

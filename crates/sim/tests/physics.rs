@@ -259,6 +259,45 @@ fn physics_world_drives_the_tapper_like_hardware() {
     assert!(robot.move_joints(&[0.0; 6]).is_err());
 }
 
+/// The train/use depth mismatch: a world that presses 1 mm deeper gives, tap for tap, what the
+/// plain world gives when the robot itself goes 1 mm deeper; following worlds take the offset
+/// from the setup, while training data keep the taught depth.
+#[test]
+fn a_press_offset_is_the_same_as_pressing_deeper() {
+    let disk = Object::disk([0.0, 0.0], 40.0).unwrap();
+    let setup = EdgeSetup::tactip_edge();
+    assert_eq!(
+        setup.follow_depth_offset_mm(),
+        activetouch_sim::setup::TACTIP_FOLLOW_DEPTH_OFFSET_MM
+    );
+    assert_eq!(EdgeSetup::icub_edge().follow_depth_offset_mm(), 0.0);
+    let tap = |world: SimWorld, depth_mm: f64| {
+        let mut robot = world.robot();
+        robot
+            .move_linear(&Pose::from_xyz_mm(38.0, 0.0, -depth_mm))
+            .unwrap();
+        let pose = robot.pose().unwrap();
+        world
+            .sensor()
+            .record_tap(&TapContext {
+                pose,
+                n_samples: 25,
+            })
+            .unwrap()
+    };
+    let offset = tap(
+        SimWorld::physics_edge(setup.clone(), disk.clone(), 4).with_press_offset_mm(1.0),
+        3.0,
+    );
+    let deeper = tap(SimWorld::physics_edge(setup.clone(), disk.clone(), 4), 4.0);
+    let taught = tap(SimWorld::physics_edge(setup, disk, 4), 3.0);
+    assert_eq!(offset, deeper);
+    assert!(
+        rms(&offset) > rms(&taught),
+        "a deeper press moves the pins further"
+    );
+}
+
 #[test]
 fn replay_world_draws_from_the_nearest_class() {
     let setup = EdgeSetup::tactip_edge();

@@ -30,15 +30,10 @@ pub fn follow_config(setup: &EdgeSetup) -> FollowConfig {
 /// The paper's algorithm as the runners use it: [`follow_config`] without the follower's bound on
 /// the radial excursion of one decision episode (`max_episode_excursion_mm`, not in the paper;
 /// `activetouch follow` keeps it). Every eq. 5 correction `[g (r_fix − r_est)]_l` is applied in
-/// full, which at g = 2 is what loses touch alone (docs/reproduction.md). The edge counts as
-/// lost once six taps in a row fall in the two outermost classes at either end of the radial range
-/// (`saturation_margin_classes = 1`): the high-gain failure of Fig. 11D swings the sensor between
-/// free space and full contact on alternate taps, which the end classes alone never count as six in
-/// a row.
+/// full, which at g = 2 is what loses touch alone (docs/reproduction.md).
 pub fn paper_config(setup: &EdgeSetup) -> FollowConfig {
     FollowConfig {
         max_episode_excursion_mm: Some(f64::INFINITY),
-        saturation_margin_classes: 1,
         ..follow_config(setup)
     }
 }
