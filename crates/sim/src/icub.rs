@@ -64,7 +64,7 @@ impl IcubNoise {
             speed_rel_sd: 0.15,
             max_latency_samples: 3,
             onset_sd_samples: 3.0,
-            lateral_sd_mm: 0.3,
+            lateral_sd_mm: 0.5,
             angle_sd_deg: 2.0,
             gain_rel_sd: 0.05,
         }
