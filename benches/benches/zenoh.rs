@@ -1,9 +1,10 @@
 //! A tap over Zenoh on loopback (feature `zenoh`): the loop's `Tapper` drives a robot node and
 //! a sensor node (each its own session, listening on 127.0.0.1 TCP) through `ZenohRobot` and
-//! `ZenohSensor` — pose, lift, travel, begin, press, pose, record, lift: seven queries per tap —
-//! against the same tap on the same simulated devices in-process. Besides criterion's
-//! estimates, the bench prints p50 and p99 of 2000 interleaved taps each way and of their
-//! difference, the transport's cost on top of the device time (target p99 ≤ 1 ms).
+//! `ZenohSensor` — travel, begin, press, record, lift: five queries per tap, the poses the
+//! tapper reads coming with the moves' replies — against the same tap on the same simulated
+//! devices in-process. Besides criterion's estimates, the bench prints p50 and p99 of 2000
+//! interleaved taps each way and of their difference, the transport's cost on top of the
+//! device time (target p99 ≤ 1 ms), and the queries the taps took.
 //!
 //! `cargo bench -p activetouch-benches --features zenoh --bench zenoh`
 
@@ -77,12 +78,7 @@ fn zenoh(c: &mut Criterion) {
     };
     let (robot, sensor) = connect();
     let motion = common::edge_motion(&common::edge_setup(SensorKind::IcubEdge));
-    let mut remote: Tapper<Box<dyn Robot>, Box<dyn TactileSensor>> = Tapper::new(
-        Box::new(robot) as Box<dyn Robot>,
-        Box::new(sensor) as Box<dyn TactileSensor>,
-        motion,
-    )
-    .expect("tapper");
+    let mut remote = Tapper::new(robot, sensor, motion).expect("tapper");
     let local_world = world();
     let mut local: Tapper<Box<dyn Robot>, Box<dyn TactileSensor>> = Tapper::new(
         Box::new(local_world.robot()) as Box<dyn Robot>,
@@ -97,6 +93,8 @@ fn zenoh(c: &mut Criterion) {
     };
 
     let n = 2000;
+    let queries = |t: &Tapper<ZenohRobot, ZenohSensor>| t.robot.queries() + t.sensor.queries();
+    let queries_before = queries(&remote);
     let (mut t_remote, mut t_local) = (Vec::with_capacity(n), Vec::with_capacity(n));
     for k in 0..n {
         let (x, y) = at(k);
@@ -107,6 +105,7 @@ fn zenoh(c: &mut Criterion) {
         local.tap_at(x, y).expect("local tap");
         t_local.push(t.elapsed().as_secs_f64() * 1e6);
     }
+    let per_tap = (queries(&remote) - queries_before) as f64 / n as f64;
     let mut overhead: Vec<f64> = t_remote.iter().zip(&t_local).map(|(r, l)| r - l).collect();
     for v in [&mut t_remote, &mut t_local, &mut overhead] {
         v.sort_by(f64::total_cmp);
@@ -117,11 +116,12 @@ fn zenoh(c: &mut Criterion) {
         ("zenoh on top of device time", &overhead),
     ] {
         println!(
-            "zenoh/loopback {what}: p50 {:.0} µs, p99 {:.0} µs ({n} taps, 7 queries each)",
+            "zenoh/loopback {what}: p50 {:.0} µs, p99 {:.0} µs ({n} taps)",
             percentile(v, 0.5),
             percentile(v, 0.99)
         );
     }
+    println!("zenoh/loopback queries per tap over zenoh: {per_tap:.2}");
 
     let mut group = c.benchmark_group("zenoh/loopback_tap");
     group.sample_size(50);

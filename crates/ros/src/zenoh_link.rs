@@ -282,24 +282,44 @@ impl Reply {
 
 // ---- the loop's side: devices that query a node ----
 
-/// Queries `key` once with `payload`; the node's reply, or `Disconnected` when no node answers
-/// within `timeout`.
-fn query(
+/// The querier of one node's command key: declared once, so each command skips resolving the
+/// key; `express` (not batched: a command is one small message waiting for its answer) and no
+/// consolidation (the one reply is handed over when it arrives, not when the query closes).
+fn querier(
     session: &zenoh::Session,
     key: &str,
+    device: &str,
+    timeout: Duration,
+) -> Result<zenoh::query::Querier<'static>, DeviceError> {
+    session
+        .declare_querier(key.to_string())
+        .consolidation(zenoh::query::ConsolidationMode::None)
+        .express(true)
+        .timeout(timeout)
+        .wait()
+        .map_err(|e| DeviceError::Disconnected {
+            device: device.to_string(),
+            reason: format!("declaring the querier of {key}: {e}"),
+        })
+}
+
+/// Queries the node once with `payload`; the node's reply, or `Disconnected` when no node
+/// answers within `timeout`.
+fn query(
+    querier: &zenoh::query::Querier<'static>,
     device: &str,
     command: &str,
     payload: Vec<u8>,
     timeout: Duration,
 ) -> Result<Reply, DeviceError> {
+    let key = querier.key_expr();
     let lost = |reason: String| DeviceError::Disconnected {
         device: device.to_string(),
         reason,
     };
-    let replies = session
-        .get(key)
+    let replies = querier
+        .get()
         .payload(payload)
-        .timeout(timeout)
         .wait()
         .map_err(|e| lost(format!("`{command}`: {e}")))?;
     let reply = replies.recv().map_err(|_| {
@@ -325,16 +345,14 @@ pub const CONNECT_WINDOW: Duration = Duration::from_secs(5);
 /// The first query to a node (its name): repeated every 50 ms while no node answers, for at
 /// most [`CONNECT_WINDOW`] (or `timeout`, if shorter); a node's own error is returned at once.
 fn first_query(
-    session: &zenoh::Session,
-    key: &str,
+    querier: &zenoh::query::Querier<'static>,
     device: &str,
     timeout: Duration,
 ) -> Result<Reply, DeviceError> {
     let deadline = std::time::Instant::now() + CONNECT_WINDOW.min(timeout);
     loop {
         match query(
-            session,
-            key,
+            querier,
             device,
             "name",
             Request::op(OP_NAME).encode(),
@@ -348,12 +366,22 @@ fn first_query(
     }
 }
 
-/// A robot on another process: every [`Robot`] call is a query to its node.
+/// A robot on another process: every command is a query to its node.
+///
+/// The node answers every command but `stop` with the pose it read once the command was done,
+/// and the robot moves only when commanded, so [`Robot::pose`] answers from that pose while it
+/// is the latest: a tap then costs its moves and the sensor's two queries, not three more pose
+/// round trips. A failed command or `stop` forgets it (the arm may have moved part-way), and
+/// the next `pose` asks the node.
 pub struct ZenohRobot {
-    session: zenoh::Session,
-    key: String,
+    /// Keeps the session open as long as the querier uses it.
+    _session: zenoh::Session,
+    querier: zenoh::query::Querier<'static>,
     name: String,
     timeout: Duration,
+    /// The pose the node reported with the last command's reply, if it is still the robot's.
+    last_pose: Option<Pose>,
+    queries: u64,
 }
 
 impl ZenohRobot {
@@ -363,25 +391,38 @@ impl ZenohRobot {
         name: &str,
         timeout: Duration,
     ) -> Result<Self, DeviceError> {
-        let key = keys::robot_command(name);
-        let reply = first_query(&session, &key, &format!("zenoh/{name}"), timeout)?;
+        let device = format!("zenoh/{name}");
+        let querier = querier(&session, &keys::robot_command(name), &device, timeout)?;
+        let reply = first_query(&querier, &device, timeout)?;
         Ok(Self {
-            session,
-            key,
+            _session: session,
+            querier,
             name: format!("zenoh/{name} ({})", reply.name),
             timeout,
+            last_pose: None,
+            queries: 1,
         })
     }
 
-    fn call(&self, command: &str, request: Request) -> Result<Reply, DeviceError> {
-        query(
-            &self.session,
-            &self.key,
+    /// Queries sent to the node so far (the connection's first included).
+    pub fn queries(&self) -> u64 {
+        self.queries
+    }
+
+    fn call(&mut self, command: &str, request: Request) -> Result<Reply, DeviceError> {
+        self.queries += 1;
+        self.last_pose = None;
+        let reply = query(
+            &self.querier,
             &self.name,
             command,
             request.encode(),
             self.timeout,
-        )
+        )?;
+        if request.op != OP_NAME && request.op != OP_STOP {
+            self.last_pose = convert::device_pose(&reply.pose);
+        }
+        Ok(reply)
     }
 }
 
@@ -390,8 +431,11 @@ impl Robot for ZenohRobot {
         &self.name
     }
     fn pose(&mut self) -> Result<Pose, DeviceError> {
-        let reply = self.call("pose", Request::op(OP_POSE))?;
-        convert::device_pose(&reply.pose).ok_or_else(|| DeviceError::Malformed {
+        if let Some(pose) = self.last_pose {
+            return Ok(pose);
+        }
+        self.call("pose", Request::op(OP_POSE))?;
+        self.last_pose.ok_or_else(|| DeviceError::Malformed {
             device: self.name.clone(),
             reason: "the reported orientation is not a unit quaternion".into(),
         })
@@ -430,11 +474,13 @@ impl Robot for ZenohRobot {
 /// A tactile sensor on another process: `begin_tap` and `record_tap` are queries to its node,
 /// carrying the pose the robot reported (REP-103 units).
 pub struct ZenohSensor {
-    session: zenoh::Session,
-    key: String,
+    /// Keeps the session open as long as the querier uses it.
+    _session: zenoh::Session,
+    querier: zenoh::query::Querier<'static>,
     name: String,
     n_dims: usize,
     timeout: Duration,
+    queries: u64,
 }
 
 impl ZenohSensor {
@@ -444,24 +490,30 @@ impl ZenohSensor {
         name: &str,
         timeout: Duration,
     ) -> Result<Self, DeviceError> {
-        let key = keys::sensor_command(name);
         let device = format!("zenoh/{name}");
-        let reply = first_query(&session, &key, &device, timeout)?;
+        let querier = querier(&session, &keys::sensor_command(name), &device, timeout)?;
+        let reply = first_query(&querier, &device, timeout)?;
         Ok(Self {
-            session,
-            key,
+            _session: session,
+            querier,
             name: format!("zenoh/{name} ({})", reply.name),
             n_dims: reply.n_dims as usize,
             timeout,
+            queries: 1,
         })
     }
 
-    fn call(&self, command: &str, op: u8, context: &TapContext) -> Result<Reply, DeviceError> {
+    /// Queries sent to the node so far (the connection's first included).
+    pub fn queries(&self) -> u64 {
+        self.queries
+    }
+
+    fn call(&mut self, command: &str, op: u8, context: &TapContext) -> Result<Reply, DeviceError> {
         let mut request = Request::with_pose(op, &context.pose);
         request.n_samples = context.n_samples as u32;
+        self.queries += 1;
         query(
-            &self.session,
-            &self.key,
+            &self.querier,
             &self.name,
             command,
             request.encode(),
@@ -690,6 +742,105 @@ mod tests {
             .into_result("zenoh/arm")
             .unwrap_err();
         assert_eq!(back.to_string(), refused.to_string());
+    }
+
+    /// A sensor whose tap is the pose it was recorded at (mm), so the test sees which pose the
+    /// loop sent.
+    struct PoseSensor;
+
+    impl TactileSensor for PoseSensor {
+        fn name(&self) -> &str {
+            "pose sensor"
+        }
+        fn n_dims(&self) -> usize {
+            3
+        }
+        fn record_tap(&mut self, context: &TapContext) -> Result<Tap, DeviceError> {
+            let p = context.pose.position_mm;
+            let values = [p.x, p.y, p.z].map(|v| v as f32).repeat(context.n_samples);
+            Tap::new(context.n_samples, 3, values).map_err(|e| DeviceError::Other(e.to_string()))
+        }
+    }
+
+    fn free_port() -> u16 {
+        std::net::TcpListener::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port()
+    }
+
+    #[test]
+    fn a_tap_costs_five_queries_and_is_recorded_at_the_pose_the_press_reported() {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        use std::sync::Arc;
+        let stop = Arc::new(AtomicBool::new(false));
+        let (robot_port, sensor_port) = (free_port(), free_port());
+        let node = |port: u16, robot: bool| {
+            let stop = stop.clone();
+            std::thread::spawn(move || {
+                let session = LinkConfig {
+                    listen: vec![format!("tcp/127.0.0.1:{port}")],
+                    ..Default::default()
+                }
+                .open()
+                .unwrap();
+                let done = || stop.load(Ordering::Relaxed);
+                if robot {
+                    let mut arm = activetouch_devices::RecordingRobot::default();
+                    serve_robot(&session, "arm", &mut arm, &done).unwrap();
+                } else {
+                    serve_sensor(&session, "probe", &mut PoseSensor, &done).unwrap();
+                }
+            })
+        };
+        let nodes = [node(robot_port, true), node(sensor_port, false)];
+        let session = LinkConfig {
+            connect: vec![
+                format!("tcp/127.0.0.1:{robot_port}"),
+                format!("tcp/127.0.0.1:{sensor_port}"),
+            ],
+            ..Default::default()
+        }
+        .open()
+        .unwrap();
+        let timeout = Duration::from_secs(5);
+        let robot = ZenohRobot::connect(session.clone(), "arm", timeout).unwrap();
+        let sensor = ZenohSensor::connect(session, "probe", timeout).unwrap();
+        let motion = activetouch_devices::TapMotion {
+            approach_height_mm: 5.0,
+            press_depth_mm: 2.0,
+            n_samples: 3,
+        };
+        let mut tapper = activetouch_devices::Tapper::new(robot, sensor, motion).unwrap();
+        let queries = |t: &activetouch_devices::Tapper<ZenohRobot, ZenohSensor>| {
+            t.robot.queries() + t.sensor.queries()
+        };
+        // The first tap asks where the arm is and lifts it; later ones do not.
+        tapper.tap_at(10.0, -4.0).unwrap();
+        let before = queries(&tapper);
+        let tap = tapper.tap_at(12.0, -4.0).unwrap();
+        // Travel, begin, press, record, lift.
+        assert_eq!(queries(&tapper) - before, 5);
+        assert_eq!(&tap.values()[..3], &[12.0, -4.0, -2.0]);
+        // The pose that came with the lift is the arm's.
+        let pose = tapper.robot.pose().unwrap().position_mm;
+        assert_eq!((pose.x, pose.y, pose.z), (12.0, -4.0, 5.0));
+        assert_eq!(queries(&tapper) - before, 5);
+        // After a stop, or a command the node refused, the pose is asked for again.
+        tapper.robot.stop().unwrap();
+        tapper.robot.pose().unwrap();
+        assert_eq!(queries(&tapper) - before, 7);
+        let mut bad = Request::with_pose(OP_MOVE_LINEAR, &Pose::from_xyz_mm(0.0, 0.0, 5.0));
+        bad.pose.orientation.w = 0.0;
+        assert!(tapper.robot.call("move_linear", bad).is_err());
+        let again = tapper.robot.pose().unwrap().position_mm;
+        assert_eq!((again.x, again.y, again.z), (12.0, -4.0, 5.0));
+        assert_eq!(queries(&tapper) - before, 9);
+        stop.store(true, Ordering::Relaxed);
+        for n in nodes {
+            n.join().unwrap();
+        }
     }
 
     #[test]
