@@ -1,7 +1,9 @@
 //! What an MCAP recording costs a run: a whole simulated edge follow (TacTip edge setup, a
 //! 30 mm disk, physics world) with and without `activetouch-ros`'s live recording (every raw
-//! tap, commanded and measured pose and belief, then the run log; the world is built outside the
-//! timing). Budget: recording ≤ 2 % of the follow's wall time.
+//! tap, commanded and measured pose and belief, then the run log). The world and the perceiver
+//! (a copy of the trained model) are built outside the timing; the recorded run's timing starts
+//! before its file is created and ends once it is closed. Budget: recording ≤ 2 % of the
+//! follow's wall time.
 //!
 //! Besides criterion's estimates of each, the bench runs the two interleaved (plain, recorded,
 //! plain, …; the same run each time, same seed) and prints the median of the per-pair ratios
@@ -29,10 +31,21 @@ struct Bench {
 }
 
 impl Bench {
+    /// The run log a command writes (and a recording is completed from).
+    fn log(&self, run: &activetouch_control::FollowRun) -> serde_json::Value {
+        serde_json::json!({
+            "status": run.status, "reason": run.reason, "summary": run.summary,
+            "outline_mm": self.object.outline_mm(), "decisions": run.decisions,
+            "steps": run.steps,
+        })
+    }
+
     /// One follow on a fresh world; with `record`, recorded to `path`. Returns the wall time
-    /// of the run (the world's construction excluded) and the number of taps.
+    /// of the run (the world's and the perceiver's construction excluded) and the number of
+    /// taps.
     fn run(&self, record: Option<&Path>) -> (Duration, usize) {
         let world = SimWorld::physics_edge(self.setup.clone(), self.object.clone(), 7);
+        let bayes = BayesPerceiver::new(self.model.clone());
         let policy = EdgeServo::paper(1.0);
         let motion = common::edge_motion(&self.setup);
         let truth = |p: [f64; 2]| Some(common::true_edge(&self.object, p));
@@ -45,7 +58,7 @@ impl Bench {
             None => {
                 let mut tapper =
                     Tapper::new(world.robot(), world.sensor(), motion).expect("tapper");
-                let mut perceiver = BayesPerceiver::new(self.model.clone());
+                let mut perceiver = bayes;
                 let run = follow_edge(
                     &mut tapper,
                     &mut perceiver,
@@ -55,6 +68,8 @@ impl Bench {
                     hooks,
                 )
                 .expect("run");
+                // A command writes its log whether or not it records.
+                black_box(self.log(&run));
                 black_box(run).steps.len()
             }
             Some(path) => {
@@ -62,7 +77,7 @@ impl Bench {
                 let mut tapper =
                     Tapper::new(rec.robot(world.robot()), rec.sensor(world.sensor()), motion)
                         .expect("tapper");
-                let mut perceiver = rec.perceiver(BayesPerceiver::new(self.model.clone()));
+                let mut perceiver = rec.perceiver(bayes);
                 let run = follow_edge(
                     &mut tapper,
                     &mut perceiver,
@@ -72,11 +87,7 @@ impl Bench {
                     hooks,
                 )
                 .expect("run");
-                let log = serde_json::json!({
-                    "status": run.status, "reason": run.reason, "summary": run.summary,
-                    "outline_mm": self.object.outline_mm(), "decisions": run.decisions,
-                    "steps": run.steps,
-                });
+                let log = self.log(&run);
                 rec.finish("follow", &log).expect("finish");
                 black_box(run).steps.len()
             }
@@ -104,7 +115,7 @@ fn ros(c: &mut Criterion) {
     let path = dir.join("run.mcap");
 
     // Interleaved pairs: the ratio recorded / plain of each pair, then its median.
-    let pairs = 21;
+    let pairs = 41;
     let (mut plain, mut recorded, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
     let mut n_taps = 0;
     for _ in 0..pairs {

@@ -72,6 +72,14 @@ impl CdrWriter {
         Self { buf }
     }
 
+    /// A writer into `buffer`'s allocation (its contents dropped), so a caller encoding many
+    /// messages allocates once.
+    pub fn with_buffer(mut buffer: Vec<u8>) -> Self {
+        buffer.clear();
+        buffer.extend_from_slice(&CDR_LE_HEADER);
+        Self { buf: buffer }
+    }
+
     /// Pads with zeros to a multiple of `n` bytes from the end of the header.
     fn align(&mut self, n: usize) {
         let pos = self.buf.len() - 4;
@@ -101,15 +109,20 @@ impl CdrWriter {
         if !values.is_empty() {
             self.align(8);
         }
-        for v in values {
-            self.buf.extend_from_slice(&v.to_le_bytes());
+        // Written into place, not pushed one by one: the compiler makes this a plain copy.
+        let start = self.buf.len();
+        self.buf.resize(start + 8 * values.len(), 0);
+        for (out, v) in self.buf[start..].chunks_exact_mut(8).zip(values) {
+            out.copy_from_slice(&v.to_le_bytes());
         }
     }
 
     pub fn f32_seq(&mut self, values: &[f32]) {
         self.sequence_len(values.len());
-        for v in values {
-            self.buf.extend_from_slice(&v.to_le_bytes());
+        let start = self.buf.len();
+        self.buf.resize(start + 4 * values.len(), 0);
+        for (out, v) in self.buf[start..].chunks_exact_mut(4).zip(values) {
+            out.copy_from_slice(&v.to_le_bytes());
         }
     }
 

@@ -15,20 +15,29 @@
 //! Messages are CDR (`message_encoding` `cdr`) with `ros2msg` schemas, as rosbag2 writes them.
 //! Topics are listed in [`topics`]. A recording error does not stop a run: the first one is kept
 //! and returned by [`RunRecorder::finish`].
+//!
+//! A live recording is written by a thread of its own: the wrappers only copy what they record
+//! into messages and hand them over in batches, so the loop does not pay for encoding, CRCs and
+//! file writes. Finishing (or dropping the last handle, as when a run panics) hands over what is
+//! left and waits for the file to be closed, so a run that fails mid-way still leaves a readable
+//! recording of everything up to the failure.
 
 use crate::convert::{self, from_nan, or_nan, point_xy, WORK_OBJECT_FRAME};
-use crate::msg::{self, RosMessage};
+use crate::msg::{self, Definition, RosMessage};
 use crate::CdrError;
 use activetouch_control::{ControlError, DecisionRecord, FollowStep, ManipulateStep, Perceiver};
 use activetouch_control::{Fill, TrueEdge};
 use activetouch_devices::{DeviceError, Pose, Robot, Speed, TactileSensor, TapContext};
 use activetouch_perception::Tap;
+use serde::Deserialize;
 use serde_json::Value;
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{Receiver, SyncSender};
 use std::sync::{Arc, Mutex, MutexGuard};
+use std::thread::JoinHandle;
 use std::time::{SystemTime, UNIX_EPOCH};
 use thiserror::Error;
 
@@ -86,6 +95,9 @@ pub enum RecordError {
     /// command writes; the message names the key.
     #[error("run log: {0}")]
     Log(String),
+    /// The recording's writer thread could not be started or stopped unexpectedly.
+    #[error("{path}: recording thread: {reason}")]
+    Writer { path: PathBuf, reason: String },
 }
 
 fn now_ns() -> u64 {
@@ -94,6 +106,9 @@ fn now_ns() -> u64 {
         .map(|d| d.as_nanos() as u64)
         .unwrap_or(0)
 }
+
+/// Bytes written to the file at a time: a TacTip run is megabytes, and each write a system call.
+const WRITE_BUFFER: usize = 1 << 20;
 
 /// An MCAP file being written: one schema and channel per message type and topic.
 pub struct McapRecorder {
@@ -104,16 +119,22 @@ pub struct McapRecorder {
 }
 
 impl McapRecorder {
+    /// Creates (truncates) the MCAP file at `path`.
     pub fn create(path: &Path) -> Result<Self, RecordError> {
         let file = File::create(path).map_err(|source| RecordError::Io {
             path: path.to_path_buf(),
             source,
         })?;
+        Self::from_file(path, file)
+    }
+
+    /// Writes an MCAP into `file` (empty, positioned at its start); `path` names it in errors.
+    fn from_file(path: &Path, file: File) -> Result<Self, RecordError> {
         let writer = mcap::WriteOptions::new()
             .compression(None)
             .profile("ros2")
             .library(concat!("activetouch-ros ", env!("CARGO_PKG_VERSION")))
-            .create(BufWriter::new(file))
+            .create(BufWriter::with_capacity(WRITE_BUFFER, file))
             .map_err(|source| RecordError::Mcap {
                 path: path.to_path_buf(),
                 source,
@@ -140,24 +161,30 @@ impl McapRecorder {
         time_ns: u64,
         message: &M,
     ) -> Result<(), RecordError> {
-        let data = message.to_cdr();
+        self.write_cdr(topic, &M::DEFINITION, time_ns, &message.to_cdr())
+    }
+
+    /// Writes the CDR message `data` of type `def` on `topic`.
+    fn write_cdr(
+        &mut self,
+        topic: &str,
+        def: &Definition,
+        time_ns: u64,
+        data: &[u8],
+    ) -> Result<(), RecordError> {
         let (channel_id, sequence) = match self.channels.get_mut(topic) {
             Some((id, seq)) => {
                 *seq += 1;
                 (*id, *seq)
             }
             None => {
-                let def = M::DEFINITION;
                 let schema_id = match self.schemas.get(def.name) {
                     Some(&id) => id,
                     None => {
                         let id = self
                             .writer
                             .add_schema(def.name, "ros2msg", def.schema_text().as_bytes())
-                            .map_err(|source| RecordError::Mcap {
-                                path: self.path.clone(),
-                                source,
-                            })?;
+                            .map_err(self.mcap_err())?;
                         self.schemas.insert(def.name, id);
                         id
                     }
@@ -165,10 +192,7 @@ impl McapRecorder {
                 let id = self
                     .writer
                     .add_channel(schema_id, topic, "cdr", &BTreeMap::new())
-                    .map_err(|source| RecordError::Mcap {
-                        path: self.path.clone(),
-                        source,
-                    })?;
+                    .map_err(self.mcap_err())?;
                 self.channels.insert(topic.to_string(), (id, 0));
                 (id, 0)
             }
@@ -180,7 +204,7 @@ impl McapRecorder {
             publish_time: time_ns,
         };
         self.writer
-            .write_to_known_channel(&header, &data)
+            .write_to_known_channel(&header, data)
             .map_err(self.mcap_err())
     }
 
@@ -196,28 +220,113 @@ impl McapRecorder {
         self.writer.write_metadata(&record).map_err(self.mcap_err())
     }
 
-    /// Writes the summary and footer and flushes the file.
+    /// Writes the summary and footer and hands the file to the operating system: complete for
+    /// every reader from then on, and kept if the process dies. It is not synced to the disk
+    /// (that took longer than a whole simulated run's recording; the run's JSON log is not
+    /// synced either).
     pub fn finish(mut self) -> Result<(), RecordError> {
         self.writer.finish().map_err(|source| RecordError::Mcap {
             path: self.path.clone(),
             source,
         })?;
         let file = self.writer.into_inner();
-        file.into_inner()
-            .map_err(|e| RecordError::Io {
-                path: self.path.clone(),
-                source: e.into_error(),
-            })?
-            .sync_all()
-            .map_err(|source| RecordError::Io {
-                path: self.path.clone(),
-                source,
-            })
+        file.into_inner().map(drop).map_err(|e| RecordError::Io {
+            path: self.path.clone(),
+            source: e.into_error(),
+        })
+    }
+}
+
+/// A message on its way to the writer thread, encoded there.
+trait Encode: Send {
+    fn definition(&self) -> Definition;
+    /// The CDR message, written into `buffer` (emptied first; reused from message to message).
+    fn cdr(&self, buffer: Vec<u8>) -> Vec<u8>;
+}
+
+impl<M: RosMessage + Send> Encode for M {
+    fn definition(&self) -> Definition {
+        M::DEFINITION
+    }
+    fn cdr(&self, buffer: Vec<u8>) -> Vec<u8> {
+        let mut w = crate::CdrWriter::with_buffer(buffer);
+        self.write(&mut w);
+        w.finish()
+    }
+}
+
+enum Job {
+    Message {
+        topic: &'static str,
+        time_ns: u64,
+        message: Box<dyn Encode>,
+    },
+    Metadata {
+        name: &'static str,
+        values: BTreeMap<String, String>,
+    },
+}
+
+/// Messages are handed to the writer in batches of about this many bytes (ten TacTip taps):
+/// the loop then wakes the writer once per batch, not once per message.
+const BATCH_BYTES: usize = 256 * 1024;
+/// … or of this many messages (the iCub's taps are small).
+const BATCH_MESSAGES: usize = 64;
+/// Batches waiting for the writer at most; beyond, the loop waits for the disk (a few MB).
+const QUEUED_BATCHES: usize = 16;
+
+/// The writer thread: empties `file`, writes every job into it, and closes it when the loop
+/// hangs up. Returns the first error; after one it keeps taking jobs (and writing, if the
+/// MCAP writer still can), so the loop never blocks on a dead writer.
+fn write_jobs(path: PathBuf, file: File, jobs: Receiver<Vec<Job>>) -> Result<(), RecordError> {
+    let opened = file
+        .set_len(0)
+        .map_err(|source| RecordError::Io {
+            path: path.clone(),
+            source,
+        })
+        .and_then(|()| McapRecorder::from_file(&path, file));
+    let mut mcap = match opened {
+        Ok(mcap) => mcap,
+        Err(e) => {
+            for _ in jobs {}
+            return Err(e);
+        }
+    };
+    let mut first_error = None;
+    let mut buffer = Vec::new();
+    for batch in jobs {
+        for job in batch {
+            let r = match job {
+                Job::Message {
+                    topic,
+                    time_ns,
+                    message,
+                } => {
+                    buffer = message.cdr(std::mem::take(&mut buffer));
+                    mcap.write_cdr(topic, &message.definition(), time_ns, &buffer)
+                }
+                Job::Metadata { name, values } => mcap.write_metadata(name, values),
+            };
+            if let Err(e) = r {
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    let closed = mcap.finish();
+    match first_error {
+        Some(e) => Err(e),
+        None => closed,
     }
 }
 
 struct Live {
-    mcap: McapRecorder,
+    path: PathBuf,
+    /// Recorded, not yet handed to the writer.
+    pending: Vec<Job>,
+    pending_bytes: usize,
+    to_writer: Option<SyncSender<Vec<Job>>>,
+    writer: Option<JoinHandle<Result<(), RecordError>>>,
     start_ns: u64,
     /// When each tap was recorded (live), so the log's step k carries tap k's time.
     tap_times: Vec<u64>,
@@ -231,6 +340,64 @@ impl Live {
             self.first_error.get_or_insert(e);
         }
     }
+
+    /// Records `message` on `topic`; `bytes` is about its size.
+    fn push<M: RosMessage + Send + 'static>(
+        &mut self,
+        topic: &'static str,
+        time_ns: u64,
+        message: M,
+        bytes: usize,
+    ) {
+        self.pending.push(Job::Message {
+            topic,
+            time_ns,
+            message: Box::new(message),
+        });
+        self.pending_bytes += bytes;
+        if self.pending_bytes >= BATCH_BYTES || self.pending.len() >= BATCH_MESSAGES {
+            self.hand_over();
+        }
+    }
+
+    fn hand_over(&mut self) {
+        if self.pending.is_empty() {
+            return;
+        }
+        let batch = std::mem::take(&mut self.pending);
+        self.pending_bytes = 0;
+        let sent = self.to_writer.as_ref().map(|w| w.send(batch));
+        if !matches!(sent, Some(Ok(()))) {
+            let e = RecordError::Writer {
+                path: self.path.clone(),
+                reason: "it stopped before the recording was finished".into(),
+            };
+            self.first_error.get_or_insert(e);
+        }
+    }
+
+    /// Hands over what is left, lets the writer close the file and waits for it.
+    fn close(&mut self) -> Result<(), RecordError> {
+        self.hand_over();
+        drop(self.to_writer.take());
+        match self.writer.take() {
+            Some(writer) => writer.join().unwrap_or_else(|_| {
+                Err(RecordError::Writer {
+                    path: self.path.clone(),
+                    reason: "it panicked".into(),
+                })
+            }),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for Live {
+    /// A recording nobody finished (a panic unwinding through the run) is still closed, so
+    /// what it holds stays readable.
+    fn drop(&mut self) {
+        let _ = self.close();
+    }
 }
 
 /// A run's MCAP recording: shared by the device wrappers while the run goes on, then finished
@@ -241,10 +408,31 @@ pub struct RunRecorder {
 }
 
 impl RunRecorder {
-    /// Creates (truncates) the MCAP file at `path`.
+    /// Creates (truncates) the MCAP file at `path` and starts its writer thread. A file that
+    /// cannot be opened for writing is an error here; emptying it is left to the writer.
     pub fn create(path: &Path) -> Result<Self, RecordError> {
+        let io = |source| RecordError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(path)
+            .map_err(io)?;
+        let (to_writer, jobs) = std::sync::mpsc::sync_channel(QUEUED_BATCHES);
+        let owned = path.to_path_buf();
+        let writer = std::thread::Builder::new()
+            .name("mcap-writer".into())
+            .spawn(move || write_jobs(owned, file, jobs))
+            .map_err(io)?;
         let live = Live {
-            mcap: McapRecorder::create(path)?,
+            path: path.to_path_buf(),
+            pending: Vec::new(),
+            pending_bytes: 0,
+            to_writer: Some(to_writer),
+            writer: Some(writer),
             start_ns: now_ns(),
             tap_times: Vec::new(),
             beliefs: 0,
@@ -295,10 +483,9 @@ impl RunRecorder {
     pub fn depth_frame(&self, frame: &activetouch_devices::DepthFrame) {
         self.with(|live| {
             let t = now_ns();
-            let r = live
-                .mcap
-                .write(topics::DEPTH, t, &convert::depth_image(frame, t));
-            live.keep(r);
+            let image = convert::depth_image(frame, t);
+            let bytes = image.data.len();
+            live.push(topics::DEPTH, t, image, bytes);
         });
     }
 
@@ -319,11 +506,8 @@ impl RunRecorder {
         };
         let result = write_log(&mut live, command, log);
         live.keep(result);
-        let Live {
-            mcap, first_error, ..
-        } = live;
-        let closed = mcap.finish();
-        match first_error {
+        let closed = live.close();
+        match live.first_error.take() {
             Some(e) => Err(e),
             None => closed,
         }
@@ -353,8 +537,10 @@ pub fn record_follow_run(
 }
 
 fn log_field<T: serde::de::DeserializeOwned>(log: &Value, key: &str) -> Result<T, RecordError> {
-    let v = log.get(key).cloned().unwrap_or(Value::Array(Vec::new()));
-    serde_json::from_value(v).map_err(|e| RecordError::Log(format!("`{key}`: {e}")))
+    let empty = Value::Array(Vec::new());
+    let v = log.get(key).unwrap_or(&empty);
+    // Read in place: a long run's steps are not copied first.
+    T::deserialize(v).map_err(|e| RecordError::Log(format!("`{key}`: {e}")))
 }
 
 fn true_edge(t: &Option<TrueEdge>) -> (bool, msg::TrueEdge) {
@@ -393,12 +579,12 @@ fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordEr
             for s in &steps {
                 let t = stamp(live, s.tap);
                 let m = follow_step_msg(s, header(t));
-                live.mcap.write(topics::FOLLOW_STEP, t, &m)?;
+                live.push(topics::FOLLOW_STEP, t, m, 256);
             }
             for d in &decisions {
                 let t = stamp(live, d.tap);
                 let m = decision_msg(d, header(t));
-                live.mcap.write(topics::DECISION, t, &m)?;
+                live.push(topics::DECISION, t, m, 256);
             }
             n_taps = steps.len();
             n_decisions = decisions.len();
@@ -408,7 +594,7 @@ fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordEr
             for (k, s) in steps.iter().enumerate() {
                 let t = stamp(live, k);
                 let m = trajectory_step_msg(k, s, header(t));
-                live.mcap.write(topics::TRAJECTORY_STEP, t, &m)?;
+                live.push(topics::TRAJECTORY_STEP, t, m, 256);
             }
             n_taps = steps.len();
         }
@@ -426,7 +612,7 @@ fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordEr
             match value {
                 None | Some(Value::Null) => Ok(None),
                 Some(v) => {
-                    let points: Vec<[f64; 2]> = serde_json::from_value(v.clone())
+                    let points = Vec::<[f64; 2]>::deserialize(v)
                         .map_err(|e| RecordError::Log(format!("`{key}`: {e}")))?;
                     Ok(Some(msg::PolygonStamped {
                         header: header(start_ns),
@@ -436,11 +622,13 @@ fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordEr
             }
         };
     if let Some(p) = polygon("outline_mm", object.get("outline_mm"))? {
-        live.mcap.write(topics::OUTLINE, start_ns, &p)?;
+        let bytes = 12 * p.points.len();
+        live.push(topics::OUTLINE, start_ns, p, bytes);
     }
     let contour = object.get("vision").and_then(|v| v.get("contour_mm"));
     if let Some(p) = polygon("vision.contour_mm", contour)? {
-        live.mcap.write(topics::CONTOUR, start_ns, &p)?;
+        let bytes = 12 * p.points.len();
+        live.push(topics::CONTOUR, start_ns, p, bytes);
     }
     let text = |key: &str| match object.get(key) {
         Some(Value::String(s)) => s.clone(),
@@ -456,7 +644,7 @@ fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordEr
         n_taps: n_taps as u32,
         n_decisions: n_decisions as u32,
     };
-    live.mcap.write(topics::STATUS, end, &status)?;
+    live.push(topics::STATUS, end, status, 256);
     let mut meta = BTreeMap::new();
     meta.insert("command".to_string(), command.to_string());
     for (k, v) in object {
@@ -464,7 +652,11 @@ fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordEr
             meta.insert(format!("log.{k}"), v.to_string());
         }
     }
-    live.mcap.write_metadata(RUN_METADATA, meta)
+    live.pending.push(Job::Metadata {
+        name: RUN_METADATA,
+        values: meta,
+    });
+    Ok(())
 }
 
 fn follow_step_msg(s: &FollowStep, header: msg::Header) -> msg::FollowStep {
@@ -714,8 +906,7 @@ impl<R: Robot> Robot for RecordedRobot<R> {
                 header: convert::header(t, WORK_OBJECT_FRAME),
                 pose: convert::pose(target),
             };
-            let r = live.mcap.write(topics::POSE_COMMANDED, t, &m);
-            live.keep(r);
+            live.push(topics::POSE_COMMANDED, t, m, 128);
         });
         self.inner.move_linear(target)
     }
@@ -780,12 +971,14 @@ impl<S: TactileSensor> TactileSensor for RecordedSensor<S> {
                 n_dims: tap.n_dims() as u32,
                 values: tap.values().to_vec(),
             };
-            let r = live.mcap.write(topics::TAP, t, &m);
-            live.keep(r);
-            let r = live
-                .mcap
-                .write(topics::POSE_MEASURED, t, &msg::PoseStamped { header, pose });
-            live.keep(r);
+            let bytes = 4 * m.values.len();
+            live.push(topics::TAP, t, m, bytes);
+            live.push(
+                topics::POSE_MEASURED,
+                t,
+                msg::PoseStamped { header, pose },
+                128,
+            );
         });
         Ok(tap)
     }
@@ -805,6 +998,14 @@ impl<P> RecordedPerceiver<P> {
     pub fn into_inner(self) -> P {
         self.inner
     }
+}
+
+/// About the CDR size of a belief.
+fn belief_bytes(b: &msg::Belief) -> usize {
+    8 * (b.locations.len()
+        + b.identities.len()
+        + b.location_marginal.len()
+        + b.identity_marginal.len())
 }
 
 fn marginals(
@@ -851,8 +1052,8 @@ impl<P: Perceiver> Perceiver for RecordedPerceiver<P> {
             self.recorder.with(|live| {
                 let t = now_ns();
                 let m = marginals(l, i, weights, live.beliefs, t);
-                let r = live.mcap.write(topics::PRIOR, t, &m);
-                live.keep(r);
+                let bytes = belief_bytes(&m);
+                live.push(topics::PRIOR, t, m, bytes);
             });
         }
         Ok(())
@@ -870,8 +1071,8 @@ impl<P: Perceiver> Perceiver for RecordedPerceiver<P> {
                 live.beliefs,
                 t,
             );
-            let r = live.mcap.write(topics::BELIEF, t, &m);
-            live.keep(r);
+            let bytes = belief_bytes(&m);
+            live.push(topics::BELIEF, t, m, bytes);
         });
         Ok(())
     }

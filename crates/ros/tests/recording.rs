@@ -97,6 +97,46 @@ fn a_run_failing_mid_way_keeps_its_taps_and_says_failed() {
 }
 
 #[test]
+fn a_recording_nobody_finished_is_closed_when_dropped_and_replaces_an_older_file() {
+    use activetouch_devices::Tapper;
+    use activetouch_ros::RunRecorder;
+    use activetouch_sim::{Object, SimWorld};
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    // An older, longer file at the path: the recording replaces all of it.
+    let old = vec![0xAB; 4 << 20];
+    std::fs::write(&path, &old).unwrap();
+    let (setup, _) = common::trained();
+    let world = SimWorld::physics_edge(
+        setup.clone(),
+        Object::disk([0.0, 0.0], 30.0).unwrap(),
+        common::SEED,
+    );
+    let motion = activetouch_experiments::common::edge_motion(setup);
+    let n = 150;
+    {
+        let rec = RunRecorder::create(&path).unwrap();
+        let mut tapper =
+            Tapper::new(rec.robot(world.robot()), rec.sensor(world.sensor()), motion).unwrap();
+        for k in 0..n {
+            tapper.tap_at(30.0 - 0.01 * k as f64, 0.0).unwrap();
+        }
+        assert_eq!(rec.taps_recorded(), n);
+        // Dropped here without `finish`, as when a panic unwinds through a run.
+    }
+    let rec = read_recording(&path).unwrap();
+    assert_eq!(rec.taps.len(), n);
+    assert_eq!(rec.measured.len(), n);
+    assert!(rec
+        .taps
+        .iter()
+        .enumerate()
+        .all(|(k, t)| t.index as usize == k));
+    assert!(rec.status.is_none(), "no run log was handed over");
+    assert!(std::fs::metadata(&path).unwrap().len() < old.len() as u64);
+}
+
+#[test]
 fn a_manipulation_log_round_trips() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.mcap");
