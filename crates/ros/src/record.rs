@@ -35,7 +35,7 @@ use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{Receiver, SyncSender};
+use std::sync::mpsc::{Receiver, SyncSender, TryRecvError};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{SystemTime, UNIX_EPOCH};
@@ -208,6 +208,11 @@ impl McapRecorder {
             .map_err(self.mcap_err())
     }
 
+    /// Ends the chunk being written and hands the file what it holds so far.
+    pub fn flush(&mut self) -> Result<(), RecordError> {
+        self.writer.flush().map_err(self.mcap_err())
+    }
+
     pub fn write_metadata(
         &mut self,
         name: &str,
@@ -295,7 +300,26 @@ fn write_jobs(path: PathBuf, file: File, jobs: Receiver<Vec<Job>>) -> Result<(),
     };
     let mut first_error = None;
     let mut buffer = Vec::new();
-    for batch in jobs {
+    let mut unflushed = false;
+    loop {
+        let batch = match jobs.try_recv() {
+            Ok(batch) => batch,
+            Err(TryRecvError::Disconnected) => break,
+            Err(TryRecvError::Empty) => {
+                // Waiting for the loop: close the chunk, so everything recorded so far is
+                // complete in the file (and finishing has less left to write).
+                if std::mem::take(&mut unflushed) {
+                    if let Err(e) = mcap.flush() {
+                        first_error.get_or_insert(e);
+                    }
+                }
+                match jobs.recv() {
+                    Ok(batch) => batch,
+                    Err(_) => break,
+                }
+            }
+        };
+        unflushed = true;
         for job in batch {
             let r = match job {
                 Job::Message {
