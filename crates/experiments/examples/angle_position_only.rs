@@ -2,8 +2,8 @@
 //! prints their claims: `cargo run --release -p activetouch-experiments --example
 //! angle_position_only -- [--quick] [OUT_DIR]` (default `target/reproduce-angle-position`).
 
-use activetouch_experiments::common::Effort;
 use activetouch_experiments::angle_position;
+use activetouch_experiments::common::Effort;
 use std::path::PathBuf;
 use std::time::Instant;
 

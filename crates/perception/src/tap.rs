@@ -1,15 +1,19 @@
 use crate::PerceptionError;
+use std::sync::Arc;
 
 /// One tactile contact: `n_samples × n_dims` values, row-major (sample `j`, dimension `k` at
 /// `j * n_dims + k`). Dimensions are pin x/y displacements (pixels or mm) for a TacTip, taxel
 /// pressures for the iCub fingertip.
 ///
 /// Invariant: `values.len() == n_samples * n_dims`, both at least 1, every value finite.
+///
+/// The values are shared (cloning a tap does not copy them), so a recorder can keep every tap
+/// of a run while the loop goes on with it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Tap {
     n_samples: usize,
     n_dims: usize,
-    values: Vec<f32>,
+    values: Arc<Vec<f32>>,
 }
 
 impl Tap {
@@ -19,7 +23,7 @@ impl Tap {
         Ok(Self {
             n_samples,
             n_dims,
-            values,
+            values: Arc::new(values),
         })
     }
 
@@ -53,8 +57,14 @@ impl Tap {
         &self.values[j * self.n_dims..(j + 1) * self.n_dims]
     }
 
+    /// The values, copied only if another clone of the tap still shares them.
     pub fn into_values(self) -> Vec<f32> {
-        self.values
+        Arc::try_unwrap(self.values).unwrap_or_else(|shared| shared.as_ref().clone())
+    }
+
+    /// The values as a shared handle, without copying them.
+    pub fn shared_values(&self) -> Arc<Vec<f32>> {
+        Arc::clone(&self.values)
     }
 
     /// The tap as a borrowed view (what the evaluations read).
@@ -62,7 +72,7 @@ impl Tap {
         TapView {
             n_samples: self.n_samples,
             n_dims: self.n_dims,
-            values: &self.values,
+            values: self.values.as_slice(),
         }
     }
 }
@@ -165,7 +175,7 @@ impl<'a> TapView<'a> {
         Tap {
             n_samples: self.n_samples,
             n_dims: self.n_dims,
-            values: self.values.to_vec(),
+            values: Arc::new(self.values.to_vec()),
         }
     }
 }

@@ -411,7 +411,8 @@ pub struct Tap {
     pub pose: Pose,
     pub n_samples: u32,
     pub n_dims: u32,
-    pub values: Vec<f32>,
+    /// Shared with the tap it was made from: recording a tap does not copy its values.
+    pub values: std::sync::Arc<Vec<f32>>,
 }
 
 impl RosMessage for Tap {
@@ -437,7 +438,7 @@ impl RosMessage for Tap {
             pose: Pose::read(r)?,
             n_samples: r.u32("n_samples")?,
             n_dims: r.u32("n_dims")?,
-            values: r.f32_seq("values")?,
+            values: std::sync::Arc::new(r.f32_seq("values")?),
         };
         if m.values.len() as u64 != m.n_samples as u64 * m.n_dims as u64 {
             return Err(CdrError::Invalid {

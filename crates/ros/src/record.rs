@@ -993,7 +993,7 @@ impl<S: TactileSensor> TactileSensor for RecordedSensor<S> {
                 pose,
                 n_samples: tap.n_samples() as u32,
                 n_dims: tap.n_dims() as u32,
-                values: tap.values().to_vec(),
+                values: tap.shared_values(),
             };
             let bytes = 4 * m.values.len();
             live.push(topics::TAP, t, m, bytes);

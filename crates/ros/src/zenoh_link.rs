@@ -541,7 +541,9 @@ impl TactileSensor for ZenohSensor {
         let tap = reply
             .tap
             .ok_or_else(|| malformed("the reply to `record_tap` has no tap".into()))?;
-        Tap::new(tap.n_samples as usize, tap.n_dims as usize, tap.values)
+        let values =
+            std::sync::Arc::try_unwrap(tap.values).unwrap_or_else(|shared| (*shared).clone());
+        Tap::new(tap.n_samples as usize, tap.n_dims as usize, values)
             .map_err(|e| malformed(format!("the tap: {e}")))
     }
 }
@@ -630,7 +632,7 @@ impl Serve for SensorNode<'_> {
                     pose: request.pose,
                     n_samples: tap.n_samples() as u32,
                     n_dims: tap.n_dims() as u32,
-                    values: tap.values().to_vec(),
+                    values: tap.shared_values(),
                 });
                 self.taps += 1;
             }
@@ -723,7 +725,7 @@ mod tests {
             tap: Some(msg::Tap {
                 n_samples: 1,
                 n_dims: 2,
-                values: vec![0.5, -1.0],
+                values: std::sync::Arc::new(vec![0.5, -1.0]),
                 ..Default::default()
             }),
             ..Default::default()

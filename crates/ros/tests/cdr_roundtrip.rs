@@ -48,7 +48,7 @@ proptest! {
     #[test]
     fn taps_round_trip(h in header(), p in pose(), n_samples in 0u32..6, n_dims in 0u32..7,
                        sensor in "[a-z-]{0,10}", index: u32, seed: u64) {
-        let values = (0..n_samples * n_dims).map(|k| (seed.wrapping_mul(k as u64 + 1) >> 40) as f32 * 0.5).collect();
+        let values = std::sync::Arc::new((0..n_samples * n_dims).map(|k| (seed.wrapping_mul(k as u64 + 1) >> 40) as f32 * 0.5).collect());
         let tap = Tap { header: h, index, sensor, pose: p, n_samples, n_dims, values };
         let back = Tap::from_cdr(&tap.to_cdr()).unwrap();
         prop_assert_eq!(back.values.len(), tap.values.len());
