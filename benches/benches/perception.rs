@@ -2,7 +2,8 @@
 //! likelihood of 2000 taps, belief update, and Monte Carlo validation throughput for the
 //! angle/position setup (1296 classes). The simulated setups are timed at every SIMD level the
 //! CPU has (`activetouch_perception::simd::Level::supported`; benchmark names start with the
-//! level). Also times one full validation of that setup (20 thresholds × 10000 iterations ×
+//! level). One closed-loop step (likelihood of a simulated TacTip tap, belief update and
+//! decision) is timed at every level too. Also times one full validation of that setup (20 thresholds × 10000 iterations ×
 //! passive and active) and writes it to `target/criterion/summary-extra.txt`, and — when
 //! python3 with numpy is available — times the batch likelihood at every level side by side
 //! with `scripts/numpy_likelihood.py` on the same simulated data of each setup (interleaved
@@ -184,6 +185,42 @@ fn likelihood(c: &mut Criterion) {
             bench_single(&mut group, &format!("{level}/{name}"), &at, &spread(&test));
             single_cpu_time(&format!("{level}/{name}"), &at, &spread(&test));
         }
+    }
+    group.finish();
+
+    // One closed-loop step on the simulated TacTip edge (360 classes) at every SIMD level: the
+    // tap's likelihood, the belief update and the decision (the belief restarts from uniform
+    // when it decides, as a new trial would).
+    let model = HistogramModel::train(
+        &sim(SensorKind::TactipEdge, Split::Train, 1, None),
+        &HistogramConfig::default(),
+    )
+    .unwrap();
+    let test = sim(SensorKind::TactipEdge, Split::Test, 2, Some(1));
+    let taps = spread(&test);
+    let mut group = c.benchmark_group("perception_closed_loop_step");
+    group.throughput(Throughput::Elements(1));
+    for level in Level::supported() {
+        let at = model.clone().with_level(level).unwrap();
+        let mut out = vec![0.0; at.n_classes()];
+        let mut belief = Belief::uniform(at.grid());
+        let mut k = 0;
+        group.bench_function(
+            format!("{level}/tactip_edge_sim_360_tap_update_decide"),
+            |b| {
+                b.iter(|| {
+                    k = (k + 1) % taps.len();
+                    at.log_likelihood_into(black_box(&taps[k]), &mut out)
+                        .unwrap();
+                    belief.update(&out).unwrap();
+                    let decided = belief.decide(0.999);
+                    if decided.is_some() {
+                        belief = Belief::uniform(at.grid());
+                    }
+                    black_box(decided)
+                })
+            },
+        );
     }
     group.finish();
 

@@ -22,9 +22,6 @@ pub(super) const BATCH_BLOCK: usize = 256;
 /// leave less idle time at the end of a batch.
 pub(super) const CODED_BATCH_BLOCK: usize = 64;
 
-/// Columns above which the portable level evaluates batches class-blocked.
-pub(super) const PORTABLE_BLOCKED_COLUMNS: usize = 1 << 14;
-
 /// Taps evaluated together by [`HistogramModel::evaluate_by_line_uninit`].
 pub(super) const LINE_TAPS: usize = 16;
 
@@ -217,13 +214,11 @@ impl HistogramModel {
             });
             return;
         }
-        // Per tap with the level's single-tap kernel, except at the portable level for models
-        // with many columns (TacTip), whose taps share enough f32 rows that the class-blocked
-        // table gains (measured: ≈ 20 % on TacTip, and slower than per tap on iCub and roller).
-        let blocked_portable = matches!(self.plan.kernel, Kernel::Portable)
-            && self.plan.rows.len() > PORTABLE_BLOCKED_COLUMNS;
-        let coded =
-            kernel == BatchKernel::Auto && !self.plan.dense_code.is_empty() && !blocked_portable;
+        // Per tap with the level's single-tap kernel (at the portable level its integer kernel,
+        // which measured faster per tap than the class-blocked f64 table on every paper setup:
+        // simulated TacTip 158 against 220 µs of CPU per tap on AMD EPYC, under load).
+        let coded = kernel == BatchKernel::Auto
+            && (!self.plan.dense_code.is_empty() || !self.plan.dense_q.is_empty());
         let block = if coded {
             CODED_BATCH_BLOCK
         } else {
@@ -464,9 +459,10 @@ impl HistogramModel {
             }
             dense_runs.push(d);
         }
-        self.plan
-            .kernel
-            .vectorize(|| add_blocked_generic(blocked, n_dense, n_classes, &dense_runs, out));
+        self.plan.kernel.vectorize(
+            #[inline(always)]
+            || add_blocked_generic(blocked, n_dense, n_classes, &dense_runs, out),
+        );
         for (tap, row) in taps.iter().zip(out.chunks_exact_mut(n_classes)) {
             let scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
             row.iter_mut()

@@ -67,9 +67,10 @@ impl HistogramModel {
     /// Samples are counted in a per-cell table (no sort)
     /// whose occupied cells are read back 64 at a time and cleared (see `count_runs`).
     pub(super) fn tap_runs(&self, tap: TapView<'_>, scratch: &mut BinScratch) {
-        self.plan
-            .kernel
-            .vectorize(|| self.tap_runs_generic(tap, scratch));
+        self.plan.kernel.vectorize(
+            #[inline(always)]
+            || self.tap_runs_generic(tap, scratch),
+        );
     }
 
     #[inline(always)]
@@ -141,9 +142,10 @@ impl HistogramModel {
             codes: &self.plan.column_code,
             row_bytes,
         };
-        sorter.vectorize(|| {
-            self.count_runs(tap, &mut scratch.cells, &mut scratch.pass_cells, &mut sink)
-        });
+        sorter.vectorize(
+            #[inline(always)]
+            || self.count_runs(tap, &mut scratch.cells, &mut scratch.pass_cells, &mut sink),
+        );
         coded.finish(&self.plan.raw_first_line);
     }
 

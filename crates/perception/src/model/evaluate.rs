@@ -4,7 +4,7 @@
 #[cfg(target_arch = "x86_64")]
 use super::arch::avx512::Avx512;
 use super::arch::portable::{
-    combine, plane_add_windows, PairedRuns, WideSums, PLANE_CHUNK, PLANE_TILE,
+    combine, plane_add_windows, q_row_sums, PairedRuns, QRuns, WideSums, PLANE_CHUNK, PLANE_TILE,
 };
 use super::arch::Kernel;
 use super::batch::PLANE_TAPS;
@@ -29,9 +29,10 @@ impl HistogramModel {
     /// level; the sums are exact anyway: every stored delta is a multiple of the fixed-point
     /// unit).
     pub(super) fn accumulate_f32_rows(&self, out: &mut [f64], runs: &[(u32, u32)]) {
-        self.plan
-            .kernel
-            .vectorize(|| self.accumulate_runs_generic(out, runs));
+        self.plan.kernel.vectorize(
+            #[inline(always)]
+            || self.accumulate_runs_generic(out, runs),
+        );
     }
 
     /// Sparse rows are scattered as they come; dense rows are added four at a time
@@ -236,6 +237,46 @@ impl HistogramModel {
         }
     }
 
+    /// The log-likelihoods of a tap's runs by the portable level's integer kernel: the sparse
+    /// rows are scattered in f64 (exact multiples of the fixed-point unit), the dense rows'
+    /// `Σ count · q` formed exactly in integers ([`q_row_sums`]), and one pass writes
+    /// `base + (sparse + Σ count · q · 2^−s) · scale` — exact sums, so the same bits as the
+    /// scalar reference.
+    pub(super) fn evaluate_q(
+        &self,
+        out: &mut [f64],
+        runs: &[(u32, u32)],
+        sums: &mut SumScratch,
+        scale: f64,
+    ) {
+        let n = out.len();
+        out.fill(0.0);
+        let SumScratch {
+            q_runs,
+            q_acc,
+            total,
+            ..
+        } = sums;
+        q_runs.clear();
+        for &(col, count) in runs {
+            let row = self.plan.rows[col as usize];
+            if row.is_dense() {
+                // the dense table has fewer than 2³¹ entries (`MAX_TABLE_ENTRIES`)
+                q_runs.push(row.start * n as u32, count);
+            } else if row.len > 0 {
+                self.add_sparse_row(out, row, f64::from(count));
+            }
+        }
+        total.clear();
+        total.resize(n, 0);
+        let q = &self.plan.dense_q;
+        self.plan.kernel.vectorize(
+            #[inline(always)]
+            || q_row_sums(q, q_runs, q_acc, total),
+        );
+        self.finish_fixed(out, total, true, scale);
+    }
+
     /// `out = base + (out + total · 2^−s) · scale` (`out` ignored unless `has_f32_part`).
     pub(super) fn finish_fixed(
         &self,
@@ -428,6 +469,9 @@ pub(super) struct SumScratch {
     pub(super) paired: Vec<TapPairs>,
     /// The kernel's per-line lane sums.
     pub(super) partial: Vec<[i32; 16]>,
+    /// The portable integer kernel's dense runs and u32 lanes.
+    pub(super) q_runs: QRuns,
+    pub(super) q_acc: Vec<u32>,
 }
 
 thread_local! {

@@ -614,6 +614,9 @@ impl HistogramModel {
                 }
             }
             match self.plan.kernel {
+                Kernel::Portable if !self.plan.dense_q.is_empty() => {
+                    self.evaluate_q(out, &runs, &mut scratch.sums, scale)
+                }
                 _ if self.plan.dense_code.is_empty() => self.evaluate_f32(out, &runs, scale),
                 Kernel::Portable => self.evaluate_f32(out, &runs, scale),
                 _ => self.evaluate_fixed(out, &runs, &mut scratch.sums, scale),

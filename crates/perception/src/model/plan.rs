@@ -39,6 +39,10 @@ pub(super) struct Plan {
     /// a grid of more than 65536 classes stores every non-empty row densely.
     pub(super) sparse_class: Vec<u16>,
     pub(super) sparse_delta: Vec<f32>,
+    /// The dense rows again as their fixed-point deltas `q` (u32, `[dense row][class]`), for
+    /// the portable level's integer kernel ([`q_row_sums`](super::arch::portable::q_row_sums));
+    /// empty at the other levels.
+    pub(super) dense_q: Vec<u32>,
     /// Every (dim, bin) column again as its training counts `n_kc(b)`, one byte per class,
     /// padded to whole 64-class lines (column `k · n_bins + b` at lines `col · code_lines ..`;
     /// class `64 L + c` at byte [`code_pos`]`(c)` of line `L`, as in the nibble and plane
@@ -134,6 +138,8 @@ impl Plan {
     pub(super) fn build(d: &Definition, kernel: Kernel) -> Plan {
         let (n_classes, n_bins, n_dims, counts) = (d.n_classes, d.n_bins, d.n_dims, d.counts);
         let (mins, maxs) = (d.mins, d.maxs);
+        let keep_q = matches!(kernel, Kernel::Portable);
+        let mut dense_q = Vec::new();
         let (mut rows, mut dense, mut sparse_class, mut sparse_delta) = (
             Vec::with_capacity(n_dims * n_bins),
             Vec::new(),
@@ -223,6 +229,9 @@ impl Plan {
                             .iter()
                             .map(|&n| (f64::from(quant(n)) * fixed_unit) as f32),
                     );
+                    if keep_q {
+                        dense_q.extend(column.iter().map(|&n| quant(n)));
+                    }
                 } else {
                     rows.push(Row {
                         start: sparse_class.len() as u32,
@@ -291,6 +300,7 @@ impl Plan {
             dense,
             sparse_class,
             sparse_delta,
+            dense_q,
             dense_code,
             code_lines,
             nibble_code,

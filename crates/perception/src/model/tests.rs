@@ -834,3 +834,35 @@ fn paired_runs_keep_their_windows_inside_column_tiles() {
     q.prepare(&[(3 * t, 1), (2, 1)]);
     assert!(q.windows.len() == 2 && q.tile_end(0, 0, false) == 2);
 }
+
+/// The portable integer kernel's sums are exact whatever the counts: windows of ones longer
+/// than its u32 lanes hold, counts above them (split) and the largest deltas.
+#[test]
+fn integer_row_sums_are_exact_past_their_windows() {
+    use super::arch::portable::{q_row_sums, QRuns};
+    let n = 37;
+    let rows = 9;
+    let q: Vec<u32> = (0..rows * n)
+        .map(|i| ((i as u64 * 2_654_435_761) % (1 << 24)) as u32)
+        .chain(std::iter::repeat_n((1 << 24) - 1, n))
+        .collect();
+    let runs: Vec<(u32, u32)> = (0..700)
+        .map(|i| {
+            (
+                (i % (rows + 1)) as u32,
+                [1, 2, 3, 4, 255, 256, 300, 1000][i % 8],
+            )
+        })
+        .collect();
+    let mut want = vec![0u64; n];
+    let mut prepared = QRuns::default();
+    for &(row, w) in &runs {
+        prepared.push(row * n as u32, w);
+        for (c, t) in want.iter_mut().enumerate() {
+            *t += u64::from(w) * u64::from(q[row as usize * n + c]);
+        }
+    }
+    let (mut acc, mut got) = (Vec::new(), vec![0u64; n]);
+    q_row_sums(&q, &prepared, &mut acc, &mut got);
+    assert_eq!(got, want);
+}

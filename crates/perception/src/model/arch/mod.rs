@@ -167,6 +167,9 @@ impl Kernel {
 
     /// Runs `f` compiled for this level's instruction set (the closure is inlined into a
     /// function with the level's target features; portable and scalar run it as it is).
+    /// Pass the closure as `#[inline(always)] || …`: one the inliner declines (a large body)
+    /// stays a function of its own, compiled for the baseline target — the binning of the
+    /// AVX2 and AVX-512 levels ran as SSE2 code until its closure was marked so.
     #[inline(always)]
     pub(in crate::model) fn vectorize<R>(self, f: impl FnOnce() -> R) -> R {
         match self {

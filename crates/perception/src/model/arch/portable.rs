@@ -1,10 +1,15 @@
 //! The portable level: no `core::arch`, only plain loops over fixed-size arrays that the
 //! compiler vectorises for the target it builds (SSE2 on any x86-64, NEON on aarch64).
 //!
-//! The level sums the f32 rows of the plan in f64 (`HistogramModel::accumulate_runs_generic`)
-//! for single taps and the class-blocked f64 table ([`add_blocked_generic`]) or per-tap sums
-//! for batches; both are exact (every stored delta is a multiple of the fixed-point unit, and
-//! the sums stay below 2⁵³ units), so the same bits as the scalar reference.
+//! The level sums every tap on its own, batches too (`HistogramModel::evaluate_q`): the
+//! sparse rows scattered in f64, the dense rows as their fixed-point deltas `q` (u32) in exact
+//! integer sums, four rows per pass over u32 lanes ([`q_row_sums`]) — a quarter of the
+//! operations of the f32 rows summed in f64 and the same bytes. Both parts are exact (every
+//! stored delta is a multiple of the fixed-point unit, and the sums stay below 2⁵³ units), so
+//! the same bits as the scalar reference. (Measured on AMD EPYC, simulated TacTip, under load:
+//! 163 against 199 µs of CPU per single tap, and the batch 158 µs per tap against 220 µs by
+//! the class-blocked f64 table ([`add_blocked_generic`]), which the other levels still use for
+//! a model too large to byte-code.)
 //!
 //! This module also holds what the AVX2 level's plane kernel shares with plain code: the
 //! [`PlaneTable`] (the three byte planes of every column's fixed-point deltas, 32 classes per
@@ -364,4 +369,104 @@ pub(in crate::model) fn plane_add_windows(
             }
         }
     }
+}
+
+/// Weight units (sums of counts) the u32 lanes of [`q_row_sums`] take between two widenings:
+/// every `q` is below 2²⁴, so `256 · q < 2³²`.
+pub(in crate::model) const Q_WINDOW: u32 = 256;
+
+/// Counts up to which a dense run is added as that many plain row adds by [`q_row_sums`]
+/// (cheaper than a u32 multiply where the target has none, as SSE2).
+pub(in crate::model) const Q_REPEAT: u32 = 3;
+
+/// One tap's dense runs for [`q_row_sums`]: the offsets (`row · n_classes`) of rows added
+/// once each (a run of count `w ≤` [`Q_REPEAT`] appears `w` times), and of rows with their
+/// counts (each below [`Q_WINDOW`]).
+#[derive(Default)]
+pub(in crate::model) struct QRuns {
+    pub(in crate::model) ones: Vec<u32>,
+    pub(in crate::model) weighted: Vec<(u32, u32)>,
+}
+
+impl QRuns {
+    pub(in crate::model) fn clear(&mut self) {
+        self.ones.clear();
+        self.weighted.clear();
+    }
+
+    /// Adds a run of dense row `offset` (`row · n_classes`) with count `w`.
+    #[inline(always)]
+    pub(in crate::model) fn push(&mut self, offset: u32, mut w: u32) {
+        if w <= Q_REPEAT {
+            for _ in 0..w {
+                self.ones.push(offset);
+            }
+            return;
+        }
+        while w > 0 {
+            let piece = w.min(Q_WINDOW);
+            self.weighted.push((offset, piece));
+            w -= piece;
+        }
+    }
+}
+
+/// `total[c] += Σ w · q[row][c]` over the runs, exactly: the dense rows' fixed-point deltas
+/// `q` (u32, each below 2²⁴; `q` holds `n = total.len()` per row) are added four rows at a
+/// time into u32 lanes (`acc`, reused), widened into `total` before [`Q_WINDOW`] weight units
+/// could overflow them. Plain loops: the compiler vectorises them for the target (or the
+/// level's features, when called inside its `vectorize`).
+#[inline(always)]
+pub(in crate::model) fn q_row_sums(q: &[u32], runs: &QRuns, acc: &mut Vec<u32>, total: &mut [u64]) {
+    let n = total.len();
+    acc.clear();
+    acc.resize(n, 0);
+    let acc = &mut acc[..n];
+    let row = |offset: u32| &q[offset as usize..offset as usize + n];
+    let flush = |acc: &mut [u32], total: &mut [u64]| {
+        for (t, a) in total.iter_mut().zip(acc.iter_mut()) {
+            *t += u64::from(*a);
+            *a = 0;
+        }
+    };
+    let mut used = 0u32;
+    let mut quads = runs.ones.chunks_exact(4);
+    for g in quads.by_ref() {
+        if used + 4 > Q_WINDOW {
+            flush(acc, total);
+            used = 0;
+        }
+        used += 4;
+        let (r0, r1, r2, r3) = (row(g[0]), row(g[1]), row(g[2]), row(g[3]));
+        for i in 0..n {
+            acc[i] = acc[i].wrapping_add(
+                r0[i]
+                    .wrapping_add(r1[i])
+                    .wrapping_add(r2[i].wrapping_add(r3[i])),
+            );
+        }
+    }
+    for &offset in quads.remainder() {
+        if used + 1 > Q_WINDOW {
+            flush(acc, total);
+            used = 0;
+        }
+        used += 1;
+        let r = row(offset);
+        for i in 0..n {
+            acc[i] = acc[i].wrapping_add(r[i]);
+        }
+    }
+    for &(offset, w) in &runs.weighted {
+        if used + w > Q_WINDOW {
+            flush(acc, total);
+            used = 0;
+        }
+        used += w;
+        let r = row(offset);
+        for i in 0..n {
+            acc[i] = acc[i].wrapping_add(w.wrapping_mul(r[i]));
+        }
+    }
+    flush(acc, total);
 }
