@@ -850,7 +850,7 @@ fn integer_row_sums_are_exact_past_their_windows() {
         .map(|i| {
             (
                 (i % (rows + 1)) as u32,
-                [1, 2, 3, 4, 255, 256, 300, 1000][i % 8],
+                [1, 2, 3, 4, 5, 9, 50, 7, 255, 256, 300, 1000][i % 12],
             )
         })
         .collect();
