@@ -4,6 +4,7 @@
 use rayon::prelude::*;
 
 use super::arch::portable::{add_blocked_generic, DenseRuns};
+#[cfg(target_arch = "x86_64")]
 use super::arch::Kernel;
 use super::binning::BinScratch;
 use super::evaluate::prefetch_slice;

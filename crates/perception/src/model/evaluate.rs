@@ -6,6 +6,7 @@ use super::arch::avx512::Avx512;
 use super::arch::portable::{
     combine, plane_add_windows, q_row_sums, PairedRuns, QRuns, WideSums, PLANE_CHUNK, PLANE_TILE,
 };
+#[cfg(target_arch = "x86_64")]
 use super::arch::Kernel;
 use super::batch::PLANE_TAPS;
 use super::binning::BinScratch;

@@ -269,7 +269,7 @@ fn check_coded_rows_and_sums(m: &HistogramModel, test: &Dataset) -> [usize; 4] {
     }
     let mut scratch = BinScratch::default();
     let (mut sorted, mut while_binning) = (CodedRuns::default(), CodedRuns::default());
-    let mut partial = Vec::new();
+    let mut partial: Vec<[i32; 16]> = Vec::new();
     let mut used = [0usize; 4];
     for tap in test.taps().iter().step_by(11) {
         m.tap_runs(tap.view(), &mut scratch);
