@@ -17,14 +17,14 @@ pub const DISK_THICKNESS_MM: f64 = 20.0;
 /// 40° elevation. The paper does not give it; it is the camera's one calibration, against
 /// Table I's vision-only radial error of 6.9 mm: the contour lies inside the object by about
 /// three pixel footprints (the PlanePCA window straddling the rim), 7.1 mm at 0.8 m against
-/// 10.4 mm at 1.2 m (docs/simulation.md, "Kinect V2").
+/// 10.4 mm at 1.2 m (docs/simulation.md, "Kinect V2 distance").
 pub const CAMERA_DISTANCE_MM: f64 = 800.0;
 /// Nearest contour points of the visual estimate (paper: k = 5).
 pub const K_NEAREST: usize = 5;
 
 /// A simulated oblique Kinect V2 frame of `object` extruded to [`DISK_THICKNESS_MM`] on the
-/// table (z = 0), seen from [`CAMERA_DISTANCE_MM`], with the camera-to-robot extrinsics of the simulated camera (the robot frame
-/// is the object frame of the simulation).
+/// table (z = 0), seen from [`CAMERA_DISTANCE_MM`], with the camera-to-robot extrinsics of the
+/// simulated camera (the robot frame is the object frame of the simulation).
 pub fn sim_depth_frame(object: &Object, seed: u64) -> Result<(DepthImage, Extrinsics), RigError> {
     let kin = |e: activetouch_sim::kinect::KinectError| RigError::Vision(format!("kinect: {e}"));
     let extruded = ExtrudedObject::new(object.outline_mm(), DISK_THICKNESS_MM).map_err(kin)?;
