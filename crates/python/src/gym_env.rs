@@ -215,7 +215,7 @@ impl EdgeFollowSim {
         py: Python<'py>,
         seed: u64,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
-        let world = SimWorld::physics_edge(self.setup.clone(), self.object.clone(), seed)
+        let world = SimWorld::following_edge(self.setup.clone(), self.object.clone(), seed)
             .with_robot_noise(self.robot_noise_mm);
         let tapper = Tapper::new(
             world.robot(),

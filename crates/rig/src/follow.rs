@@ -424,8 +424,7 @@ impl FollowRig {
                     )?;
                     SimWorld::replay_edge(setup.clone(), object.clone(), test, config.seed)?
                 }
-                _ => SimWorld::physics_edge(setup.clone(), object.clone(), config.seed)
-                    .with_press_offset_mm(setup.follow_depth_offset_mm()),
+                _ => SimWorld::following_edge(setup.clone(), object.clone(), config.seed),
             }
             .with_robot_noise(config.robot_noise_mm);
             sim_tapper(&registry, &url, world, &setup)?
@@ -613,8 +612,7 @@ impl<'a> SimFollow<'a> {
     /// Runs the loop with `prior` (e.g. [`prior::visual_prior`]) re-initialising the belief of
     /// every decision episode, or the uniform prior without one.
     pub fn run(&self, prior: Option<Box<PriorFn<'_>>>) -> Result<FollowRun, RigError> {
-        let world = SimWorld::physics_edge(self.setup.clone(), self.object.clone(), self.seed)
-            .with_press_offset_mm(self.setup.follow_depth_offset_mm())
+        let world = SimWorld::following_edge(self.setup.clone(), self.object.clone(), self.seed)
             .with_robot_noise(self.robot_noise_sd_mm);
         let registry = RobotRegistry::standard();
         let (mut tapper, _) = sim_tapper(&registry, &RobotUrl::parse("sim")?, world, self.setup)?;
@@ -655,9 +653,7 @@ fn open_sensor(
 ) -> Result<Box<dyn TactileSensor>, RigError> {
     let Some(device) = &config.sensor_device else {
         return Ok(Box::new(
-            SimWorld::physics_edge(setup.clone(), object.clone(), config.seed)
-                .with_press_offset_mm(setup.follow_depth_offset_mm())
-                .sensor(),
+            SimWorld::following_edge(setup.clone(), object.clone(), config.seed).sensor(),
         ));
     };
     let sensor = crate::hardware::open_sensor(config.sensor, device, config.sensor_elements)

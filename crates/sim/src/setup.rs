@@ -310,7 +310,7 @@ impl EdgeSetup {
     }
 
     /// How much deeper than in the data collection the pad presses on an object it follows
-    /// (mm); applied by the worlds built for following ([`crate::SimWorld::with_press_offset_mm`]).
+    /// (mm); applied by the worlds built for following ([`crate::SimWorld::following_edge`]).
     pub fn follow_depth_offset_mm(&self) -> f64 {
         self.follow_depth_offset_mm
     }

@@ -141,6 +141,14 @@ impl SimWorld {
             .expect("physics needs no checks")
     }
 
+    /// The physics world of an object being *followed* (not a data collection): every tap is
+    /// pressed [`EdgeSetup::follow_depth_offset_mm`] deeper than the robot commands, the
+    /// setup's train/use mismatch.
+    pub fn following_edge(setup: EdgeSetup, object: Object, seed: u64) -> Self {
+        let offset = setup.follow_depth_offset_mm();
+        Self::physics_edge(setup, object, seed).with_press_offset_mm(offset)
+    }
+
     /// A replay world: taps drawn from `test` at the class nearest the true (r, θ).
     pub fn replay_edge(
         setup: EdgeSetup,

@@ -141,7 +141,7 @@ pub fn run(args: &NodeArgs) -> Result<()> {
                     let setup = sensor::edge_setup(kind.simulated()).map_err(rig_failure)?;
                     let object = object::load(&a.object).map_err(rig_failure)?;
                     Box::new(
-                        activetouch_sim::SimWorld::physics_edge(setup, object, a.seed).sensor(),
+                        activetouch_sim::SimWorld::following_edge(setup, object, a.seed).sensor(),
                     )
                 }
             };
