@@ -290,8 +290,14 @@ fn a_press_offset_is_the_same_as_pressing_deeper() {
         3.0,
     );
     let deeper = tap(SimWorld::physics_edge(setup.clone(), disk.clone(), 4), 4.0);
-    let following = tap(SimWorld::following_edge(setup.clone(), disk.clone(), 4), 3.0);
-    assert_eq!(following, deeper, "a followed object is pressed the setup's offset deeper");
+    let following = tap(
+        SimWorld::following_edge(setup.clone(), disk.clone(), 4),
+        3.0,
+    );
+    assert_eq!(
+        following, deeper,
+        "a followed object is pressed the setup's offset deeper"
+    );
     let taught = tap(SimWorld::physics_edge(setup, disk, 4), 3.0);
     assert_eq!(offset, deeper);
     assert!(
