@@ -64,9 +64,23 @@ pub fn run_one(
     Ok(SimFollow::new(setup, model, object, &policy, &config, seed).run(prior)?)
 }
 
-/// Mean and standard error of the mean of the per-decision angle (`angle = true`) or radial
-/// errors of a run; (NaN, NaN) without decisions.
-pub fn decision_error(run: &FollowRun, angle: bool) -> (f64, f64) {
+/// How the per-decision errors of a run are averaged into one number.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Averaged {
+    /// The mean of |error|: Table II's "average angular error".
+    Mean,
+    /// The root of the mean squared error: §IV-A computes Table I's and Fig. 10's errors as
+    /// "the mean square error of perceived edge orientation relative to that of the actual
+    /// edge around the entire loop" (in degrees, so its root). It weighs the few large misses
+    /// of a run more than the mean does — which is why the paper's touch-only error at g = 1
+    /// is 13.4° in Table I and 5.55° in Table II.
+    RootMeanSquare,
+}
+
+/// The per-decision angle (`angle = true`) or radial errors of a run averaged as `how`, and
+/// the standard error of that average (for the root mean square by the delta method:
+/// SE(√m) ≈ SE(m) / (2√m), m the mean square); (NaN, NaN) without decisions.
+pub fn decision_error(run: &FollowRun, angle: bool, how: Averaged) -> (f64, f64) {
     let v: Vec<f64> = run
         .decisions
         .iter()
@@ -77,17 +91,29 @@ pub fn decision_error(run: &FollowRun, angle: bool) -> (f64, f64) {
                 d.radial_error_mm
             }
         })
+        .map(|e| match how {
+            Averaged::Mean => e.abs(),
+            Averaged::RootMeanSquare => e * e,
+        })
         .collect();
     let n = v.len();
     if n == 0 {
         return (f64::NAN, f64::NAN);
     }
     let m = v.iter().sum::<f64>() / n as f64;
-    if n < 2 {
-        return (m, f64::NAN);
+    let se = if n < 2 {
+        f64::NAN
+    } else {
+        let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1) as f64;
+        (var / n as f64).sqrt()
+    };
+    match how {
+        Averaged::Mean => (m, se),
+        Averaged::RootMeanSquare => {
+            let root = m.sqrt();
+            (root, if root > 0.0 { se / (2.0 * root) } else { se })
+        }
     }
-    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1) as f64;
-    (m, (var / n as f64).sqrt())
 }
 
 /// Seeds of the touch-alone runs at g = 2 whose median "contacts before lost" is reported.
@@ -183,6 +209,8 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
             Cell::from(label(*s)),
             Cell::from(s.unwrap_or(f64::INFINITY)),
             Cell::from(format!("{:?}", r.status).to_lowercase()),
+            decision_error(r, true, Averaged::RootMeanSquare).0.into(),
+            decision_error(r, false, Averaged::RootMeanSquare).0.into(),
             r.summary.mean_angle_error_deg.into(),
             r.summary.mean_radial_error_mm.into(),
             r.summary.mean_position_error_mm.into(),
@@ -196,6 +224,8 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
             "condition",
             "sigma",
             "status",
+            "rms_angle_error_deg",
+            "rms_radial_error_mm",
             "mean_angle_error_deg",
             "mean_radial_error_mm",
             "mean_position_error_mm",
@@ -206,13 +236,23 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
     json(
         dir,
         "exploration_fig10",
-        &sweep.iter().map(|(s, r)| serde_json::json!({"condition": label(*s), "sigma": s, "status": r.status, "summary": r.summary})).collect::<Vec<_>>(),
+        &sweep
+            .iter()
+            .map(|(s, r)| {
+                serde_json::json!({"condition": label(*s), "sigma": s, "status": r.status,
+            "rms_angle_error_deg": decision_error(r, true, Averaged::RootMeanSquare).0,
+            "rms_radial_error_mm": decision_error(r, false, Averaged::RootMeanSquare).0,
+            "summary": r.summary})
+            })
+            .collect::<Vec<_>>(),
     )?;
     let fused: Vec<(f64, &FollowRun)> = sweep
         .iter()
         .filter_map(|(s, r)| s.filter(|&x| x > 0.0).map(|x| (x, r)))
         .collect();
     if !fused.is_empty() {
+        let rms_a = |r: &FollowRun| Some(decision_error(r, true, Averaged::RootMeanSquare).0);
+        let rms_r = |r: &FollowRun| Some(decision_error(r, false, Averaged::RootMeanSquare).0);
         let pts = |f: &dyn Fn(&FollowRun) -> Option<f64>| -> Vec<(f64, f64)> {
             fused
                 .iter()
@@ -228,25 +268,11 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
             Chart {
                 title: "Fig. 10A: angular error vs σ".into(),
                 x_label: "σ".into(),
-                y_label: "mean angle error (deg)".into(),
+                y_label: "rms angle error (deg)".into(),
                 series: vec![
-                    Series::line(
-                        "touch + vision",
-                        pts(&|r| r.summary.mean_angle_error_deg),
-                        PALETTE[0],
-                    ),
-                    Series::line(
-                        "touch only",
-                        flat(touch.and_then(|r| r.summary.mean_angle_error_deg)),
-                        PALETTE[2],
-                    )
-                    .dashed(),
-                    Series::line(
-                        "vision only",
-                        flat(vis.and_then(|r| r.summary.mean_angle_error_deg)),
-                        PALETTE[1],
-                    )
-                    .dashed(),
+                    Series::line("touch + vision", pts(&rms_a), PALETTE[0]),
+                    Series::line("touch only", flat(touch.and_then(rms_a)), PALETTE[2]).dashed(),
+                    Series::line("vision only", flat(vis.and_then(rms_a)), PALETTE[1]).dashed(),
                 ],
                 log_x: true,
                 ..Default::default()
@@ -254,25 +280,11 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
             Chart {
                 title: "Fig. 10B: radial error vs σ".into(),
                 x_label: "σ".into(),
-                y_label: "mean radial error (mm)".into(),
+                y_label: "rms radial error (mm)".into(),
                 series: vec![
-                    Series::line(
-                        "touch + vision",
-                        pts(&|r| r.summary.mean_radial_error_mm),
-                        PALETTE[0],
-                    ),
-                    Series::line(
-                        "touch only",
-                        flat(touch.and_then(|r| r.summary.mean_radial_error_mm)),
-                        PALETTE[2],
-                    )
-                    .dashed(),
-                    Series::line(
-                        "vision only",
-                        flat(vis.and_then(|r| r.summary.mean_radial_error_mm)),
-                        PALETTE[1],
-                    )
-                    .dashed(),
+                    Series::line("touch + vision", pts(&rms_r), PALETTE[0]),
+                    Series::line("touch only", flat(touch.and_then(rms_r)), PALETTE[2]).dashed(),
+                    Series::line("vision only", flat(vis.and_then(rms_r)), PALETTE[1]).dashed(),
                 ],
                 log_x: true,
                 ..Default::default()
@@ -309,22 +321,20 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
     // Table I and the U-shape.
     let get = |s: Option<f64>| sweep.iter().find(|(x, _)| *x == s).map(|(_, r)| r);
     let touch = get(None);
-    let e_a = |r: Option<&FollowRun>| {
-        r.and_then(|r| r.summary.mean_angle_error_deg)
-            .unwrap_or(f64::NAN)
-    };
-    let e_r = |r: Option<&FollowRun>| {
-        r.and_then(|r| r.summary.mean_radial_error_mm)
-            .unwrap_or(f64::NAN)
-    };
+    // Table I and Fig. 10 average as §IV-A says: the root mean square over the decisions.
+    let table1 = |r: &FollowRun, angle: bool| decision_error(r, angle, Averaged::RootMeanSquare);
+    let e_a = |r: Option<&FollowRun>| r.map_or(f64::NAN, |r| table1(r, true).0);
+    let e_r = |r: Option<&FollowRun>| r.map_or(f64::NAN, |r| table1(r, false).0);
     if !fused.is_empty() {
         let best_a = fused
             .iter()
-            .map(|(s, r)| (*s, r.summary.mean_angle_error_deg.unwrap_or(f64::INFINITY)))
+            .map(|(s, r)| (*s, e_a(Some(r))))
+            .filter(|(_, e)| e.is_finite())
             .fold((0.0, f64::INFINITY), |b, x| if x.1 < b.1 { x } else { b });
         let best_r = fused
             .iter()
-            .map(|(s, r)| (*s, r.summary.mean_radial_error_mm.unwrap_or(f64::INFINITY)))
+            .map(|(s, r)| (*s, e_r(Some(r))))
+            .filter(|(_, e)| e.is_finite())
             .fold((0.0, f64::INFINITY), |b, x| if x.1 < b.1 { x } else { b });
         let vis = get(Some(0.0));
         csv(
@@ -359,7 +369,7 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
             sweep
                 .iter()
                 .find(|(x, _)| *x == s)
-                .map(|(_, r)| decision_error(r, angle).1)
+                .map(|(_, r)| table1(r, angle).1)
                 .unwrap_or(f64::NAN)
         };
         // A U: the best σ strictly inside the sweep and within a factor 3 of the paper's, and
@@ -550,7 +560,7 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
         ));
         status_touch.push(t.status);
         // Table II gives no touch-alone error at g = 2 (the run is lost).
-        let t_err = (g < 2.0).then(|| decision_error(&t, true));
+        let t_err = (g < 2.0).then(|| decision_error(&t, true, Averaged::Mean));
         if g == 2.0 {
             touch_g2 = Some(t.clone());
         }
@@ -574,7 +584,11 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
         } else {
             None
         };
-        table2_errors.push((g, t_err, f.as_ref().map(|f| decision_error(f, true))));
+        table2_errors.push((
+            g,
+            t_err,
+            f.as_ref().map(|f| decision_error(f, true, Averaged::Mean)),
+        ));
         table2.push(vec![
             Cell::from(g),
             Cell::from(format!("{:?}", t.status).to_lowercase()),
