@@ -136,14 +136,37 @@ impl ManipulateRun {
         tolerance_mm: f64,
         hold_steps: usize,
     ) -> Option<f64> {
+        self.first_held_s(from_s, hold_steps, |s| {
+            s.true_mm
+                .is_some_and(|x| (x - s.target_mm).abs() < tolerance_mm)
+        })
+    }
+
+    /// Time (s) after `from_s` until the estimate `x_est` first comes within `tolerance_mm` of
+    /// the true location and stays there for `hold_steps` steps: the loop has "realized the
+    /// location had shifted" (manipulation paper Sec. IV-D) and its next moves (at most 10 mm
+    /// each) correct the trajectory; `None` if it never does or the truth is unknown.
+    pub fn realisation_time_s(
+        &self,
+        from_s: f64,
+        tolerance_mm: f64,
+        hold_steps: usize,
+    ) -> Option<f64> {
+        self.first_held_s(from_s, hold_steps, |s| {
+            s.true_mm
+                .is_some_and(|x| (x - s.believed_mm).abs() < tolerance_mm)
+        })
+    }
+
+    /// Time (s) after `from_s` of the first step from which `ok` holds for `hold_steps` steps.
+    fn first_held_s(
+        &self,
+        from_s: f64,
+        hold_steps: usize,
+        ok: impl Fn(&ManipulateStep) -> bool,
+    ) -> Option<f64> {
         let after: Vec<&ManipulateStep> = self.steps.iter().filter(|s| s.t_s >= from_s).collect();
-        let ok: Vec<bool> = after
-            .iter()
-            .map(|s| {
-                s.true_mm
-                    .is_some_and(|x| (x - s.target_mm).abs() < tolerance_mm)
-            })
-            .collect();
+        let ok: Vec<bool> = after.iter().map(|s| ok(s)).collect();
         let hold = hold_steps.max(1);
         (0..ok.len())
             .find(|&i| i + hold <= ok.len() && ok[i..i + hold].iter().all(|&b| b))
@@ -296,7 +319,58 @@ where
 
 #[cfg(test)]
 mod tests {
-    use super::credible_interval_mm;
+    use super::*;
+
+    fn step(t_s: f64, target_mm: f64, believed_mm: f64, true_mm: f64) -> ManipulateStep {
+        ManipulateStep {
+            t_s,
+            target_mm,
+            commanded_mm: true_mm,
+            believed_mm,
+            true_mm: Some(true_mm),
+            move_classes: 0,
+            map_probability: None,
+            credible_90_mm: None,
+        }
+    }
+
+    /// A 20 mm shift at t = 2 s that the estimate takes up at t = 5 s and the loop corrects by
+    /// t = 7 s: the delay until it is realized (3 s) precedes the recovery (5 s); a loop whose
+    /// estimate never follows the shift realizes nothing and never recovers.
+    #[test]
+    fn realisation_precedes_recovery() {
+        let mut steps = vec![step(0.0, 40.0, 40.0, 40.0), step(1.0, 40.0, 40.0, 40.0)];
+        for t in 2..5 {
+            steps.push(step(t as f64, 40.0, 40.0, 60.0));
+        }
+        steps.push(step(5.0, 40.0, 60.0, 60.0));
+        steps.push(step(6.0, 40.0, 50.0, 50.0));
+        for t in 7..12 {
+            steps.push(step(t as f64, 40.0, 40.2, 40.2));
+        }
+        let run = ManipulateRun {
+            status: RunStatus::Finished,
+            alpha: 0.95,
+            summary: ManipulateSummary {
+                n_steps: steps.len(),
+                mean_tracking_error_mm: None,
+                mean_perception_error_mm: None,
+            },
+            steps: steps.clone(),
+        };
+        assert_eq!(run.realisation_time_s(2.0, 3.0, 5), Some(3.0));
+        assert_eq!(run.recovery_time_s(2.0, 3.0, 5), Some(5.0));
+        let stuck: Vec<ManipulateStep> = steps
+            .iter()
+            .map(|s| step(s.t_s, 40.0, 40.0, if s.t_s >= 2.0 { 60.0 } else { 40.0 }))
+            .collect();
+        let never = ManipulateRun {
+            steps: stuck,
+            ..run
+        };
+        assert_eq!(never.realisation_time_s(2.0, 3.0, 5), None);
+        assert_eq!(never.recovery_time_s(2.0, 3.0, 5), None);
+    }
 
     #[test]
     fn credible_interval_covers_the_central_mass() {

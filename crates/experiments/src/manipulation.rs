@@ -205,6 +205,8 @@ struct ConditionStats {
     /// Largest |true − target| over the whole run (the paper's "deviations").
     max_dev: Vec<f64>,
     recoveries: Vec<Option<f64>>,
+    /// Delays until the estimate is back on the true location ([`activetouch_control::ManipulateRun::realisation_time_s`]).
+    realisations: Vec<Option<f64>>,
     late: Vec<f64>,
 }
 
@@ -281,6 +283,7 @@ fn tracking(
             before: Vec::new(),
             max_dev: Vec::new(),
             recoveries: Vec::new(),
+            realisations: Vec::new(),
             late: Vec::new(),
         };
         for (rep, test_r) in tests.iter().enumerate() {
@@ -307,6 +310,11 @@ fn tracking(
                 .flatten();
             if cond.disturbed {
                 st.recoveries.push(recovery);
+                st.realisations.push(run.realisation_time_s(
+                    DISTURBANCE_AT_S,
+                    RECOVERY_TOLERANCE_MM,
+                    5,
+                ));
                 st.late.push(
                     run.tracking_error_between(DISTURBANCE_AT_S + 30.0, 101.0)
                         .unwrap_or(f64::NAN),
@@ -494,12 +502,17 @@ fn tracking(
             Some(se(&stats[1].before)),
         );
     }
-    let recovered_095: Vec<f64> = stats[3].recoveries.iter().flatten().copied().collect();
+    // "took ∼10 sec to realize the location had shifted, then corrects onto the target
+    // trajectory" (Fig. 9B), "corrected after a delay of ∼10 sec" (Fig. 10B), Sec. IV-D: the
+    // delay is the time until the estimate is back on the true location; the correction that
+    // follows takes two more moves (20 mm at ≤ 10 mm per move), counted in the recovery claims.
+    let realised_095: Vec<f64> = stats[3].realisations.iter().flatten().copied().collect();
     section.number(
         format!(
-            "{where_} α = 0.95: recovery time after the 20 mm disturbance ({} of {} runs recover)",
-            recovered_095.len(),
-            stats[3].recoveries.len()
+            "{where_} α = 0.95: delay until the loop realizes the 20 mm disturbance (estimate \
+             within {RECOVERY_TOLERANCE_MM} mm of the truth; {} of {} runs)",
+            realised_095.len(),
+            stats[3].realisations.len()
         ),
         if online {
             "Fig. 10B, §IV-D (∼ 10 s)"
@@ -509,8 +522,8 @@ fn tracking(
         "s",
         Stated::Value,
         10.0,
-        mean(&recovered_095),
-        Some(se(&recovered_095)),
+        mean(&realised_095),
+        Some(se(&realised_095)),
     );
     let never = |r: &[Option<f64>]| r.iter().all(|x| x.is_none());
     let all_within = |r: &[Option<f64>], lo: f64, hi: f64| {

@@ -9,7 +9,8 @@
 //! - **Physics** backend: each tap is generated from the contact geometry at the *true* pose.
 //! - **Replay** backend (the papers' offline validation): each tap is drawn at random from a
 //!   recorded test dataset, from the class nearest the true relative pose — (r, θ) for edges
-//!   ([`EdgeSetup::nearest_class`]), the sweep location for the roller.
+//!   ([`EdgeSetup::nearest_class`]), the sweep location for the roller, which a replay keeps
+//!   inside the recorded sweep (the sensor stops at its ends, as a class index would).
 //!
 //! Robot position noise (optional, for online experiments): every `move_linear` lands at the
 //! target plus Gaussian x/y error; `pose()` reports the commanded target, as a robot that
@@ -22,7 +23,7 @@
 //! `Tapper::tap_at` lifts between taps and therefore does not roll the cylinder.
 
 use crate::rng::{normal, stream};
-use crate::roller::{location_of_offset_mm, rolls};
+use crate::roller::{location_of_offset_mm, offset_of_location_mm, rolls};
 use crate::setup::{EdgeRelative, EdgeSetup, PlanarPose, RollerSetup};
 use crate::{Object, SimError};
 use activetouch_devices::{DeviceError, Pose, Robot, Speed, TactileSensor, TapContext};
@@ -323,6 +324,19 @@ impl Robot for SimRobot {
                 let depth = depth_of(z);
                 if depth > 0.0 && rolls(cyl - x0, depth.min(nominal + 2.0)) {
                     cyl += (x1 - x0) / 2.0;
+                }
+            }
+            // Replay: the sensor's simulated location is a class of the recorded test set (the
+            // paper's offline validation draws "from the test set ... according to the
+            // simulated location of the sensor", Sec. IV-C), so it stops at the ends of the
+            // recorded sweep, and later moves carry on from there. The relative location is
+            // kept in range by carrying the (untouched, replayed) cylinder along.
+            if let Backend::Replay(data) = &s.backend {
+                let l = data.grid().locations_mm();
+                let (lo, hi) = (l[0], l[l.len() - 1]);
+                let loc = location_of_offset_mm(cyl - actual.position_mm.x);
+                if loc < lo || loc > hi {
+                    cyl = actual.position_mm.x + offset_of_location_mm(loc.clamp(lo, hi));
                 }
             }
             s.cylinder_x_mm = cyl;

@@ -387,6 +387,53 @@ fn roller_world_rolls_the_cylinder_half_as_far() {
     assert!((world.roller_location_mm().unwrap() - 25.0).abs() < 0.15);
 }
 
+/// The offline validation samples "from the test set ... according to the simulated location
+/// of the sensor" (manipulation paper Sec. IV-C): a replay's sensor stops at the ends of the
+/// recorded sweep and later moves carry on from there; the physics world has no such stop.
+#[test]
+fn replay_roller_stays_inside_the_recorded_sweep() {
+    let setup = RollerSetup::tactip_roller();
+    let options = GenerateOptions {
+        location_stride: 10,
+        ..GenerateOptions::new(5, Split::Test)
+    };
+    let test = generate_roller(&setup, &options).unwrap();
+    let l = test.grid().locations_mm().to_vec();
+    let (lo, hi) = (l[0], l[l.len() - 1]);
+    let depth = activetouch_sim::roller::NOMINAL_DEPTH_MM;
+    let replay = SimWorld::replay_roller(setup.clone(), test, 3).unwrap();
+    let physics = SimWorld::physics_roller(setup, 3);
+    for world in [&replay, &physics] {
+        let mut robot = world.robot();
+        robot
+            .move_linear(&Pose::from_xyz_mm(2.0, 0.0, -depth))
+            .unwrap();
+        robot
+            .move_linear(&Pose::from_xyz_mm(-8.0, 0.0, -depth))
+            .unwrap();
+    }
+    assert!((physics.roller_location_mm().unwrap() - (-8.0)).abs() < 1e-9);
+    assert!((replay.roller_location_mm().unwrap() - lo).abs() < 0.06);
+    // The next +10 mm move starts from the end of the sweep, not from −8 mm.
+    replay
+        .robot()
+        .move_linear(&Pose::from_xyz_mm(2.0, 0.0, -depth))
+        .unwrap();
+    assert!((replay.roller_location_mm().unwrap() - (lo + 10.0)).abs() < 0.06);
+    // The same at the far end, past the rolling range (the location moves 1:1 there).
+    let mut robot = replay.robot();
+    for x in [40.0, 70.0, 80.0, 90.0] {
+        robot
+            .move_linear(&Pose::from_xyz_mm(x, 0.0, -depth))
+            .unwrap();
+    }
+    assert!((replay.roller_location_mm().unwrap() - hi).abs() < 0.06);
+    robot
+        .move_linear(&Pose::from_xyz_mm(85.0, 0.0, -depth))
+        .unwrap();
+    assert!((replay.roller_location_mm().unwrap() - (hi - 5.0)).abs() < 0.06);
+}
+
 #[test]
 fn fig5_examples_exist_for_every_sensor() {
     for kind in SensorKind::ALL {
