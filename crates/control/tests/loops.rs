@@ -431,6 +431,25 @@ fn diminished_prior_recovers_from_a_disturbance_recursive_bayes_does_not() {
     assert!(a1.tracking_error_between(60.0, 100.0).unwrap() > 10.0);
 }
 
+/// The delay of the number for the paper's Figs. 9B/10B: α = 0 takes up the 20 mm shift with
+/// its next tap and the correcting moves (≤ 10 mm each) come after it; α = 1 never realizes it.
+/// (The fake perceiver's probabilities underflow to zero, so it cannot show α = 0.95's delay;
+/// the reproduction's α = 0.95 claim, 2–30 s on the roller model, does.)
+#[test]
+fn the_disturbance_is_realized_before_it_is_corrected() {
+    let [d1, d0] = [1.0, 0.0].map(|a| {
+        let run = manipulation(a, true);
+        (
+            run.realisation_time_s(50.0, 3.0, 5),
+            run.recovery_time_s(50.0, 3.0, 5),
+        )
+    });
+    assert_eq!(d1, (None, None));
+    let (real0, rec0) = (d0.0.unwrap(), d0.1.unwrap());
+    assert!(real0 <= 1.0, "{real0}");
+    assert!(rec0 >= real0 + 1.0, "{d0:?}");
+}
+
 #[test]
 fn sharp_corners_are_passed_with_backtracking() {
     // An equilateral triangle (60° corners, 120° turns) of side 60 mm, counter-clockwise.

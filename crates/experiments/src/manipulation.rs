@@ -544,7 +544,11 @@ fn tracking(
         fig_dist,
         format!("{where_}: α = 0.95 recovers after a delay"),
         "∼10 s",
-        format!("recovery: {}", fmt_rec(&stats[3].recoveries)),
+        format!(
+            "realized after {}; recovery: {}",
+            fmt_rec(&stats[3].realisations),
+            fmt_rec(&stats[3].recoveries)
+        ),
         all_within(&stats[3].recoveries, 2.0, 30.0),
     ));
     section.claims.push(Claim::new(
