@@ -1,17 +1,23 @@
 //! What an MCAP recording costs a run: a whole simulated edge follow (TacTip edge setup, a
 //! 30 mm disk, physics world) with and without `activetouch-ros`'s live recording (every raw
-//! tap, commanded and measured pose and belief, then the run log). The world and the perceiver
-//! (a copy of the trained model) are built outside the timing; the recorded run's timing starts
-//! before its file is created and ends once it is closed. Budget: recording ≤ 2 % of the
-//! follow's wall time.
+//! tap, commanded and measured pose, belief, step and decision, then the rest of the run log),
+//! as `activetouch follow --record` records it. The world and the perceiver (a copy of the
+//! trained model) are built outside the timing; the recorded run's timing starts before its
+//! file is created (replacing the last run's) and ends once it is closed. Budget: recording
+//! ≤ 2 % of the follow's wall time.
 //!
 //! Besides criterion's estimates of each, the bench runs the two interleaved (plain, recorded,
 //! plain, …; the same run each time, same seed) and prints the median of the per-pair ratios
-//! recorded / plain, so a machine busy with other work loads both sides alike.
+//! recorded / plain, so a machine busy with other work loads both sides alike; the same for
+//! the CPU time of the run's own thread (what the loop itself spends on recording, and what
+//! the writer thread's work on the other core slows it by), and the wall time from the last
+//! tap to the closed file.
 //!
 //! `cargo bench -p activetouch-benches --bench ros`
 
-use activetouch_control::{follow_edge, BayesPerceiver, EdgeServo, FollowConfig, FollowHooks};
+use activetouch_control::{
+    follow_edge, BayesPerceiver, DecisionRecord, EdgeServo, FollowConfig, FollowHooks, FollowStep,
+};
 use activetouch_devices::Tapper;
 use activetouch_experiments::{common, exploration};
 use activetouch_perception::HistogramModel;
@@ -21,6 +27,30 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use std::path::Path;
 use std::time::{Duration, Instant};
+
+/// CPU time of the calling thread (exact, unlike the scheduler-tick statistics of `/proc`).
+fn thread_cpu() -> Duration {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: a valid out-pointer; the clock exists on Linux.
+    let r = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    if r != 0 {
+        return Duration::ZERO;
+    }
+    Duration::new(t.tv_sec as u64, t.tv_nsec as u32)
+}
+
+/// One run's timings.
+struct Timed {
+    wall: Duration,
+    /// CPU time of the run's own thread (the loop's, and its share of finishing).
+    loop_cpu: Duration,
+    /// Wall time from the last tap's log to the closed file (zero unrecorded).
+    finish: Duration,
+    taps: usize,
+}
 
 struct Bench {
     setup: EdgeSetup,
@@ -40,10 +70,10 @@ impl Bench {
         })
     }
 
-    /// One follow on a fresh world; with `record`, recorded to `path`. Returns the wall time
-    /// of the run (the world's and the perceiver's construction excluded) and the number of
-    /// taps.
-    fn run(&self, record: Option<&Path>) -> (Duration, usize) {
+    /// One follow on a fresh world; with `record`, recorded to `path` as `activetouch follow
+    /// --record` records it (steps and decisions live, the rest of the log at the end). The
+    /// world's and the perceiver's construction are excluded from the timings.
+    fn run(&self, record: Option<&Path>) -> Timed {
         let world = SimWorld::physics_edge(self.setup.clone(), self.object.clone(), 7);
         let bayes = BayesPerceiver::new(self.model.clone());
         let policy = EdgeServo::paper(1.0);
@@ -53,8 +83,8 @@ impl Bench {
             truth: Some(&truth),
             ..Default::default()
         };
-        let t = Instant::now();
-        let taps = match record {
+        let (t, cpu) = (Instant::now(), thread_cpu());
+        let (taps, finish) = match record {
             None => {
                 let mut tapper =
                     Tapper::new(world.robot(), world.sensor(), motion).expect("tapper");
@@ -70,7 +100,7 @@ impl Bench {
                 .expect("run");
                 // A command writes its log whether or not it records.
                 black_box(self.log(&run));
-                black_box(run).steps.len()
+                (black_box(run).steps.len(), Duration::ZERO)
             }
             Some(path) => {
                 let rec = RunRecorder::create(path).expect("mcap");
@@ -78,6 +108,11 @@ impl Bench {
                     Tapper::new(rec.robot(world.robot()), rec.sensor(world.sensor()), motion)
                         .expect("tapper");
                 let mut perceiver = rec.perceiver(bayes);
+                let on_step = |s: &FollowStep, d: Option<&DecisionRecord>| rec.follow_step(s, d);
+                let hooks = FollowHooks {
+                    on_step: Some(&on_step),
+                    ..hooks
+                };
                 let run = follow_edge(
                     &mut tapper,
                     &mut perceiver,
@@ -87,13 +122,25 @@ impl Bench {
                     hooks,
                 )
                 .expect("run");
+                let last_tap = Instant::now();
                 let log = self.log(&run);
                 rec.finish("follow", &log).expect("finish");
-                black_box(run).steps.len()
+                (black_box(run).steps.len(), last_tap.elapsed())
             }
         };
-        (t.elapsed(), taps)
+        Timed {
+            wall: t.elapsed(),
+            loop_cpu: thread_cpu().saturating_sub(cpu),
+            finish,
+            taps,
+        }
     }
+}
+
+/// The median of `v` (sorted in place).
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
 }
 
 fn ros(c: &mut Criterion) {
@@ -116,29 +163,40 @@ fn ros(c: &mut Criterion) {
 
     // Interleaved pairs: the ratio recorded / plain of each pair, then its median.
     let pairs = 41;
-    let (mut plain, mut recorded, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut plain, mut recorded, mut wall, mut cpu, mut finish) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut n_taps = 0;
     for _ in 0..pairs {
-        let (p, taps) = bench.run(None);
-        let (r, _) = bench.run(Some(&path));
-        n_taps = taps;
-        plain.push(p.as_secs_f64() * 1e3);
-        recorded.push(r.as_secs_f64() * 1e3);
-        ratios.push(r.as_secs_f64() / p.as_secs_f64());
+        let p = bench.run(None);
+        let r = bench.run(Some(&path));
+        n_taps = p.taps;
+        plain.push(p.wall.as_secs_f64() * 1e3);
+        recorded.push(r.wall.as_secs_f64() * 1e3);
+        wall.push(r.wall.as_secs_f64() / p.wall.as_secs_f64());
+        cpu.push(r.loop_cpu.as_secs_f64() / p.loop_cpu.as_secs_f64());
+        finish.push(r.finish.as_secs_f64() * 1e3);
     }
-    for v in [&mut plain, &mut recorded, &mut ratios] {
-        v.sort_by(f64::total_cmp);
-    }
+    let quartiles = |v: &mut Vec<f64>| {
+        let m = median(v);
+        (m, v[pairs / 4], v[3 * pairs / 4])
+    };
     let mcap_bytes = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+    let (w, w1, w3) = quartiles(&mut wall);
+    let (l, l1, l3) = quartiles(&mut cpu);
     println!(
         "ros/follow_disk30_tactip ({n_taps} taps, MCAP {mcap_bytes} B): plain median {:.1} ms, \
          recorded median {:.1} ms, recording cost median {:+.2} % (quartiles {:+.2} % … {:+.2} %, \
-         {pairs} interleaved pairs)",
-        plain[pairs / 2],
-        recorded[pairs / 2],
-        (ratios[pairs / 2] - 1.0) * 100.0,
-        (ratios[pairs / 4] - 1.0) * 100.0,
-        (ratios[3 * pairs / 4] - 1.0) * 100.0,
+         {pairs} interleaved pairs); the loop thread's CPU time {:+.2} % ({:+.2} % … {:+.2} %); \
+         last tap to closed file median {:.2} ms",
+        median(&mut plain),
+        median(&mut recorded),
+        (w - 1.0) * 100.0,
+        (w1 - 1.0) * 100.0,
+        (w3 - 1.0) * 100.0,
+        (l - 1.0) * 100.0,
+        (l1 - 1.0) * 100.0,
+        (l3 - 1.0) * 100.0,
+        median(&mut finish),
     );
 
     let mut group = c.benchmark_group("ros/follow_disk30_tactip");

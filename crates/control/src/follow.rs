@@ -156,6 +156,9 @@ pub struct TrueEdge {
 /// Prior for a new decision episode: `(sensor position, last decided angle) → class weights`.
 pub type PriorFn<'a> = dyn FnMut([f64; 2], Option<f64>) -> Option<Vec<f64>> + 'a;
 
+/// Sees a step as it is logged, with the decision it made if any.
+pub type StepFn<'a> = dyn Fn(&FollowStep, Option<&DecisionRecord>) + 'a;
+
 /// Optional hooks of a run.
 #[derive(Default)]
 pub struct FollowHooks<'a> {
@@ -167,6 +170,9 @@ pub struct FollowHooks<'a> {
     /// Polled before every tap: `true` ends the run there with status
     /// [`RunStatus::Stopped`] (Ctrl-C on a real robot, which is then left above the object).
     pub stop: Option<&'a dyn Fn() -> bool>,
+    /// Called with every step as it is logged, and the decision it made if it made one (a
+    /// live recording writes them while the run goes on rather than all at its end).
+    pub on_step: Option<&'a StepFn<'a>>,
 }
 
 /// A decision recorded in the run.
@@ -458,6 +464,9 @@ where
             move_mm: mv,
             truth,
         });
+        if let (Some(on_step), Some(step)) = (hooks.on_step, steps.last()) {
+            on_step(step, decision.is_some().then(|| decisions.last()).flatten());
+        }
         if closed {
             break Ok((
                 RunStatus::Closed,

@@ -216,7 +216,15 @@ fn run_with(poly: Vec<[f64; 2]>, start: [f64; 2], gain: f64, config: &FollowConf
         noise: Noise(0x9e3779b97f4a7c15),
     });
     let mut perceiver = FakePerceiver::edge();
-    follow_edge(
+    // every step and decision reaches the hook as it is logged, in order
+    let seen = std::cell::RefCell::new((Vec::new(), Vec::new()));
+    let on_step = |s: &FollowStep, d: Option<&DecisionRecord>| {
+        assert_eq!(s.decided, d.is_some());
+        let mut seen = seen.borrow_mut();
+        seen.0.push(s.clone());
+        seen.1.extend(d.cloned());
+    };
+    let run = follow_edge(
         &mut t,
         &mut perceiver,
         &EdgeServo::paper(gain),
@@ -224,11 +232,15 @@ fn run_with(poly: Vec<[f64; 2]>, start: [f64; 2], gain: f64, config: &FollowConf
         start,
         FollowHooks {
             truth: Some(&truth),
-            prior: None,
-            stop: None,
+            on_step: Some(&on_step),
+            ..Default::default()
         },
     )
-    .unwrap()
+    .unwrap();
+    let (steps, decisions) = seen.into_inner();
+    assert_eq!(steps, run.steps);
+    assert_eq!(decisions, run.decisions);
+    run
 }
 
 #[test]
@@ -333,6 +345,7 @@ fn visual_prior_hook_is_used_for_each_decision_episode() {
             truth: Some(&truth),
             prior: Some(Box::new(&mut prior)),
             stop: None,
+            on_step: None,
         },
     )
     .unwrap();
@@ -476,6 +489,7 @@ fn sharp_corners_are_passed_with_backtracking() {
             truth: Some(&truth),
             prior: None,
             stop: None,
+            on_step: None,
         },
     )
     .unwrap();
@@ -560,6 +574,7 @@ fn disk_run(
             truth: Some(&truth),
             prior: None,
             stop,
+            on_step: None,
         },
     )
 }
@@ -703,6 +718,7 @@ fn infogain_disk_run(model: &activetouch_perception::HistogramModel) -> FollowRu
             truth: Some(&truth),
             prior: None,
             stop: None,
+            on_step: None,
         },
     )
     .unwrap()

@@ -16,8 +16,8 @@ use crate::sensor::{self, SensorKind};
 use crate::{approach, object, PolicyKind, RigError, RunWrappers};
 use activetouch_control::follow::PriorFn;
 use activetouch_control::{
-    follow_edge, BayesPerceiver, ControlError, EdgePolicy, FollowConfig, FollowHooks, FollowRun,
-    RunStatus,
+    follow_edge, BayesPerceiver, ControlError, DecisionRecord, EdgePolicy, FollowConfig,
+    FollowHooks, FollowRun, FollowStep, RunStatus,
 };
 use activetouch_devices::{Robot, TactileSensor, Tapper};
 use activetouch_perception::HistogramModel;
@@ -489,6 +489,12 @@ impl FollowRig {
             )),
             _ => None,
         };
+        let wrappers = self.wrappers.clone();
+        let on_step = |s: &FollowStep, d: Option<&DecisionRecord>| {
+            if let Some(w) = &wrappers {
+                w.follow_step(s, d)
+            }
+        };
         let result = follow_edge(
             &mut self.tapper,
             perceiver.as_mut(),
@@ -499,6 +505,7 @@ impl FollowRig {
                 truth: Some(&truth),
                 prior,
                 stop,
+                on_step: Some(&on_step),
             },
         );
         let (run, failure) = match result {
@@ -637,7 +644,7 @@ impl<'a> SimFollow<'a> {
             FollowHooks {
                 truth: Some(&truth),
                 prior,
-                stop: None,
+                ..Default::default()
             },
         )?)
     }

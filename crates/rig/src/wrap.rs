@@ -1,7 +1,7 @@
 //! Wrappers a command puts around a rig's devices and perceiver before it runs — for instance to
 //! record every commanded pose, tap and belief — without the rig knowing what they do.
 
-use activetouch_control::{BayesPerceiver, Perceiver};
+use activetouch_control::{BayesPerceiver, DecisionRecord, FollowStep, Perceiver};
 use activetouch_devices::{Robot, TactileSensor};
 
 /// What wraps a rig's robot, sensor and perceiver. Every method defaults to no wrapper.
@@ -19,4 +19,6 @@ pub trait RunWrappers {
     fn perceiver(&self, perceiver: BayesPerceiver) -> Box<dyn Perceiver> {
         Box::new(perceiver)
     }
+    /// Sees every step of a `follow` as it is logged, with the decision it made if any.
+    fn follow_step(&self, _step: &FollowStep, _decision: Option<&DecisionRecord>) {}
 }

@@ -35,7 +35,7 @@ use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{Receiver, SyncSender, TryRecvError};
+use std::sync::mpsc::{Receiver, Sender, SyncSender, TryRecvError};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{SystemTime, UNIX_EPOCH};
@@ -280,17 +280,44 @@ const BATCH_MESSAGES: usize = 64;
 /// Batches waiting for the writer at most; beyond, the loop waits for the disk (a few MB).
 const QUEUED_BATCHES: usize = 16;
 
+/// `file` (opened at `path`) emptied for a new recording. A regular file with contents is
+/// replaced by a new one at the same path rather than truncated in place: truncating a file
+/// that was just written makes the file system (ext4's replace-by-truncate heuristic) write
+/// the whole new recording back when it is closed, which the run would then wait for, and the
+/// old pages are freed here, on the writer thread, either way. Where the old file cannot be
+/// removed it is truncated.
+fn emptied(path: &Path, file: File) -> Result<File, RecordError> {
+    let io = |source| RecordError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let meta = file.metadata().map_err(io)?;
+    if meta.len() == 0 {
+        return Ok(file);
+    }
+    let regular = std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_file());
+    if regular && std::fs::remove_file(path).is_ok() {
+        drop(file);
+        return std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(path)
+            .map_err(io);
+    }
+    file.set_len(0).map_err(io)?;
+    Ok(file)
+}
+
 /// The writer thread: empties `file`, writes every job into it, and closes it when the loop
 /// hangs up. Returns the first error; after one it keeps taking jobs (and writing, if the
 /// MCAP writer still can), so the loop never blocks on a dead writer.
-fn write_jobs(path: PathBuf, file: File, jobs: Receiver<Vec<Job>>) -> Result<(), RecordError> {
-    let opened = file
-        .set_len(0)
-        .map_err(|source| RecordError::Io {
-            path: path.clone(),
-            source,
-        })
-        .and_then(|()| McapRecorder::from_file(&path, file));
+fn write_jobs(
+    path: PathBuf,
+    file: File,
+    jobs: Receiver<Vec<Job>>,
+    written: Sender<Vec<Job>>,
+) -> Result<(), RecordError> {
+    let opened = emptied(&path, file).and_then(|file| McapRecorder::from_file(&path, file));
     let mut mcap = match opened {
         Ok(mcap) => mcap,
         Err(e) => {
@@ -320,7 +347,7 @@ fn write_jobs(path: PathBuf, file: File, jobs: Receiver<Vec<Job>>) -> Result<(),
             }
         };
         unflushed = true;
-        for job in batch {
+        for job in &batch {
             let r = match job {
                 Job::Message {
                     topic,
@@ -328,14 +355,18 @@ fn write_jobs(path: PathBuf, file: File, jobs: Receiver<Vec<Job>>) -> Result<(),
                     message,
                 } => {
                     buffer = message.cdr(std::mem::take(&mut buffer));
-                    mcap.write_cdr(topic, &message.definition(), time_ns, &buffer)
+                    mcap.write_cdr(topic, &message.definition(), *time_ns, &buffer)
                 }
-                Job::Metadata { name, values } => mcap.write_metadata(name, values),
+                Job::Metadata { name, values } => mcap.write_metadata(name, values.clone()),
             };
             if let Err(e) = r {
                 first_error.get_or_insert(e);
             }
         }
+        // Back to the loop, which frees the messages (and the taps' values they share) on
+        // its own thread: freed here, they would go back to the loop's allocator arena from
+        // another core, and the loop's next taps would be written into memory this core holds.
+        let _ = written.send(batch);
     }
     let closed = mcap.finish();
     match first_error {
@@ -350,15 +381,30 @@ struct Live {
     pending: Vec<Job>,
     pending_bytes: usize,
     to_writer: Option<SyncSender<Vec<Job>>>,
+    /// Batches the writer is done with, to be freed here (see [`write_jobs`]).
+    written: Receiver<Vec<Job>>,
     writer: Option<JoinHandle<Result<(), RecordError>>>,
     start_ns: u64,
     /// When each tap was recorded (live), so the log's step k carries tap k's time.
     tap_times: Vec<u64>,
+    /// Steps and decisions of a `follow` recorded live ([`RunRecorder::follow_step`]): the
+    /// log's first ones, which finishing does not write again.
+    steps_live: usize,
+    decisions_live: usize,
     beliefs: u32,
     first_error: Option<RecordError>,
 }
 
 impl Live {
+    /// The time of tap `k`: when it was recorded live, or (a log without live taps) 1 µs
+    /// per tap after the start.
+    fn stamp(&self, k: usize) -> u64 {
+        self.tap_times
+            .get(k)
+            .copied()
+            .unwrap_or(self.start_ns + 1000 * k as u64)
+    }
+
     fn keep<T>(&mut self, r: Result<T, RecordError>) {
         if let Err(e) = r {
             self.first_error.get_or_insert(e);
@@ -388,7 +434,12 @@ impl Live {
         if self.pending.is_empty() {
             return;
         }
-        let batch = std::mem::take(&mut self.pending);
+        let mut next = Vec::new();
+        while let Ok(mut done) = self.written.try_recv() {
+            done.clear();
+            next = done;
+        }
+        let batch = std::mem::replace(&mut self.pending, next);
         self.pending_bytes = 0;
         let sent = self.to_writer.as_ref().map(|w| w.send(batch));
         if !matches!(sent, Some(Ok(()))) {
@@ -432,8 +483,8 @@ pub struct RunRecorder {
 }
 
 impl RunRecorder {
-    /// Creates (truncates) the MCAP file at `path` and starts its writer thread. A file that
-    /// cannot be opened for writing is an error here; emptying it is left to the writer.
+    /// Creates (replaces) the MCAP file at `path` and starts its writer thread. A file that
+    /// cannot be opened for writing is an error here; replacing it is left to the writer.
     pub fn create(path: &Path) -> Result<Self, RecordError> {
         let io = |source| RecordError::Io {
             path: path.to_path_buf(),
@@ -446,19 +497,23 @@ impl RunRecorder {
             .open(path)
             .map_err(io)?;
         let (to_writer, jobs) = std::sync::mpsc::sync_channel(QUEUED_BATCHES);
+        let (written_tx, written) = std::sync::mpsc::channel();
         let owned = path.to_path_buf();
         let writer = std::thread::Builder::new()
             .name("mcap-writer".into())
-            .spawn(move || write_jobs(owned, file, jobs))
+            .spawn(move || write_jobs(owned, file, jobs, written_tx))
             .map_err(io)?;
         let live = Live {
             path: path.to_path_buf(),
             pending: Vec::new(),
             pending_bytes: 0,
             to_writer: Some(to_writer),
+            written,
             writer: Some(writer),
             start_ns: now_ns(),
             tap_times: Vec::new(),
+            steps_live: 0,
+            decisions_live: 0,
             beliefs: 0,
             first_error: None,
         };
@@ -510,6 +565,22 @@ impl RunRecorder {
             let image = convert::depth_image(frame, t);
             let bytes = image.data.len();
             live.push(topics::DEPTH, t, image, bytes);
+        });
+    }
+
+    /// Records a `follow` step as it is logged, and the decision it made if any (the hook
+    /// [`FollowHooks::on_step`](activetouch_control::FollowHooks::on_step)): finishing then
+    /// writes only the log's steps and decisions that were not recorded live.
+    pub fn follow_step(&self, step: &FollowStep, decision: Option<&DecisionRecord>) {
+        self.with(|live| {
+            let t = live.stamp(step.tap);
+            let header = convert::header(t, WORK_OBJECT_FRAME);
+            if let Some(d) = decision {
+                live.push(topics::DECISION, t, decision_msg(d, header.clone()), 256);
+                live.decisions_live += 1;
+            }
+            live.push(topics::FOLLOW_STEP, t, follow_step_msg(step, header), 256);
+            live.steps_live += 1;
         });
     }
 
@@ -567,6 +638,24 @@ fn log_field<T: serde::de::DeserializeOwned>(log: &Value, key: &str) -> Result<T
     T::deserialize(v).map_err(|e| RecordError::Log(format!("`{key}`: {e}")))
 }
 
+/// The array at `key` of the log (empty when there is none).
+fn log_array<'a>(log: &'a Value, key: &str) -> Result<&'a [Value], RecordError> {
+    match log.get(key) {
+        None | Some(Value::Null) => Ok(&[]),
+        Some(Value::Array(a)) => Ok(a),
+        Some(_) => Err(RecordError::Log(format!("`{key}`: not an array"))),
+    }
+}
+
+/// Element `k` of the log's array `key`, read in place.
+fn log_element<T: serde::de::DeserializeOwned>(
+    v: &Value,
+    key: &str,
+    k: usize,
+) -> Result<T, RecordError> {
+    T::deserialize(v).map_err(|e| RecordError::Log(format!("`{key}[{k}]`: {e}")))
+}
+
 fn true_edge(t: &Option<TrueEdge>) -> (bool, msg::TrueEdge) {
     match t {
         Some(t) => (
@@ -585,12 +674,7 @@ fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordEr
     let Some(object) = log.as_object() else {
         return Err(RecordError::Log("not a JSON object".into()));
     };
-    let stamp = |live: &Live, k: usize| {
-        live.tap_times
-            .get(k)
-            .copied()
-            .unwrap_or(live.start_ns + 1000 * k as u64)
-    };
+    let stamp = |live: &Live, k: usize| live.stamp(k);
     let header = |t: u64| convert::header(t, WORK_OBJECT_FRAME);
     let mut n_taps = live.tap_times.len();
     let mut n_decisions = 0;
@@ -598,16 +682,19 @@ fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordEr
     match command {
         "follow" => {
             typed.push("decisions");
-            let steps: Vec<FollowStep> = log_field(log, "steps")?;
-            let decisions: Vec<DecisionRecord> = log_field(log, "decisions")?;
-            for s in &steps {
+            // Those recorded live are not read again (they came typed from the loop).
+            let steps = log_array(log, "steps")?;
+            let decisions = log_array(log, "decisions")?;
+            for (k, v) in steps.iter().enumerate().skip(live.steps_live) {
+                let s: FollowStep = log_element(v, "steps", k)?;
                 let t = stamp(live, s.tap);
-                let m = follow_step_msg(s, header(t));
+                let m = follow_step_msg(&s, header(t));
                 live.push(topics::FOLLOW_STEP, t, m, 256);
             }
-            for d in &decisions {
+            for (k, v) in decisions.iter().enumerate().skip(live.decisions_live) {
+                let d: DecisionRecord = log_element(v, "decisions", k)?;
                 let t = stamp(live, d.tap);
-                let m = decision_msg(d, header(t));
+                let m = decision_msg(&d, header(t));
                 live.push(topics::DECISION, t, m, 256);
             }
             n_taps = steps.len();

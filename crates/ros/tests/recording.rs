@@ -6,7 +6,7 @@ mod common;
 use activetouch_ros::msg::RosMessage;
 use activetouch_ros::record::{record_run_log, topics};
 use activetouch_ros::{msg, read_recording};
-use common::{assert_json_close, follow_disk};
+use common::{assert_json_close, follow_disk, follow_disk_with};
 use serde_json::json;
 
 #[test]
@@ -71,6 +71,32 @@ fn a_recorded_follow_gives_back_its_json_log_and_agrees_with_it() {
         .taps
         .windows(2)
         .all(|w| w[0].header.stamp.as_nanos() <= w[1].header.stamp.as_nanos()));
+}
+
+#[test]
+fn steps_recorded_live_or_from_the_log_make_the_same_recording() {
+    let dir = tempfile::tempdir().unwrap();
+    let (live, from_log) = (dir.path().join("live.mcap"), dir.path().join("log.mcap"));
+    let (run, log) = follow_disk_with(Some(&live), None, true);
+    let (run_again, _) = follow_disk_with(Some(&from_log), None, false);
+    assert_eq!(run, run_again);
+    let (a, b) = (
+        read_recording(&live).unwrap(),
+        read_recording(&from_log).unwrap(),
+    );
+    assert_json_close(&a.log, &log, "live");
+    assert_json_close(&b.log, &log, "from the log");
+    assert_eq!(a.log["steps"].as_array().unwrap().len(), run.steps.len());
+    assert_eq!(
+        a.log["decisions"].as_array().unwrap().len(),
+        run.decisions.len()
+    );
+    // each step and decision once, live or not
+    for topic in [topics::FOLLOW_STEP, topics::DECISION, topics::TAP] {
+        assert_eq!(a.counts[topic], b.counts[topic], "{topic}");
+    }
+    assert_eq!(a.counts[topics::FOLLOW_STEP], run.steps.len());
+    assert_eq!(a.counts[topics::DECISION], run.decisions.len());
 }
 
 #[test]
@@ -163,7 +189,7 @@ fn a_log_of_the_wrong_shape_is_an_error_naming_the_key() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.mcap");
     let err = record_run_log(&path, "follow", &json!({"steps": [{"tap": "x"}]})).unwrap_err();
-    assert!(err.to_string().contains("`steps`"), "{err}");
+    assert!(err.to_string().contains("`steps[0]`"), "{err}");
     let err = record_run_log(&path, "dance", &json!({})).unwrap_err();
     assert!(err.to_string().contains("dance"), "{err}");
     std::fs::write(&path, b"not an mcap").unwrap();

@@ -5,7 +5,7 @@
 //! status `failed`.
 
 use super::exit::{failure, ExitKind};
-use activetouch_control::{BayesPerceiver, Perceiver};
+use activetouch_control::{BayesPerceiver, DecisionRecord, FollowStep, Perceiver};
 use activetouch_devices::{Robot, TactileSensor};
 use activetouch_rig::RunWrappers;
 use activetouch_ros::RunRecorder;
@@ -81,5 +81,8 @@ impl RunWrappers for Recording {
     }
     fn perceiver(&self, perceiver: BayesPerceiver) -> Box<dyn Perceiver> {
         Box::new(self.recorder.perceiver(perceiver))
+    }
+    fn follow_step(&self, step: &FollowStep, decision: Option<&DecisionRecord>) {
+        self.recorder.follow_step(step, decision)
     }
 }

@@ -3,7 +3,8 @@
 #![allow(dead_code)]
 
 use activetouch_control::{
-    follow_edge, BayesPerceiver, ControlError, EdgeServo, FollowHooks, FollowRun,
+    follow_edge, BayesPerceiver, ControlError, DecisionRecord, EdgeServo, FollowHooks, FollowRun,
+    FollowStep,
 };
 use activetouch_devices::{DeviceError, TactileSensor, TapContext, Tapper};
 use activetouch_experiments::{common, exploration};
@@ -51,9 +52,20 @@ impl<S: TactileSensor> TactileSensor for FailingSensor<S> {
     }
 }
 
-/// Follows a 30 mm disk on the simulated iCub rig, recording into `mcap` when given, and
-/// returns the run log as `activetouch follow` writes it (the keys the library knows).
+/// Follows a 30 mm disk on the simulated iCub rig, recording into `mcap` when given (steps and
+/// decisions live, as `activetouch follow --record` does), and returns the run log as
+/// `activetouch follow` writes it (the keys the library knows).
 pub fn follow_disk(mcap: Option<&Path>, fail_at: Option<usize>) -> (FollowRun, Value) {
+    follow_disk_with(mcap, fail_at, true)
+}
+
+/// [`follow_disk`], with the steps and decisions recorded live (`live_steps`) or only from the
+/// run log at the end.
+pub fn follow_disk_with(
+    mcap: Option<&Path>,
+    fail_at: Option<usize>,
+    live_steps: bool,
+) -> (FollowRun, Value) {
     let (setup, model) = trained();
     let object = Object::disk([0.0, 0.0], 30.0).unwrap();
     let world = SimWorld::physics_edge(setup.clone(), object.clone(), SEED);
@@ -75,8 +87,10 @@ pub fn follow_disk(mcap: Option<&Path>, fail_at: Option<usize>) -> (FollowRun, V
             let mut tapper =
                 Tapper::new(rec.robot(world.robot()), rec.sensor(sensor), motion).unwrap();
             let mut perceiver = rec.perceiver(BayesPerceiver::new(model.clone()));
+            let on_step = |s: &FollowStep, d: Option<&DecisionRecord>| rec.follow_step(s, d);
             let hooks = FollowHooks {
                 truth: Some(&truth),
+                on_step: live_steps.then_some(&on_step as _),
                 ..Default::default()
             };
             follow_edge(&mut tapper, &mut perceiver, &policy, &config, start, hooks)
