@@ -5,10 +5,12 @@
 //!   ([`RecordedRobot`], [`RecordedSensor`], [`RecordedPerceiver`]) that the loop's tapper and
 //!   perceiver are built from; they write every commanded pose, every raw tap with the
 //!   measured pose, and the belief after every tap (and every prior a decision episode starts
-//!   from) as they happen, without touching the loop itself;
+//!   from) as they happen, without touching the loop itself; a `follow` also hands it each step
+//!   and decision as the loop logs them ([`RunRecorder::follow_step`], from the loop's
+//!   `FollowHooks::on_step`), so finishing has less left to write;
 //! - **from the run log** when the run ends ([`RunRecorder::finish`]): the `run.json` value a
-//!   command writes (`follow`, `manipulate`, `collect`) becomes typed messages — steps,
-//!   decisions, the run status, the object's outline and the vision contour — and every other
+//!   command writes (`follow`, `manipulate`, `collect`) becomes typed messages — the steps and
+//!   decisions not recorded live, the run status, the object's outline and the vision contour — and every other
 //!   key of the log is kept as JSON in the MCAP metadata record `activetouch_run`, so the MCAP
 //!   holds everything the JSON log holds ([`read_recording`] gives the log back).
 //!
