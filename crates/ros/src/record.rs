@@ -10,9 +10,10 @@
 //!   `FollowHooks::on_step`), so finishing has less left to write;
 //! - **from the run log** when the run ends ([`RunRecorder::finish`]): the `run.json` value a
 //!   command writes (`follow`, `manipulate`, `collect`) becomes typed messages — the steps and
-//!   decisions not recorded live, the run status, the object's outline and the vision contour — and every other
-//!   key of the log is kept as JSON in the MCAP metadata record `activetouch_run`, so the MCAP
-//!   holds everything the JSON log holds ([`read_recording`] gives the log back).
+//!   decisions not recorded live, the run status, the object's outline and the vision contour
+//!   — and every other key of the log is kept as JSON in the MCAP metadata record
+//!   `activetouch_run`, so the MCAP holds everything the JSON log holds ([`read_recording`]
+//!   gives the log back).
 //!
 //! Messages are CDR (`message_encoding` `cdr`) with `ros2msg` schemas, as rosbag2 writes them.
 //! Topics are listed in [`topics`]. A recording error does not stop a run: the first one is kept
@@ -331,7 +332,7 @@ fn write_jobs(
     let mut buffer = Vec::new();
     let mut unflushed = false;
     loop {
-        let batch = match jobs.try_recv() {
+        let mut batch = match jobs.try_recv() {
             Ok(batch) => batch,
             Err(TryRecvError::Disconnected) => break,
             Err(TryRecvError::Empty) => {
@@ -349,7 +350,7 @@ fn write_jobs(
             }
         };
         unflushed = true;
-        for job in &batch {
+        for job in &mut batch {
             let r = match job {
                 Job::Message {
                     topic,
@@ -359,7 +360,7 @@ fn write_jobs(
                     buffer = message.cdr(std::mem::take(&mut buffer));
                     mcap.write_cdr(topic, &message.definition(), *time_ns, &buffer)
                 }
-                Job::Metadata { name, values } => mcap.write_metadata(name, values.clone()),
+                Job::Metadata { name, values } => mcap.write_metadata(name, std::mem::take(values)),
             };
             if let Err(e) = r {
                 first_error.get_or_insert(e);
@@ -676,7 +677,6 @@ fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordEr
     let Some(object) = log.as_object() else {
         return Err(RecordError::Log("not a JSON object".into()));
     };
-    let stamp = |live: &Live, k: usize| live.stamp(k);
     let header = |t: u64| convert::header(t, WORK_OBJECT_FRAME);
     let mut n_taps = live.tap_times.len();
     let mut n_decisions = 0;
@@ -689,13 +689,13 @@ fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordEr
             let decisions = log_array(log, "decisions")?;
             for (k, v) in steps.iter().enumerate().skip(live.steps_live) {
                 let s: FollowStep = log_element(v, "steps", k)?;
-                let t = stamp(live, s.tap);
+                let t = live.stamp(s.tap);
                 let m = follow_step_msg(&s, header(t));
                 live.push(topics::FOLLOW_STEP, t, m, 256);
             }
             for (k, v) in decisions.iter().enumerate().skip(live.decisions_live) {
                 let d: DecisionRecord = log_element(v, "decisions", k)?;
-                let t = stamp(live, d.tap);
+                let t = live.stamp(d.tap);
                 let m = decision_msg(&d, header(t));
                 live.push(topics::DECISION, t, m, 256);
             }
@@ -705,7 +705,7 @@ fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordEr
         "manipulate" => {
             let steps: Vec<ManipulateStep> = log_field(log, "steps")?;
             for (k, s) in steps.iter().enumerate() {
-                let t = stamp(live, k);
+                let t = live.stamp(k);
                 let m = trajectory_step_msg(k, s, header(t));
                 live.push(topics::TRAJECTORY_STEP, t, m, 256);
             }
@@ -718,7 +718,7 @@ fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordEr
             )))
         }
     }
-    let end = now_ns().max(stamp(live, n_taps));
+    let end = now_ns().max(live.stamp(n_taps));
     let start_ns = live.start_ns;
     let polygon =
         |key: &str, value: Option<&Value>| -> Result<Option<msg::PolygonStamped>, RecordError> {
