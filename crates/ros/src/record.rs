@@ -19,9 +19,10 @@
 //! Topics are listed in [`topics`]. A recording error does not stop a run: the first one is kept
 //! and returned by [`RunRecorder::finish`].
 //!
-//! A live recording is written by a thread of its own: the wrappers only copy what they record
-//! into messages and hand them over in batches, so the loop does not pay for encoding, CRCs and
-//! file writes. Finishing (or dropping the last handle, as when a run panics) hands over what is
+//! A live recording is written by a thread of its own: the wrappers only copy the values the
+//! messages are built from (without allocating, for the messages of every tap) and hand them
+//! over in batches to a writer that polls for them while they keep coming, so the loop pays
+//! neither for building, encoding, CRCs and file writes nor for waking the writer. Finishing (or dropping the last handle, as when a run panics) hands over what is
 //! left and waits for the file to be closed, so a run that fails mid-way still leaves a readable
 //! recording of everything up to the failure.
 
@@ -40,7 +41,6 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, Sender, SyncSender, TryRecvError};
 use std::sync::{Arc, Mutex, MutexGuard};
-use std::thread::JoinHandle;
 use std::time::{SystemTime, UNIX_EPOCH};
 use thiserror::Error;
 
@@ -263,7 +263,42 @@ impl<M: RosMessage + Send> Encode for M {
     }
 }
 
+/// What the loop hands the writer. The messages of every tap (the tap, its poses, the
+/// belief, the follower's step and decision) travel as the values they are built from, which
+/// the loop copies without allocating; the writer builds and encodes the ROS messages on its
+/// own thread. An allocation on the loop's thread is also a free there when the batch comes
+/// back, of memory the writer's core touched last: about 20 of each per tap cost the loop
+/// more than the rest of the recording.
 enum Job {
+    /// A raw tap with the robot-reported pose: [`topics::TAP`], then [`topics::POSE_MEASURED`].
+    Tap {
+        time_ns: u64,
+        index: u32,
+        sensor: Arc<str>,
+        pose: Pose,
+        tap: Tap,
+    },
+    /// A commanded pose ([`topics::POSE_COMMANDED`]).
+    Commanded {
+        time_ns: u64,
+        pose: Pose,
+    },
+    /// A belief (or prior) over `grid`, as its marginals.
+    Belief {
+        topic: &'static str,
+        time_ns: u64,
+        tap: u32,
+        grid: Arc<BeliefGrid>,
+        probabilities: Vec<f64>,
+    },
+    Step {
+        time_ns: u64,
+        step: FollowStep,
+    },
+    Decision {
+        time_ns: u64,
+        decision: DecisionRecord,
+    },
     Message {
         topic: &'static str,
         time_ns: u64,
@@ -275,11 +310,110 @@ enum Job {
     },
 }
 
-/// Messages are handed to the writer in batches of about this many bytes (ten TacTip taps):
-/// the loop then wakes the writer once per batch, not once per message.
+impl Job {
+    /// Builds the job's messages and writes them (`buffer`: the CDR bytes, reused).
+    fn write(&mut self, mcap: &mut McapRecorder, buffer: &mut Vec<u8>) -> Result<(), RecordError> {
+        let mut encoded = |topic: &str, time_ns: u64, message: &dyn Encode| {
+            *buffer = message.cdr(std::mem::take(buffer));
+            mcap.write_cdr(topic, &message.definition(), time_ns, buffer)
+        };
+        let header = |t: u64| convert::header(t, WORK_OBJECT_FRAME);
+        match self {
+            Job::Tap {
+                time_ns,
+                index,
+                sensor,
+                pose,
+                tap,
+            } => {
+                let pose = convert::pose(pose);
+                let m = msg::Tap {
+                    header: header(*time_ns),
+                    index: *index,
+                    sensor: sensor.to_string(),
+                    pose,
+                    n_samples: tap.n_samples() as u32,
+                    n_dims: tap.n_dims() as u32,
+                    values: tap.shared_values(),
+                };
+                encoded(topics::TAP, *time_ns, &m)?;
+                let m = msg::PoseStamped {
+                    header: m.header,
+                    pose,
+                };
+                encoded(topics::POSE_MEASURED, *time_ns, &m)
+            }
+            Job::Commanded { time_ns, pose } => {
+                let m = msg::PoseStamped {
+                    header: header(*time_ns),
+                    pose: convert::pose(pose),
+                };
+                encoded(topics::POSE_COMMANDED, *time_ns, &m)
+            }
+            Job::Belief {
+                topic,
+                time_ns,
+                tap,
+                grid,
+                probabilities,
+            } => {
+                let m = marginals(grid, probabilities, *tap, *time_ns);
+                encoded(topic, *time_ns, &m)
+            }
+            Job::Step { time_ns, step } => encoded(
+                topics::FOLLOW_STEP,
+                *time_ns,
+                &follow_step_msg(step, header(*time_ns)),
+            ),
+            Job::Decision { time_ns, decision } => encoded(
+                topics::DECISION,
+                *time_ns,
+                &decision_msg(decision, header(*time_ns)),
+            ),
+            Job::Message {
+                topic,
+                time_ns,
+                message,
+            } => encoded(topic, *time_ns, message.as_ref()),
+            Job::Metadata { name, values } => mcap.write_metadata(name, std::mem::take(values)),
+        }
+    }
+}
+
+/// The classes a perceiver's beliefs range over, in the units of [`msg::Belief`] (m, rad):
+/// the same for every belief of a run, so built once and shared.
+struct BeliefGrid {
+    locations_mm: Vec<f64>,
+    identities_deg: Vec<f64>,
+    locations_m: Vec<f64>,
+    identities_rad: Vec<f64>,
+}
+
+impl BeliefGrid {
+    fn new(locations_mm: &[f64], identities_deg: &[f64]) -> Self {
+        Self {
+            locations_mm: locations_mm.to_vec(),
+            identities_deg: identities_deg.to_vec(),
+            locations_m: locations_mm.iter().map(|&l| convert::m(l)).collect(),
+            identities_rad: identities_deg.iter().map(|&a| convert::rad(a)).collect(),
+        }
+    }
+
+    fn is(&self, locations_mm: &[f64], identities_deg: &[f64]) -> bool {
+        self.locations_mm == locations_mm && self.identities_deg == identities_deg
+    }
+}
+
+/// Messages are handed to the writer in batches of about this many bytes (ten TacTip taps).
 const BATCH_BYTES: usize = 256 * 1024;
 /// … or of this many messages (the iCub's taps are small).
 const BATCH_MESSAGES: usize = 64;
+/// How often the writer looks for batches while they keep coming, and how many looks in a
+/// row find none before it blocks instead.
+const POLL_INTERVAL: std::time::Duration = std::time::Duration::from_micros(500);
+const IDLE_POLLS: u32 = 100;
+/// Belief buffers kept for reuse at most.
+const SPARE_BELIEFS: usize = 128;
 /// Batches waiting for the writer at most; beyond, the loop waits for the disk (a few MB).
 const QUEUED_BATCHES: usize = 16;
 
@@ -331,6 +465,7 @@ fn write_jobs(
     let mut first_error = None;
     let mut buffer = Vec::new();
     let mut unflushed = false;
+    let mut idle_polls = 0;
     loop {
         let mut batch = match jobs.try_recv() {
             Ok(batch) => batch,
@@ -343,26 +478,25 @@ fn write_jobs(
                         first_error.get_or_insert(e);
                     }
                 }
+                // While batches keep coming, poll for them: a writer blocked in `recv` has to
+                // be woken by the loop's send, a system call (and in a VM an interrupt to
+                // this core) that cost the loop about 20 µs per batch. After a while without
+                // any (a real rig taps about once a second) it blocks and takes that wake-up.
+                if idle_polls < IDLE_POLLS {
+                    idle_polls += 1;
+                    std::thread::park_timeout(POLL_INTERVAL);
+                    continue;
+                }
                 match jobs.recv() {
                     Ok(batch) => batch,
                     Err(_) => break,
                 }
             }
         };
+        idle_polls = 0;
         unflushed = true;
         for job in &mut batch {
-            let r = match job {
-                Job::Message {
-                    topic,
-                    time_ns,
-                    message,
-                } => {
-                    buffer = message.cdr(std::mem::take(&mut buffer));
-                    mcap.write_cdr(topic, &message.definition(), *time_ns, &buffer)
-                }
-                Job::Metadata { name, values } => mcap.write_metadata(name, std::mem::take(values)),
-            };
-            if let Err(e) = r {
+            if let Err(e) = job.write(&mut mcap, &mut buffer) {
                 first_error.get_or_insert(e);
             }
         }
@@ -386,7 +520,9 @@ struct Live {
     to_writer: Option<SyncSender<Vec<Job>>>,
     /// Batches the writer is done with, to be freed here (see [`write_jobs`]).
     written: Receiver<Vec<Job>>,
-    writer: Option<JoinHandle<Result<(), RecordError>>>,
+    /// The writer thread, and where it says how the recording ended once the file is closed
+    /// (waiting for that, not for the thread to exit, saves the loop a few hundred µs).
+    writer: Option<(std::thread::Thread, Receiver<Result<(), RecordError>>)>,
     start_ns: u64,
     /// When each tap was recorded (live), so the log's step k carries tap k's time.
     tap_times: Vec<u64>,
@@ -395,6 +531,10 @@ struct Live {
     steps_live: usize,
     decisions_live: usize,
     beliefs: u32,
+    /// The grid of the beliefs recorded so far.
+    grid: Option<Arc<BeliefGrid>>,
+    /// Belief buffers back from the writer, for the next beliefs.
+    spare_beliefs: Vec<Vec<f64>>,
     first_error: Option<RecordError>,
 }
 
@@ -406,6 +546,37 @@ impl Live {
             .get(k)
             .copied()
             .unwrap_or(self.start_ns + 1000 * k as u64)
+    }
+
+    /// Records the belief `p` over the perceiver's classes on `topic`.
+    fn belief(
+        &mut self,
+        topic: &'static str,
+        time_ns: u64,
+        tap: u32,
+        (locations_mm, identities_deg): (&[f64], &[f64]),
+        p: &[f64],
+    ) {
+        let grid = match &self.grid {
+            Some(g) if g.is(locations_mm, identities_deg) => Arc::clone(g),
+            _ => {
+                let g = Arc::new(BeliefGrid::new(locations_mm, identities_deg));
+                self.grid = Some(Arc::clone(&g));
+                g
+            }
+        };
+        let mut probabilities = self.spare_beliefs.pop().unwrap_or_default();
+        probabilities.clear();
+        probabilities.extend_from_slice(p);
+        let bytes = 8 * (2 * p.len() + grid.locations_m.len() + grid.identities_rad.len());
+        let job = Job::Belief {
+            topic,
+            time_ns,
+            tap,
+            grid,
+            probabilities,
+        };
+        self.push_job(job, bytes);
     }
 
     fn keep<T>(&mut self, r: Result<T, RecordError>) {
@@ -422,11 +593,20 @@ impl Live {
         message: M,
         bytes: usize,
     ) {
-        self.pending.push(Job::Message {
-            topic,
-            time_ns,
-            message: Box::new(message),
-        });
+        let message = Box::new(message);
+        self.push_job(
+            Job::Message {
+                topic,
+                time_ns,
+                message,
+            },
+            bytes,
+        );
+    }
+
+    /// Records `job`; `bytes` is about the size of its messages.
+    fn push_job(&mut self, job: Job, bytes: usize) {
+        self.pending.push(job);
         self.pending_bytes += bytes;
         if self.pending_bytes >= BATCH_BYTES || self.pending.len() >= BATCH_MESSAGES {
             self.hand_over();
@@ -439,7 +619,13 @@ impl Live {
         }
         let mut next = Vec::new();
         while let Ok(mut done) = self.written.try_recv() {
-            done.clear();
+            for job in done.drain(..) {
+                if let Job::Belief { probabilities, .. } = job {
+                    if self.spare_beliefs.len() < SPARE_BELIEFS {
+                        self.spare_beliefs.push(probabilities);
+                    }
+                }
+            }
             next = done;
         }
         let batch = std::mem::replace(&mut self.pending, next);
@@ -459,12 +645,16 @@ impl Live {
         self.hand_over();
         drop(self.to_writer.take());
         match self.writer.take() {
-            Some(writer) => writer.join().unwrap_or_else(|_| {
-                Err(RecordError::Writer {
-                    path: self.path.clone(),
-                    reason: "it panicked".into(),
+            Some((thread, closed)) => {
+                // A polling writer would notice the hang-up only at its next poll.
+                thread.unpark();
+                closed.recv().unwrap_or_else(|_| {
+                    Err(RecordError::Writer {
+                        path: self.path.clone(),
+                        reason: "it panicked".into(),
+                    })
                 })
-            }),
+            }
             None => Ok(()),
         }
     }
@@ -501,10 +691,13 @@ impl RunRecorder {
             .map_err(io)?;
         let (to_writer, jobs) = std::sync::mpsc::sync_channel(QUEUED_BATCHES);
         let (written_tx, written) = std::sync::mpsc::channel();
+        let (closed_tx, closed) = std::sync::mpsc::sync_channel(1);
         let owned = path.to_path_buf();
         let writer = std::thread::Builder::new()
             .name("mcap-writer".into())
-            .spawn(move || write_jobs(owned, file, jobs, written_tx))
+            .spawn(move || {
+                let _ = closed_tx.send(write_jobs(owned, file, jobs, written_tx));
+            })
             .map_err(io)?;
         let live = Live {
             path: path.to_path_buf(),
@@ -512,12 +705,14 @@ impl RunRecorder {
             pending_bytes: 0,
             to_writer: Some(to_writer),
             written,
-            writer: Some(writer),
+            writer: Some((writer.thread().clone(), closed)),
             start_ns: now_ns(),
             tap_times: Vec::new(),
             steps_live: 0,
             decisions_live: 0,
             beliefs: 0,
+            grid: None,
+            spare_beliefs: Vec::new(),
             first_error: None,
         };
         Ok(Self {
@@ -549,6 +744,7 @@ impl RunRecorder {
         RecordedSensor {
             inner: sensor,
             recorder: self.clone(),
+            name: None,
         }
     }
 
@@ -576,13 +772,14 @@ impl RunRecorder {
     /// writes only the log's steps and decisions that were not recorded live.
     pub fn follow_step(&self, step: &FollowStep, decision: Option<&DecisionRecord>) {
         self.with(|live| {
-            let t = live.stamp(step.tap);
-            let header = convert::header(t, WORK_OBJECT_FRAME);
+            let time_ns = live.stamp(step.tap);
             if let Some(d) = decision {
-                live.push(topics::DECISION, t, decision_msg(d, header.clone()), 256);
+                let decision = d.clone();
+                live.push_job(Job::Decision { time_ns, decision }, 256);
                 live.decisions_live += 1;
             }
-            live.push(topics::FOLLOW_STEP, t, follow_step_msg(step, header), 256);
+            let step = step.clone();
+            live.push_job(Job::Step { time_ns, step }, 256);
             live.steps_live += 1;
         });
     }
@@ -688,16 +885,14 @@ fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordEr
             let steps = log_array(log, "steps")?;
             let decisions = log_array(log, "decisions")?;
             for (k, v) in steps.iter().enumerate().skip(live.steps_live) {
-                let s: FollowStep = log_element(v, "steps", k)?;
-                let t = live.stamp(s.tap);
-                let m = follow_step_msg(&s, header(t));
-                live.push(topics::FOLLOW_STEP, t, m, 256);
+                let step: FollowStep = log_element(v, "steps", k)?;
+                let time_ns = live.stamp(step.tap);
+                live.push_job(Job::Step { time_ns, step }, 256);
             }
             for (k, v) in decisions.iter().enumerate().skip(live.decisions_live) {
-                let d: DecisionRecord = log_element(v, "decisions", k)?;
-                let t = live.stamp(d.tap);
-                let m = decision_msg(&d, header(t));
-                live.push(topics::DECISION, t, m, 256);
+                let decision: DecisionRecord = log_element(v, "decisions", k)?;
+                let time_ns = live.stamp(decision.tap);
+                live.push_job(Job::Decision { time_ns, decision }, 256);
             }
             n_taps = steps.len();
             n_decisions = decisions.len();
@@ -1014,12 +1209,8 @@ impl<R: Robot> Robot for RecordedRobot<R> {
     }
     fn move_linear(&mut self, target: &Pose) -> Result<(), DeviceError> {
         self.recorder.with(|live| {
-            let t = now_ns();
-            let m = msg::PoseStamped {
-                header: convert::header(t, WORK_OBJECT_FRAME),
-                pose: convert::pose(target),
-            };
-            live.push(topics::POSE_COMMANDED, t, m, 128);
+            let (time_ns, pose) = (now_ns(), *target);
+            live.push_job(Job::Commanded { time_ns, pose }, 128);
         });
         self.inner.move_linear(target)
     }
@@ -1045,6 +1236,8 @@ impl<R: Robot> Robot for RecordedRobot<R> {
 pub struct RecordedSensor<S> {
     inner: S,
     recorder: RunRecorder,
+    /// The sensor's name, shared by its tap messages.
+    name: Option<Arc<str>>,
 }
 
 impl<S> RecordedSensor<S> {
@@ -1068,30 +1261,23 @@ impl<S: TactileSensor> TactileSensor for RecordedSensor<S> {
     }
     fn record_tap(&mut self, context: &TapContext) -> Result<Tap, DeviceError> {
         let tap = self.inner.record_tap(context)?;
-        let name = self.inner.name().to_string();
+        let sensor = match &self.name {
+            Some(name) if **name == *self.inner.name() => Arc::clone(name),
+            _ => Arc::clone(self.name.insert(Arc::from(self.inner.name()))),
+        };
         self.recorder.with(|live| {
-            let t = now_ns();
-            let index = live.tap_times.len();
-            live.tap_times.push(t);
-            let header = convert::header(t, WORK_OBJECT_FRAME);
-            let pose = convert::pose(&context.pose);
-            let m = msg::Tap {
-                header: header.clone(),
-                index: index as u32,
-                sensor: name,
-                pose,
-                n_samples: tap.n_samples() as u32,
-                n_dims: tap.n_dims() as u32,
-                values: tap.shared_values(),
+            let time_ns = now_ns();
+            let index = live.tap_times.len() as u32;
+            live.tap_times.push(time_ns);
+            let bytes = 4 * tap.n_samples() * tap.n_dims() + 128;
+            let job = Job::Tap {
+                time_ns,
+                index,
+                sensor,
+                pose: context.pose,
+                tap: tap.clone(),
             };
-            let bytes = 4 * m.values.len();
-            live.push(topics::TAP, t, m, bytes);
-            live.push(
-                topics::POSE_MEASURED,
-                t,
-                msg::PoseStamped { header, pose },
-                128,
-            );
+            live.push_job(job, bytes);
         });
         Ok(tap)
     }
@@ -1113,22 +1299,8 @@ impl<P> RecordedPerceiver<P> {
     }
 }
 
-/// About the CDR size of a belief.
-fn belief_bytes(b: &msg::Belief) -> usize {
-    8 * (b.locations.len()
-        + b.identities.len()
-        + b.location_marginal.len()
-        + b.identity_marginal.len())
-}
-
-fn marginals(
-    locations_mm: &[f64],
-    identities_deg: &[f64],
-    p: &[f64],
-    tap: u32,
-    t: u64,
-) -> msg::Belief {
-    let n_id = identities_deg.len().max(1);
+fn marginals(grid: &BeliefGrid, p: &[f64], tap: u32, t: u64) -> msg::Belief {
+    let n_id = grid.identities_rad.len().max(1);
     let total: f64 = p.iter().sum();
     let scale = if total > 0.0 { 1.0 / total } else { 0.0 };
     let location_marginal = p
@@ -1144,8 +1316,8 @@ fn marginals(
     msg::Belief {
         header: convert::header(t, WORK_OBJECT_FRAME),
         tap,
-        locations: locations_mm.iter().map(|&l| convert::m(l)).collect(),
-        identities: identities_deg.iter().map(|&a| convert::rad(a)).collect(),
+        locations: grid.locations_m.clone(),
+        identities: grid.identities_rad.clone(),
         location_marginal,
         identity_marginal,
     }
@@ -1161,12 +1333,10 @@ impl<P: Perceiver> Perceiver for RecordedPerceiver<P> {
     fn reset(&mut self, prior: Option<&[f64]>) -> Result<(), ControlError> {
         self.inner.reset(prior)?;
         if let Some(weights) = prior {
-            let (l, i) = (self.inner.locations_mm(), self.inner.identities_deg());
+            let grid = (self.inner.locations_mm(), self.inner.identities_deg());
             self.recorder.with(|live| {
-                let t = now_ns();
-                let m = marginals(l, i, weights, live.beliefs, t);
-                let bytes = belief_bytes(&m);
-                live.push(topics::PRIOR, t, m, bytes);
+                let tap = live.beliefs;
+                live.belief(topics::PRIOR, now_ns(), tap, grid, weights);
             });
         }
         Ok(())
@@ -1175,17 +1345,9 @@ impl<P: Perceiver> Perceiver for RecordedPerceiver<P> {
         self.inner.observe(tap)?;
         let inner = &self.inner;
         self.recorder.with(|live| {
-            let t = now_ns();
             live.beliefs += 1;
-            let m = marginals(
-                inner.locations_mm(),
-                inner.identities_deg(),
-                inner.probabilities(),
-                live.beliefs,
-                t,
-            );
-            let bytes = belief_bytes(&m);
-            live.push(topics::BELIEF, t, m, bytes);
+            let (tap, grid) = (live.beliefs, (inner.locations_mm(), inner.identities_deg()));
+            live.belief(topics::BELIEF, now_ns(), tap, grid, inner.probabilities());
         });
         Ok(())
     }
