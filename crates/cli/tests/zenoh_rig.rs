@@ -302,6 +302,38 @@ fn a_python_zenoh_peer_decodes_the_pose_topic_as_pose_stamped() {
     );
     let pose: Value = serde_json::from_str(stdout.trim()).unwrap();
     assert_eq!(pose["frame_id"], "work_object");
+    // rmw_zenoh's attachment: a sequence number from 1, a source time in ns, a 16-byte GID.
+    assert!(pose["sequence_number"].as_i64().unwrap() >= 1, "{pose}");
+    let now_ns = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as i64;
+    let age_s = (now_ns - pose["source_timestamp"].as_i64().unwrap()) as f64 * 1e-9;
+    assert!((0.0..600.0).contains(&age_s), "{pose}");
+    assert_eq!(pose["gid_len"], 16, "{pose}");
+    // rmw_zenoh's graph sees the node and its publisher of the pose topic, with its type hash.
+    let tokens: Vec<&str> = pose["tokens"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(Value::as_str)
+        .collect();
+    let split = |t: &&str| t.split('/').map(str::to_string).collect::<Vec<_>>();
+    assert!(
+        tokens
+            .iter()
+            .map(split)
+            .any(|p| p.len() == 9 && p[5] == "NN" && p[8] == "activetouch_arm"),
+        "{tokens:?}"
+    );
+    assert!(
+        tokens.iter().map(split).any(|p| p.len() == 13
+            && p[5] == "MP"
+            && p[9] == "%activetouch%arm%pose"
+            && p[10] == "geometry_msgs::msg::dds_::PoseStamped_"
+            && p[11] == "RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8"),
+        "{tokens:?}"
+    );
     let norm: f64 = ["qx", "qy", "qz", "qw"]
         .iter()
         .map(|k| pose[k].as_f64().unwrap().powi(2))

@@ -10,6 +10,8 @@
 //!   radians, REP-103);
 //! - [`record`]: MCAP run recordings with `ros2msg` schemas, written live through device and
 //!   perceiver wrappers and from a run's JSON log, and read back;
+//! - [`type_hash`]: ROS 2's type-description hashes (REP-2011, `RIHS01_…`) and DDS type
+//!   names, which rmw_zenoh's key expressions carry;
 //! - `zenoh_link` (feature `zenoh`): device nodes and their clients over Zenoh, key expressions
 //!   and payloads after rmw_zenoh's conventions.
 
@@ -17,6 +19,7 @@ pub mod cdr;
 pub mod convert;
 pub mod msg;
 pub mod record;
+pub mod type_hash;
 #[cfg(feature = "zenoh")]
 pub mod zenoh_link;
 

@@ -5,10 +5,12 @@
 //!
 //! Key expressions follow rmw_zenoh's layout, `<domain>/<name>/<type>/<type hash>` — the ROS
 //! name without its leading slash, the DDS-mangled type name (`geometry_msgs::msg::dds_::
-//! PoseStamped_`) — and payloads are CDR with the 4-byte encapsulation header, as rmw_zenoh
-//! sends them. The type-hash segment is [`TYPE_HASH`]: activetouch does not compute ROS 2's
-//! RIHS01 type-description hashes, so a ROS 2 subscriber must match that segment with `*`
-//! (docs/distributed.md has the mapping and what is not covered).
+//! PoseStamped_`), the type's REP-2011 hash ([`crate::type_hash`]) — and payloads are CDR with
+//! the 4-byte encapsulation header, as rmw_zenoh sends them. Each pose publication carries
+//! rmw_zenoh's attachment (sequence number, source timestamp, publisher GID), so a ROS 2 node
+//! on rmw_zenoh that subscribes to the topic receives it. The command and tap services are
+//! activetouch's own (no `.srv` files): their hash segment is [`SERVICE_TYPE_HASH`].
+//! docs/distributed.md has the mapping and what is not covered.
 //!
 //! Sessions are peers with explicit endpoints (`connect`, `listen`) and multicast scouting off,
 //! so a rig works on networks without multicast. A node that does not answer — it stopped,
@@ -25,8 +27,8 @@ use zenoh::Wait;
 
 /// The ROS 2 domain id of the key expressions (`ROS_DOMAIN_ID`'s default).
 pub const DOMAIN: u32 = 0;
-/// The type-hash segment of every key expression (see the module docs).
-pub const TYPE_HASH: &str = "TypeHashNotSupported";
+/// The type-hash segment of the project's own services (see the module docs).
+pub const SERVICE_TYPE_HASH: &str = "TypeHashNotSupported";
 /// How long the loop waits for a robot command's reply (a move blocks until it is done).
 pub const ROBOT_TIMEOUT: Duration = Duration::from_secs(30);
 /// How long the loop waits for a tap.
@@ -34,26 +36,55 @@ pub const SENSOR_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// The key expressions of the device named `name` (`arm`, `probe`).
 pub mod keys {
-    use super::{DOMAIN, TYPE_HASH};
+    use super::{DOMAIN, SERVICE_TYPE_HASH};
+    use crate::msg::{PoseStamped, RosMessage};
+    use crate::type_hash::{dds_type_name, rihs01};
 
-    fn key(name: &str, leaf: &str, type_name: &str) -> String {
-        format!("{DOMAIN}/activetouch/{name}/{leaf}/{type_name}/{TYPE_HASH}")
+    fn key(name: &str, leaf: &str, type_name: &str, hash: &str) -> String {
+        format!("{DOMAIN}/activetouch/{name}/{leaf}/{type_name}/{hash}")
     }
-    /// The robot's pose after every command (`geometry_msgs/msg/PoseStamped`, m, REP-103).
+    /// The robot's pose after every command (`geometry_msgs/msg/PoseStamped`, m, REP-103), on
+    /// the ROS 2 topic `/activetouch/NAME/pose`.
     pub fn pose(name: &str) -> String {
-        key(name, "pose", "geometry_msgs::msg::dds_::PoseStamped_")
+        let def = PoseStamped::DEFINITION;
+        let hash = rihs01(&def).expect("geometry_msgs/msg/PoseStamped has a type hash");
+        key(name, "pose", &dds_type_name(&def), &hash)
     }
+    /// rmw_zenoh's liveliness tokens (its graph discovery, what `ros2 node list` and `ros2
+    /// topic list` read) of the robot node `name` in the session `zid`: the node
+    /// `/activetouch_NAME` (node id 0), and its publisher of [`pose`] (entity id 1) with the
+    /// default QoS (reliable, volatile, keep last 10: every QoS field empty). Names are
+    /// mangled with `%` for `/`.
+    pub fn robot_liveliness(zid: &str, name: &str) -> [String; 2] {
+        let node = format!("@ros2_lv/{DOMAIN}/{zid}/0/0/NN/%/%/activetouch_{name}");
+        let def = PoseStamped::DEFINITION;
+        let hash = rihs01(&def).expect("geometry_msgs/msg/PoseStamped has a type hash");
+        let publisher = format!(
+            "@ros2_lv/{DOMAIN}/{zid}/0/1/MP/%/%/activetouch_{name}/%activetouch%{name}%pose/{}/\
+             {hash}/{DEFAULT_QOS}",
+            dds_type_name(&def)
+        );
+        [node, publisher]
+    }
+    /// rmw_zenoh's QoS segment when every policy is the default one.
+    const DEFAULT_QOS: &str = "::,:,:,:,,";
     /// The robot's command service.
     pub fn robot_command(name: &str) -> String {
         key(
             name,
             "command",
             "activetouch_msgs::srv::dds_::RobotCommand_",
+            SERVICE_TYPE_HASH,
         )
     }
     /// The sensor's tap service.
     pub fn sensor_command(name: &str) -> String {
-        key(name, "tap", "activetouch_msgs::srv::dds_::SensorCommand_")
+        key(
+            name,
+            "tap",
+            "activetouch_msgs::srv::dds_::SensorCommand_",
+            SERVICE_TYPE_HASH,
+        )
     }
 }
 
@@ -558,6 +589,26 @@ trait Serve {
 struct RobotNode<'a> {
     robot: &'a mut dyn Robot,
     publisher: zenoh::pubsub::Publisher<'static>,
+    /// The publisher's GID in rmw_zenoh's attachments (the session's id).
+    gid: [u8; GID_BYTES],
+    /// Pose publications so far.
+    published: i64,
+}
+
+/// Bytes of a ROS 2 GID (`RMW_GID_STORAGE_SIZE`).
+const GID_BYTES: usize = 16;
+
+/// rmw_zenoh's attachment of a publication, as zenoh's serializer (`zenoh::ext`) writes the
+/// tuple `(int64 sequence_number, int64 source_timestamp, std::array<uint8_t, 16> gid)`:
+/// two little-endian i64, then the array as a sequence — its length as a LEB128 varint (16,
+/// one byte), then its bytes.
+pub fn rmw_attachment(sequence_number: i64, source_timestamp_ns: i64, gid: &[u8; 16]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(8 + 8 + 1 + GID_BYTES);
+    out.extend_from_slice(&sequence_number.to_le_bytes());
+    out.extend_from_slice(&source_timestamp_ns.to_le_bytes());
+    out.push(GID_BYTES as u8);
+    out.extend_from_slice(gid);
+    out
 }
 
 impl Serve for RobotNode<'_> {
@@ -593,8 +644,14 @@ impl Serve for RobotNode<'_> {
                 header: convert::header(t, WORK_OBJECT_FRAME),
                 pose,
             };
+            self.published += 1;
+            let attachment = rmw_attachment(self.published, t as i64, &self.gid);
             // A publication nobody receives is not a failure of the command.
-            let _ = self.publisher.put(stamped.to_cdr()).wait();
+            let _ = self
+                .publisher
+                .put(stamped.to_cdr())
+                .attachment(attachment)
+                .wait();
             reply.pose = pose;
         }
         Ok(reply)
@@ -695,8 +752,26 @@ pub fn serve_robot(
         .declare_publisher(keys::pose(name))
         .wait()
         .map_err(link_err)?;
-    let mut node = RobotNode { robot, publisher };
-    serve_loop(session, &keys::robot_command(name), &mut node, stop)
+    // Kept while the node serves: rmw_zenoh's graph sees the node and its pose publisher.
+    let mut tokens = Vec::new();
+    for key in keys::robot_liveliness(&session.zid().to_string(), name) {
+        tokens.push(
+            session
+                .liveliness()
+                .declare_token(key)
+                .wait()
+                .map_err(link_err)?,
+        );
+    }
+    let mut node = RobotNode {
+        robot,
+        publisher,
+        gid: session.zid().to_le_bytes(),
+        published: 0,
+    };
+    let served = serve_loop(session, &keys::robot_command(name), &mut node, stop);
+    drop(tokens);
+    served
 }
 
 /// Serves `sensor` as the node `name` until `stop`, taps on [`keys::sensor_command`].
@@ -849,7 +924,58 @@ mod tests {
     fn key_expressions_follow_rmw_zenoh() {
         assert_eq!(
             keys::pose("arm"),
-            "0/activetouch/arm/pose/geometry_msgs::msg::dds_::PoseStamped_/TypeHashNotSupported"
+            "0/activetouch/arm/pose/geometry_msgs::msg::dds_::PoseStamped_/\
+             RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8"
         );
+        assert_eq!(
+            keys::robot_command("arm"),
+            "0/activetouch/arm/command/activetouch_msgs::srv::dds_::RobotCommand_/\
+             TypeHashNotSupported"
+        );
+    }
+
+    #[test]
+    fn liveliness_tokens_are_laid_out_as_rmw_zenoh_parses_them() {
+        let [node, publisher] = keys::robot_liveliness("a1b2", "arm");
+        assert_eq!(node, "@ros2_lv/0/a1b2/0/0/NN/%/%/activetouch_arm");
+        let parts: Vec<&str> = publisher.split('/').collect();
+        assert_eq!(parts.len(), 13, "{publisher}");
+        assert_eq!(
+            parts[..10],
+            [
+                "@ros2_lv",
+                "0",
+                "a1b2",
+                "0",
+                "1",
+                "MP",
+                "%",
+                "%",
+                "activetouch_arm",
+                "%activetouch%arm%pose"
+            ]
+        );
+        assert_eq!(parts[10], "geometry_msgs::msg::dds_::PoseStamped_");
+        assert!(keys::pose("arm").ends_with(parts[11]));
+        // six QoS fields split by ':', history, deadline and lifespan with two parts, liveliness with three
+        let qos: Vec<Vec<&str>> = parts[12]
+            .split(':')
+            .map(|f| f.split(',').collect())
+            .collect();
+        assert_eq!(
+            qos.iter().map(Vec::len).collect::<Vec<_>>(),
+            [1, 1, 2, 2, 2, 3]
+        );
+    }
+
+    #[test]
+    fn attachments_are_laid_out_as_rmw_zenoh_reads_them() {
+        let gid: [u8; 16] = std::array::from_fn(|i| i as u8 + 1);
+        let a = rmw_attachment(7, 1_700_000_000_000_000_001, &gid);
+        assert_eq!(a.len(), 33);
+        assert_eq!(a[..8], 7i64.to_le_bytes());
+        assert_eq!(a[8..16], 1_700_000_000_000_000_001i64.to_le_bytes());
+        assert_eq!(a[16], 16);
+        assert_eq!(a[17..], gid);
     }
 }

@@ -1,6 +1,7 @@
 //! Independent readers: Python `mcap` + `mcap-ros2-support` and `rosbags` decode every message
 //! of a recorded follow and find the taps, poses and decisions of its JSON log
-//! (`tests/read_recording.py`). The interpreter is `ACTIVETOUCH_ROS_PYTHON` (default `python3`);
+//! (`tests/read_recording.py`), and rosbags' REP-2011 type hashes are the crate's
+//! (`tests/type_hashes.py`). The interpreter is `ACTIVETOUCH_ROS_PYTHON` (default `python3`);
 //! without the packages the test is skipped with the reason printed, unless
 //! `ACTIVETOUCH_REQUIRE_ROS_PY=1` (as `.ci/run` sets it).
 
@@ -82,4 +83,54 @@ fn python_mcap_and_rosbags_read_every_message_and_find_the_log() {
     let out = check(&python, &mcap, &json);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("decision"));
+}
+
+#[test]
+fn type_hashes_are_the_ones_rosbags_computes() {
+    use activetouch_ros::msg::*;
+    use activetouch_ros::type_hash::rihs01;
+    let Some(python) = python() else { return };
+    let definitions = [
+        Time::DEFINITION,
+        Header::DEFINITION,
+        Point::DEFINITION,
+        Point32::DEFINITION,
+        Vector3::DEFINITION,
+        Quaternion::DEFINITION,
+        Pose::DEFINITION,
+        PoseStamped::DEFINITION,
+        PolygonStamped::DEFINITION,
+        Image::DEFINITION,
+        TrueEdge::DEFINITION,
+        Tap::DEFINITION,
+        FollowStep::DEFINITION,
+        Decision::DEFINITION,
+        Belief::DEFINITION,
+        TrajectoryStep::DEFINITION,
+        RunStatus::DEFINITION,
+    ];
+    let hashes: serde_json::Map<String, serde_json::Value> = definitions
+        .iter()
+        .map(|d| (d.name.to_string(), rihs01(d).unwrap().into()))
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("hashes.json");
+    std::fs::write(&file, serde_json::Value::Object(hashes).to_string()).unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = Command::new(&python)
+        .arg(root.join("tests/type_hashes.py"))
+        .arg(&file)
+        .arg(root.join("../../ros/activetouch_msgs/msg"))
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        stdout.lines().filter(|l| l.starts_with("ok ")).count(),
+        definitions.len()
+    );
 }
