@@ -19,12 +19,13 @@
 //! Topics are listed in [`topics`]. A recording error does not stop a run: the first one is kept
 //! and returned by [`RunRecorder::finish`].
 //!
-//! A live recording is written by a thread of its own: the wrappers only copy the values the
-//! messages are built from (without allocating, for the messages of every tap) and hand them
-//! over in batches to a writer that polls for them while they keep coming, so the loop pays
-//! neither for building, encoding, CRCs and file writes nor for waking the writer. Finishing (or dropping the last handle, as when a run panics) hands over what is
-//! left and waits for the file to be closed, so a run that fails mid-way still leaves a readable
-//! recording of everything up to the failure.
+//! A live recording is written by a thread of its own (kept for the process's next
+//! recording): the wrappers only copy the values the messages are built from (without
+//! allocating, for the messages of every tap) and hand them over in batches to a writer that
+//! polls for them while they keep coming, so the loop pays neither for building, encoding,
+//! CRCs and file writes nor for waking the writer. Finishing (or dropping the last handle, as
+//! when a run panics) hands over what is left and waits for the file to be closed, so a run
+//! that fails mid-way still leaves a readable recording of everything up to the failure.
 
 use crate::convert::{self, from_nan, or_nan, point_xy, WORK_OBJECT_FRAME};
 use crate::msg::{self, Definition, RosMessage};
@@ -192,9 +193,14 @@ impl McapRecorder {
                         id
                     }
                 };
+                // rosbag2 keeps the type's REP-2011 hash with each topic.
+                let metadata = match crate::type_hash::rihs01(def) {
+                    Ok(hash) => BTreeMap::from([("topic_type_hash".to_string(), hash)]),
+                    Err(_) => BTreeMap::new(),
+                };
                 let id = self
                     .writer
-                    .add_channel(schema_id, topic, "cdr", &BTreeMap::new())
+                    .add_channel(schema_id, topic, "cdr", &metadata)
                     .map_err(self.mcap_err())?;
                 self.channels.insert(topic.to_string(), (id, 0));
                 (id, 0)
@@ -445,8 +451,74 @@ fn emptied(path: &Path, file: File) -> Result<File, RecordError> {
     Ok(file)
 }
 
-/// The writer thread: empties `file`, writes every job into it, and closes it when the loop
-/// hangs up. Returns the first error; after one it keeps taking jobs (and writing, if the
+/// One recording for a writer thread.
+struct WriterTask {
+    path: PathBuf,
+    file: File,
+    jobs: Receiver<Vec<Job>>,
+    written: Sender<Vec<Job>>,
+    /// Told how the recording ended, once the file is closed.
+    closed: SyncSender<Result<(), RecordError>>,
+}
+
+/// Writer threads done with their recording, waiting for the next (rendezvous channels, so a
+/// task is either taken by a live thread or handed back): a process that records many runs —
+/// a Python session, a benchmark — starts a thread once, not per run (≈ 0.1 ms of the loop's
+/// time, and a new allocator arena and cold buffers for the writer).
+static IDLE_WRITERS: Mutex<Vec<(SyncSender<WriterTask>, std::thread::Thread)>> =
+    Mutex::new(Vec::new());
+
+/// How long a writer thread waits for another recording before it exits.
+const WRITER_IDLE: std::time::Duration = std::time::Duration::from_secs(10);
+
+/// Hands `task` to an idle writer thread, or starts one; returns the thread (to wake it).
+fn start_writer(mut task: WriterTask) -> std::io::Result<std::thread::Thread> {
+    loop {
+        let idle = IDLE_WRITERS.lock().unwrap_or_else(|e| e.into_inner()).pop();
+        let Some((to_thread, thread)) = idle else {
+            break;
+        };
+        match to_thread.send(task) {
+            Ok(()) => return Ok(thread),
+            // It timed out and exited: try the next one.
+            Err(std::sync::mpsc::SendError(back)) => task = back,
+        }
+    }
+    let handle = std::thread::Builder::new()
+        .name("mcap-writer".into())
+        .spawn(move || writer_thread(task))?;
+    Ok(handle.thread().clone())
+}
+
+/// A writer thread: writes its task's recording, offers itself for another, and exits after
+/// [`WRITER_IDLE`] without one.
+fn writer_thread(first: WriterTask) {
+    let (to_me, tasks) = std::sync::mpsc::sync_channel::<WriterTask>(0);
+    let mut task = first;
+    loop {
+        let WriterTask {
+            path,
+            file,
+            jobs,
+            written,
+            closed,
+        } = task;
+        let result = write_jobs(path, file, jobs, written);
+        // Offered before the loop hears the file is closed, so its next recording finds it.
+        IDLE_WRITERS
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .push((to_me.clone(), std::thread::current()));
+        let _ = closed.send(result);
+        match tasks.recv_timeout(WRITER_IDLE) {
+            Ok(next) => task = next,
+            Err(_) => return,
+        }
+    }
+}
+
+/// The writer of one recording: empties `file`, writes every job into it, and closes it when
+/// the loop hangs up. Returns the first error; after one it keeps taking jobs (and writing, if the
 /// MCAP writer still can), so the loop never blocks on a dead writer.
 fn write_jobs(
     path: PathBuf,
@@ -692,20 +764,21 @@ impl RunRecorder {
         let (to_writer, jobs) = std::sync::mpsc::sync_channel(QUEUED_BATCHES);
         let (written_tx, written) = std::sync::mpsc::channel();
         let (closed_tx, closed) = std::sync::mpsc::sync_channel(1);
-        let owned = path.to_path_buf();
-        let writer = std::thread::Builder::new()
-            .name("mcap-writer".into())
-            .spawn(move || {
-                let _ = closed_tx.send(write_jobs(owned, file, jobs, written_tx));
-            })
-            .map_err(io)?;
+        let task = WriterTask {
+            path: path.to_path_buf(),
+            file,
+            jobs,
+            written: written_tx,
+            closed: closed_tx,
+        };
+        let writer = start_writer(task).map_err(io)?;
         let live = Live {
             path: path.to_path_buf(),
             pending: Vec::new(),
             pending_bytes: 0,
             to_writer: Some(to_writer),
             written,
-            writer: Some((writer.thread().clone(), closed)),
+            writer: Some((writer, closed)),
             start_ns: now_ns(),
             tap_times: Vec::new(),
             steps_live: 0,

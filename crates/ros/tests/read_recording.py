@@ -7,7 +7,9 @@ Reader 2: `rosbags` (its own MCAP reader, its own message-definition parser and 
 
 Both must decode every message of every topic, and find the JSON log's steps (commanded and
 measured positions), its decisions and its status; the measured poses must be the steps' sensor
-positions. Positions are metres in the MCAP and millimetres in the log (REP-103).
+positions. Positions are metres in the MCAP and millimetres in the log (REP-103). Every channel
+carries its type's REP-2011 hash (`topic_type_hash`, as rosbag2 writes it), which must be the
+one rosbags computes from the schema in the file.
 
 usage: read_recording.py RUN.mcap RUN.json   (exit 0 and a JSON summary on stdout when all agree)
 """
@@ -89,14 +91,15 @@ def read_with_mcap(path):
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
-    out, total = {}, 0
+    out, total, hashes = {}, 0, {}
     with open(path, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         for schema, channel, _message, decoded in reader.iter_decoded_messages():
             check(schema.encoding == "ros2msg" and channel.message_encoding == "cdr", "encodings")
             out.setdefault(channel.topic, []).append(decoded)
+            hashes[channel.topic] = channel.metadata.get("topic_type_hash")
             total += 1
-    return out, total
+    return out, total, hashes
 
 
 def read_with_rosbags(path):
@@ -107,18 +110,23 @@ def read_with_rosbags(path):
         for connection, _timestamp, raw in reader.messages():
             out.setdefault(connection.topic, []).append(reader.deserialize(raw, connection.msgtype))
             total += 1
-    return out, total
+        hashes = {c.topic: reader.typestore.hash_rihs01(c.msgtype) for c in reader.connections}
+    return out, total, hashes
 
 
 def main():
     mcap_path, log_path = sys.argv[1], sys.argv[2]
     log = json.loads(Path(log_path).read_text())
-    summary = {}
+    summary, hashes = {}, {}
     for name, read in (("mcap", read_with_mcap), ("rosbags", read_with_rosbags)):
-        messages, total = read(mcap_path)
+        messages, total, hashes[name] = read(mcap_path)
         summary[name] = compare(name, messages, log)
         summary[name]["messages"] = total
     check(summary["mcap"] == summary["rosbags"], f"the two readers disagree: {summary}")
+    for topic, recorded in hashes["mcap"].items():
+        check(recorded == hashes["rosbags"][topic],
+              f"{topic}: topic_type_hash {recorded}, rosbags computes {hashes['rosbags'][topic]}")
+    summary["type_hashes_checked"] = len(hashes["mcap"])
     print(json.dumps(summary))
 
 

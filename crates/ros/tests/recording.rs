@@ -185,6 +185,43 @@ fn a_manipulation_log_round_trips() {
 }
 
 #[test]
+fn many_recordings_in_one_process_in_turn_and_at_once_are_each_complete() {
+    // Writer threads are reused from one recording to the next: each file must still hold
+    // exactly its own run, whether the recordings follow each other or overlap.
+    let dir = tempfile::tempdir().unwrap();
+    let log = |k: usize| {
+        json!({
+            "status": "finished", "seed": k,
+            "steps": (0..k + 1).map(|i| json!({
+                "t_s": i as f64, "target_mm": 0.0, "commanded_mm": 0.0, "believed_mm": 0.0,
+                "true_mm": null, "move_classes": 0, "map_probability": null,
+                "credible_90_mm": null}))
+            .collect::<Vec<_>>(),
+        })
+    };
+    let record = |k: usize| {
+        let path = dir.path().join(format!("run{k}.mcap"));
+        record_run_log(&path, "manipulate", &log(k)).unwrap();
+        path
+    };
+    let in_turn: Vec<_> = (0..12).map(record).collect();
+    let at_once: Vec<_> = std::thread::scope(|s| {
+        let handles: Vec<_> = (12..20).map(|k| s.spawn(move || record(k))).collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for (k, path) in in_turn.iter().chain(&at_once).enumerate() {
+        let rec = read_recording(path).unwrap();
+        assert_eq!(
+            rec.counts[topics::TRAJECTORY_STEP],
+            k + 1,
+            "{}",
+            path.display()
+        );
+        assert_eq!(rec.log["seed"], k, "{}", path.display());
+    }
+}
+
+#[test]
 fn a_log_of_the_wrong_shape_is_an_error_naming_the_key() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.mcap");
