@@ -40,15 +40,25 @@ pub mod keys {
     use crate::msg::{PoseStamped, RosMessage};
     use crate::type_hash::{dds_type_name, rihs01};
 
+    /// The ROS 2 name (without its leading slash) of the device `name`'s topic or service
+    /// `leaf`.
+    fn ros_name(name: &str, leaf: &str) -> String {
+        format!("activetouch/{name}/{leaf}")
+    }
     fn key(name: &str, leaf: &str, type_name: &str, hash: &str) -> String {
-        format!("{DOMAIN}/activetouch/{name}/{leaf}/{type_name}/{hash}")
+        format!("{DOMAIN}/{}/{type_name}/{hash}", ros_name(name, leaf))
+    }
+    /// The pose topic's DDS type name and type hash.
+    fn pose_type() -> (String, String) {
+        let def = PoseStamped::DEFINITION;
+        let hash = rihs01(&def).expect("geometry_msgs/msg/PoseStamped has a type hash");
+        (dds_type_name(&def), hash)
     }
     /// The robot's pose after every command (`geometry_msgs/msg/PoseStamped`, m, REP-103), on
     /// the ROS 2 topic `/activetouch/NAME/pose`.
     pub fn pose(name: &str) -> String {
-        let def = PoseStamped::DEFINITION;
-        let hash = rihs01(&def).expect("geometry_msgs/msg/PoseStamped has a type hash");
-        key(name, "pose", &dds_type_name(&def), &hash)
+        let (type_name, hash) = pose_type();
+        key(name, "pose", &type_name, &hash)
     }
     /// rmw_zenoh's liveliness tokens (its graph discovery, what `ros2 node list` and `ros2
     /// topic list` read) of the robot node `name` in the session `zid`: the node
@@ -56,15 +66,17 @@ pub mod keys {
     /// default QoS (reliable, volatile, keep last 10: every QoS field empty). Names are
     /// mangled with `%` for `/`.
     pub fn robot_liveliness(zid: &str, name: &str) -> [String; 2] {
-        let node = format!("@ros2_lv/{DOMAIN}/{zid}/0/0/NN/%/%/activetouch_{name}");
-        let def = PoseStamped::DEFINITION;
-        let hash = rihs01(&def).expect("geometry_msgs/msg/PoseStamped has a type hash");
+        // entity `id` of kind `kind` of node 0 (enclave and namespace `/`)
+        let entity = |id: u32, kind: &str| {
+            format!("@ros2_lv/{DOMAIN}/{zid}/0/{id}/{kind}/%/%/activetouch_{name}")
+        };
+        let (type_name, hash) = pose_type();
+        let topic = format!("/{}", ros_name(name, "pose")).replace('/', "%");
         let publisher = format!(
-            "@ros2_lv/{DOMAIN}/{zid}/0/1/MP/%/%/activetouch_{name}/%activetouch%{name}%pose/{}/\
-             {hash}/{DEFAULT_QOS}",
-            dds_type_name(&def)
+            "{}/{topic}/{type_name}/{hash}/{DEFAULT_QOS}",
+            entity(1, "MP")
         );
-        [node, publisher]
+        [entity(0, "NN"), publisher]
     }
     /// rmw_zenoh's QoS segment when every policy is the default one.
     const DEFAULT_QOS: &str = "::,:,:,:,,";
@@ -602,7 +614,11 @@ const GID_BYTES: usize = 16;
 /// tuple `(int64 sequence_number, int64 source_timestamp, std::array<uint8_t, 16> gid)`:
 /// two little-endian i64, then the array as a sequence — its length as a LEB128 varint (16,
 /// one byte), then its bytes.
-pub fn rmw_attachment(sequence_number: i64, source_timestamp_ns: i64, gid: &[u8; 16]) -> Vec<u8> {
+pub fn rmw_attachment(
+    sequence_number: i64,
+    source_timestamp_ns: i64,
+    gid: &[u8; GID_BYTES],
+) -> Vec<u8> {
     let mut out = Vec::with_capacity(8 + 8 + 1 + GID_BYTES);
     out.extend_from_slice(&sequence_number.to_le_bytes());
     out.extend_from_slice(&source_timestamp_ns.to_le_bytes());
