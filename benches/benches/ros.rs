@@ -3,11 +3,14 @@
 //! tap, commanded and measured pose, belief, step and decision, then the rest of the run log),
 //! as `activetouch follow --record` records it. The world and the perceiver (a copy of the
 //! trained model) are built outside the timing; the recorded run's timing starts before its
-//! file is created (replacing the last run's) and ends once it is closed. Budget: recording
-//! ≤ 2 % of the follow's wall time.
+//! file is created (replacing the last run's) and ends once it is closed. Both runs end as the
+//! command does: the run log is serialized as pretty JSON (its write to the file and sync are
+//! left out); a recorded run hands the log to the recording's writer first, which completes and
+//! closes the MCAP meanwhile.
+//! Budget: recording ≤ 2 % of the follow's wall time.
 //!
-//! Besides criterion's estimates of each, the bench runs the two interleaved (plain, recorded,
-//! plain, …; the same run each time, same seed) and prints the median of the per-pair ratios
+//! Besides criterion's estimates of each, the bench runs the two interleaved (pairs of a plain
+//! and a recorded run, which first alternating; the same run each time, same seed) and prints the median of the per-pair ratios
 //! recorded / plain, so a machine busy with other work loads both sides alike; the same for
 //! the CPU time of the run's own thread (what the loop itself spends on recording, and what
 //! the writer thread's work on the other core slows it by), and the wall time from the last
@@ -70,6 +73,13 @@ impl Bench {
         })
     }
 
+    /// The run log as `activetouch follow` writes its `--out`, pretty JSON. The command then
+    /// writes it to the file and syncs it; that is left out (tens of ms on this disk, it would
+    /// dilute the ratio).
+    fn write_log(log: &serde_json::Value) {
+        black_box(serde_json::to_string_pretty(log).expect("JSON"));
+    }
+
     /// One follow on a fresh world; with `record`, recorded to `path` as `activetouch follow
     /// --record` records it (steps and decisions live, the rest of the log at the end). The
     /// world's and the perceiver's construction are excluded from the timings.
@@ -98,8 +108,7 @@ impl Bench {
                     hooks,
                 )
                 .expect("run");
-                // A command writes its log whether or not it records.
-                black_box(self.log(&run));
+                Self::write_log(&self.log(&run));
                 (black_box(run).steps.len(), Duration::ZERO)
             }
             Some(path) => {
@@ -123,8 +132,10 @@ impl Bench {
                 )
                 .expect("run");
                 let last_tap = Instant::now();
-                let log = self.log(&run);
-                rec.finish("follow", &log).expect("finish");
+                let log = std::sync::Arc::new(self.log(&run));
+                let finishing = rec.finish_in_background("follow", log.clone());
+                Self::write_log(&log);
+                finishing.wait().expect("finish");
                 (black_box(run).steps.len(), last_tap.elapsed())
             }
         };
@@ -162,13 +173,19 @@ fn ros(c: &mut Criterion) {
     let path = dir.join("run.mcap");
 
     // Interleaved pairs: the ratio recorded / plain of each pair, then its median.
-    let pairs = 41;
+    let pairs = 101;
     let (mut plain, mut recorded, mut wall, mut cpu, mut finish) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut n_taps = 0;
     for _ in 0..pairs {
-        let p = bench.run(None);
-        let r = bench.run(Some(&path));
+        // Which runs first alternates, so a drift in the machine's speed favours neither.
+        let (p, r) = if plain.len() % 2 == 0 {
+            let p = bench.run(None);
+            (p, bench.run(Some(&path)))
+        } else {
+            let r = bench.run(Some(&path));
+            (bench.run(None), r)
+        };
         n_taps = p.taps;
         plain.push(p.wall.as_secs_f64() * 1e3);
         recorded.push(r.wall.as_secs_f64() * 1e3);

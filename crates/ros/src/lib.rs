@@ -26,6 +26,6 @@ pub mod zenoh_link;
 pub use cdr::{CdrError, CdrReader, CdrWriter};
 pub use msg::RosMessage;
 pub use record::{
-    read_recording, record_follow_run, record_run_log, McapRecorder, RecordError, Recording,
-    RunRecorder,
+    read_recording, record_follow_run, record_run_log, Finishing, McapRecorder, RecordError,
+    Recording, RunRecorder,
 };

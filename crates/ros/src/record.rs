@@ -185,18 +185,19 @@ impl McapRecorder {
                 let schema_id = match self.schemas.get(def.name) {
                     Some(&id) => id,
                     None => {
+                        let schema = described(def);
                         let id = self
                             .writer
-                            .add_schema(def.name, "ros2msg", def.schema_text().as_bytes())
+                            .add_schema(def.name, "ros2msg", schema.text.as_bytes())
                             .map_err(self.mcap_err())?;
                         self.schemas.insert(def.name, id);
                         id
                     }
                 };
                 // rosbag2 keeps the type's REP-2011 hash with each topic.
-                let metadata = match crate::type_hash::rihs01(def) {
-                    Ok(hash) => BTreeMap::from([("topic_type_hash".to_string(), hash)]),
-                    Err(_) => BTreeMap::new(),
+                let metadata = match &described(def).hash {
+                    Some(hash) => BTreeMap::from([("topic_type_hash".to_string(), hash.clone())]),
+                    None => BTreeMap::new(),
                 };
                 let id = self
                     .writer
@@ -248,6 +249,40 @@ impl McapRecorder {
             path: self.path.clone(),
             source: e.into_error(),
         })
+    }
+}
+
+/// What a recording writes about a message type the first time it is used: its `ros2msg`
+/// schema and its REP-2011 hash.
+struct Described {
+    text: String,
+    hash: Option<String>,
+}
+
+/// Described types, by name: worked out once per process. The hash alone is about 30 µs, and
+/// the types first written at the end of a run (its status, the outline) would otherwise
+/// cost that while the loop waits for the file to close.
+static DESCRIBED: Mutex<BTreeMap<&'static str, Arc<Described>>> = Mutex::new(BTreeMap::new());
+
+fn described(def: &Definition) -> Arc<Described> {
+    let mut cache = DESCRIBED.lock().unwrap_or_else(|e| e.into_inner());
+    Arc::clone(cache.entry(def.name).or_insert_with(|| {
+        Arc::new(Described {
+            text: def.schema_text(),
+            hash: crate::type_hash::rihs01(def).ok(),
+        })
+    }))
+}
+
+/// The types a recording first writes when the run has ended, described by the writer while
+/// the run goes on.
+fn describe_end_of_run_types() {
+    for def in [
+        msg::RunStatus::DEFINITION,
+        msg::PolygonStamped::DEFINITION,
+        msg::TrajectoryStep::DEFINITION,
+    ] {
+        described(&def);
     }
 }
 
@@ -313,6 +348,13 @@ enum Job {
     Metadata {
         name: &'static str,
         values: BTreeMap<String, String>,
+    },
+    /// The run log, written as [`RunRecorder::finish`] would write it (the recording's last
+    /// job, see [`RunRecorder::finish_in_background`]).
+    Log {
+        command: String,
+        log: Arc<Value>,
+        stamps: Box<Stamps>,
     },
 }
 
@@ -382,6 +424,20 @@ impl Job {
                 message,
             } => encoded(topic, *time_ns, message.as_ref()),
             Job::Metadata { name, values } => mcap.write_metadata(name, std::mem::take(values)),
+            Job::Log {
+                command,
+                log,
+                stamps,
+            } => {
+                let mut first_error = None;
+                let mut write = |mut job: Job, _bytes: usize| {
+                    if let Err(e) = job.write(mcap, buffer) {
+                        first_error.get_or_insert(e);
+                    }
+                };
+                write_log(stamps, &mut write, command, log)?;
+                first_error.map_or(Ok(()), Err)
+            }
         }
     }
 }
@@ -534,6 +590,7 @@ fn write_jobs(
             return Err(e);
         }
     };
+    describe_end_of_run_types();
     let mut first_error = None;
     let mut buffer = Vec::new();
     let mut unflushed = false;
@@ -595,13 +652,7 @@ struct Live {
     /// The writer thread, and where it says how the recording ended once the file is closed
     /// (waiting for that, not for the thread to exit, saves the loop a few hundred µs).
     writer: Option<(std::thread::Thread, Receiver<Result<(), RecordError>>)>,
-    start_ns: u64,
-    /// When each tap was recorded (live), so the log's step k carries tap k's time.
-    tap_times: Vec<u64>,
-    /// Steps and decisions of a `follow` recorded live ([`RunRecorder::follow_step`]): the
-    /// log's first ones, which finishing does not write again.
-    steps_live: usize,
-    decisions_live: usize,
+    stamps: Stamps,
     beliefs: u32,
     /// The grid of the beliefs recorded so far.
     grid: Option<Arc<BeliefGrid>>,
@@ -610,7 +661,19 @@ struct Live {
     first_error: Option<RecordError>,
 }
 
-impl Live {
+/// What the run log's messages are stamped from, and which of them were recorded live.
+#[derive(Default)]
+struct Stamps {
+    start_ns: u64,
+    /// When each tap was recorded (live), so the log's step k carries tap k's time.
+    tap_times: Vec<u64>,
+    /// Steps and decisions of a `follow` recorded live ([`RunRecorder::follow_step`]): the
+    /// log's first ones, which finishing does not write again.
+    steps_live: usize,
+    decisions_live: usize,
+}
+
+impl Stamps {
     /// The time of tap `k`: when it was recorded live, or (a log without live taps) 1 µs
     /// per tap after the start.
     fn stamp(&self, k: usize) -> u64 {
@@ -618,6 +681,25 @@ impl Live {
             .get(k)
             .copied()
             .unwrap_or(self.start_ns + 1000 * k as u64)
+    }
+}
+
+/// A job writing `message` on `topic`.
+fn message_job<M: RosMessage + Send + 'static>(
+    topic: &'static str,
+    time_ns: u64,
+    message: M,
+) -> Job {
+    Job::Message {
+        topic,
+        time_ns,
+        message: Box::new(message),
+    }
+}
+
+impl Live {
+    fn stamp(&self, k: usize) -> u64 {
+        self.stamps.stamp(k)
     }
 
     /// Records the belief `p` over the perceiver's classes on `topic`.
@@ -665,15 +747,7 @@ impl Live {
         message: M,
         bytes: usize,
     ) {
-        let message = Box::new(message);
-        self.push_job(
-            Job::Message {
-                topic,
-                time_ns,
-                message,
-            },
-            bytes,
-        );
+        self.push_job(message_job(topic, time_ns, message), bytes);
     }
 
     /// Records `job`; `bytes` is about the size of its messages.
@@ -720,7 +794,7 @@ impl Live {
             Some((thread, closed)) => {
                 // A polling writer would notice the hang-up only at its next poll.
                 thread.unpark();
-                closed.recv().unwrap_or_else(|_| {
+                closed_soon(&closed).unwrap_or_else(|| {
                     Err(RecordError::Writer {
                         path: self.path.clone(),
                         reason: "it panicked".into(),
@@ -728,6 +802,26 @@ impl Live {
                 })
             }
             None => Ok(()),
+        }
+    }
+}
+
+/// How long the loop spins for the writer to close the file before it blocks: about what
+/// closing takes (its last messages, the summary). A blocked thread is woken by a system call
+/// from the writer, which in a VM is also an interrupt to this core: tens of µs more.
+const CLOSE_SPIN: std::time::Duration = std::time::Duration::from_millis(2);
+
+/// What the writer says once it has closed the file (`None`: it died without saying).
+fn closed_soon(closed: &Receiver<Result<(), RecordError>>) -> Option<Result<(), RecordError>> {
+    let spin_until = std::time::Instant::now() + CLOSE_SPIN;
+    loop {
+        match closed.try_recv() {
+            Ok(result) => return Some(result),
+            Err(TryRecvError::Disconnected) => return None,
+            Err(TryRecvError::Empty) if std::time::Instant::now() < spin_until => {
+                std::hint::spin_loop()
+            }
+            Err(TryRecvError::Empty) => return closed.recv().ok(),
         }
     }
 }
@@ -779,10 +873,10 @@ impl RunRecorder {
             to_writer: Some(to_writer),
             written,
             writer: Some((writer, closed)),
-            start_ns: now_ns(),
-            tap_times: Vec::new(),
-            steps_live: 0,
-            decisions_live: 0,
+            stamps: Stamps {
+                start_ns: now_ns(),
+                ..Stamps::default()
+            },
             beliefs: 0,
             grid: None,
             spare_beliefs: Vec::new(),
@@ -849,17 +943,17 @@ impl RunRecorder {
             if let Some(d) = decision {
                 let decision = d.clone();
                 live.push_job(Job::Decision { time_ns, decision }, 256);
-                live.decisions_live += 1;
+                live.stamps.decisions_live += 1;
             }
             let step = step.clone();
             live.push_job(Job::Step { time_ns, step }, 256);
-            live.steps_live += 1;
+            live.stamps.steps_live += 1;
         });
     }
 
     /// Taps recorded live so far.
     pub fn taps_recorded(&self) -> usize {
-        self.lock().as_ref().map_or(0, |l| l.tap_times.len())
+        self.lock().as_ref().map_or(0, |l| l.stamps.tap_times.len())
     }
 
     /// Writes the run log (`run.json`'s value) as typed messages and metadata, closes the file,
@@ -867,13 +961,64 @@ impl RunRecorder {
     /// or `collect`; the log's `steps` and `decisions` must have the shapes those commands
     /// write. Calling it a second time is an error.
     pub fn finish(&self, command: &str, log: &Value) -> Result<(), RecordError> {
+        // Written on this thread: handing `log` to the writer would mean copying it.
         let Some(mut live) = self.lock().take() else {
             return Err(RecordError::Log(
                 "the recording was already finished".into(),
             ));
         };
-        let result = write_log(&mut live, command, log);
+        let stamps = std::mem::take(&mut live.stamps);
+        let result = write_log(
+            &stamps,
+            &mut |job, bytes| live.push_job(job, bytes),
+            command,
+            log,
+        );
         live.keep(result);
+        let closed = live.close();
+        match live.first_error.take() {
+            Some(e) => Err(e),
+            None => closed,
+        }
+    }
+
+    /// [`finish`](Self::finish) on the writer thread: it writes the run log and closes the
+    /// file while the caller goes on (a command writes its JSON log meanwhile), and
+    /// [`Finishing::wait`] returns what `finish` would have.
+    pub fn finish_in_background(&self, command: &str, log: Arc<Value>) -> Finishing {
+        let Some(mut live) = self.lock().take() else {
+            return Finishing {
+                live: Err(RecordError::Log(
+                    "the recording was already finished".into(),
+                )),
+            };
+        };
+        let stamps = Box::new(std::mem::take(&mut live.stamps));
+        let command = command.to_string();
+        live.pending.push(Job::Log {
+            command,
+            log,
+            stamps,
+        });
+        live.hand_over();
+        drop(live.to_writer.take());
+        if let Some((thread, _)) = &live.writer {
+            thread.unpark();
+        }
+        Finishing { live: Ok(live) }
+    }
+}
+
+/// A recording its writer thread is completing from the run log
+/// ([`RunRecorder::finish_in_background`]). Dropping it waits, as [`Finishing::wait`] does.
+pub struct Finishing {
+    live: Result<Live, RecordError>,
+}
+
+impl Finishing {
+    /// Waits for the file to be closed; returns the first error of the whole recording.
+    pub fn wait(self) -> Result<(), RecordError> {
+        let mut live = self.live?;
         let closed = live.close();
         match live.first_error.take() {
             Some(e) => Err(e),
@@ -943,12 +1088,17 @@ fn true_edge(t: &Option<TrueEdge>) -> (bool, msg::TrueEdge) {
     }
 }
 
-fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordError> {
+fn write_log(
+    stamps: &Stamps,
+    emit: &mut dyn FnMut(Job, usize),
+    command: &str,
+    log: &Value,
+) -> Result<(), RecordError> {
     let Some(object) = log.as_object() else {
         return Err(RecordError::Log("not a JSON object".into()));
     };
     let header = |t: u64| convert::header(t, WORK_OBJECT_FRAME);
-    let mut n_taps = live.tap_times.len();
+    let mut n_taps = stamps.tap_times.len();
     let mut n_decisions = 0;
     let mut typed = vec!["steps"];
     match command {
@@ -957,15 +1107,15 @@ fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordEr
             // Those recorded live are not read again (they came typed from the loop).
             let steps = log_array(log, "steps")?;
             let decisions = log_array(log, "decisions")?;
-            for (k, v) in steps.iter().enumerate().skip(live.steps_live) {
+            for (k, v) in steps.iter().enumerate().skip(stamps.steps_live) {
                 let step: FollowStep = log_element(v, "steps", k)?;
-                let time_ns = live.stamp(step.tap);
-                live.push_job(Job::Step { time_ns, step }, 256);
+                let time_ns = stamps.stamp(step.tap);
+                emit(Job::Step { time_ns, step }, 256);
             }
-            for (k, v) in decisions.iter().enumerate().skip(live.decisions_live) {
+            for (k, v) in decisions.iter().enumerate().skip(stamps.decisions_live) {
                 let decision: DecisionRecord = log_element(v, "decisions", k)?;
-                let time_ns = live.stamp(decision.tap);
-                live.push_job(Job::Decision { time_ns, decision }, 256);
+                let time_ns = stamps.stamp(decision.tap);
+                emit(Job::Decision { time_ns, decision }, 256);
             }
             n_taps = steps.len();
             n_decisions = decisions.len();
@@ -973,9 +1123,9 @@ fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordEr
         "manipulate" => {
             let steps: Vec<ManipulateStep> = log_field(log, "steps")?;
             for (k, s) in steps.iter().enumerate() {
-                let t = live.stamp(k);
+                let t = stamps.stamp(k);
                 let m = trajectory_step_msg(k, s, header(t));
-                live.push(topics::TRAJECTORY_STEP, t, m, 256);
+                emit(message_job(topics::TRAJECTORY_STEP, t, m), 256);
             }
             n_taps = steps.len();
         }
@@ -986,8 +1136,8 @@ fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordEr
             )))
         }
     }
-    let end = now_ns().max(live.stamp(n_taps));
-    let start_ns = live.start_ns;
+    let end = now_ns().max(stamps.stamp(n_taps));
+    let start_ns = stamps.start_ns;
     let polygon =
         |key: &str, value: Option<&Value>| -> Result<Option<msg::PolygonStamped>, RecordError> {
             match value {
@@ -1004,12 +1154,12 @@ fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordEr
         };
     if let Some(p) = polygon("outline_mm", object.get("outline_mm"))? {
         let bytes = 12 * p.points.len();
-        live.push(topics::OUTLINE, start_ns, p, bytes);
+        emit(message_job(topics::OUTLINE, start_ns, p), bytes);
     }
     let contour = object.get("vision").and_then(|v| v.get("contour_mm"));
     if let Some(p) = polygon("vision.contour_mm", contour)? {
         let bytes = 12 * p.points.len();
-        live.push(topics::CONTOUR, start_ns, p, bytes);
+        emit(message_job(topics::CONTOUR, start_ns, p), bytes);
     }
     let text = |key: &str| match object.get(key) {
         Some(Value::String(s)) => s.clone(),
@@ -1025,7 +1175,7 @@ fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordEr
         n_taps: n_taps as u32,
         n_decisions: n_decisions as u32,
     };
-    live.push(topics::STATUS, end, status, 256);
+    emit(message_job(topics::STATUS, end, status), 256);
     let mut meta = BTreeMap::new();
     meta.insert("command".to_string(), command.to_string());
     for (k, v) in object {
@@ -1033,10 +1183,13 @@ fn write_log(live: &mut Live, command: &str, log: &Value) -> Result<(), RecordEr
             meta.insert(format!("log.{k}"), v.to_string());
         }
     }
-    live.pending.push(Job::Metadata {
-        name: RUN_METADATA,
-        values: meta,
-    });
+    emit(
+        Job::Metadata {
+            name: RUN_METADATA,
+            values: meta,
+        },
+        0,
+    );
     Ok(())
 }
 
@@ -1340,8 +1493,8 @@ impl<S: TactileSensor> TactileSensor for RecordedSensor<S> {
         };
         self.recorder.with(|live| {
             let time_ns = now_ns();
-            let index = live.tap_times.len() as u32;
-            live.tap_times.push(time_ns);
+            let index = live.stamps.tap_times.len() as u32;
+            live.stamps.tap_times.push(time_ns);
             let bytes = 4 * tap.n_samples() * tap.n_dims() + 128;
             let job = Job::Tap {
                 time_ns,

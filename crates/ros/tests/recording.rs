@@ -6,7 +6,7 @@ mod common;
 use activetouch_ros::msg::RosMessage;
 use activetouch_ros::record::{record_run_log, topics};
 use activetouch_ros::{msg, read_recording};
-use common::{assert_json_close, follow_disk, follow_disk_with};
+use common::{assert_json_close, follow_disk, follow_disk_unfinished, follow_disk_with};
 use serde_json::json;
 
 #[test]
@@ -97,6 +97,38 @@ fn steps_recorded_live_or_from_the_log_make_the_same_recording() {
     }
     assert_eq!(a.counts[topics::FOLLOW_STEP], run.steps.len());
     assert_eq!(a.counts[topics::DECISION], run.decisions.len());
+}
+
+#[test]
+fn finishing_in_the_background_makes_the_same_recording() {
+    let dir = tempfile::tempdir().unwrap();
+    let (here, background) = (dir.path().join("here.mcap"), dir.path().join("bg.mcap"));
+    let (_, log) = follow_disk(Some(&here), None);
+    let (_, log_again, recorder) = follow_disk_unfinished(Some(&background), None, true);
+    assert_eq!(log, log_again);
+    let recorder = recorder.unwrap();
+    let finishing = recorder.finish_in_background("follow", std::sync::Arc::new(log_again));
+    // Finished once only, however it was asked.
+    assert!(recorder.finish("follow", &log).is_err());
+    finishing.wait().unwrap();
+    let (a, b) = (
+        read_recording(&here).unwrap(),
+        read_recording(&background).unwrap(),
+    );
+    assert_json_close(&a.log, &b.log, "log");
+    assert_eq!(a.counts, b.counts);
+    assert_eq!(a.status.unwrap().n_taps, b.status.unwrap().n_taps);
+    assert_eq!(a.taps.len(), b.taps.len());
+
+    // A bad log is reported by the wait, and what was recorded live is kept.
+    let bad = dir.path().join("bad.mcap");
+    let (run, _, recorder) = follow_disk_unfinished(Some(&bad), None, true);
+    let finishing = recorder
+        .unwrap()
+        .finish_in_background("follow", std::sync::Arc::new(json!({"steps": 3})));
+    let err = finishing.wait().unwrap_err();
+    assert!(err.to_string().contains("`steps`"), "{err}");
+    assert_eq!(read_recording(&bad).unwrap().taps.len(), run.steps.len());
 }
 
 #[test]

@@ -216,10 +216,10 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
             v.episodes_with_visual_prior + v.episodes_with_uniform_prior
         );
     }
-    let written = write_json(&out, report);
-    if let Some(r) = &recording {
-        r.finish("follow", &serde_json::to_value(report)?);
-    }
+    let written = match &recording {
+        Some(r) => r.finish_while("follow", report, || write_json(&out, report)),
+        None => write_json(&out, report),
+    };
     written?;
     if let Some(digest) = &report.link_digest {
         println!("egm: {digest}");
@@ -371,10 +371,10 @@ pub fn manipulate(args: &ManipulateArgs) -> Result<()> {
             (None, _) => String::new(),
         }
     );
-    let written = write_json(&out, &report);
-    if let Some(r) = &recording {
-        r.finish("manipulate", &serde_json::to_value(&report)?);
-    }
+    let written = match &recording {
+        Some(r) => r.finish_while("manipulate", &report, || write_json(&out, &report)),
+        None => write_json(&out, &report),
+    };
     written?;
     if report.recovered == Some(false) {
         return Err(failure(

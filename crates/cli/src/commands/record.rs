@@ -51,7 +51,38 @@ impl Recording {
     /// and closes it. An error here does not change how the run ended: it is printed.
     pub fn finish(&self, command: &str, log: &serde_json::Value) {
         let live_taps = self.recorder.taps_recorded();
-        match self.recorder.finish(command, log) {
+        self.report(live_taps, self.recorder.finish(command, log));
+    }
+
+    /// [`finish`](Self::finish) from `log` on the recording's writer thread while `meanwhile`
+    /// runs (the command writing its JSON log), then waits for the file to be closed; returns
+    /// what `meanwhile` returned.
+    pub fn finish_while<T>(
+        &self,
+        command: &str,
+        log: &impl serde::Serialize,
+        meanwhile: impl FnOnce() -> T,
+    ) -> T {
+        let live_taps = self.recorder.taps_recorded();
+        match serde_json::to_value(log) {
+            Ok(log) => {
+                let finishing = self
+                    .recorder
+                    .finish_in_background(command, std::sync::Arc::new(log));
+                let result = meanwhile();
+                self.report(live_taps, finishing.wait());
+                result
+            }
+            Err(e) => {
+                let result = meanwhile();
+                self.abandon(command, &anyhow::Error::new(e).context("the run log"));
+                result
+            }
+        }
+    }
+
+    fn report(&self, live_taps: usize, finished: Result<(), activetouch_ros::RecordError>) {
+        match finished {
             Ok(()) if live_taps > 0 => {
                 eprintln!("recorded {live_taps} taps in {}", self.path.display())
             }

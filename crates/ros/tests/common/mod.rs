@@ -66,6 +66,19 @@ pub fn follow_disk_with(
     fail_at: Option<usize>,
     live_steps: bool,
 ) -> (FollowRun, Value) {
+    let (run, log, recorder) = follow_disk_unfinished(mcap, fail_at, live_steps);
+    if let Some(rec) = recorder {
+        rec.finish("follow", &log).unwrap();
+    }
+    (run, log)
+}
+
+/// [`follow_disk_with`], leaving the recording to be finished.
+pub fn follow_disk_unfinished(
+    mcap: Option<&Path>,
+    fail_at: Option<usize>,
+    live_steps: bool,
+) -> (FollowRun, Value, Option<RunRecorder>) {
     let (setup, model) = trained();
     let object = Object::disk([0.0, 0.0], 30.0).unwrap();
     let world = SimWorld::physics_edge(setup.clone(), object.clone(), SEED);
@@ -128,10 +141,7 @@ pub fn follow_disk_with(
         "error": error,
         "egm": null,
     });
-    if let Some(rec) = recorder {
-        rec.finish("follow", &log).unwrap();
-    }
-    (run, log)
+    (run, log, recorder)
 }
 
 /// JSON values equal, numbers within a relative 1e-9 (mm → m → mm is not exact in binary).
