@@ -3,7 +3,10 @@
 //! tap, commanded and measured pose, belief, step and decision, then the rest of the run log),
 //! as `activetouch follow --record` records it. The world and the perceiver (a copy of the
 //! trained model) are built outside the timing; the recorded run's timing starts before its
-//! file is created (replacing the last run's) and ends once it is closed. Both runs end as the
+//! file is created and ends once it is closed. Each recorded run writes a new file, as a run
+//! with its own `--run-dir` does: the last run's is removed before the timing (replacing it
+//! instead costs the writer about 1.3 ms more CPU on the other core, the kernel freeing its
+//! pages). Both runs end as the
 //! command does: the run log is serialized as pretty JSON (its write to the file and sync are
 //! left out); a recorded run hands the log to the recording's writer first, which completes and
 //! closes the MCAP meanwhile.
@@ -93,6 +96,9 @@ impl Bench {
             truth: Some(&truth),
             ..Default::default()
         };
+        if let Some(path) = record {
+            let _ = std::fs::remove_file(path);
+        }
         let (t, cpu) = (Instant::now(), thread_cpu());
         let (taps, finish) = match record {
             None => {
