@@ -6,10 +6,9 @@
 //! file is created and ends once it is closed. Each recorded run writes a new file, as a run
 //! with its own `--run-dir` does: the last run's is removed before the timing (replacing it
 //! instead costs the writer about 1.3 ms more CPU on the other core, the kernel freeing its
-//! pages). Both runs end as the
-//! command does: the run log is serialized as pretty JSON (its write to the file and sync are
-//! left out); a recorded run hands the log to the recording's writer first, which completes and
-//! closes the MCAP meanwhile.
+//! pages). Both runs end as the command does: the run log is serialized as pretty JSON (its
+//! write to the file and sync are left out); a recorded run shares the log with the recording's
+//! writer first, which turns it into messages and closes the MCAP meanwhile.
 //! Budget: recording ≤ 2 % of the follow's wall time.
 //!
 //! Besides criterion's estimates of each, the bench runs the two interleaved (pairs of a plain
@@ -58,6 +57,14 @@ struct Timed {
     taps: usize,
 }
 
+/// What the bench's runs log: the follow's own log and the object's outline.
+#[derive(serde::Serialize)]
+struct RunLog {
+    #[serde(flatten)]
+    run: activetouch_control::FollowRun,
+    outline_mm: Vec<[f64; 2]>,
+}
+
 struct Bench {
     setup: EdgeSetup,
     model: HistogramModel,
@@ -68,18 +75,17 @@ struct Bench {
 
 impl Bench {
     /// The run log a command writes (and a recording is completed from).
-    fn log(&self, run: &activetouch_control::FollowRun) -> serde_json::Value {
-        serde_json::json!({
-            "status": run.status, "reason": run.reason, "summary": run.summary,
-            "outline_mm": self.object.outline_mm(), "decisions": run.decisions,
-            "steps": run.steps,
-        })
+    fn log(&self, run: activetouch_control::FollowRun) -> RunLog {
+        RunLog {
+            run,
+            outline_mm: self.object.outline_mm(),
+        }
     }
 
     /// The run log as `activetouch follow` writes its `--out`, pretty JSON. The command then
     /// writes it to the file and syncs it; that is left out (tens of ms on this disk, it would
     /// dilute the ratio).
-    fn write_log(log: &serde_json::Value) {
+    fn write_log(log: &RunLog) {
         black_box(serde_json::to_string_pretty(log).expect("JSON"));
     }
 
@@ -114,8 +120,9 @@ impl Bench {
                     hooks,
                 )
                 .expect("run");
-                Self::write_log(&self.log(&run));
-                (black_box(run).steps.len(), Duration::ZERO)
+                let log = self.log(run);
+                Self::write_log(&log);
+                (black_box(log).run.steps.len(), Duration::ZERO)
             }
             Some(path) => {
                 let rec = RunRecorder::create(path).expect("mcap");
@@ -138,11 +145,11 @@ impl Bench {
                 )
                 .expect("run");
                 let last_tap = Instant::now();
-                let log = std::sync::Arc::new(self.log(&run));
-                let finishing = rec.finish_in_background("follow", log.clone());
+                let log = std::sync::Arc::new(self.log(run));
+                let finishing = rec.finish_in_background("follow", std::sync::Arc::clone(&log));
                 Self::write_log(&log);
                 finishing.wait().expect("finish");
-                (black_box(run).steps.len(), last_tap.elapsed())
+                (black_box(log).run.steps.len(), last_tap.elapsed())
             }
         };
         Timed {

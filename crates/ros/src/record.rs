@@ -442,9 +442,33 @@ enum Job {
     /// job, see [`RunRecorder::finish_in_background`]).
     Log {
         command: String,
-        log: Arc<Value>,
+        log: Box<dyn SharedLog>,
         stamps: Box<Stamps>,
     },
+}
+
+/// A run log shared with the writer thread ([`RunRecorder::finish_in_background`]).
+trait SharedLog: Send {
+    /// Calls `write` with the log as a JSON value.
+    fn with_value(
+        &self,
+        write: &mut dyn FnMut(&Value) -> Result<(), RecordError>,
+    ) -> Result<(), RecordError>;
+}
+
+impl<T: serde::Serialize + Send + Sync + 'static> SharedLog for Arc<T> {
+    fn with_value(
+        &self,
+        write: &mut dyn FnMut(&Value) -> Result<(), RecordError>,
+    ) -> Result<(), RecordError> {
+        let log: &T = self;
+        if let Some(value) = (log as &dyn std::any::Any).downcast_ref::<Value>() {
+            return write(value);
+        }
+        let value =
+            serde_json::to_value(log).map_err(|e| RecordError::Log(format!("the run log: {e}")))?;
+        write(&value)
+    }
 }
 
 impl Job {
@@ -524,7 +548,7 @@ impl Job {
                         first_error.get_or_insert(e);
                     }
                 };
-                write_log(stamps, &mut write, command, log)?;
+                log.with_value(&mut |log| write_log(stamps, &mut write, command, log))?;
                 first_error.map_or(Ok(()), Err)
             }
         }
@@ -1073,8 +1097,14 @@ impl RunRecorder {
 
     /// [`finish`](Self::finish) on the writer thread: it writes the run log and closes the
     /// file while the caller goes on (a command writes its JSON log meanwhile), and
-    /// [`Finishing::wait`] returns what `finish` would have.
-    pub fn finish_in_background(&self, command: &str, log: Arc<Value>) -> Finishing {
+    /// [`Finishing::wait`] returns what `finish` would have. `log` is the run log as a JSON
+    /// [`Value`], or the value the command serializes as its log (then turned into JSON on the
+    /// writer thread too).
+    pub fn finish_in_background<T: serde::Serialize + Send + Sync + 'static>(
+        &self,
+        command: &str,
+        log: Arc<T>,
+    ) -> Finishing {
         let Some(mut live) = self.lock().take() else {
             return Finishing {
                 live: Err(RecordError::Log(
@@ -1086,7 +1116,7 @@ impl RunRecorder {
         let command = command.to_string();
         live.pending.push(Job::Log {
             command,
-            log,
+            log: Box::new(log),
             stamps,
         });
         live.hand_over();

@@ -119,7 +119,9 @@ fn finishing_in_the_background_makes_the_same_recording() {
     let (_, log_again, recorder) = follow_disk_unfinished(Some(&background), None, true);
     assert_eq!(log, log_again);
     let recorder = recorder.unwrap();
-    let finishing = recorder.finish_in_background("follow", std::sync::Arc::new(log_again));
+    // Not a `Value`: turned into one on the writer thread.
+    let map = log_again.as_object().unwrap().clone();
+    let finishing = recorder.finish_in_background("follow", std::sync::Arc::new(map));
     // Finished once only, however it was asked.
     assert!(recorder.finish("follow", &log).is_err());
     finishing.wait().unwrap();

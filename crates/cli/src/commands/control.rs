@@ -184,7 +184,11 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
         stop_flag.load(std::sync::atomic::Ordering::Relaxed)
     };
     let outcome = rig.run(Some(&stop)).map_err(rig_failure).map_err(abandon)?;
-    let report = &outcome.report;
+    let failed = outcome.failure.is_some();
+    // Shared with the recording's writer, which turns it into its messages meanwhile.
+    let report = std::sync::Arc::new(outcome.report);
+    let log = &report;
+    let report = &**log;
     // The last tap of a run that ended after it (closed, lost) is followed by no poll.
     progress.inc((report.steps.len() as u64).saturating_sub(counted.get()));
     progress.set_message(&format!(
@@ -217,14 +221,14 @@ pub fn follow(args: &FollowArgs) -> Result<()> {
         );
     }
     let written = match &recording {
-        Some(r) => r.finish_while("follow", report, || write_json(&out, report)),
+        Some(r) => r.finish_while("follow", log, || write_json(&out, report)),
         None => write_json(&out, report),
     };
     written?;
     if let Some(digest) = &report.link_digest {
         println!("egm: {digest}");
     }
-    follow_exit(report, outcome.failure.is_some(), &out)
+    follow_exit(report, failed, &out)
 }
 
 /// The exit status of a finished follow run (the manifest's status follows it).
@@ -371,9 +375,12 @@ pub fn manipulate(args: &ManipulateArgs) -> Result<()> {
             (None, _) => String::new(),
         }
     );
+    // Shared with the recording's writer, which turns it into its messages meanwhile.
+    let log = std::sync::Arc::new(report);
+    let report = &*log;
     let written = match &recording {
-        Some(r) => r.finish_while("manipulate", &report, || write_json(&out, &report)),
-        None => write_json(&out, &report),
+        Some(r) => r.finish_while("manipulate", &log, || write_json(&out, report)),
+        None => write_json(&out, report),
     };
     written?;
     if report.recovered == Some(false) {

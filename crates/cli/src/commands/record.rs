@@ -54,31 +54,22 @@ impl Recording {
         self.report(live_taps, self.recorder.finish(command, log));
     }
 
-    /// [`finish`](Self::finish) from `log` on the recording's writer thread while `meanwhile`
-    /// runs (the command writing its JSON log), then waits for the file to be closed; returns
-    /// what `meanwhile` returned.
-    pub fn finish_while<T>(
+    /// [`finish`](Self::finish) from `log` (the command's run log) on the recording's writer
+    /// thread while `meanwhile` runs (the command writing that log as JSON), then waits for the
+    /// file to be closed; returns what `meanwhile` returned.
+    pub fn finish_while<T: serde::Serialize + Send + Sync + 'static, R>(
         &self,
         command: &str,
-        log: &impl serde::Serialize,
-        meanwhile: impl FnOnce() -> T,
-    ) -> T {
+        log: &std::sync::Arc<T>,
+        meanwhile: impl FnOnce() -> R,
+    ) -> R {
         let live_taps = self.recorder.taps_recorded();
-        match serde_json::to_value(log) {
-            Ok(log) => {
-                let finishing = self
-                    .recorder
-                    .finish_in_background(command, std::sync::Arc::new(log));
-                let result = meanwhile();
-                self.report(live_taps, finishing.wait());
-                result
-            }
-            Err(e) => {
-                let result = meanwhile();
-                self.abandon(command, &anyhow::Error::new(e).context("the run log"));
-                result
-            }
-        }
+        let finishing = self
+            .recorder
+            .finish_in_background(command, std::sync::Arc::clone(log));
+        let result = meanwhile();
+        self.report(live_taps, finishing.wait());
+        result
     }
 
     fn report(&self, live_taps: usize, finished: Result<(), activetouch_ros::RecordError>) {
