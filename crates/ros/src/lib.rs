@@ -17,6 +17,7 @@
 
 pub mod cdr;
 pub mod convert;
+mod log_head;
 pub mod msg;
 pub mod record;
 pub mod type_hash;

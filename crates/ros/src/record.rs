@@ -447,27 +447,34 @@ enum Job {
     },
 }
 
+/// Writes a run log given as JSON and the lengths of the arrays left out of it.
+type WriteLog<'a> = dyn FnMut(&Value, &BTreeMap<String, usize>) -> Result<(), RecordError> + 'a;
+
 /// A run log shared with the writer thread ([`RunRecorder::finish_in_background`]).
 trait SharedLog: Send {
-    /// Calls `write` with the log as a JSON value.
+    /// Calls `write` with the log as a JSON value, from which the top-level arrays `left_out`
+    /// names with their length may be missing; `write` is also given the lengths of those
+    /// left out.
     fn with_value(
         &self,
-        write: &mut dyn FnMut(&Value) -> Result<(), RecordError>,
+        left_out: &[(&str, usize)],
+        write: &mut WriteLog<'_>,
     ) -> Result<(), RecordError>;
 }
 
 impl<T: serde::Serialize + Send + Sync + 'static> SharedLog for Arc<T> {
     fn with_value(
         &self,
-        write: &mut dyn FnMut(&Value) -> Result<(), RecordError>,
+        left_out: &[(&str, usize)],
+        write: &mut WriteLog<'_>,
     ) -> Result<(), RecordError> {
         let log: &T = self;
         if let Some(value) = (log as &dyn std::any::Any).downcast_ref::<Value>() {
-            return write(value);
+            return write(value, &BTreeMap::new());
         }
-        let value =
-            serde_json::to_value(log).map_err(|e| RecordError::Log(format!("the run log: {e}")))?;
-        write(&value)
+        let head = crate::log_head::to_value_without(log, left_out)
+            .map_err(|e| RecordError::Log(format!("the run log: {e}")))?;
+        write(&head.value, &head.left_out)
     }
 }
 
@@ -548,7 +555,15 @@ impl Job {
                         first_error.get_or_insert(e);
                     }
                 };
-                log.with_value(&mut |log| write_log(stamps, &mut write, command, log))?;
+                // What was recorded live is not turned into JSON only to be skipped.
+                let live = [
+                    ("steps", stamps.steps_live),
+                    ("decisions", stamps.decisions_live),
+                ];
+                let left_out: &[(&str, usize)] = if command == "follow" { &live } else { &[] };
+                log.with_value(left_out, &mut |log, lengths| {
+                    write_log(stamps, &mut write, command, log, lengths)
+                })?;
                 first_error.map_or(Ok(()), Err)
             }
         }
@@ -1086,6 +1101,7 @@ impl RunRecorder {
             &mut |job, bytes| live.push_job(job, bytes),
             command,
             log,
+            &BTreeMap::new(),
         );
         live.keep(result);
         let closed = live.close();
@@ -1212,6 +1228,7 @@ fn write_log(
     emit: &mut dyn FnMut(Job, usize),
     command: &str,
     log: &Value,
+    left_out: &BTreeMap<String, usize>,
 ) -> Result<(), RecordError> {
     let Some(object) = log.as_object() else {
         return Err(RecordError::Log("not a JSON object".into()));
@@ -1236,8 +1253,12 @@ fn write_log(
                 let time_ns = stamps.stamp(decision.tap);
                 emit(Job::Decision { time_ns, decision }, 256);
             }
-            n_taps = steps.len();
-            n_decisions = decisions.len();
+            // A follow's arrays recorded live whole may have been left out of `log`.
+            n_taps = left_out.get("steps").copied().unwrap_or(steps.len());
+            n_decisions = left_out
+                .get("decisions")
+                .copied()
+                .unwrap_or(decisions.len());
         }
         "manipulate" => {
             let steps: Vec<ManipulateStep> = log_field(log, "steps")?;
