@@ -117,7 +117,7 @@ const WRITE_BUFFER: usize = 1 << 20;
 /// An MCAP file being written: one schema and channel per message type and topic.
 pub struct McapRecorder {
     path: PathBuf,
-    writer: mcap::Writer<BufWriter<Preallocated>>,
+    writer: mcap::Writer<BufWriter<File>>,
     channels: HashMap<String, (u16, u32)>,
     schemas: HashMap<&'static str, u16>,
 }
@@ -138,10 +138,7 @@ impl McapRecorder {
             .compression(None)
             .profile("ros2")
             .library(concat!("activetouch-ros ", env!("CARGO_PKG_VERSION")))
-            .create(BufWriter::with_capacity(
-                WRITE_BUFFER,
-                Preallocated::new(file),
-            ))
+            .create(BufWriter::with_capacity(WRITE_BUFFER, file))
             .map_err(|source| RecordError::Mcap {
                 path: path.to_path_buf(),
                 source,
@@ -248,96 +245,10 @@ impl McapRecorder {
             source,
         })?;
         let file = self.writer.into_inner();
-        let io = |source| RecordError::Io {
+        file.into_inner().map(drop).map_err(|e| RecordError::Io {
             path: self.path.clone(),
-            source,
-        };
-        file.into_inner()
-            .map_err(|e| io(e.into_error()))?
-            .release()
-            .map_err(io)
-    }
-}
-
-/// A recording's file, its disk space reserved ahead of the writes ([`PREALLOCATE`] at a time,
-/// past its end, so its size stays what was written): writing into reserved blocks skips the
-/// file system's per-block delayed allocation, about 40 % of the kernel's CPU for a recording
-/// (ext4, 6.9 MB in 256 KiB writes: 0.94 against 1.63 ms of CPU). [`release`](Self::release) gives back
-/// what was reserved and not written; a recording a crash cut short keeps it until the file is
-/// removed. Where the file system cannot reserve space it is written as any file.
-struct Preallocated {
-    file: File,
-    position: u64,
-    /// Reserved up to here (zero where reserving failed or is not available).
-    reserved: u64,
-    reserving: bool,
-}
-
-/// Disk space reserved for a recording at a time.
-const PREALLOCATE: u64 = 8 << 20;
-
-impl Preallocated {
-    fn new(file: File) -> Self {
-        Self {
-            file,
-            position: 0,
-            reserved: 0,
-            reserving: cfg!(target_os = "linux"),
-        }
-    }
-
-    /// Reserves space for `end` bytes, a step ahead; stops trying after the first failure.
-    fn reserve(&mut self, end: u64) {
-        if !self.reserving || end <= self.reserved {
-            return;
-        }
-        #[cfg(target_os = "linux")]
-        {
-            use std::os::fd::AsRawFd;
-            let (from, len) = (self.reserved, end - self.reserved + PREALLOCATE);
-            // SAFETY: a valid open descriptor; no memory is passed.
-            let r = unsafe {
-                libc::fallocate(
-                    self.file.as_raw_fd(),
-                    libc::FALLOC_FL_KEEP_SIZE,
-                    from as libc::off_t,
-                    len as libc::off_t,
-                )
-            };
-            if r == 0 {
-                self.reserved = from + len;
-                return;
-            }
-        }
-        self.reserving = false;
-    }
-
-    /// Gives back the space reserved past the end of the file.
-    fn release(self) -> std::io::Result<()> {
-        if self.reserved > 0 {
-            let len = self.file.metadata()?.len();
-            self.file.set_len(len)?;
-        }
-        Ok(())
-    }
-}
-
-impl std::io::Write for Preallocated {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        self.reserve(self.position + buf.len() as u64);
-        let n = self.file.write(buf)?;
-        self.position += n as u64;
-        Ok(n)
-    }
-    fn flush(&mut self) -> std::io::Result<()> {
-        self.file.flush()
-    }
-}
-
-impl std::io::Seek for Preallocated {
-    fn seek(&mut self, to: std::io::SeekFrom) -> std::io::Result<u64> {
-        self.position = self.file.seek(to)?;
-        Ok(self.position)
+            source: e.into_error(),
+        })
     }
 }
 

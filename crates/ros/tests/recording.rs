@@ -20,18 +20,6 @@ fn a_recorded_follow_gives_back_its_json_log_and_agrees_with_it() {
     let rec = read_recording(&path).unwrap();
     assert_eq!(rec.command, "follow");
     assert_json_close(&rec.log, &log, "log");
-    // The disk space reserved ahead of the writes was given back.
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::MetadataExt;
-        let meta = std::fs::metadata(&path).unwrap();
-        assert!(
-            meta.blocks() * 512 < meta.len() + (1 << 20),
-            "{} bytes on disk for {} written",
-            meta.blocks() * 512,
-            meta.len()
-        );
-    }
 
     // What the wrappers saw live is what the loop logged.
     assert_eq!(rec.taps.len(), run.steps.len());
