@@ -67,10 +67,12 @@ fn not_an_object<E: serde::ser::Error>(what: impl Display) -> E {
     E::custom(format!("the run log is {what}, not an object"))
 }
 
-macro_rules! not_objects {
-    ($($method:ident($($t:ty),*) $what:literal;)*) => {
-        $(fn $method(self, $(_: $t),*) -> Result<Self::Ok, Self::Error> {
-            Err(not_an_object($what))
+/// `Serializer` methods that ignore their arguments: `name(argument types) -> T = body;`
+/// becomes `fn name(self, _: …) -> Result<T, Self::Error> { body }`.
+macro_rules! ignoring_arguments {
+    ($($method:ident($($t:ty),*) -> $ret:ty = $body:expr;)*) => {
+        $(fn $method(self, $(_: $t),*) -> Result<$ret, Self::Error> {
+            $body
         })*
     };
 }
@@ -86,25 +88,34 @@ impl<'a> Serializer for HeadSerializer<'a> {
     type SerializeStruct = Object<'a>;
     type SerializeStructVariant = Impossible<LogHead, serde_json::Error>;
 
-    not_objects! {
-        serialize_bool(bool) "a boolean";
-        serialize_i8(i8) "a number";
-        serialize_i16(i16) "a number";
-        serialize_i32(i32) "a number";
-        serialize_i64(i64) "a number";
-        serialize_u8(u8) "a number";
-        serialize_u16(u16) "a number";
-        serialize_u32(u32) "a number";
-        serialize_u64(u64) "a number";
-        serialize_f32(f32) "a number";
-        serialize_f64(f64) "a number";
-        serialize_char(char) "a string";
-        serialize_str(&str) "a string";
-        serialize_bytes(&[u8]) "an array";
-        serialize_none() "null";
-        serialize_unit() "null";
-        serialize_unit_struct(&'static str) "null";
-        serialize_unit_variant(&'static str, u32, &'static str) "a string";
+    ignoring_arguments! {
+        serialize_bool(bool) -> LogHead = Err(not_an_object("a boolean"));
+        serialize_i8(i8) -> LogHead = Err(not_an_object("a number"));
+        serialize_i16(i16) -> LogHead = Err(not_an_object("a number"));
+        serialize_i32(i32) -> LogHead = Err(not_an_object("a number"));
+        serialize_i64(i64) -> LogHead = Err(not_an_object("a number"));
+        serialize_u8(u8) -> LogHead = Err(not_an_object("a number"));
+        serialize_u16(u16) -> LogHead = Err(not_an_object("a number"));
+        serialize_u32(u32) -> LogHead = Err(not_an_object("a number"));
+        serialize_u64(u64) -> LogHead = Err(not_an_object("a number"));
+        serialize_f32(f32) -> LogHead = Err(not_an_object("a number"));
+        serialize_f64(f64) -> LogHead = Err(not_an_object("a number"));
+        serialize_char(char) -> LogHead = Err(not_an_object("a string"));
+        serialize_str(&str) -> LogHead = Err(not_an_object("a string"));
+        serialize_bytes(&[u8]) -> LogHead = Err(not_an_object("an array"));
+        serialize_none() -> LogHead = Err(not_an_object("null"));
+        serialize_unit() -> LogHead = Err(not_an_object("null"));
+        serialize_unit_struct(&'static str) -> LogHead = Err(not_an_object("null"));
+        serialize_unit_variant(&'static str, u32, &'static str) -> LogHead =
+            Err(not_an_object("a string"));
+        serialize_seq(Option<usize>) -> Self::SerializeSeq = Err(not_an_object("an array"));
+        serialize_tuple(usize) -> Self::SerializeTuple = Err(not_an_object("an array"));
+        serialize_tuple_struct(&'static str, usize) -> Self::SerializeTupleStruct =
+            Err(not_an_object("an array"));
+        serialize_tuple_variant(&'static str, u32, &'static str, usize)
+            -> Self::SerializeTupleVariant = Err(not_an_object("an enum"));
+        serialize_struct_variant(&'static str, u32, &'static str, usize)
+            -> Self::SerializeStructVariant = Err(not_an_object("an enum"));
     }
 
     fn serialize_some<T: Serialize + ?Sized>(self, value: &T) -> Result<LogHead, Self::Error> {
@@ -126,28 +137,6 @@ impl<'a> Serializer for HeadSerializer<'a> {
     ) -> Result<LogHead, Self::Error> {
         Err(not_an_object("an enum"))
     }
-    fn serialize_seq(self, _: Option<usize>) -> Result<Self::SerializeSeq, Self::Error> {
-        Err(not_an_object("an array"))
-    }
-    fn serialize_tuple(self, _: usize) -> Result<Self::SerializeTuple, Self::Error> {
-        Err(not_an_object("an array"))
-    }
-    fn serialize_tuple_struct(
-        self,
-        _: &'static str,
-        _: usize,
-    ) -> Result<Self::SerializeTupleStruct, Self::Error> {
-        Err(not_an_object("an array"))
-    }
-    fn serialize_tuple_variant(
-        self,
-        _: &'static str,
-        _: u32,
-        _: &'static str,
-        _: usize,
-    ) -> Result<Self::SerializeTupleVariant, Self::Error> {
-        Err(not_an_object("an enum"))
-    }
     fn serialize_map(self, _: Option<usize>) -> Result<Self::SerializeMap, Self::Error> {
         Ok(self.object())
     }
@@ -157,15 +146,6 @@ impl<'a> Serializer for HeadSerializer<'a> {
         _: usize,
     ) -> Result<Self::SerializeStruct, Self::Error> {
         Ok(self.object())
-    }
-    fn serialize_struct_variant(
-        self,
-        _: &'static str,
-        _: u32,
-        _: &'static str,
-        _: usize,
-    ) -> Result<Self::SerializeStructVariant, Self::Error> {
-        Err(not_an_object("an enum"))
     }
 }
 
@@ -234,14 +214,6 @@ impl SerializeSeq for Counting {
     }
 }
 
-macro_rules! not_arrays {
-    ($($method:ident($($t:ty),*);)*) => {
-        $(fn $method(self, $(_: $t),*) -> Result<Option<usize>, serde_json::Error> {
-            Ok(None)
-        })*
-    };
-}
-
 impl Serializer for Length {
     type Ok = Option<usize>;
     type Error = serde_json::Error;
@@ -253,25 +225,35 @@ impl Serializer for Length {
     type SerializeStruct = Impossible<Option<usize>, serde_json::Error>;
     type SerializeStructVariant = Impossible<Option<usize>, serde_json::Error>;
 
-    not_arrays! {
-        serialize_bool(bool);
-        serialize_i8(i8);
-        serialize_i16(i16);
-        serialize_i32(i32);
-        serialize_i64(i64);
-        serialize_u8(u8);
-        serialize_u16(u16);
-        serialize_u32(u32);
-        serialize_u64(u64);
-        serialize_f32(f32);
-        serialize_f64(f64);
-        serialize_char(char);
-        serialize_str(&str);
-        serialize_bytes(&[u8]);
-        serialize_none();
-        serialize_unit();
-        serialize_unit_struct(&'static str);
-        serialize_unit_variant(&'static str, u32, &'static str);
+    ignoring_arguments! {
+        serialize_bool(bool) -> Option<usize> = Ok(None);
+        serialize_i8(i8) -> Option<usize> = Ok(None);
+        serialize_i16(i16) -> Option<usize> = Ok(None);
+        serialize_i32(i32) -> Option<usize> = Ok(None);
+        serialize_i64(i64) -> Option<usize> = Ok(None);
+        serialize_u8(u8) -> Option<usize> = Ok(None);
+        serialize_u16(u16) -> Option<usize> = Ok(None);
+        serialize_u32(u32) -> Option<usize> = Ok(None);
+        serialize_u64(u64) -> Option<usize> = Ok(None);
+        serialize_f32(f32) -> Option<usize> = Ok(None);
+        serialize_f64(f64) -> Option<usize> = Ok(None);
+        serialize_char(char) -> Option<usize> = Ok(None);
+        serialize_str(&str) -> Option<usize> = Ok(None);
+        serialize_bytes(&[u8]) -> Option<usize> = Ok(None);
+        serialize_none() -> Option<usize> = Ok(None);
+        serialize_unit() -> Option<usize> = Ok(None);
+        serialize_unit_struct(&'static str) -> Option<usize> = Ok(None);
+        serialize_unit_variant(&'static str, u32, &'static str) -> Option<usize> = Ok(None);
+        serialize_seq(Option<usize>) -> Counting = Ok(Counting(0));
+        serialize_tuple(usize) -> Self::SerializeTuple = Err(not_counted());
+        serialize_tuple_struct(&'static str, usize) -> Self::SerializeTupleStruct =
+            Err(not_counted());
+        serialize_tuple_variant(&'static str, u32, &'static str, usize)
+            -> Self::SerializeTupleVariant = Err(not_counted());
+        serialize_map(Option<usize>) -> Self::SerializeMap = Err(not_counted());
+        serialize_struct(&'static str, usize) -> Self::SerializeStruct = Err(not_counted());
+        serialize_struct_variant(&'static str, u32, &'static str, usize)
+            -> Self::SerializeStructVariant = Err(not_counted());
     }
 
     fn serialize_some<T: Serialize + ?Sized>(self, _: &T) -> Result<Option<usize>, Self::Error> {
@@ -293,47 +275,10 @@ impl Serializer for Length {
     ) -> Result<Option<usize>, Self::Error> {
         Ok(None)
     }
-    fn serialize_seq(self, _: Option<usize>) -> Result<Counting, Self::Error> {
-        Ok(Counting(0))
-    }
-    fn serialize_tuple(self, _: usize) -> Result<Self::SerializeTuple, Self::Error> {
-        Err(serde::ser::Error::custom("not counted"))
-    }
-    fn serialize_tuple_struct(
-        self,
-        _: &'static str,
-        _: usize,
-    ) -> Result<Self::SerializeTupleStruct, Self::Error> {
-        Err(serde::ser::Error::custom("not counted"))
-    }
-    fn serialize_tuple_variant(
-        self,
-        _: &'static str,
-        _: u32,
-        _: &'static str,
-        _: usize,
-    ) -> Result<Self::SerializeTupleVariant, Self::Error> {
-        Err(serde::ser::Error::custom("not counted"))
-    }
-    fn serialize_map(self, _: Option<usize>) -> Result<Self::SerializeMap, Self::Error> {
-        Err(serde::ser::Error::custom("not counted"))
-    }
-    fn serialize_struct(
-        self,
-        _: &'static str,
-        _: usize,
-    ) -> Result<Self::SerializeStruct, Self::Error> {
-        Err(serde::ser::Error::custom("not counted"))
-    }
-    fn serialize_struct_variant(
-        self,
-        _: &'static str,
-        _: u32,
-        _: &'static str,
-        _: usize,
-    ) -> Result<Self::SerializeStructVariant, Self::Error> {
-        Err(serde::ser::Error::custom("not counted"))
-    }
+}
+
+fn not_counted() -> serde_json::Error {
+    serde::ser::Error::custom("not an array")
 }
 
 #[cfg(test)]

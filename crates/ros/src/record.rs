@@ -182,20 +182,20 @@ impl McapRecorder {
                 (*id, *seq)
             }
             None => {
+                let described = described(def);
                 let schema_id = match self.schemas.get(def.name) {
                     Some(&id) => id,
                     None => {
-                        let schema = described(def);
                         let id = self
                             .writer
-                            .add_schema(def.name, "ros2msg", schema.text.as_bytes())
+                            .add_schema(def.name, "ros2msg", described.text.as_bytes())
                             .map_err(self.mcap_err())?;
                         self.schemas.insert(def.name, id);
                         id
                     }
                 };
                 // rosbag2 keeps the type's REP-2011 hash with each topic.
-                let metadata = match &described(def).hash {
+                let metadata = match &described.hash {
                     Some(hash) => BTreeMap::from([("topic_type_hash".to_string(), hash.clone())]),
                     None => BTreeMap::new(),
                 };
@@ -825,21 +825,35 @@ impl Live {
         }
     }
 
-    /// Hands over what is left, lets the writer close the file and waits for it.
-    fn close(&mut self) -> Result<(), RecordError> {
+    /// Hands over what is left and tells the writer there is no more: it closes the file.
+    fn hang_up(&mut self) {
         self.hand_over();
         drop(self.to_writer.take());
+        if let Some((thread, _)) = &self.writer {
+            // A polling writer would notice the hang-up only at its next poll.
+            thread.unpark();
+        }
+    }
+
+    /// [`close`](Self::close), then the first error of the whole recording.
+    fn close_with_first_error(&mut self) -> Result<(), RecordError> {
+        let closed = self.close();
+        match self.first_error.take() {
+            Some(e) => Err(e),
+            None => closed,
+        }
+    }
+
+    /// Hands over what is left, lets the writer close the file and waits for it.
+    fn close(&mut self) -> Result<(), RecordError> {
+        self.hang_up();
         match self.writer.take() {
-            Some((thread, closed)) => {
-                // A polling writer would notice the hang-up only at its next poll.
-                thread.unpark();
-                closed_soon(&closed).unwrap_or_else(|| {
-                    Err(RecordError::Writer {
-                        path: self.path.clone(),
-                        reason: "it panicked".into(),
-                    })
+            Some((_, closed)) => closed_soon(&closed).unwrap_or_else(|| {
+                Err(RecordError::Writer {
+                    path: self.path.clone(),
+                    reason: "it panicked".into(),
                 })
-            }
+            }),
             None => Ok(()),
         }
     }
@@ -1015,11 +1029,7 @@ impl RunRecorder {
             &BTreeMap::new(),
         );
         live.keep(result);
-        let closed = live.close();
-        match live.first_error.take() {
-            Some(e) => Err(e),
-            None => closed,
-        }
+        live.close_with_first_error()
     }
 
     /// [`finish`](Self::finish) on the writer thread: it writes the run log and closes the
@@ -1046,11 +1056,7 @@ impl RunRecorder {
             log: Box::new(log),
             stamps,
         });
-        live.hand_over();
-        drop(live.to_writer.take());
-        if let Some((thread, _)) = &live.writer {
-            thread.unpark();
-        }
+        live.hang_up();
         Finishing { live: Ok(live) }
     }
 }
@@ -1064,12 +1070,7 @@ pub struct Finishing {
 impl Finishing {
     /// Waits for the file to be closed; returns the first error of the whole recording.
     pub fn wait(self) -> Result<(), RecordError> {
-        let mut live = self.live?;
-        let closed = live.close();
-        match live.first_error.take() {
-            Some(e) => Err(e),
-            None => closed,
-        }
+        self.live?.close_with_first_error()
     }
 }
 
