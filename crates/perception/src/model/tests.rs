@@ -850,7 +850,9 @@ fn integer_row_sums_are_exact_past_their_windows() {
         .map(|i| {
             (
                 (i % (rows + 1)) as u32,
-                [1, 2, 3, 4, 5, 9, 50, 7, 255, 256, 300, 1000][i % 12],
+                [
+                    1, 2, 3, 4, 5, 9, 50, 7, 255, 256, 300, 1000, 6, 14, 24, 96, 127, 192, 224, 240,
+                ][i % 20],
             )
         })
         .collect();
@@ -865,4 +867,32 @@ fn integer_row_sums_are_exact_past_their_windows() {
     let (mut acc, mut got) = (Vec::new(), vec![0u64; n]);
     q_row_sums(&q, &prepared, &mut acc, &mut got);
     assert_eq!(got, want);
+}
+
+/// The counts the portable kernel adds as shifted rows are exactly those shifts, every form
+/// comes up, and a count of three set bits that is no difference of two powers is multiplied.
+#[test]
+fn counts_as_shifts_are_exact() {
+    use super::arch::portable::{shifts_of, Shifts};
+    let mut forms = [0usize; 3];
+    for w in 1..=256u32 {
+        let Some(s) = shifts_of(w) else {
+            assert!(w.count_ones() >= 3, "{w} is a power or a sum of two");
+            continue;
+        };
+        let (value, form) = match s {
+            Shifts::One(a) => (1u64 << a, 0),
+            Shifts::Sum(a, b) => ((1u64 << a) + (1 << b), 1),
+            Shifts::Difference(a, b) => ((1u64 << a) - (1 << b), 2),
+        };
+        assert_eq!(value, u64::from(w), "{w} as {s:?}");
+        let largest = match s {
+            Shifts::One(a) | Shifts::Sum(a, _) | Shifts::Difference(a, _) => a,
+        };
+        assert!(largest <= 8, "{w} as {s:?} shifts past 8");
+        forms[form] += 1;
+    }
+    assert!(forms.iter().all(|&n| n > 0), "{forms:?}");
+    assert_eq!(shifts_of(7), Some(Shifts::Difference(3, 0)));
+    assert_eq!(shifts_of(11), None);
 }

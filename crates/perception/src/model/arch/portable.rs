@@ -375,6 +375,38 @@ pub(in crate::model) fn plane_add_windows(
 /// every `q` is below 2²⁴, so `256 · q < 2³²`.
 pub(in crate::model) const Q_WINDOW: u32 = 256;
 
+/// Whether [`q_row_sums`] adds a row times a count of the form `2^a ± 2^b` as one or two
+/// shifted copies of the row: x86-64's baseline (SSE2) has no 32-bit lane multiply, which the
+/// compiler emulates with two 64-bit multiplies and five shuffles per four lanes. (Simulated
+/// taps, per-tap minima interleaved on AMD EPYC: TacTip −24 %, iCub −8 %, roller −4 % of the
+/// kernel's time per tap. Targets with the multiply, aarch64 among them, keep it.)
+const MULTIPLY_BY_SHIFTS: bool = cfg!(all(target_arch = "x86_64", not(target_feature = "sse4.1")));
+
+/// A count `w` as one or two shifts: `w = 2^a`, `2^a + 2^b` or `2^a − 2^b`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(in crate::model) enum Shifts {
+    One(u32),
+    Sum(u32, u32),
+    Difference(u32, u32),
+}
+
+/// `w` (1 ≤ `w` ≤ [`Q_WINDOW`]) as [`Shifts`], if it is one.
+#[inline(always)]
+pub(in crate::model) fn shifts_of(w: u32) -> Option<Shifts> {
+    let low = w.trailing_zeros();
+    let rest = w & w.wrapping_sub(1);
+    if rest == 0 {
+        return Some(Shifts::One(low));
+    }
+    if rest.is_power_of_two() {
+        return Some(Shifts::Sum(low, rest.trailing_zeros()));
+    }
+    let above = w + (1 << low);
+    above
+        .is_power_of_two()
+        .then(|| Shifts::Difference(above.trailing_zeros(), low))
+}
+
 /// Counts up to which a dense run is added as that many plain row adds by [`q_row_sums`]
 /// (cheaper than a u32 multiply where the target has none, as SSE2).
 pub(in crate::model) const Q_REPEAT: u32 = 3;
@@ -412,8 +444,8 @@ impl QRuns {
 }
 
 /// `total[c] += Σ w · q[row][c]` over the runs, exactly: the dense rows' fixed-point deltas
-/// `q` (u32, each below 2²⁴; `q` holds `n = total.len()` per row) are added four rows at a
-/// time into u32 lanes (`acc`, reused), widened into `total` before [`Q_WINDOW`] weight units
+/// `q` (u32, each below 2²⁴; `q` holds `n = total.len()` per row) are added eight rows at a
+/// time (the accumulator loaded and stored once per eight) into u32 lanes (`acc`, reused), widened into `total` before [`Q_WINDOW`] weight units
 /// could overflow them. Plain loops: the compiler vectorises them for the target (or the
 /// level's features, when called inside its `vectorize`).
 #[inline(always)]
@@ -430,7 +462,26 @@ pub(in crate::model) fn q_row_sums(q: &[u32], runs: &QRuns, acc: &mut Vec<u32>, 
         }
     };
     let mut used = 0u32;
-    let mut quads = runs.ones.chunks_exact(4);
+    let mut octets = runs.ones.chunks_exact(8);
+    for g in octets.by_ref() {
+        if used + 8 > Q_WINDOW {
+            flush(acc, total);
+            used = 0;
+        }
+        used += 8;
+        let (r0, r1, r2, r3) = (row(g[0]), row(g[1]), row(g[2]), row(g[3]));
+        let (r4, r5, r6, r7) = (row(g[4]), row(g[5]), row(g[6]), row(g[7]));
+        for i in 0..n {
+            let a = r0[i]
+                .wrapping_add(r1[i])
+                .wrapping_add(r2[i].wrapping_add(r3[i]));
+            let b = r4[i]
+                .wrapping_add(r5[i])
+                .wrapping_add(r6[i].wrapping_add(r7[i]));
+            acc[i] = acc[i].wrapping_add(a.wrapping_add(b));
+        }
+    }
+    let mut quads = octets.remainder().chunks_exact(4);
     for g in quads.by_ref() {
         if used + 4 > Q_WINDOW {
             flush(acc, total);
@@ -464,8 +515,33 @@ pub(in crate::model) fn q_row_sums(q: &[u32], runs: &QRuns, acc: &mut Vec<u32>, 
         }
         used += w;
         let r = row(offset);
-        for i in 0..n {
-            acc[i] = acc[i].wrapping_add(w.wrapping_mul(r[i]));
+        // `w ≤ 256`, so every shift is at most 8 and `q << 8 < 2³²`: each form is `w · q`
+        let shifts = if MULTIPLY_BY_SHIFTS {
+            shifts_of(w)
+        } else {
+            None
+        };
+        match shifts {
+            Some(Shifts::One(a)) => {
+                for i in 0..n {
+                    acc[i] = acc[i].wrapping_add(r[i] << a);
+                }
+            }
+            Some(Shifts::Sum(a, b)) => {
+                for i in 0..n {
+                    acc[i] = acc[i].wrapping_add((r[i] << a).wrapping_add(r[i] << b));
+                }
+            }
+            Some(Shifts::Difference(a, b)) => {
+                for i in 0..n {
+                    acc[i] = acc[i].wrapping_add((r[i] << a).wrapping_sub(r[i] << b));
+                }
+            }
+            None => {
+                for i in 0..n {
+                    acc[i] = acc[i].wrapping_add(w.wrapping_mul(r[i]));
+                }
+            }
         }
     }
     flush(acc, total);
