@@ -3,8 +3,9 @@
 //!
 //! The level sums every tap on its own, batches too (`HistogramModel::evaluate_q`): the
 //! sparse rows scattered in f64, the dense rows as their fixed-point deltas `q` (u32) in exact
-//! integer sums, four rows per pass over u32 lanes ([`q_row_sums`]) — a quarter of the
-//! operations of the f32 rows summed in f64 and the same bytes. Both parts are exact (every
+//! integer sums, up to eight rows per pass over u32 lanes ([`q_row_sums`]; on x86-64's SSE2
+//! baseline, which has no 32-bit lane multiply, a count `2^a ± 2^b` as shifted rows) — a
+//! quarter of the operations of the f32 rows summed in f64 and the same bytes. Both parts are exact (every
 //! stored delta is a multiple of the fixed-point unit, and the sums stay below 2⁵³ units), so
 //! the same bits as the scalar reference. (Measured on AMD EPYC, simulated TacTip, under load:
 //! 163 against 199 µs of CPU per single tap, and the batch 158 µs per tap against 220 µs by
