@@ -463,13 +463,17 @@ pub(in crate::model) fn q_row_sums(q: &[u32], runs: &QRuns, acc: &mut Vec<u32>, 
         }
     };
     let mut used = 0u32;
+    // Takes `units` more weight units into the lanes, widening them first if they would overflow.
+    let make_room = |used: &mut u32, units: u32, acc: &mut [u32], total: &mut [u64]| {
+        if *used + units > Q_WINDOW {
+            flush(acc, total);
+            *used = 0;
+        }
+        *used += units;
+    };
     let mut octets = runs.ones.chunks_exact(8);
     for g in octets.by_ref() {
-        if used + 8 > Q_WINDOW {
-            flush(acc, total);
-            used = 0;
-        }
-        used += 8;
+        make_room(&mut used, 8, acc, total);
         let (r0, r1, r2, r3) = (row(g[0]), row(g[1]), row(g[2]), row(g[3]));
         let (r4, r5, r6, r7) = (row(g[4]), row(g[5]), row(g[6]), row(g[7]));
         for i in 0..n {
@@ -484,11 +488,7 @@ pub(in crate::model) fn q_row_sums(q: &[u32], runs: &QRuns, acc: &mut Vec<u32>, 
     }
     let mut quads = octets.remainder().chunks_exact(4);
     for g in quads.by_ref() {
-        if used + 4 > Q_WINDOW {
-            flush(acc, total);
-            used = 0;
-        }
-        used += 4;
+        make_room(&mut used, 4, acc, total);
         let (r0, r1, r2, r3) = (row(g[0]), row(g[1]), row(g[2]), row(g[3]));
         for i in 0..n {
             acc[i] = acc[i].wrapping_add(
@@ -499,22 +499,14 @@ pub(in crate::model) fn q_row_sums(q: &[u32], runs: &QRuns, acc: &mut Vec<u32>, 
         }
     }
     for &offset in quads.remainder() {
-        if used + 1 > Q_WINDOW {
-            flush(acc, total);
-            used = 0;
-        }
-        used += 1;
+        make_room(&mut used, 1, acc, total);
         let r = row(offset);
         for i in 0..n {
             acc[i] = acc[i].wrapping_add(r[i]);
         }
     }
     for &(offset, w) in &runs.weighted {
-        if used + w > Q_WINDOW {
-            flush(acc, total);
-            used = 0;
-        }
-        used += w;
+        make_room(&mut used, w, acc, total);
         let r = row(offset);
         // `w ≤ 256`, so every shift is at most 8 and `q << 8 < 2³²`: each form is `w · q`
         let shifts = if MULTIPLY_BY_SHIFTS {
