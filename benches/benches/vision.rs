@@ -75,8 +75,6 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-/// This thread's time on a CPU (ns), from `/proc/thread-self/schedstat`: on the shared machine
-/// wall-clock numbers swing with the load, CPU time much less.
 /// Median CPU time (ms) of one normals + region-growing frame over 7 batches of 8 frames, written to
 /// `target/criterion/summary-extra.txt` for `cargo xtask bench`.
 fn cpu_time_per_frame(
@@ -86,7 +84,6 @@ fn cpu_time_per_frame(
     seeds: &Seeds,
 ) {
     let ms = |f: &mut dyn FnMut()| -> Option<f64> {
-        // The kernel updates the counter at scheduler ticks (≈ 4 ms), so time batches of frames.
         let mut v = Vec::new();
         for _ in 0..7 {
             let t0 = activetouch_benches::thread_cpu_ns()?;

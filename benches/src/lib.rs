@@ -40,9 +40,16 @@ pub fn write_summary_line(line: &str) {
     write_summary_lines(key, &[line.to_string()]);
 }
 
-/// CPU time the calling thread has used (ns), from `/proc/thread-self/schedstat`; `None` where
-/// that file does not exist. The kernel updates it at scheduler ticks: time batches of work.
+/// CPU time the calling thread has used (ns), from the thread's CPU-time clock
+/// (`CLOCK_THREAD_CPUTIME_ID`), which counts to the nanosecond, the running slice included —
+/// unlike `/proc/thread-self/schedstat`, which some kernels advance only at scheduler ticks
+/// (4 ms: ±16 µs on a batch of 256 taps). `None` where the clock is missing.
 pub fn thread_cpu_ns() -> Option<u64> {
-    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    s.split_whitespace().next()?.parse().ok()
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `t` is a valid out-pointer for the duration of the call.
+    let r = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    (r == 0).then(|| t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64)
 }
