@@ -77,19 +77,44 @@ pub enum Averaged {
     RootMeanSquare,
 }
 
-/// The per-decision angle (`angle = true`) or radial errors of a run averaged as `how`, and
+/// Which per-decision error of a run [`decision_error`] averages.
+#[derive(Debug, Clone, Copy)]
+pub enum DecisionError<'a> {
+    /// |θ_dec − the class of `grid` nearest the true tangent|: the perceptual class error, in
+    /// steps of the grid's angle spacing. The papers' angle errors are of this kind: a decision
+    /// is a class (eq. 3), and against the continuous tangent even a run of nearest-class
+    /// decisions on the 20° grid errs by 5° on average (a uniform offset in ±10°), more than
+    /// Table II's fused errors (3.22–4.09°). Counted in classes, errors come in 0°, 20°, 40°…,
+    /// which is why the paper's root mean square (Table I, 13.4°) is 2.4 times its mean for the
+    /// same run (Table II, 5.55°).
+    AngleClass(&'a activetouch_perception::ClassGrid),
+    /// |θ_dec − true tangent| (the follow log's `angle_error_deg`).
+    Angle,
+    /// |r_est − true signed distance| (the follow log's `radial_error_mm`).
+    Radial,
+}
+
+/// The class error of a decision's angle: see [`DecisionError::AngleClass`].
+pub fn class_angle_error_deg(
+    d: &activetouch_control::DecisionRecord,
+    grid: &activetouch_perception::ClassGrid,
+) -> Option<f64> {
+    let t = d.truth?;
+    let truth_class = grid.identities_deg()[grid.nearest_identity(t.tangent_deg)];
+    Some(activetouch_perception::wrap_angle_deg(d.angle_deg - truth_class).abs())
+}
+
+/// The per-decision errors `error` of a run averaged as `how`, and
 /// the standard error of that average (for the root mean square by the delta method:
 /// SE(√m) ≈ SE(m) / (2√m), m the mean square); (NaN, NaN) without decisions.
-pub fn decision_error(run: &FollowRun, angle: bool, how: Averaged) -> (f64, f64) {
+pub fn decision_error(run: &FollowRun, error: DecisionError<'_>, how: Averaged) -> (f64, f64) {
     let v: Vec<f64> = run
         .decisions
         .iter()
-        .filter_map(|d| {
-            if angle {
-                d.angle_error_deg
-            } else {
-                d.radial_error_mm
-            }
+        .filter_map(|d| match error {
+            DecisionError::AngleClass(grid) => class_angle_error_deg(d, grid),
+            DecisionError::Angle => d.angle_error_deg,
+            DecisionError::Radial => d.radial_error_mm,
         })
         .map(|e| match how {
             Averaged::Mean => e.abs(),
@@ -204,15 +229,23 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
         )?;
         sweep.push((*s, run));
     }
+    // Angle errors as the papers count them (see `DecisionError::AngleClass`); the follow
+    // log's error against the continuous tangent is kept as `mean_tangent_angle_error_deg`.
+    let angle_class = DecisionError::AngleClass(setup.grid());
     let rows = sweep.iter().map(|(s, r)| {
         vec![
             Cell::from(label(*s)),
             Cell::from(s.unwrap_or(f64::INFINITY)),
             Cell::from(format!("{:?}", r.status).to_lowercase()),
-            decision_error(r, true, Averaged::RootMeanSquare).0.into(),
-            decision_error(r, false, Averaged::RootMeanSquare).0.into(),
-            r.summary.mean_angle_error_deg.into(),
+            decision_error(r, angle_class, Averaged::RootMeanSquare)
+                .0
+                .into(),
+            decision_error(r, DecisionError::Radial, Averaged::RootMeanSquare)
+                .0
+                .into(),
+            decision_error(r, angle_class, Averaged::Mean).0.into(),
             r.summary.mean_radial_error_mm.into(),
+            r.summary.mean_angle_error_deg.into(),
             r.summary.mean_position_error_mm.into(),
             r.summary.mean_taps_per_decision.into(),
         ]
@@ -228,6 +261,7 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
             "rms_radial_error_mm",
             "mean_angle_error_deg",
             "mean_radial_error_mm",
+            "mean_tangent_angle_error_deg",
             "mean_position_error_mm",
             "taps_per_decision",
         ],
@@ -240,8 +274,8 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
             .iter()
             .map(|(s, r)| {
                 serde_json::json!({"condition": label(*s), "sigma": s, "status": r.status,
-            "rms_angle_error_deg": decision_error(r, true, Averaged::RootMeanSquare).0,
-            "rms_radial_error_mm": decision_error(r, false, Averaged::RootMeanSquare).0,
+            "rms_angle_error_deg": decision_error(r, angle_class, Averaged::RootMeanSquare).0,
+            "rms_radial_error_mm": decision_error(r, DecisionError::Radial, Averaged::RootMeanSquare).0,
             "summary": r.summary})
             })
             .collect::<Vec<_>>(),
@@ -251,8 +285,19 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
         .filter_map(|(s, r)| s.filter(|&x| x > 0.0).map(|x| (x, r)))
         .collect();
     if !fused.is_empty() {
-        let rms_a = |r: &FollowRun| Some(decision_error(r, true, Averaged::RootMeanSquare).0);
-        let rms_r = |r: &FollowRun| Some(decision_error(r, false, Averaged::RootMeanSquare).0);
+        let rms_a = |r: &FollowRun| {
+            Some(
+                decision_error(
+                    r,
+                    DecisionError::AngleClass(setup.grid()),
+                    Averaged::RootMeanSquare,
+                )
+                .0,
+            )
+        };
+        let rms_r = |r: &FollowRun| {
+            Some(decision_error(r, DecisionError::Radial, Averaged::RootMeanSquare).0)
+        };
         let pts = |f: &dyn Fn(&FollowRun) -> Option<f64>| -> Vec<(f64, f64)> {
             fused
                 .iter()
@@ -322,9 +367,9 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
     let get = |s: Option<f64>| sweep.iter().find(|(x, _)| *x == s).map(|(_, r)| r);
     let touch = get(None);
     // Table I and Fig. 10 average as §IV-A says: the root mean square over the decisions.
-    let table1 = |r: &FollowRun, angle: bool| decision_error(r, angle, Averaged::RootMeanSquare);
-    let e_a = |r: Option<&FollowRun>| r.map_or(f64::NAN, |r| table1(r, true).0);
-    let e_r = |r: Option<&FollowRun>| r.map_or(f64::NAN, |r| table1(r, false).0);
+    let table1 = |r: &FollowRun, error| decision_error(r, error, Averaged::RootMeanSquare);
+    let e_a = |r: Option<&FollowRun>| r.map_or(f64::NAN, |r| table1(r, angle_class).0);
+    let e_r = |r: Option<&FollowRun>| r.map_or(f64::NAN, |r| table1(r, DecisionError::Radial).0);
     if !fused.is_empty() {
         let best_a = fused
             .iter()
@@ -366,10 +411,15 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
         )?;
         // Standard errors over the decisions of each run.
         let se_of = |s: Option<f64>, angle: bool| {
+            let error = if angle {
+                angle_class
+            } else {
+                DecisionError::Radial
+            };
             sweep
                 .iter()
                 .find(|(x, _)| *x == s)
-                .map(|(_, r)| table1(r, angle).1)
+                .map(|(_, r)| table1(r, error).1)
                 .unwrap_or(f64::NAN)
         };
         // A U: the best σ strictly inside the sweep and within a factor 3 of the paper's, and
@@ -540,6 +590,7 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
     let mut status_fused = Vec::new();
     type MeanSe = Option<(f64, f64)>;
     let mut table2_errors: Vec<(f64, MeanSe, MeanSe)> = Vec::new();
+    let angle_class = DecisionError::AngleClass(setup.grid());
     let mut touch_g2: Option<FollowRun> = None;
     let n_gains = gains.len();
     for (k, g) in gains.into_iter().enumerate() {
@@ -560,7 +611,7 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
         ));
         status_touch.push(t.status);
         // Table II gives no touch-alone error at g = 2 (the run is lost).
-        let t_err = (g < 2.0).then(|| decision_error(&t, true, Averaged::Mean));
+        let t_err = (g < 2.0).then(|| decision_error(&t, angle_class, Averaged::Mean));
         if g == 2.0 {
             touch_g2 = Some(t.clone());
         }
@@ -587,17 +638,22 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
         table2_errors.push((
             g,
             t_err,
-            f.as_ref().map(|f| decision_error(f, true, Averaged::Mean)),
+            f.as_ref()
+                .map(|f| decision_error(f, angle_class, Averaged::Mean)),
         ));
         table2.push(vec![
             Cell::from(g),
             Cell::from(format!("{:?}", t.status).to_lowercase()),
+            decision_error(&t, angle_class, Averaged::Mean).0.into(),
             t.summary.mean_angle_error_deg.into(),
             Cell::from(
                 f.as_ref()
                     .map(|f| format!("{:?}", f.status).to_lowercase())
                     .unwrap_or_default(),
             ),
+            f.as_ref()
+                .map(|f| decision_error(f, angle_class, Averaged::Mean).0)
+                .into(),
             f.as_ref()
                 .and_then(|f| f.summary.mean_angle_error_deg)
                 .into(),
@@ -610,8 +666,10 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
             "gain",
             "touch_status",
             "touch_angle_error_deg",
+            "touch_tangent_angle_error_deg",
             "fused_status",
             "fused_angle_error_deg",
+            "fused_tangent_angle_error_deg",
         ],
         table2,
     )?;
@@ -744,4 +802,48 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
         ));
     }
     Ok(section)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use activetouch_control::{DecisionRecord, TrueEdge};
+    use activetouch_perception::ClassGrid;
+
+    fn decided(angle_deg: f64, tangent_deg: Option<f64>) -> DecisionRecord {
+        DecisionRecord {
+            tap: 0,
+            sensor_mm: [0.0, 0.0],
+            angle_deg,
+            probability: 0.5,
+            radial_estimate_mm: 0.0,
+            taps: 3,
+            forced: false,
+            truth: tangent_deg.map(|t| TrueEdge {
+                signed_distance_mm: 0.0,
+                tangent_deg: t,
+                nearest_mm: [0.0, 0.0],
+            }),
+            angle_error_deg: None,
+            radial_error_mm: None,
+        }
+    }
+
+    #[test]
+    fn class_angle_error_counts_whole_classes_around_the_circle() {
+        let grid = ClassGrid::new(
+            vec![0.0],
+            (0..18).map(|i| 20.0 * i as f64).collect::<Vec<_>>(),
+        )
+        .unwrap();
+        let e = |angle, tangent| class_angle_error_deg(&decided(angle, Some(tangent)), &grid);
+        // The nearest class of the tangent is what a decision is judged against.
+        assert_eq!(e(20.0, 29.0), Some(0.0));
+        assert_eq!(e(20.0, 31.0), Some(20.0));
+        // Across 0°/360°: 355° is nearest class 0°, one class from 340° and from 20°.
+        assert_eq!(e(340.0, 355.0), Some(20.0));
+        assert_eq!(e(20.0, 355.0), Some(20.0));
+        assert_eq!(e(180.0, 1.0), Some(180.0));
+        assert_eq!(class_angle_error_deg(&decided(20.0, None), &grid), None);
+    }
 }
