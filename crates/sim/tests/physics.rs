@@ -259,9 +259,9 @@ fn physics_world_drives_the_tapper_like_hardware() {
     assert!(robot.move_joints(&[0.0; 6]).is_err());
 }
 
-/// The train/use depth mismatch: a world that presses 1 mm deeper gives, tap for tap, what the
-/// plain world gives when the robot itself goes 1 mm deeper; following worlds take the offset
-/// from the setup, while training data keep the taught depth.
+/// The train/use depth mismatch: a world that presses the setup's offset deeper gives, tap for
+/// tap, what the plain world gives when the robot itself goes that much deeper; following
+/// worlds take the offset from the setup, while training data keep the taught depth.
 #[test]
 fn a_press_offset_is_the_same_as_pressing_deeper() {
     let disk = Object::disk([0.0, 0.0], 40.0).unwrap();
@@ -285,11 +285,16 @@ fn a_press_offset_is_the_same_as_pressing_deeper() {
             })
             .unwrap()
     };
+    let extra = setup.follow_depth_offset_mm();
+    assert!(extra > 0.0);
     let offset = tap(
-        SimWorld::physics_edge(setup.clone(), disk.clone(), 4).with_press_offset_mm(1.0),
+        SimWorld::physics_edge(setup.clone(), disk.clone(), 4).with_press_offset_mm(extra),
         3.0,
     );
-    let deeper = tap(SimWorld::physics_edge(setup.clone(), disk.clone(), 4), 4.0);
+    let deeper = tap(
+        SimWorld::physics_edge(setup.clone(), disk.clone(), 4),
+        3.0 + extra,
+    );
     let following = tap(
         SimWorld::following_edge(setup.clone(), disk.clone(), 4),
         3.0,
