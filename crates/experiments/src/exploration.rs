@@ -176,6 +176,14 @@ pub fn run(dir: &Path, effort: Effort) -> Result<PaperSection, ExperimentError> 
     let trained = common::train_edge(&setup, BASE_SEED)?;
     let disk = Object::disk([0.0, 0.0], DISK_RADIUS_MM)?;
     let _ = effort;
+    section.notes.push(
+        "Angle errors are counted in classes, as the paper's must be (Table II's fused errors \
+         are below the 5° a nearest-class decision on the 20° grid errs by against a continuous \
+         tangent): the decided class against the class nearest the true tangent (the follow \
+         logs and the `*_tangent_angle_error_deg` columns keep the continuous error); see \
+         docs/reproduction.md."
+            .into(),
+    );
     crate::progress::stage("Fig. 9A: the visual contour");
     let contour = match visual_contour(&disk, BASE_SEED + 200) {
         Ok(c) => Some(c),
