@@ -531,12 +531,17 @@ fn fig7(
         _ => ("no finite active results".to_string(), false),
     };
     if let (Some(a), Some(p)) = (sat_angle, sat_position) {
-        let src = "Fig. 7C/D, §III-C (4–6 taps)";
+        // "decisions at around 4-6 taps give the minimum classification error": a range.
+        let src = "Fig. 7C/D, §III-C";
+        let stated = Stated::Range {
+            low: 4.0,
+            high: 6.0,
+        };
         section.number(
             "active: angle error saturates after (taps)",
             src,
             "taps",
-            Stated::Value,
+            stated,
             5.0,
             a.reaction_time_taps,
             None,
@@ -545,7 +550,7 @@ fn fig7(
             "active: position error saturates after (taps)",
             src,
             "taps",
-            Stated::Value,
+            stated,
             5.0,
             p.reaction_time_taps,
             None,

@@ -34,8 +34,9 @@ impl Claim {
     }
 }
 
-/// How a paper states a number: as a value ("3.4 mm"), or only as a bound ("sub-mm", "≳ 5 mm").
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+/// How a paper states a number: as a value ("3.4 mm"), only as a bound ("sub-mm", "≳ 5 mm"),
+/// or as a range ("4–6 taps").
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Stated {
     Value,
@@ -43,6 +44,11 @@ pub enum Stated {
     AtMost,
     /// The paper's value is a lower bound (≳).
     AtLeast,
+    /// The paper gives a range, both ends included (the number's `paper_value` is its middle).
+    Range {
+        low: f64,
+        high: f64,
+    },
 }
 
 /// How close a computed number is to the paper's.
@@ -67,7 +73,8 @@ impl Verdict {
 
     /// The verdict of `ours` against a stated paper number. A value is judged by the factor
     /// max(r, 1/r) with r = ours / paper (≤ 1.25 → within 25 %, ≤ 2 → within 2×); a bound that
-    /// holds is within 25 %, one that is missed is judged by the same factor against the bound.
+    /// holds is within 25 %, one that is missed is judged by the same factor against the bound;
+    /// a range is two bounds.
     /// A non-finite or non-positive `ours` against a positive paper value is off.
     pub fn judge(stated: Stated, paper_value: f64, ours: f64) -> Self {
         if !(ours.is_finite() && paper_value.is_finite()) || paper_value <= 0.0 || ours <= 0.0 {
@@ -78,6 +85,7 @@ impl Verdict {
             Stated::Value => r.max(1.0 / r),
             Stated::AtMost => r.max(1.0),
             Stated::AtLeast => (1.0 / r).max(1.0),
+            Stated::Range { low, high } => (low / ours).max(ours / high).max(1.0),
         };
         if factor <= 1.25 {
             Verdict::Within25
@@ -245,7 +253,7 @@ fn by_the_numbers(out: &mut String, sections: &[PaperSection]) {
         "**{total} numbers stated by the papers and computed by this run: {w25} within 25 %, \
          {w2} within 2× (including those within 25 %), {} off.** A bound the paper states \
          (≲, ≳) counts as within 25 % when it holds and is otherwise judged by how far it is \
-         missed; ± is our Monte Carlo standard error.\n",
+         missed, a range (a–b) as two bounds; ± is our Monte Carlo standard error.\n",
         total - w2
     );
     let _ = writeln!(
@@ -258,6 +266,9 @@ fn by_the_numbers(out: &mut String, sections: &[PaperSection]) {
             Stated::Value => format!("{} {}", fmt_value(n.paper_value), n.unit),
             Stated::AtMost => format!("≲ {} {}", fmt_value(n.paper_value), n.unit),
             Stated::AtLeast => format!("≳ {} {}", fmt_value(n.paper_value), n.unit),
+            Stated::Range { low, high } => {
+                format!("{}–{} {}", fmt_value(low), fmt_value(high), n.unit)
+            }
         };
         let ours = match n.ours_se {
             Some(se) if se.is_finite() => {

@@ -35,6 +35,32 @@ fn bounds_hold_or_are_judged_by_how_far_they_are_missed() {
     assert_eq!(Verdict::judge(Stated::AtLeast, 5.0, 2.0), Verdict::Off);
 }
 
+#[test]
+fn a_range_holds_inside_and_is_judged_by_the_nearer_end_outside() {
+    let four_to_six = Stated::Range {
+        low: 4.0,
+        high: 6.0,
+    };
+    for inside in [4.0, 5.0, 6.0] {
+        assert_eq!(Verdict::judge(four_to_six, 5.0, inside), Verdict::Within25);
+    }
+    // 4 / 3.46 = 1.16 and 7.2 / 6 = 1.2; against the middle 5 they would be 1.45 and 1.44.
+    assert_eq!(Verdict::judge(four_to_six, 5.0, 3.46), Verdict::Within25);
+    assert_eq!(Verdict::judge(four_to_six, 5.0, 7.2), Verdict::Within25);
+    assert_eq!(Verdict::judge(four_to_six, 5.0, 3.0), Verdict::Within2x);
+    assert_eq!(Verdict::judge(four_to_six, 5.0, 12.5), Verdict::Off);
+    assert_eq!(Verdict::judge(four_to_six, 5.0, 37.7), Verdict::Off);
+    assert_eq!(Verdict::judge(four_to_six, 5.0, f64::NAN), Verdict::Off);
+    let mut s = PaperSection::default();
+    s.number("sat", "Fig. 7C", "taps", four_to_six, 5.0, 3.46, None);
+    let md = markdown(&[s.clone()], true, 1.0);
+    assert!(md.contains("| sat | Fig. 7C | 4.00–6.00 taps | 3.46 taps | 0.69 | within 25 % |"));
+    let json = serde_json::to_value(&s.numbers[0]).unwrap();
+    assert_eq!(json["stated"]["range"]["low"], 4.0);
+    let back: PaperNumber = serde_json::from_value(json).unwrap();
+    assert_eq!(back.stated, four_to_six);
+}
+
 fn section() -> PaperSection {
     let mut s = PaperSection {
         title: "P".into(),
