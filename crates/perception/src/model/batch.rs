@@ -26,9 +26,8 @@ pub(super) const CODED_BATCH_BLOCK: usize = 64;
 /// Taps evaluated together by [`HistogramModel::evaluate_by_line_uninit`].
 pub(super) const LINE_TAPS: usize = 16;
 
-/// Taps evaluated together, class chunk by class chunk and column tile by column tile, by
-/// the plane kernels of the AVX2 level (see [`HistogramModel::evaluate_planes_uninit`]): a
-/// whole block, so that a tile of the table (in L2) serves as many taps as possible.
+/// Taps prepared together for the plane kernels of the AVX2 level (see
+/// [`HistogramModel::evaluate_planes_uninit`]): a whole block.
 pub(super) const PLANE_TAPS: usize = CODED_BATCH_BLOCK;
 
 /// Largest one-line slice of a model's columns (64 bytes each) for which batches are
@@ -197,8 +196,7 @@ impl HistogramModel {
         let n_classes = self.grid.n_classes();
         assert_eq!(out.len(), taps.len() * n_classes);
         if kernel == BatchKernel::Auto && self.uses_planes() {
-            // The plane kernels (AVX2): blocks of taps share the work out between
-            // threads; within a block, groups of taps go class chunk by class chunk together.
+            // The plane kernels (AVX2): blocks of taps share the work out between threads.
             let block = CODED_BATCH_BLOCK;
             let blocks = out
                 .par_chunks_mut(block * n_classes)
@@ -337,8 +335,8 @@ impl HistogramModel {
     }
 
     /// The log-likelihoods of at most [`PLANE_TAPS`] taps (`out`: one row per tap, possibly
-    /// uninitialised; every entry is written) by the plane kernels, chunk by chunk over all of
-    /// them ([`HistogramModel::evaluate_planes`]); tap by tap when a tap's runs do not fit
+    /// uninitialised; every entry is written) by the plane kernels
+    /// ([`HistogramModel::evaluate_planes`]); by the general path when a tap's runs do not fit
     /// them. Equal to [`HistogramModel::evaluate_into`] bit for bit.
     pub(super) fn evaluate_planes_uninit(
         &self,
@@ -362,7 +360,8 @@ impl HistogramModel {
                 }
                 *scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
             }
-            self.evaluate_planes(&sums.paired[..taps.len()], &scales[..taps.len()], out);
+            let (paired, scales) = (&sums.paired[..taps.len()], &scales[..taps.len()]);
+            self.evaluate_planes(paired, scales, out, &mut sums.wide);
             true
         });
         if !done {

@@ -4,7 +4,7 @@
 #[cfg(target_arch = "x86_64")]
 use super::arch::avx512::Avx512;
 use super::arch::portable::{
-    combine, plane_add_windows, q_row_sums, PairedRuns, QRuns, WideSums, PLANE_CHUNK, PLANE_TILE,
+    combine, plane_add_windows, q_row_sums, PairedRuns, QRuns, WideSums, PLANE_CHUNK,
 };
 #[cfg(target_arch = "x86_64")]
 use super::arch::Kernel;
@@ -181,9 +181,12 @@ impl HistogramModel {
     }
 
     /// The log-likelihoods of at most [`PLANE_TAPS`] taps from their prepared runs by the
-    /// plane kernels (AVX2 level): class chunk by class chunk, and within a chunk column tile
-    /// by column tile ([`PLANE_TILE`]), every tap of `runs` at each tile, so the tile's piece
-    /// of the tables is shared by the taps while it is in L2. Per class `c`,
+    /// plane kernels (AVX2 level), tap by tap and, within a tap, run by run over every class
+    /// chunk at once: a column's classes lie together in the tables, so each run is one
+    /// contiguous stretch of memory. (Chunk by chunk, a TacTip tap's ≈ 2000 runs were
+    /// scattered reads over a 27 MB table that waited on memory: 30 % slower per tap on an
+    /// AVX-512 EPYC with AVX2 forced, and no faster in batches, where column tiles shared
+    /// between taps were meant to keep them in L2.) Per class `c`,
     /// `out[t][c] = base + (Σ count · q · 2^−s) · scale[t]`, as
     /// [`HistogramModel::finish_fixed`] writes it; `out` holds one row per tap. The caller
     /// checks that every tap's runs fit ([`HistogramModel::prepare_planes`]).
@@ -192,45 +195,37 @@ impl HistogramModel {
         runs: &[TapPairs],
         scales: &[f64],
         out: &mut [std::mem::MaybeUninit<f64>],
+        wide: &mut Vec<WideSums>,
     ) {
         let n = self.grid.n_classes();
         let (table, unit) = (&self.plan.planes, self.plan.fixed_unit);
         assert!(runs.len() == scales.len() && out.len() == runs.len() * n);
         assert!(runs.len() <= PLANE_TAPS);
-        let tiles = table.n_columns().div_ceil(PLANE_TILE).max(1);
         let mut sums = [0u64; PLANE_CHUNK];
-        let mut wide: [WideSums; PLANE_TAPS] = [[[0; PLANE_CHUNK]; 3]; PLANE_TAPS];
-        for chunk in 0..table.n_chunks() {
-            let wide = &mut wide[..runs.len()];
-            wide.iter_mut().for_each(|w| *w = [[0; PLANE_CHUNK]; 3]);
-            // per tap: the next window of its plane runs and of its nibble runs
-            let mut at = [(0usize, 0usize); PLANE_TAPS];
-            for tile in 0..tiles {
-                let last = tile + 1 == tiles;
-                for ((r, w), at) in runs.iter().zip(wide.iter_mut()).zip(&mut at) {
-                    let planes = at.0..r.planes.tile_end(at.0, tile, last);
-                    let nibbles = at.1..r.nibbles.tile_end(at.1, tile, last);
-                    *at = (planes.end, nibbles.end);
-                    match self.plan.kernel {
-                        #[cfg(target_arch = "x86_64")]
-                        Kernel::Avx2(t) => {
-                            t.plane_add_windows(table, &r.planes, planes, chunk, w);
-                            if !nibbles.is_empty() {
-                                let (table, q) = (&self.plan.nibbles, &self.plan.code_q);
-                                t.nibble_add_windows(table, q, &r.nibbles, nibbles, chunk, w);
-                            }
-                        }
-                        _ => plane_add_windows(table, &r.planes, planes, chunk, w),
+        for ((r, &scale), out) in runs.iter().zip(scales).zip(out.chunks_exact_mut(n)) {
+            wide.clear();
+            wide.resize(table.n_chunks(), [[0; PLANE_CHUNK]; 3]);
+            match self.plan.kernel {
+                #[cfg(target_arch = "x86_64")]
+                Kernel::Avx2(t) => {
+                    t.plane_add_all(table, &r.planes, wide);
+                    if !r.nibbles.pairs.is_empty() {
+                        let (nibbles, q) = (&self.plan.nibbles, &self.plan.code_q);
+                        t.nibble_add_all(nibbles, q, &r.nibbles, wide);
+                    }
+                }
+                // only the AVX2 level builds plane tables (and only it has nibble runs)
+                _ => {
+                    let windows = 0..r.planes.windows.len();
+                    for (chunk, w) in wide.iter_mut().enumerate() {
+                        plane_add_windows(table, &r.planes, windows.clone(), chunk, w);
                     }
                 }
             }
-            let classes = chunk * PLANE_CHUNK..n.min((chunk + 1) * PLANE_CHUNK);
-            let rows = out.chunks_exact_mut(n).zip(scales).zip(wide.iter());
-            for ((row, &scale), w) in rows {
+            for (chunk, w) in wide.iter().enumerate() {
                 combine(w, &mut sums);
-                let row = row[classes.clone()]
-                    .iter_mut()
-                    .zip(&self.base[classes.clone()]);
+                let classes = chunk * PLANE_CHUNK..n.min((chunk + 1) * PLANE_CHUNK);
+                let row = out[classes.clone()].iter_mut().zip(&self.base[classes]);
                 for ((o, b), &t) in row.zip(&sums) {
                     o.write(b + (t as f64 * unit) * scale);
                 }
@@ -468,6 +463,8 @@ pub(super) struct SumScratch {
     pub(super) total: Vec<u64>,
     /// The plane kernels' paired runs, per tap.
     pub(super) paired: Vec<TapPairs>,
+    /// The plane kernels' 32-bit sums of one tap, per class chunk.
+    pub(super) wide: Vec<WideSums>,
     /// The kernel's per-line lane sums.
     pub(super) partial: Vec<[i32; 16]>,
     /// The portable integer kernel's dense runs and u32 lanes.

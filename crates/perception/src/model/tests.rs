@@ -1,4 +1,4 @@
-use super::arch::portable::{plane_sums_chunk, PairedRuns, PLANE_CHUNK, PLANE_TILE, ROW_TILE};
+use super::arch::portable::{plane_sums_chunk, PairedRuns, PLANE_CHUNK, ROW_TILE};
 use super::batch::{BatchKernel, Taps, LINE_TAPS};
 use super::binning::{BinScratch, PlainRuns};
 use super::evaluate::{CodedRuns, SumScratch};
@@ -370,7 +370,9 @@ fn check_coded_rows_and_sums(m: &HistogramModel, test: &Dataset) -> [usize; 4] {
         assert_eq!(portable, with_uncoded);
         #[cfg(target_arch = "x86_64")]
         if let Some(t) = super::arch::avx2::Avx2::new() {
-            let fast = plane_sums(&|chunk, s| t.plane_sums_chunk(&planes, &paired, chunk, s));
+            let mut wide = vec![[[0u32; PLANE_CHUNK]; 3]; planes.n_chunks()];
+            t.plane_add_all(&planes, &paired, &mut wide);
+            let fast = plane_sums(&|chunk, s| super::arch::portable::combine(&wide[chunk], s));
             assert_eq!(fast, with_uncoded);
         } else {
             eprintln!("AVX2 kernel sums not checked: this CPU lacks AVX2/FMA/BMI2");
@@ -792,47 +794,39 @@ fn a_borrowed_batch_equals_the_owned_batch_bit_for_bit() {
     assert!(m.log_likelihood_batch_view(other).is_err());
 }
 
-/// Runs over several column tiles of the plane kernels: no pair or window straddles two
-/// tiles, every count is kept, and the walk tile by tile meets every window once, in order —
-/// also for runs that are not sorted by column.
+/// Runs paired for the plane kernels keep every count, split counts above 64, and close a
+/// window before its counts could overflow the 16-bit lanes — also for runs that are not
+/// sorted by column.
 #[test]
-fn paired_runs_keep_their_windows_inside_column_tiles() {
-    let t = PLANE_TILE as u32;
+fn paired_runs_keep_every_count_in_windows_the_16_bit_lanes_hold() {
     let runs = [
         (3, 200),
-        (t - 1, 1),
-        (t, 5),
-        (t + 7, 64),
-        (3 * t + 1, 130),
-        (3 * t + 2, 1),
+        (2047, 1),
+        (2048, 5),
+        (2055, 64),
+        (6145, 130),
+        (6146, 1),
+        (1, 7),
     ];
     let mut p = PairedRuns::default();
     p.prepare(&runs);
     let mut per_column = std::collections::BTreeMap::new();
+    let mut next = 0;
     for &(s, e) in &p.windows {
-        let tile = p.pairs[s as usize].a / t;
+        assert_eq!(s, next, "the windows cover the pairs in order");
+        next = e;
+        let mut window = 0;
         for pair in &p.pairs[s as usize..e as usize] {
-            assert_eq!((pair.a / t, pair.b / t), (tile, tile), "{pair:?}");
+            assert!(pair.weights.iter().all(|&w| w <= 64), "{pair:?}");
+            window += u32::from(pair.weights[0]) + u32::from(pair.weights[1]);
             *per_column.entry(pair.a).or_insert(0) += u32::from(pair.weights[0]);
             *per_column.entry(pair.b).or_insert(0) += u32::from(pair.weights[1]);
         }
+        assert!(window * 255 <= u32::from(u16::MAX), "window of {window}");
     }
+    assert_eq!(next as usize, p.pairs.len());
     per_column.retain(|_, w| *w > 0);
     assert_eq!(per_column, runs.iter().copied().collect());
-    let tiles = 4;
-    let mut at = 0;
-    for tile in 0..tiles {
-        let end = p.tile_end(at, tile, tile + 1 == tiles);
-        for &(s, _) in &p.windows[at..end] {
-            assert_eq!(p.pairs[s as usize].a as usize / PLANE_TILE, tile);
-        }
-        at = end;
-    }
-    assert_eq!(at, p.windows.len());
-    // not sorted by column: the first tile's walk takes every window
-    let mut q = PairedRuns::default();
-    q.prepare(&[(3 * t, 1), (2, 1)]);
-    assert!(q.windows.len() == 2 && q.tile_end(0, 0, false) == 2);
 }
 
 /// The portable integer kernel's sums are exact whatever the counts: windows of ones longer

@@ -7,15 +7,16 @@
 //! before they could overflow). The bytes come from the plan's [`PlaneTable`] (the three byte
 //! planes of each column's `q`), or, for the nibble-coded columns (every count below 16), by
 //! an in-lane lookup (`vpshufb`, 16 entries) of their counts in the [`NibbleTable`], a third
-//! of the bytes. The same integers as the scalar reference, so the same bits.
+//! of the bytes. Both tables hold a column's classes together, and a tap's runs are added
+//! run by run into every class chunk at once (the 16-bit sums of all chunks kept in L1), so
+//! each run reads one contiguous stretch of the table. The same integers as the scalar
+//! reference, so the same bits.
 //!
 //! Every entry point is a safe method of the witness [`Avx2`], which only exists where the CPU
 //! has the features.
 
 use std::arch::x86_64::*;
 
-#[cfg(test)]
-use super::portable::combine;
 use super::portable::{PairedRuns, PlaneTable, Slot, WideSums, PLANE_CHUNK};
 use crate::model::{CodeLine, ColumnCode, CODE_LUT};
 
@@ -44,10 +45,9 @@ pub(super) fn missing_features() -> Vec<&'static str> {
 #[derive(Debug, Clone, Copy)]
 pub(in crate::model) struct Avx2(());
 
-/// The nibble-coded columns' counts, one byte per class, for the AVX2 kernel: `[class chunk
-/// of 32][column][32 bytes]`, so that one pass over a chunk reads each run's 32 bytes from a
-/// slab of the table that is walked in column order (a tap's runs are sorted by column).
-/// Columns that are not nibble-coded stay zero here.
+/// The nibble-coded columns' counts, one byte per class, for the AVX2 kernel: `[column][class
+/// chunk of 32][32 bytes]`, a column's classes together, as in the
+/// [`PlaneTable`]. Columns that are not nibble-coded stay zero here.
 #[derive(Debug, Clone, Default)]
 pub(in crate::model) struct NibbleTable {
     data: Vec<[u8; CHUNK]>,
@@ -76,7 +76,7 @@ impl NibbleTable {
             let column = &dense_code[col * lines..(col + 1) * lines];
             for c in 0..n_classes {
                 let byte = column[c / 64].0[crate::model::code_pos(c % 64)];
-                data[(c / CHUNK) * n_columns + col][c % CHUNK] = byte;
+                data[col * n_chunks + c / CHUNK][c % CHUNK] = byte;
             }
         }
         Self {
@@ -110,66 +110,41 @@ impl Avx2 {
         unsafe { call(f) }
     }
 
-    /// `sums[i] = Σ count · q(class 32 · chunk + i)` over the prepared runs, from `table`'s
-    /// slab of `chunk`: the same integers as
-    /// [`plane_sums_chunk`](super::portable::plane_sums_chunk). Panics when the runs do not
-    /// [`fit`](PairedRuns::fit) the table or `chunk` is not one of its chunks.
-    #[cfg(test)] // the tests' whole-chunk form of the windowed kernel
-    #[inline(always)]
-    pub(in crate::model) fn plane_sums_chunk(
+    /// `wide[k][p][i] += Σ count · byte p of q(class 32 · k + i)` over all the runs, for every
+    /// chunk `k` of the table at once (`wide` has one entry per chunk): each run's column is
+    /// read as one contiguous stretch. The same integers as the portable
+    /// [`plane_add_windows`](super::portable::plane_add_windows) over every chunk. Panics when
+    /// the runs do not fit the table or `wide` is not one entry per chunk.
+    pub(in crate::model) fn plane_add_all(
         self,
         table: &PlaneTable,
         runs: &PairedRuns,
-        chunk: usize,
-        sums: &mut [u64; PLANE_CHUNK],
+        wide: &mut [WideSums],
     ) {
-        let mut wide = [[0u32; PLANE_CHUNK]; 3];
-        self.plane_add_windows(table, runs, 0..runs.windows.len(), chunk, &mut wide);
-        combine(&wide, sums);
-    }
-
-    /// `wide[p][i] += Σ count · byte p of q(class 32 · chunk + i)` over the runs of the
-    /// windows `windows`, from `table`'s slab of `chunk`. Panics when the runs do not
-    /// [`fit`](PairedRuns::fit) the table, `chunk` is not one of its chunks or `windows` is
-    /// not a range of the runs' windows.
-    #[inline(always)]
-    pub(in crate::model) fn plane_add_windows(
-        self,
-        table: &PlaneTable,
-        runs: &PairedRuns,
-        windows: std::ops::Range<usize>,
-        chunk: usize,
-        wide: &mut WideSums,
-    ) {
-        assert!(runs.fit(table));
-        let slab = table.slab(chunk);
-        let windows = &runs.windows[windows];
+        assert!(runs.fit(table) && wide.len() == table.n_chunks());
         // SAFETY: the witness proves the CPU features; `fit` checked every column against
-        // the slab's length (one slot per column), and the windows are `prepare`'s.
-        unsafe { plane_add_windows(slab, runs, windows, wide) }
+        // the table's, and `wide` has a chunk's sums per chunk.
+        unsafe { plane_add_all(table.slots().as_ptr(), table.n_chunks(), runs, wide) }
     }
 }
 
 impl Avx2 {
-    /// `wide[p][i] += Σ count · byte p of q(code of class 32 · chunk + i)` over the runs of
-    /// the windows `windows` (nibble-coded columns), looked up from their count bytes in
-    /// `table` (`code_q`: `q` per count; only its first 16 entries are read). Panics when the
-    /// runs do not fit the table or `windows` is not a range of their windows.
-    #[inline(always)]
-    pub(in crate::model) fn nibble_add_windows(
+    /// `wide[k][p][i] += Σ count · byte p of q(code of class 32 · k + i)` over the runs
+    /// (nibble-coded columns), for every chunk `k` at once (`wide` has one entry per chunk),
+    /// looked up from their count bytes in `table` (`code_q`: `q` per count; only its first 16
+    /// entries are read). Panics when the runs do not fit the table or `wide` is not one entry
+    /// per chunk.
+    pub(in crate::model) fn nibble_add_all(
         self,
         table: &NibbleTable,
         code_q: &[u32; CODE_LUT],
         runs: &PairedRuns,
-        windows: std::ops::Range<usize>,
-        chunk: usize,
-        wide: &mut WideSums,
+        wide: &mut [WideSums],
     ) {
-        assert!(runs.fit_columns(table.n_columns) && chunk < table.n_chunks);
-        let slab = &table.data[chunk * table.n_columns..(chunk + 1) * table.n_columns];
-        let windows = &runs.windows[windows];
-        // SAFETY: the witness proves the CPU features; every column indexes the slab.
-        unsafe { nibble_add_windows(slab, code_q, runs, windows, wide) }
+        assert!(runs.fit_columns(table.n_columns) && wide.len() == table.n_chunks);
+        // SAFETY: the witness proves the CPU features; every column is in the table, and
+        // `wide` has a chunk's sums per chunk.
+        unsafe { nibble_add_all(table.data.as_ptr(), table.n_chunks, code_q, runs, wide) }
     }
 }
 
@@ -187,17 +162,123 @@ unsafe fn add_plane(out: &mut [u32; CHUNK], v: [__m256i; 4]) {
     }
 }
 
-/// See [`Avx2::nibble_add_windows`].
+/// Adds one window's 16-bit sums (`acc[2p]`: `vpunpcklbw` order, `acc[2p + 1]`: `vpunpckhbw`)
+/// to a chunk's 32-bit sums.
 ///
 /// # Safety
-/// The CPU has AVX2; every pair's columns index `slab`, and the windows lie inside the pairs.
+/// The CPU has AVX2.
+#[target_feature(enable = "avx2")]
+unsafe fn widen_window(acc: &WindowSums, wide: &mut WideSums) {
+    for (p, out) in wide.iter_mut().enumerate() {
+        let (lo, hi) = (acc[2 * p], acc[2 * p + 1]);
+        let v = [
+            _mm256_cvtepu16_epi32(_mm256_castsi256_si128(lo)),
+            _mm256_cvtepu16_epi32(_mm256_extracti128_si256::<1>(lo)),
+            _mm256_cvtepu16_epi32(_mm256_castsi256_si128(hi)),
+            _mm256_cvtepu16_epi32(_mm256_extracti128_si256::<1>(hi)),
+        ];
+        // SAFETY: the CPU has AVX2.
+        unsafe { add_plane(out, v) };
+    }
+}
+
+/// The 16-bit sums of one window, per class chunk (`[plane 0 lo, hi, plane 1 lo, …]`).
+type WindowSums = [__m256i; 6];
+
+thread_local! {
+    /// [`WindowSums`] of every chunk, reused so that a warm call does not allocate.
+    static ACC: std::cell::Cell<Vec<WindowSums>> = const { std::cell::Cell::new(Vec::new()) };
+}
+
+/// This thread's window sums for `n_chunks` chunks.
+fn take_acc(n_chunks: usize) -> Vec<WindowSums> {
+    let mut acc = ACC.take();
+    // SAFETY: an all-zero `__m256i` is a valid value (no feature is needed to write one).
+    acc.resize(n_chunks, unsafe { std::mem::zeroed() });
+    acc
+}
+
+fn give_back_acc(acc: Vec<WindowSums>) {
+    ACC.set(acc);
+}
+
+/// Pairs ahead of the pair being added whose columns [`plane_add_all`] asks for.
+const PREFETCH_COLUMNS: usize = 1;
+
+/// See [`Avx2::plane_add_all`].
+///
+/// # Safety
+/// The CPU has AVX2; every pair's column `c` has its `n_chunks` slots at `slots + c ·
+/// n_chunks`, and `wide` has `n_chunks` entries.
 #[target_feature(enable = "avx2,fma,bmi1,bmi2")]
-unsafe fn nibble_add_windows(
-    slab: &[[u8; CHUNK]],
+unsafe fn plane_add_all(
+    slots: *const Slot,
+    n_chunks: usize,
+    runs: &PairedRuns,
+    wide: &mut [WideSums],
+) {
+    let mut acc = take_acc(n_chunks);
+    let column_bytes = n_chunks * std::mem::size_of::<Slot>();
+    for &(start, end) in &runs.windows {
+        acc.fill([_mm256_setzero_si256(); 6]);
+        for i in start as usize..end as usize {
+            // SAFETY: the windows lie inside the pairs.
+            let pair = unsafe { runs.pairs.get_unchecked(i) };
+            if let Some(ahead) = runs.pairs.get(i + PREFETCH_COLUMNS) {
+                for col in [ahead.a, ahead.b] {
+                    // SAFETY: prefetch never faults; the columns are in the table anyway.
+                    let at = unsafe { slots.add(col as usize * n_chunks).cast::<i8>() };
+                    for line in (0..column_bytes).step_by(64) {
+                        // SAFETY: within the column's bytes (and prefetch never faults).
+                        unsafe { _mm_prefetch::<_MM_HINT_T0>(at.add(line)) };
+                    }
+                }
+            }
+            let w = _mm256_set1_epi16(i16::from_le_bytes(pair.weights));
+            // SAFETY: both columns are in the table (checked by the caller).
+            let (a, b) = unsafe {
+                (
+                    slots.add(pair.a as usize * n_chunks),
+                    slots.add(pair.b as usize * n_chunks),
+                )
+            };
+            for (k, acc) in acc.iter_mut().enumerate() {
+                // SAFETY: chunk `k` of both columns is in the table.
+                let (a, b) = unsafe { (&*a.add(k), &*b.add(k)) };
+                for p in 0..3 {
+                    // SAFETY: each plane is 32 aligned bytes.
+                    let (va, vb) = unsafe {
+                        (
+                            _mm256_load_si256(a.0[p].as_ptr().cast()),
+                            _mm256_load_si256(b.0[p].as_ptr().cast()),
+                        )
+                    };
+                    let (lo, hi) = (_mm256_unpacklo_epi8(va, vb), _mm256_unpackhi_epi8(va, vb));
+                    acc[2 * p] = _mm256_add_epi16(acc[2 * p], _mm256_maddubs_epi16(lo, w));
+                    acc[2 * p + 1] = _mm256_add_epi16(acc[2 * p + 1], _mm256_maddubs_epi16(hi, w));
+                }
+            }
+        }
+        for (acc, wide) in acc.iter().zip(wide.iter_mut()) {
+            // SAFETY: the CPU has AVX2.
+            unsafe { widen_window(acc, wide) };
+        }
+    }
+    give_back_acc(acc);
+}
+
+/// See [`Avx2::nibble_add_all`].
+///
+/// # Safety
+/// The CPU has AVX2; every pair's column `c` has its `n_chunks` rows at `data + c ·
+/// n_chunks`, and `wide` has `n_chunks` entries.
+#[target_feature(enable = "avx2,fma,bmi1,bmi2")]
+unsafe fn nibble_add_all(
+    data: *const [u8; CHUNK],
+    n_chunks: usize,
     code_q: &[u32; CODE_LUT],
     runs: &PairedRuns,
-    windows: &[(u32, u32)],
-    out: &mut WideSums,
+    wide: &mut [WideSums],
 ) {
     let luts: [__m256i; 3] = std::array::from_fn(|p| {
         let bytes: [u8; 16] = std::array::from_fn(|n| (code_q[n] >> (8 * p)) as u8);
@@ -205,115 +286,52 @@ unsafe fn nibble_add_windows(
         let lane = unsafe { _mm_loadu_si128(bytes.as_ptr().cast()) };
         _mm256_broadcastsi128_si256(lane)
     });
-    let base = slab.as_ptr();
-    let mut wide = [[_mm256_setzero_si256(); 4]; 3];
-    for &(start, end) in windows {
-        let mut acc = [[_mm256_setzero_si256(); 2]; 3];
+    let mut acc = take_acc(n_chunks);
+    let column_bytes = n_chunks * CHUNK;
+    for &(start, end) in &runs.windows {
+        acc.fill([_mm256_setzero_si256(); 6]);
         for i in start as usize..end as usize {
             // SAFETY: the windows lie inside the pairs.
             let pair = unsafe { runs.pairs.get_unchecked(i) };
-            if let Some(ahead) = runs.pairs.get(i + PREFETCH_PAIRS) {
-                // SAFETY: prefetch never faults; the rows are inside the slab anyway.
-                unsafe {
-                    _mm_prefetch::<_MM_HINT_T0>(base.add(ahead.a as usize).cast());
-                    _mm_prefetch::<_MM_HINT_T0>(base.add(ahead.b as usize).cast());
+            if let Some(ahead) = runs.pairs.get(i + PREFETCH_COLUMNS) {
+                for col in [ahead.a, ahead.b] {
+                    // SAFETY: prefetch never faults; the columns are in the table anyway.
+                    let at = unsafe { data.add(col as usize * n_chunks).cast::<i8>() };
+                    for line in (0..column_bytes).step_by(64) {
+                        // SAFETY: within the column's bytes (and prefetch never faults).
+                        unsafe { _mm_prefetch::<_MM_HINT_T0>(at.add(line)) };
+                    }
                 }
             }
-            // SAFETY: both columns index the slab (checked by the caller).
-            let (va, vb) = unsafe {
+            let w = _mm256_set1_epi16(i16::from_le_bytes(pair.weights));
+            // SAFETY: both columns are in the table (checked by the caller).
+            let (a, b) = unsafe {
                 (
-                    _mm256_loadu_si256(base.add(pair.a as usize).cast()),
-                    _mm256_loadu_si256(base.add(pair.b as usize).cast()),
+                    data.add(pair.a as usize * n_chunks),
+                    data.add(pair.b as usize * n_chunks),
                 )
             };
-            let (lo, hi) = (_mm256_unpacklo_epi8(va, vb), _mm256_unpackhi_epi8(va, vb));
-            let w = _mm256_set1_epi16(i16::from_le_bytes(pair.weights));
-            for (a, lut) in acc.iter_mut().zip(&luts) {
-                let ql = _mm256_shuffle_epi8(*lut, lo);
-                let qh = _mm256_shuffle_epi8(*lut, hi);
-                a[0] = _mm256_add_epi16(a[0], _mm256_maddubs_epi16(ql, w));
-                a[1] = _mm256_add_epi16(a[1], _mm256_maddubs_epi16(qh, w));
-            }
-        }
-        for (wp, ap) in wide.iter_mut().zip(&acc) {
-            for (h, &a) in ap.iter().enumerate() {
-                let low = _mm256_cvtepu16_epi32(_mm256_castsi256_si128(a));
-                let high = _mm256_cvtepu16_epi32(_mm256_extracti128_si256::<1>(a));
-                wp[2 * h] = _mm256_add_epi32(wp[2 * h], low);
-                wp[2 * h + 1] = _mm256_add_epi32(wp[2 * h + 1], high);
-            }
-        }
-    }
-    for (o, wp) in out.iter_mut().zip(wide) {
-        // SAFETY: the CPU has AVX2.
-        unsafe { add_plane(o, wp) };
-    }
-}
-
-/// Pairs of runs prefetched ahead of the pair being added.
-const PREFETCH_PAIRS: usize = 8;
-
-/// See [`Avx2::plane_add_windows`].
-///
-/// # Safety
-/// The CPU has AVX2; every pair's columns index `slab`, and the windows lie inside the pairs.
-#[target_feature(enable = "avx2,fma,bmi1,bmi2")]
-unsafe fn plane_add_windows(
-    slab: &[Slot],
-    runs: &PairedRuns,
-    windows: &[(u32, u32)],
-    out: &mut WideSums,
-) {
-    let base = slab.as_ptr();
-    // per plane: classes 0..8, 16..24 | 8..16, 24..32, as 32-bit sums
-    let mut wide = [[_mm256_setzero_si256(); 2]; 3];
-    let mut wide_hi = [[_mm256_setzero_si256(); 2]; 3];
-    for &(start, end) in windows {
-        let mut acc = [[_mm256_setzero_si256(); 2]; 3];
-        let (start, end) = (start as usize, end as usize);
-        for i in start..end {
-            // SAFETY: the windows lie inside the pairs.
-            let pair = unsafe { runs.pairs.get_unchecked(i) };
-            // the slots are scattered over a slab larger than L1: ask for the slots a few
-            // pairs ahead (a hint; no effect on results)
-            if let Some(ahead) = runs.pairs.get(i + PREFETCH_PAIRS) {
-                // SAFETY: prefetch never faults; the slots are inside the slab anyway.
-                unsafe {
-                    _mm_prefetch::<_MM_HINT_T0>(base.add(ahead.a as usize).cast());
-                    _mm_prefetch::<_MM_HINT_T0>(base.add(ahead.a as usize).cast::<i8>().add(64));
-                    _mm_prefetch::<_MM_HINT_T0>(base.add(ahead.b as usize).cast());
-                    _mm_prefetch::<_MM_HINT_T0>(base.add(ahead.b as usize).cast::<i8>().add(64));
-                }
-            }
-            let w = _mm256_set1_epi16(i16::from_le_bytes(pair.weights));
-            // SAFETY: both columns index the slab (checked by the caller).
-            let (a, b) = unsafe { (&*base.add(pair.a as usize), &*base.add(pair.b as usize)) };
-            for (p, acc) in acc.iter_mut().enumerate() {
-                // SAFETY: each plane is 32 bytes.
+            for (k, acc) in acc.iter_mut().enumerate() {
+                // SAFETY: chunk `k` of both columns is in the table.
                 let (va, vb) = unsafe {
                     (
-                        _mm256_load_si256(a.0[p].as_ptr().cast()),
-                        _mm256_load_si256(b.0[p].as_ptr().cast()),
+                        _mm256_loadu_si256(a.add(k).cast()),
+                        _mm256_loadu_si256(b.add(k).cast()),
                     )
                 };
                 let (lo, hi) = (_mm256_unpacklo_epi8(va, vb), _mm256_unpackhi_epi8(va, vb));
-                acc[0] = _mm256_add_epi16(acc[0], _mm256_maddubs_epi16(lo, w));
-                acc[1] = _mm256_add_epi16(acc[1], _mm256_maddubs_epi16(hi, w));
+                for (p, lut) in luts.iter().enumerate() {
+                    let ql = _mm256_shuffle_epi8(*lut, lo);
+                    let qh = _mm256_shuffle_epi8(*lut, hi);
+                    acc[2 * p] = _mm256_add_epi16(acc[2 * p], _mm256_maddubs_epi16(ql, w));
+                    acc[2 * p + 1] = _mm256_add_epi16(acc[2 * p + 1], _mm256_maddubs_epi16(qh, w));
+                }
             }
         }
-        for ((wl, wh), ap) in wide.iter_mut().zip(&mut wide_hi).zip(&acc) {
-            for h in 0..2 {
-                let low = _mm256_cvtepu16_epi32(_mm256_castsi256_si128(ap[h]));
-                let high = _mm256_cvtepu16_epi32(_mm256_extracti128_si256::<1>(ap[h]));
-                wl[h] = _mm256_add_epi32(wl[h], low);
-                wh[h] = _mm256_add_epi32(wh[h], high);
-            }
+        for (acc, wide) in acc.iter().zip(wide.iter_mut()) {
+            // SAFETY: the CPU has AVX2.
+            unsafe { widen_window(acc, wide) };
         }
     }
-    for ((o, wl), wh) in out.iter_mut().zip(wide).zip(wide_hi) {
-        // acc[0] (lo): lane 0 classes 0..8, lane 1 classes 16..24; acc[1] (hi): 8..16, 24..32.
-        // cvtepu16 of the low 128 bits gives lane 0's classes, of the high 128 bits lane 1's.
-        // SAFETY: the CPU has AVX2.
-        unsafe { add_plane(o, [wl[0], wh[0], wl[1], wh[1]]) };
-    }
+    give_back_acc(acc);
 }

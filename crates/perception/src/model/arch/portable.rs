@@ -127,10 +127,11 @@ const PLANES: usize = 3;
 pub(in crate::model) struct Slot(pub(in crate::model) [[u8; PLANE_CHUNK]; PLANES]);
 
 /// Every (dim, bin) column's fixed-point deltas `q` as three byte planes, for the plane
-/// kernels of the AVX2 and portable levels: `[class chunk of 32][column]` slots, so that a
-/// pass over one chunk reads each run's 96 bytes from one slab of the table, walked in
-/// column order (a tap's runs are sorted by column). Counts of any size are stored (no byte
-/// code, no lookup): a run adds `count · byte` per plane, exactly, in 16-bit lanes.
+/// kernels of the AVX2 and portable levels: `[column][class chunk of 32]` slots, so that all
+/// of a column's classes lie together (one run's bytes are one contiguous stretch, which the
+/// AVX2 single-tap kernel streams whole; a pass over one chunk steps through the columns by
+/// the column's length). Counts of any size are stored (no byte code, no lookup): a run adds
+/// `count · byte` per plane, exactly, in 16-bit lanes.
 #[derive(Debug, Clone, Default)]
 pub(in crate::model) struct PlaneTable {
     slots: Vec<Slot>,
@@ -158,7 +159,7 @@ impl PlaneTable {
             for c in 0..n_classes {
                 let v = q(col, c);
                 debug_assert!(v < 1 << 24);
-                let slot = &mut slots[(c / PLANE_CHUNK) * n_columns + col];
+                let slot = &mut slots[col * n_chunks + c / PLANE_CHUNK];
                 for (p, plane) in slot.0.iter_mut().enumerate() {
                     plane[c % PLANE_CHUNK] = (v >> (8 * p)) as u8;
                 }
@@ -183,9 +184,15 @@ impl PlaneTable {
         self.n_columns
     }
 
-    /// The slots of chunk `chunk`, one per column.
-    pub(in crate::model) fn slab(&self, chunk: usize) -> &[Slot] {
-        &self.slots[chunk * self.n_columns..(chunk + 1) * self.n_columns]
+    /// Every slot, column by column (`slots[column · n_chunks + chunk]`).
+    pub(in crate::model) fn slots(&self) -> &[Slot] {
+        &self.slots
+    }
+
+    /// The slot of `column` and `chunk`.
+    #[inline(always)]
+    pub(in crate::model) fn slot(&self, column: usize, chunk: usize) -> &Slot {
+        &self.slots[column * self.n_chunks + chunk]
     }
 }
 
@@ -196,12 +203,6 @@ const MAX_RUN: u32 = 64;
 /// Largest sum of counts added into the 16-bit lanes between two widenings:
 /// `255 · 257 = 65535`, the largest unsigned 16-bit value.
 const WINDOW: u32 = 257;
-
-/// Columns per tile of the plane kernels: a tile's slots of one chunk (`96 B` each, plus `32 B`
-/// of the AVX2 nibble table) take 256 KiB, so while the taps of a group add their runs of one
-/// tile, that piece of the table stays in L2 and is fetched from memory once per group, not
-/// once per tap. A tap's windows never straddle two tiles.
-pub(in crate::model) const PLANE_TILE: usize = 2048;
 
 /// Per-plane 32-bit sums of one chunk's classes (`[plane][class in chunk]`), which the plane
 /// kernels add to.
@@ -225,15 +226,11 @@ pub(in crate::model) struct RunPair {
 }
 
 /// A tap's runs prepared for the plane kernels: pairs (counts above [`MAX_RUN`] split), and
-/// the pair ranges whose counts fit the 16-bit lanes together, each inside one column tile
-/// ([`PLANE_TILE`]).
+/// the pair ranges whose counts fit the 16-bit lanes together.
 #[derive(Debug, Default, Clone)]
 pub(in crate::model) struct PairedRuns {
     pub(in crate::model) pairs: Vec<RunPair>,
     pub(in crate::model) windows: Vec<(u32, u32)>,
-    /// The column tile of each window: non-decreasing (all 0 when the runs were not sorted
-    /// by column, so that a walk tile by tile still meets every window).
-    window_tile: Vec<u32>,
     weight_sum: u64,
     /// One past the largest column of the runs.
     column_end: usize,
@@ -244,25 +241,21 @@ impl PairedRuns {
     pub(in crate::model) fn prepare(&mut self, runs: &[(u32, u32)]) {
         self.pairs.clear();
         self.windows.clear();
-        self.window_tile.clear();
         self.weight_sum = runs.iter().map(|&(_, w)| u64::from(w)).sum();
         self.column_end = runs
             .iter()
             .map(|&(col, _)| col as usize + 1)
             .max()
             .unwrap_or(0);
-        let tile_of = |col: u32| col / PLANE_TILE as u32;
         let mut pending: Option<(u32, u32)> = None;
-        let (mut start, mut sum, mut tile) = (0u32, 0u32, 0u32);
+        let (mut start, mut sum) = (0u32, 0u32);
         let mut push = |this: &mut Self, a: (u32, u32), b: (u32, u32)| {
             let w = a.1 + b.1;
             let len = this.pairs.len() as u32;
-            if len > start && (sum + w > WINDOW || tile_of(a.0) != tile) {
+            if len > start && sum + w > WINDOW {
                 this.windows.push((start, len));
-                this.window_tile.push(tile);
                 (start, sum) = (len, 0);
             }
-            tile = tile_of(a.0);
             sum += w;
             this.pairs.push(RunPair {
                 a: a.0,
@@ -277,11 +270,7 @@ impl PairedRuns {
                 left -= w;
                 match pending.take() {
                     None => pending = Some((col, w)),
-                    Some(a) if tile_of(a.0) == tile_of(col) => push(self, a, (col, w)),
-                    Some(a) => {
-                        push(self, a, (a.0, 0));
-                        pending = Some((col, w));
-                    }
+                    Some(a) => push(self, a, (col, w)),
                 }
             }
         }
@@ -290,26 +279,12 @@ impl PairedRuns {
         }
         if !self.pairs.is_empty() {
             self.windows.push((start, self.pairs.len() as u32));
-            self.window_tile.push(tile);
-        }
-        if !self.window_tile.is_sorted() {
-            self.window_tile.fill(0);
         }
     }
 
     /// The sum of the runs' counts.
     pub(in crate::model) fn weight_sum(&self) -> u64 {
         self.weight_sum
-    }
-
-    /// One past the last window of tile `tile`, from window `from` (all the windows left when
-    /// `last`: the walk tile by tile then meets every window whatever the tiles).
-    pub(in crate::model) fn tile_end(&self, from: usize, tile: usize, last: bool) -> usize {
-        if last {
-            return self.windows.len();
-        }
-        let tiles = self.window_tile.get(from..).unwrap_or(&[]);
-        from + tiles.iter().take_while(|&&t| t as usize <= tile).count()
     }
 
     /// Whether the kernels can take these runs on `table`: every column inside it, and the
@@ -350,12 +325,12 @@ pub(in crate::model) fn plane_add_windows(
     chunk: usize,
     wide: &mut WideSums,
 ) {
-    let slab = table.slab(chunk);
     for &(start, end) in &runs.windows[windows] {
         // 16-bit lanes: at most 255 · 257 per window, so the wrapping adds never wrap
         let mut acc = [[0u16; PLANE_CHUNK]; PLANES];
         for pair in &runs.pairs[start as usize..end as usize] {
-            let (a, b) = (&slab[pair.a as usize].0, &slab[pair.b as usize].0);
+            let a = &table.slot(pair.a as usize, chunk).0;
+            let b = &table.slot(pair.b as usize, chunk).0;
             let (wa, wb) = (u16::from(pair.weights[0]), u16::from(pair.weights[1]));
             for ((acc, a), b) in acc.iter_mut().zip(a).zip(b) {
                 for i in 0..PLANE_CHUNK {
