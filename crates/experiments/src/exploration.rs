@@ -88,8 +88,6 @@ pub enum DecisionError<'a> {
     /// which is why the paper's root mean square (Table I, 13.4°) is 2.4 times its mean for the
     /// same run (Table II, 5.55°).
     AngleClass(&'a activetouch_perception::ClassGrid),
-    /// |θ_dec − true tangent| (the follow log's `angle_error_deg`).
-    Angle,
     /// |r_est − true signed distance| (the follow log's `radial_error_mm`).
     Radial,
 }
@@ -113,7 +111,6 @@ pub fn decision_error(run: &FollowRun, error: DecisionError<'_>, how: Averaged) 
         .iter()
         .filter_map(|d| match error {
             DecisionError::AngleClass(grid) => class_angle_error_deg(d, grid),
-            DecisionError::Angle => d.angle_error_deg,
             DecisionError::Radial => d.radial_error_mm,
         })
         .map(|e| match how {

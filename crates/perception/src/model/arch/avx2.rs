@@ -202,6 +202,16 @@ fn give_back_acc(acc: Vec<WindowSums>) {
     ACC.set(acc);
 }
 
+/// Asks for the `bytes` bytes from `at` (one column of a table) a line at a time: a hint,
+/// no effect on results (a prefetch never faults).
+#[inline(always)]
+fn prefetch_column(at: *const i8, bytes: usize) {
+    for line in (0..bytes).step_by(64) {
+        // SAFETY: prefetching never faults, whatever the address; SSE is x86-64's baseline.
+        unsafe { _mm_prefetch::<_MM_HINT_T0>(at.wrapping_add(line)) };
+    }
+}
+
 /// Pairs ahead of the pair being added whose columns [`plane_add_all`] asks for.
 const PREFETCH_COLUMNS: usize = 1;
 
@@ -226,12 +236,9 @@ unsafe fn plane_add_all(
             let pair = unsafe { runs.pairs.get_unchecked(i) };
             if let Some(ahead) = runs.pairs.get(i + PREFETCH_COLUMNS) {
                 for col in [ahead.a, ahead.b] {
-                    // SAFETY: prefetch never faults; the columns are in the table anyway.
-                    let at = unsafe { slots.add(col as usize * n_chunks).cast::<i8>() };
-                    for line in (0..column_bytes).step_by(64) {
-                        // SAFETY: within the column's bytes (and prefetch never faults).
-                        unsafe { _mm_prefetch::<_MM_HINT_T0>(at.add(line)) };
-                    }
+                    // SAFETY: the column is in the table (checked by the caller).
+                    let at = unsafe { slots.add(col as usize * n_chunks) };
+                    prefetch_column(at.cast(), column_bytes);
                 }
             }
             let w = _mm256_set1_epi16(i16::from_le_bytes(pair.weights));
@@ -295,12 +302,9 @@ unsafe fn nibble_add_all(
             let pair = unsafe { runs.pairs.get_unchecked(i) };
             if let Some(ahead) = runs.pairs.get(i + PREFETCH_COLUMNS) {
                 for col in [ahead.a, ahead.b] {
-                    // SAFETY: prefetch never faults; the columns are in the table anyway.
-                    let at = unsafe { data.add(col as usize * n_chunks).cast::<i8>() };
-                    for line in (0..column_bytes).step_by(64) {
-                        // SAFETY: within the column's bytes (and prefetch never faults).
-                        unsafe { _mm_prefetch::<_MM_HINT_T0>(at.add(line)) };
-                    }
+                    // SAFETY: the column is in the table (checked by the caller).
+                    let at = unsafe { data.add(col as usize * n_chunks) };
+                    prefetch_column(at.cast(), column_bytes);
                 }
             }
             let w = _mm256_set1_epi16(i16::from_le_bytes(pair.weights));
