@@ -165,8 +165,12 @@ impl HistogramModel {
         if cells.len() < DIM_BLOCK * stride {
             cells.resize(DIM_BLOCK * stride, C::default());
         }
-        let top = (nb - 1) as i64;
+        // a model of 2³¹ bins or more cannot exist (its counts alone would not fit memory)
+        assert!(nb <= i32::MAX as usize, "at most 2³¹ − 1 bins");
+        let top = (nb - 1) as i32;
         let nbf = nb as f64;
+        // 2⁶ times the multiply's largest error for any x ≤ n_bins
+        let near = nbf * 2f64.powi(-45);
         // The blocks read the tap in strides of a sample row; one sequential pass of prefetches
         // brings all of it towards L2 first (a tap that just arrived is there already).
         prefetch_slice(tap.values());
@@ -185,8 +189,11 @@ impl HistogramModel {
             } else {
                 block..block + width
             };
-            let (all_lows, all_ranges) =
-                (&self.plan.bin_lo[plan.clone()], &self.plan.bin_range[plan]);
+            let (all_lows, all_ranges, all_scales) = (
+                &self.plan.bin_lo[plan.clone()],
+                &self.plan.bin_range[plan.clone()],
+                &self.plan.bin_scale[plan],
+            );
             let all_offsets = &self.plan.cell_offset[..pass];
             let cells = &mut cells[..width * stride];
             let values = tap.values();
@@ -200,23 +207,47 @@ impl HistogramModel {
             for row in passes {
                 let len = row.len();
                 let (lows, ranges) = (&all_lows[..len], &all_ranges[..len]);
-                let offsets = &all_offsets[..len];
+                let (scales, offsets) = (&all_scales[..len], &all_offsets[..len]);
                 pass_cells.resize(len, 0);
-                // Each value's cell: its dim's offset + its bin, computed exactly as the
-                // definition (`Binner::bin`) does, eight values per vector divide.
-                for ((((cell, &v), &lo), &range), &offset) in pass_cells
+                // Each value's cell: its dim's offset + its bin. First by a multiply with
+                // `n_bins / range`, which differs from the definition's divide by at most four
+                // roundings (relative 2⁻⁵¹); that can only change the bin of an x within
+                // `near` of an interior bin edge, and then the pass is binned again exactly.
+                let mut unsure = false;
+                for ((((cell, &v), &lo), &scale), &offset) in pass_cells
                     .iter_mut()
                     .zip(row)
                     .zip(lows)
-                    .zip(ranges)
+                    .zip(scales)
                     .zip(offsets)
                 {
-                    let x = (f64::from(v) - lo) / range * nbf;
-                    // max gives 0 for NaN, as the definition's `x >= 0` test does
+                    let x = (f64::from(v) - lo) * scale;
                     let xm = x.max(0.0).min(nbf);
-                    // SAFETY: `xm` is finite and in [0, n_bins].
-                    let i = unsafe { xm.to_int_unchecked::<i64>() };
+                    // SAFETY: `xm` is finite and in [0, n_bins], and n_bins < 2³¹.
+                    let i = unsafe { xm.to_int_unchecked::<i32>() };
+                    let frac = xm - f64::from(i);
+                    let interior = xm > 0.5 && xm < nbf - 0.5;
+                    unsure |= interior && frac.min(1.0 - frac) < near;
                     *cell = offset + i.min(top) as u32;
+                }
+                if unsure || !self.plan.fast_binning {
+                    // exactly as the definition (`Binner::bin`) does, four or eight values per
+                    // vector divide
+                    for ((((cell, &v), &lo), &range), &offset) in pass_cells
+                        .iter_mut()
+                        .zip(row)
+                        .zip(lows)
+                        .zip(ranges)
+                        .zip(offsets)
+                    {
+                        let x = (f64::from(v) - lo) / range * nbf;
+                        // max gives 0 for NaN, as the definition's `x >= 0` test does
+                        let xm = x.max(0.0).min(nbf);
+                        // SAFETY: `xm` is finite and in [0, n_bins], and n_bins < 2³¹ (checked
+                        // above): an i32 conversion, which AVX2 has as a vector instruction.
+                        let i = unsafe { xm.to_int_unchecked::<i32>() };
+                        *cell = offset + i.min(top) as u32;
+                    }
                 }
                 for &cell in pass_cells.iter() {
                     cells[cell as usize] += C::from(1);

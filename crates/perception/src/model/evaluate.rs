@@ -157,22 +157,39 @@ impl HistogramModel {
     /// fit the kernels.
     pub(super) fn prepare_planes(&self, runs: &[(u32, u32)], tap: &mut TapPairs) -> bool {
         let [planes, nibbles] = &mut tap.split;
-        planes.clear();
-        nibbles.clear();
         #[cfg(target_arch = "x86_64")]
         let has_nibbles = !self.plan.nibbles.is_empty();
         #[cfg(not(target_arch = "x86_64"))]
         let has_nibbles = false;
-        for &run in runs {
-            if has_nibbles && self.plan.column_code[run.0 as usize] == ColumnCode::Nibble {
-                nibbles.push(run);
-            } else {
-                planes.push(run);
-            }
+        // Without branches (which column goes where is unpredictable): each run is written to
+        // both lists and only one list's length advances. A column the plane table does not
+        // hold is nibble-coded, when there is a nibble table.
+        planes.resize(runs.len(), (0, 0));
+        nibbles.resize(runs.len(), (0, 0));
+        let (mut n_planes, mut n_nibbles, mut unheld) = (0, 0, false);
+        let table = &self.plan.planes;
+        let (to_planes, to_nibbles) = (&mut planes[..], &mut nibbles[..]);
+        for &(col, count) in runs {
+            let entry = table.entry(col);
+            let nibble = entry.is_none();
+            unheld |= nibble && !has_nibbles;
+            // the plane kernel reads the table's entries, not the model's columns
+            to_planes[n_planes] = (entry.unwrap_or(0), count);
+            to_nibbles[n_nibbles] = (col, count);
+            n_planes += usize::from(!nibble);
+            n_nibbles += usize::from(nibble);
         }
+        if unheld {
+            return false;
+        }
+        planes.truncate(n_planes);
+        nibbles.truncate(n_nibbles);
         tap.planes.prepare(planes);
         tap.nibbles.prepare(nibbles);
-        let n_columns = self.plan.planes.n_columns();
+        #[cfg(target_arch = "x86_64")]
+        let n_columns = self.plan.nibbles.n_columns();
+        #[cfg(not(target_arch = "x86_64"))]
+        let n_columns = 0;
         // both kernels add into the same 32-bit sums
         let both = tap.planes.weight_sum() + tap.nibbles.weight_sum();
         tap.planes.fit(&self.plan.planes)

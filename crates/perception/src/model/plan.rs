@@ -91,13 +91,20 @@ pub(super) struct Plan {
     /// that many sample rows are binned in one vectorised pass.
     pub(super) bin_lo: Vec<f64>,
     pub(super) bin_range: Vec<f64>,
+    /// Per dim (tiled as `bin_lo`): `n_bins / range` (0 for a constant dim), the multiply of
+    /// the binning's first pass.
+    pub(super) bin_scale: Vec<f64>,
+    /// Whether every `bin_scale` is finite (always, for ranges of f32 values): else every
+    /// value is binned by the divide alone.
+    pub(super) fast_binning: bool,
     pub(super) rows_per_pass: usize,
     /// Cells per dim in the binning table: `n_bins` rounded up to whole 64-cell chunks.
     pub(super) cell_stride: usize,
     /// Per value of a binning pass: where its dim's cells start (`dim in block · cell_stride`).
     pub(super) cell_offset: Vec<u32>,
-    /// The plane table of the AVX2 level's kernel (empty at the other levels, and for a model
-    /// whose table would exceed [`MAX_CODE_BYTES`]).
+    /// The plane table of the AVX2 level's kernel: every column of a model without byte
+    /// codes, else the columns that are not nibble-coded (empty at the other levels, and for a
+    /// model whose table would exceed [`MAX_CODE_BYTES`]).
     pub(super) planes: PlaneTable,
     /// The AVX2 level's nibble table: the nibble-coded columns' counts, which its kernel
     /// looks up (a third of the plane table's bytes for those columns); empty elsewhere.
@@ -119,16 +126,17 @@ fn quantizer(d: &Definition) -> impl Fn(u32) -> u32 {
     }
 }
 
-/// The fixed-point deltas `q` of every column as byte planes ([`PlaneTable`]), or an empty
-/// table when it would exceed [`MAX_CODE_BYTES`].
-pub(super) fn plane_table(d: &Definition) -> PlaneTable {
+/// The fixed-point deltas `q` of the columns where `held(column)` as byte planes
+/// ([`PlaneTable`]), or an empty table when it would exceed [`MAX_CODE_BYTES`].
+pub(super) fn plane_table(d: &Definition, held: impl Fn(usize) -> bool) -> PlaneTable {
     let n_columns = d.n_dims * d.n_bins;
-    if PlaneTable::bytes(n_columns, d.n_classes).is_none_or(|b| b > MAX_CODE_BYTES) {
+    let n_held = (0..n_columns).filter(|&col| held(col)).count();
+    if PlaneTable::bytes(n_held, d.n_classes).is_none_or(|b| b > MAX_CODE_BYTES) {
         return PlaneTable::default();
     }
     let q = quantizer(d);
     let (n_bins, n_dims) = (d.n_bins, d.n_dims);
-    PlaneTable::build(n_columns, d.n_classes, |col, c| {
+    PlaneTable::build(n_columns, d.n_classes, held, |col, c| {
         let (k, b) = (col / n_bins, col % n_bins);
         q(d.counts[(c * n_dims + k) * n_bins + b])
     })
@@ -271,6 +279,8 @@ impl Plan {
                 }
             })
             .collect();
+        let bin_scale: Vec<f64> = bin_range.iter().map(|&r| n_bins as f64 / r).collect();
+        let fast_binning = bin_scale.iter().all(|s| s.is_finite());
         let mut code_q = [0u32; CODE_LUT];
         let mut code_planes = [[0u8; CODE_LUT]; 3];
         for (n, q) in code_q.iter_mut().enumerate() {
@@ -281,7 +291,12 @@ impl Plan {
         }
         let planes = match kernel {
             #[cfg(target_arch = "x86_64")]
-            Kernel::Avx2(_) => plane_table(d),
+            // the nibble-coded columns are looked up from the nibble table instead
+            Kernel::Avx2(_) => plane_table(d, |col| {
+                column_code
+                    .get(col)
+                    .is_none_or(|&c| c != ColumnCode::Nibble)
+            }),
             _ => PlaneTable::default(),
         };
         #[cfg(target_arch = "x86_64")]
@@ -314,6 +329,8 @@ impl Plan {
             blocked: std::sync::OnceLock::new(),
             bin_lo: bin_lo.repeat(rows_per_pass),
             bin_range: bin_range.repeat(rows_per_pass),
+            bin_scale: bin_scale.repeat(rows_per_pass),
+            fast_binning,
             rows_per_pass,
             cell_stride,
             cell_offset,

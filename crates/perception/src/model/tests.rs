@@ -354,7 +354,7 @@ fn check_coded_rows_and_sums(m: &HistogramModel, test: &Dataset) -> [usize; 4] {
             eprintln!("AVX-512 kernel sums not checked: this CPU lacks AVX-512 (VBMI/VNNI)");
         }
         // the plane kernels (every column, uncoded ones included) give the same integers
-        let planes = plan::plane_table(&m.definition());
+        let planes = plan::plane_table(&m.definition(), |_| true);
         let mut paired = PairedRuns::default();
         paired.prepare(runs);
         assert!(paired.fit(&planes));

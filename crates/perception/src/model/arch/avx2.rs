@@ -5,9 +5,9 @@
 //! 16-bit lane per class holding both runs' bytes), and `vpmaddubsw` forms
 //! `count_a · byte_a + count_b · byte_b` per class, added in 16-bit lanes (widened to 32 bits
 //! before they could overflow). The bytes come from the plan's [`PlaneTable`] (the three byte
-//! planes of each column's `q`), or, for the nibble-coded columns (every count below 16), by
-//! an in-lane lookup (`vpshufb`, 16 entries) of their counts in the [`NibbleTable`], a third
-//! of the bytes. Both tables hold a column's classes together, and a tap's runs are added
+//! planes of each column's `q`, for the columns with a count of 16 or more), or, for the
+//! nibble-coded columns (every count below 16), by an in-lane lookup (`vpshufb`, 16 entries)
+//! of their counts, two per byte, in the [`NibbleTable`], a sixth of the bytes. Both tables hold a column's classes together, and a tap's runs are added
 //! run by run into every class chunk at once (the 16-bit sums of all chunks kept in L1), so
 //! each run reads one contiguous stretch of the table. The same integers as the scalar
 //! reference, so the same bits.
@@ -17,7 +17,7 @@
 
 use std::arch::x86_64::*;
 
-use super::portable::{PairedRuns, PlaneTable, Slot, WideSums, PLANE_CHUNK};
+use super::portable::{PairedRuns, PlaneTable, RunPair, Slot, WideSums, PLANE_CHUNK};
 use crate::model::{CodeLine, ColumnCode, CODE_LUT};
 
 /// Classes per lookup vector of the nibble kernel.
@@ -45,14 +45,19 @@ pub(super) fn missing_features() -> Vec<&'static str> {
 #[derive(Debug, Clone, Copy)]
 pub(in crate::model) struct Avx2(());
 
-/// The nibble-coded columns' counts, one byte per class, for the AVX2 kernel: `[column][class
-/// chunk of 32][32 bytes]`, a column's classes together, as in the
-/// [`PlaneTable`]. Columns that are not nibble-coded stay zero here.
+/// The nibble-coded columns' counts, two classes per byte, for the AVX2 kernel: `[column][64
+/// classes][32 bytes]`, a column's classes together, as in the [`PlaneTable`]; byte `j` of
+/// 64-class group `m` holds class `64 m + j` in its low nibble and class `64 m + 32 + j` in its
+/// high nibble (so one 32-byte load brings two 32-class chunks). Columns that are not
+/// nibble-coded stay zero here.
 #[derive(Debug, Clone, Default)]
 pub(in crate::model) struct NibbleTable {
     data: Vec<[u8; CHUNK]>,
     n_columns: usize,
+    /// 32-class chunks (of the sums).
     n_chunks: usize,
+    /// 64-class groups per column (`n_chunks` / 2, rounded up).
+    n_groups: usize,
 }
 
 impl NibbleTable {
@@ -67,28 +72,37 @@ impl NibbleTable {
         if dense_code.is_empty() {
             return Self::default();
         }
-        let (n_columns, n_chunks) = (column_code.len(), n_classes.div_ceil(CHUNK));
-        let mut data = vec![[0u8; CHUNK]; n_columns * n_chunks];
+        let n_columns = column_code.len();
+        let n_chunks = n_classes.div_ceil(CHUNK);
+        let n_groups = n_chunks.div_ceil(2);
+        let mut data = vec![[0u8; CHUNK]; n_columns * n_groups];
         for (col, &code) in column_code.iter().enumerate() {
             if code != ColumnCode::Nibble {
                 continue;
             }
             let column = &dense_code[col * lines..(col + 1) * lines];
             for c in 0..n_classes {
-                let byte = column[c / 64].0[crate::model::code_pos(c % 64)];
-                data[col * n_chunks + c / CHUNK][c % CHUNK] = byte;
+                let count = column[c / 64].0[crate::model::code_pos(c % 64)];
+                debug_assert!(count < 16);
+                let half = (c / CHUNK) % 2;
+                data[col * n_groups + c / (2 * CHUNK)][c % CHUNK] |= count << (4 * half);
             }
         }
         Self {
             data,
             n_columns,
             n_chunks,
+            n_groups,
         }
     }
 
-    #[allow(dead_code)]
     pub(in crate::model) fn is_empty(&self) -> bool {
         self.data.is_empty()
+    }
+
+    /// The model's columns (the nibble-coded ones hold counts, the others zeros).
+    pub(in crate::model) fn n_columns(&self) -> usize {
+        self.n_columns
     }
 }
 
@@ -142,9 +156,10 @@ impl Avx2 {
         wide: &mut [WideSums],
     ) {
         assert!(runs.fit_columns(table.n_columns) && wide.len() == table.n_chunks);
+        debug_assert!(table.n_groups == table.n_chunks.div_ceil(2));
         // SAFETY: the witness proves the CPU features; every column is in the table, and
         // `wide` has a chunk's sums per chunk.
-        unsafe { nibble_add_all(table.data.as_ptr(), table.n_chunks, code_q, runs, wide) }
+        unsafe { nibble_add_all(table.data.as_ptr(), table.n_groups, code_q, runs, wide) }
     }
 }
 
@@ -212,8 +227,43 @@ fn prefetch_column(at: *const i8, bytes: usize) {
     }
 }
 
-/// Pairs ahead of the pair being added whose columns [`plane_add_all`] asks for.
-const PREFETCH_COLUMNS: usize = 1;
+/// Pairs ahead of the two being added whose columns the run-by-run kernels ask for (two,
+/// four, eight: within noise on an AVX-512 EPYC with AVX2 forced; one was slower).
+const PREFETCH_PAIRS: usize = 4;
+
+/// Pairs `i` and `i + 1` of a window ending at `end`, the second weightless (it adds
+/// nothing) when `i` is the window's last pair.
+#[inline(always)]
+fn two_pairs(runs: &PairedRuns, i: usize, end: usize) -> [RunPair; 2] {
+    let first = runs.pairs[i];
+    let second = if i + 1 < end {
+        runs.pairs[i + 1]
+    } else {
+        RunPair {
+            weights: [0, 0],
+            ..first
+        }
+    };
+    [first, second]
+}
+
+/// Plane `p` of one chunk of columns `a` and `b` as `[lo, hi]` 16-bit lanes of (a's byte,
+/// b's byte), in `vpunpcklbw` / `vpunpckhbw` order.
+///
+/// # Safety
+/// The CPU has AVX2.
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn plane_lanes(a: &Slot, b: &Slot, p: usize) -> [__m256i; 2] {
+    // SAFETY: each plane is 32 aligned bytes.
+    let (va, vb) = unsafe {
+        (
+            _mm256_load_si256(a.0[p].as_ptr().cast()),
+            _mm256_load_si256(b.0[p].as_ptr().cast()),
+        )
+    };
+    [_mm256_unpacklo_epi8(va, vb), _mm256_unpackhi_epi8(va, vb)]
+}
 
 /// See [`Avx2::plane_add_all`].
 ///
@@ -231,38 +281,41 @@ unsafe fn plane_add_all(
     let column_bytes = n_chunks * std::mem::size_of::<Slot>();
     for &(start, end) in &runs.windows {
         acc.fill([_mm256_setzero_si256(); 6]);
-        for i in start as usize..end as usize {
-            // SAFETY: the windows lie inside the pairs.
-            let pair = unsafe { runs.pairs.get_unchecked(i) };
-            if let Some(ahead) = runs.pairs.get(i + PREFETCH_COLUMNS) {
+        // two pairs at a time, as in `nibble_add_all`
+        for i in (start as usize..end as usize).step_by(2) {
+            let [first, second] = two_pairs(runs, i, end as usize);
+            for ahead in runs.pairs.iter().skip(i + PREFETCH_PAIRS).take(2) {
                 for col in [ahead.a, ahead.b] {
                     // SAFETY: the column is in the table (checked by the caller).
                     let at = unsafe { slots.add(col as usize * n_chunks) };
                     prefetch_column(at.cast(), column_bytes);
                 }
             }
-            let w = _mm256_set1_epi16(i16::from_le_bytes(pair.weights));
-            // SAFETY: both columns are in the table (checked by the caller).
-            let (a, b) = unsafe {
-                (
-                    slots.add(pair.a as usize * n_chunks),
-                    slots.add(pair.b as usize * n_chunks),
-                )
-            };
+            let [w0, w1] =
+                [first, second].map(|p| _mm256_set1_epi16(i16::from_le_bytes(p.weights)));
+            // SAFETY: the columns are in the table (checked by the caller).
+            let [a0, b0, a1, b1] = [first.a, first.b, second.a, second.b]
+                .map(|col| unsafe { slots.add(col as usize * n_chunks) });
             for (k, acc) in acc.iter_mut().enumerate() {
-                // SAFETY: chunk `k` of both columns is in the table.
-                let (a, b) = unsafe { (&*a.add(k), &*b.add(k)) };
                 for p in 0..3 {
-                    // SAFETY: each plane is 32 aligned bytes.
-                    let (va, vb) = unsafe {
-                        (
-                            _mm256_load_si256(a.0[p].as_ptr().cast()),
-                            _mm256_load_si256(b.0[p].as_ptr().cast()),
-                        )
+                    // SAFETY: chunk `k` of the columns is in the table; each plane is 32
+                    // aligned bytes.
+                    let [x0, x1] = unsafe {
+                        [
+                            plane_lanes(&*a0.add(k), &*b0.add(k), p),
+                            plane_lanes(&*a1.add(k), &*b1.add(k), p),
+                        ]
                     };
-                    let (lo, hi) = (_mm256_unpacklo_epi8(va, vb), _mm256_unpackhi_epi8(va, vb));
-                    acc[2 * p] = _mm256_add_epi16(acc[2 * p], _mm256_maddubs_epi16(lo, w));
-                    acc[2 * p + 1] = _mm256_add_epi16(acc[2 * p + 1], _mm256_maddubs_epi16(hi, w));
+                    let lo = _mm256_add_epi16(
+                        _mm256_maddubs_epi16(x0[0], w0),
+                        _mm256_maddubs_epi16(x1[0], w1),
+                    );
+                    let hi = _mm256_add_epi16(
+                        _mm256_maddubs_epi16(x0[1], w0),
+                        _mm256_maddubs_epi16(x1[1], w1),
+                    );
+                    acc[2 * p] = _mm256_add_epi16(acc[2 * p], lo);
+                    acc[2 * p + 1] = _mm256_add_epi16(acc[2 * p + 1], hi);
                 }
             }
         }
@@ -274,15 +327,45 @@ unsafe fn plane_add_all(
     give_back_acc(acc);
 }
 
+/// One 64-class group of the columns at `a` and `b` as lookup indices: per half (the group's
+/// first and second 32-class chunk), `[lo, hi]` 16-bit lanes of (a's count, b's count) in
+/// `vpunpcklbw` / `vpunpckhbw` order.
+///
+/// # Safety
+/// The CPU has AVX2; both pointers are valid for 32 bytes.
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn nibble_halves(
+    a: *const [u8; CHUNK],
+    b: *const [u8; CHUNK],
+    low_nibbles: __m256i,
+) -> [[__m256i; 2]; 2] {
+    // SAFETY: 32 bytes each (the caller's contract).
+    let (va, vb) = unsafe { (_mm256_loadu_si256(a.cast()), _mm256_loadu_si256(b.cast())) };
+    let (lo, hi) = (_mm256_unpacklo_epi8(va, vb), _mm256_unpackhi_epi8(va, vb));
+    // the high nibbles shift down by 4 within each 16-bit lane
+    let (lo4, hi4) = (_mm256_srli_epi16::<4>(lo), _mm256_srli_epi16::<4>(hi));
+    [
+        [
+            _mm256_and_si256(lo, low_nibbles),
+            _mm256_and_si256(hi, low_nibbles),
+        ],
+        [
+            _mm256_and_si256(lo4, low_nibbles),
+            _mm256_and_si256(hi4, low_nibbles),
+        ],
+    ]
+}
+
 /// See [`Avx2::nibble_add_all`].
 ///
 /// # Safety
-/// The CPU has AVX2; every pair's column `c` has its `n_chunks` rows at `data + c ·
-/// n_chunks`, and `wide` has `n_chunks` entries.
+/// The CPU has AVX2; every pair's column `c` has its `n_groups` 64-class groups at `data + c ·
+/// n_groups`, and `wide` has `2 · n_groups` or `2 · n_groups − 1` entries.
 #[target_feature(enable = "avx2,fma,bmi1,bmi2")]
 unsafe fn nibble_add_all(
     data: *const [u8; CHUNK],
-    n_chunks: usize,
+    n_groups: usize,
     code_q: &[u32; CODE_LUT],
     runs: &PairedRuns,
     wide: &mut [WideSums],
@@ -293,42 +376,49 @@ unsafe fn nibble_add_all(
         let lane = unsafe { _mm_loadu_si128(bytes.as_ptr().cast()) };
         _mm256_broadcastsi128_si256(lane)
     });
-    let mut acc = take_acc(n_chunks);
-    let column_bytes = n_chunks * CHUNK;
+    let low_nibbles = _mm256_set1_epi8(0x0f);
+    // one chunk's sums per half group (the last one only padding when the chunks are odd)
+    let mut acc = take_acc(2 * n_groups);
+    let column_bytes = n_groups * CHUNK;
     for &(start, end) in &runs.windows {
         acc.fill([_mm256_setzero_si256(); 6]);
-        for i in start as usize..end as usize {
-            // SAFETY: the windows lie inside the pairs.
-            let pair = unsafe { runs.pairs.get_unchecked(i) };
-            if let Some(ahead) = runs.pairs.get(i + PREFETCH_COLUMNS) {
+        // two pairs at a time, so that each chunk's sums are loaded and stored once per two
+        // (a window of an odd number of pairs ends with its last pair and a weightless one)
+        for i in (start as usize..end as usize).step_by(2) {
+            let [first, second] = two_pairs(runs, i, end as usize);
+            for ahead in runs.pairs.iter().skip(i + PREFETCH_PAIRS).take(2) {
                 for col in [ahead.a, ahead.b] {
                     // SAFETY: the column is in the table (checked by the caller).
-                    let at = unsafe { data.add(col as usize * n_chunks) };
+                    let at = unsafe { data.add(col as usize * n_groups) };
                     prefetch_column(at.cast(), column_bytes);
                 }
             }
-            let w = _mm256_set1_epi16(i16::from_le_bytes(pair.weights));
-            // SAFETY: both columns are in the table (checked by the caller).
-            let (a, b) = unsafe {
-                (
-                    data.add(pair.a as usize * n_chunks),
-                    data.add(pair.b as usize * n_chunks),
-                )
-            };
-            for (k, acc) in acc.iter_mut().enumerate() {
-                // SAFETY: chunk `k` of both columns is in the table.
-                let (va, vb) = unsafe {
-                    (
-                        _mm256_loadu_si256(a.add(k).cast()),
-                        _mm256_loadu_si256(b.add(k).cast()),
-                    )
+            let [w0, w1] =
+                [first, second].map(|p| _mm256_set1_epi16(i16::from_le_bytes(p.weights)));
+            // SAFETY: the columns are in the table (checked by the caller).
+            let [a0, b0, a1, b1] = [first.a, first.b, second.a, second.b]
+                .map(|col| unsafe { data.add(col as usize * n_groups) });
+            for (g, acc) in acc.chunks_exact_mut(2).enumerate() {
+                // SAFETY: group `g` of the columns is in the table.
+                let [x0, x1] = unsafe {
+                    [
+                        nibble_halves(a0.add(g), b0.add(g), low_nibbles),
+                        nibble_halves(a1.add(g), b1.add(g), low_nibbles),
+                    ]
                 };
-                let (lo, hi) = (_mm256_unpacklo_epi8(va, vb), _mm256_unpackhi_epi8(va, vb));
-                for (p, lut) in luts.iter().enumerate() {
-                    let ql = _mm256_shuffle_epi8(*lut, lo);
-                    let qh = _mm256_shuffle_epi8(*lut, hi);
-                    acc[2 * p] = _mm256_add_epi16(acc[2 * p], _mm256_maddubs_epi16(ql, w));
-                    acc[2 * p + 1] = _mm256_add_epi16(acc[2 * p + 1], _mm256_maddubs_epi16(qh, w));
+                for ((acc, h0), h1) in acc.iter_mut().zip(x0).zip(x1) {
+                    for (p, lut) in luts.iter().enumerate() {
+                        let lo = _mm256_add_epi16(
+                            _mm256_maddubs_epi16(_mm256_shuffle_epi8(*lut, h0[0]), w0),
+                            _mm256_maddubs_epi16(_mm256_shuffle_epi8(*lut, h1[0]), w1),
+                        );
+                        let hi = _mm256_add_epi16(
+                            _mm256_maddubs_epi16(_mm256_shuffle_epi8(*lut, h0[1]), w0),
+                            _mm256_maddubs_epi16(_mm256_shuffle_epi8(*lut, h1[1]), w1),
+                        );
+                        acc[2 * p] = _mm256_add_epi16(acc[2 * p], lo);
+                        acc[2 * p + 1] = _mm256_add_epi16(acc[2 * p + 1], hi);
+                    }
                 }
             }
         }

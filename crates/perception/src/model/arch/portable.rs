@@ -126,40 +126,57 @@ const PLANES: usize = 3;
 #[repr(C, align(32))]
 pub(in crate::model) struct Slot(pub(in crate::model) [[u8; PLANE_CHUNK]; PLANES]);
 
-/// Every (dim, bin) column's fixed-point deltas `q` as three byte planes, for the plane
-/// kernels of the AVX2 and portable levels: `[column][class chunk of 32]` slots, so that all
-/// of a column's classes lie together (one run's bytes are one contiguous stretch, which the
-/// AVX2 single-tap kernel streams whole; a pass over one chunk steps through the columns by
-/// the column's length). Counts of any size are stored (no byte code, no lookup): a run adds
-/// `count · byte` per plane, exactly, in 16-bit lanes.
+/// The fixed-point deltas `q` of a model's (dim, bin) columns as three byte planes, for the
+/// plane kernels of the AVX2 and portable levels: `[entry][class chunk of 32]` slots, so that
+/// all of a column's classes lie together (one run's bytes are one contiguous stretch, which
+/// the AVX2 single-tap kernel streams whole). Only the columns a plan adds from planes are
+/// held (at the AVX2 level: those with a count of 16 or more; the others are looked up from
+/// its nibble table), each as one entry, found through [`PlaneTable::entry`]. Counts of any
+/// size are stored (no byte code, no lookup): a run adds `count · byte` per plane, exactly,
+/// in 16-bit lanes.
 #[derive(Debug, Clone, Default)]
 pub(in crate::model) struct PlaneTable {
     slots: Vec<Slot>,
-    n_columns: usize,
+    /// Per model column: its entry, or `u32::MAX` where the column is not held.
+    entries: Vec<u32>,
+    n_held: usize,
     n_chunks: usize,
 }
 
 impl PlaneTable {
-    /// Bytes the table of `n_columns` columns and `n_classes` classes takes.
-    pub(in crate::model) fn bytes(n_columns: usize, n_classes: usize) -> Option<usize> {
-        n_columns
+    /// Bytes the table of `n_held` columns and `n_classes` classes takes.
+    pub(in crate::model) fn bytes(n_held: usize, n_classes: usize) -> Option<usize> {
+        n_held
             .checked_mul(n_classes.div_ceil(PLANE_CHUNK))?
             .checked_mul(std::mem::size_of::<Slot>())
     }
 
-    /// The table of `q(column, class)` (each below 2²⁴; padding classes are 0).
+    /// The table of `q(column, class)` (each below 2²⁴; padding classes are 0) for the
+    /// columns `column < n_columns` where `held(column)`, in column order.
     pub(in crate::model) fn build(
         n_columns: usize,
         n_classes: usize,
+        held: impl Fn(usize) -> bool,
         q: impl Fn(usize, usize) -> u32,
     ) -> Self {
         let n_chunks = n_classes.div_ceil(PLANE_CHUNK);
-        let mut slots = vec![Slot([[0; PLANE_CHUNK]; PLANES]); n_chunks * n_columns];
-        for col in 0..n_columns {
+        let mut entries = vec![u32::MAX; n_columns];
+        let mut n_held = 0;
+        for (col, entry) in entries.iter_mut().enumerate() {
+            if held(col) {
+                *entry = n_held as u32;
+                n_held += 1;
+            }
+        }
+        let mut slots = vec![Slot([[0; PLANE_CHUNK]; PLANES]); n_chunks * n_held];
+        for (col, &entry) in entries.iter().enumerate() {
+            if entry == u32::MAX {
+                continue;
+            }
             for c in 0..n_classes {
                 let v = q(col, c);
                 debug_assert!(v < 1 << 24);
-                let slot = &mut slots[col * n_chunks + c / PLANE_CHUNK];
+                let slot = &mut slots[entry as usize * n_chunks + c / PLANE_CHUNK];
                 for (p, plane) in slot.0.iter_mut().enumerate() {
                     plane[c % PLANE_CHUNK] = (v >> (8 * p)) as u8;
                 }
@@ -167,32 +184,45 @@ impl PlaneTable {
         }
         Self {
             slots,
-            n_columns,
+            entries,
+            n_held,
             n_chunks,
         }
     }
 
+    /// Whether the plan has no plane table (a built table has at least one chunk, even when it
+    /// holds no column).
     pub(in crate::model) fn is_empty(&self) -> bool {
-        self.slots.is_empty()
+        self.n_chunks == 0
     }
 
     pub(in crate::model) fn n_chunks(&self) -> usize {
         self.n_chunks
     }
 
-    pub(in crate::model) fn n_columns(&self) -> usize {
-        self.n_columns
+    /// The number of columns held (entries).
+    pub(in crate::model) fn n_held(&self) -> usize {
+        self.n_held
     }
 
-    /// Every slot, column by column (`slots[column · n_chunks + chunk]`).
+    /// The entry of model column `column`, if the table holds it.
+    #[inline(always)]
+    pub(in crate::model) fn entry(&self, column: u32) -> Option<u32> {
+        self.entries
+            .get(column as usize)
+            .copied()
+            .filter(|&e| e != u32::MAX)
+    }
+
+    /// Every slot, entry by entry (`slots[entry · n_chunks + chunk]`).
     pub(in crate::model) fn slots(&self) -> &[Slot] {
         &self.slots
     }
 
-    /// The slot of `column` and `chunk`.
+    /// The slot of `entry` and `chunk`.
     #[inline(always)]
-    pub(in crate::model) fn slot(&self, column: usize, chunk: usize) -> &Slot {
-        &self.slots[column * self.n_chunks + chunk]
+    pub(in crate::model) fn slot(&self, entry: usize, chunk: usize) -> &Slot {
+        &self.slots[entry * self.n_chunks + chunk]
     }
 }
 
@@ -241,12 +271,7 @@ impl PairedRuns {
     pub(in crate::model) fn prepare(&mut self, runs: &[(u32, u32)]) {
         self.pairs.clear();
         self.windows.clear();
-        self.weight_sum = runs.iter().map(|&(_, w)| u64::from(w)).sum();
-        self.column_end = runs
-            .iter()
-            .map(|&(col, _)| col as usize + 1)
-            .max()
-            .unwrap_or(0);
+        let (mut weight_sum, mut column_end) = (0u64, 0usize);
         let mut pending: Option<(u32, u32)> = None;
         let (mut start, mut sum) = (0u32, 0u32);
         let mut push = |this: &mut Self, a: (u32, u32), b: (u32, u32)| {
@@ -264,6 +289,8 @@ impl PairedRuns {
             });
         };
         for &(col, count) in runs {
+            weight_sum += u64::from(count);
+            column_end = column_end.max(col as usize + 1);
             let mut left = count;
             while left > 0 {
                 let w = left.min(MAX_RUN);
@@ -277,6 +304,7 @@ impl PairedRuns {
         if let Some(a) = pending {
             push(self, a, (a.0, 0));
         }
+        (self.weight_sum, self.column_end) = (weight_sum, column_end);
         if !self.pairs.is_empty() {
             self.windows.push((start, self.pairs.len() as u32));
         }
@@ -287,10 +315,10 @@ impl PairedRuns {
         self.weight_sum
     }
 
-    /// Whether the kernels can take these runs on `table`: every column inside it, and the
-    /// 32-bit sums hold them (`255 · Σ counts < 2³²`).
+    /// Whether the kernels can take these runs (of table entries) on `table`: every entry
+    /// inside it, and the 32-bit sums hold them (`255 · Σ counts < 2³²`).
     pub(in crate::model) fn fit(&self, table: &PlaneTable) -> bool {
-        self.fit_columns(table.n_columns())
+        self.fit_columns(table.n_held())
     }
 
     /// Whether the kernels can take these runs on a table of `n_columns` columns.
