@@ -354,8 +354,7 @@ impl HistogramModel {
             }
             let mut scales = [0.0; PLANE_TAPS];
             for ((tap, paired), scale) in taps.iter().zip(&mut sums.paired).zip(&mut scales) {
-                self.tap_runs(tap, bins);
-                if !self.prepare_planes(&bins.runs, paired) {
+                if !self.tap_pairs(tap, bins, paired) {
                     return false;
                 }
                 *scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;

@@ -1,11 +1,12 @@
 //! Binning a tap exactly as the definition does, and counting its samples per (dim, bin)
 //! column into runs — plain, or sorted by how the columns are coded while binning.
 
+use super::arch::portable::PlaneTable;
 #[cfg(target_arch = "x86_64")]
 use super::arch::{avx512::Avx512Sort, Kernel};
-use super::evaluate::prefetch_slice;
 #[cfg(target_arch = "x86_64")]
 use super::evaluate::CodedRuns;
+use super::evaluate::{prefetch_slice, TapPairs};
 #[cfg(target_arch = "x86_64")]
 use super::ColumnCode;
 use super::HistogramModel;
@@ -30,9 +31,17 @@ pub(super) trait CellCount:
 {
     /// Bit `j` set where `chunk[j]` is not zero (`chunk` has 64 cells).
     fn occupied(chunk: &[Self]) -> u64;
+
+    /// The cells as bytes, for one-byte cells.
+    fn as_bytes(chunk: &[Self]) -> Option<&[u8]>;
 }
 
 impl CellCount for u8 {
+    #[inline(always)]
+    fn as_bytes(chunk: &[u8]) -> Option<&[u8]> {
+        Some(chunk)
+    }
+
     /// Eight cells per word: the top bit of each byte of `((w & 0x7f…) + 0x7f…) | w` is set
     /// exactly where the byte is not zero; a multiply gathers the eight top bits.
     #[inline(always)]
@@ -51,6 +60,11 @@ impl CellCount for u8 {
 }
 
 impl CellCount for u32 {
+    #[inline(always)]
+    fn as_bytes(_: &[u32]) -> Option<&[u8]> {
+        None
+    }
+
     #[inline(always)]
     fn occupied(chunk: &[u32]) -> u64 {
         chunk
@@ -265,6 +279,113 @@ impl HistogramModel {
                 }
             }
         }
+    }
+}
+
+impl HistogramModel {
+    /// The tap's runs as [`HistogramModel::tap_runs`] finds them, split for the plane kernels
+    /// while binning (nibble-coded columns to `pairs.nibbles`, the others as plane-table
+    /// entries to `pairs.planes`) and paired — what [`HistogramModel::prepare_planes`] makes
+    /// of the runs, without the runs. `false` when they do not fit the kernels (the caller
+    /// then takes the general path). Only for a plan with a plane table.
+    pub(super) fn tap_pairs(
+        &self,
+        tap: TapView<'_>,
+        bins: &mut BinScratch,
+        pairs: &mut TapPairs,
+    ) -> bool {
+        self.plan.kernel.vectorize(
+            #[inline(always)]
+            || {
+                #[cfg(target_arch = "x86_64")]
+                let (has_nibbles, avx2) = (
+                    !self.plan.nibbles.is_empty(),
+                    match self.plan.kernel {
+                        super::arch::Kernel::Avx2(t) => Some(t),
+                        _ => None,
+                    },
+                );
+                #[cfg(not(target_arch = "x86_64"))]
+                let (has_nibbles, avx2) = (false, None);
+                let [planes, nibbles] = &mut pairs.split;
+                let most = tap.n_dims() * tap.n_samples().min(self.config.n_bins);
+                planes.resize(most, (0, 0));
+                nibbles.resize(most, (0, 0));
+                let mut sink = SplitRuns {
+                    table: &self.plan.planes,
+                    has_nibbles,
+                    avx2,
+                    planes,
+                    nibbles,
+                    n_planes: 0,
+                    n_nibbles: 0,
+                    unheld: false,
+                };
+                let BinScratch {
+                    cells,
+                    wide_cells,
+                    pass_cells,
+                    ..
+                } = bins;
+                if tap.n_samples() <= usize::from(u8::MAX) {
+                    self.count_runs(tap, cells, pass_cells, &mut sink);
+                } else {
+                    self.count_runs(tap, wide_cells, pass_cells, &mut sink);
+                }
+                let (n_planes, n_nibbles, unheld) = (sink.n_planes, sink.n_nibbles, sink.unheld);
+                planes.truncate(n_planes);
+                nibbles.truncate(n_nibbles);
+                !unheld && self.pair_split(pairs)
+            },
+        )
+    }
+}
+
+/// Runs split for the plane kernels as they are found (see [`HistogramModel::tap_pairs`]).
+/// Without branches (which column goes where is unpredictable): each run is written to both
+/// lists and only one list's length advances.
+struct SplitRuns<'a> {
+    table: &'a PlaneTable,
+    /// Whether a column the plane table does not hold is nibble-coded (else it cannot be
+    /// added: `unheld`).
+    has_nibbles: bool,
+    #[cfg(target_arch = "x86_64")]
+    avx2: Option<super::arch::avx2::Avx2>,
+    #[cfg(not(target_arch = "x86_64"))]
+    avx2: Option<std::convert::Infallible>,
+    /// Room for every run of the tap.
+    planes: &'a mut [(u32, u32)],
+    nibbles: &'a mut [(u32, u32)],
+    n_planes: usize,
+    n_nibbles: usize,
+    unheld: bool,
+}
+
+impl<C: CellCount> RunSink<C> for SplitRuns<'_> {
+    #[inline(always)]
+    fn chunk(&mut self, col0: u32, chunk: &[C], mut occupied: u64) {
+        while occupied != 0 {
+            let j = occupied.trailing_zeros();
+            occupied &= occupied - 1;
+            let (col, count) = (col0 + j, chunk[j as usize].into());
+            let entry = self.table.entry(col);
+            let nibble = entry.is_none();
+            self.unheld |= nibble && !self.has_nibbles;
+            // the plane kernel reads the table's entries, not the model's columns
+            self.planes[self.n_planes] = (entry.unwrap_or(0), count);
+            self.nibbles[self.n_nibbles] = (col, count);
+            self.n_planes += usize::from(!nibble);
+            self.n_nibbles += usize::from(nibble);
+        }
+    }
+
+    #[inline(always)]
+    fn occupied(&self, chunk: &[C]) -> u64 {
+        #[cfg(target_arch = "x86_64")]
+        if let (Some(t), Some(bytes)) = (self.avx2, C::as_bytes(chunk)) {
+            return t.occupied(bytes);
+        }
+        C::occupied(chunk)
     }
 }
 

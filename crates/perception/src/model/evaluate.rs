@@ -154,36 +154,31 @@ impl HistogramModel {
 
     /// Splits a tap's runs for the plane kernels: nibble-coded columns to the nibble kernel
     /// when the plan has its table, every other column to the plane table. Whether the runs
-    /// fit the kernels.
+    /// fit the kernels. The reference [`HistogramModel::tap_pairs`] is tested against.
+    #[cfg(test)]
     pub(super) fn prepare_planes(&self, runs: &[(u32, u32)], tap: &mut TapPairs) -> bool {
         let [planes, nibbles] = &mut tap.split;
         #[cfg(target_arch = "x86_64")]
         let has_nibbles = !self.plan.nibbles.is_empty();
         #[cfg(not(target_arch = "x86_64"))]
         let has_nibbles = false;
-        // Without branches (which column goes where is unpredictable): each run is written to
-        // both lists and only one list's length advances. A column the plane table does not
-        // hold is nibble-coded, when there is a nibble table.
-        planes.resize(runs.len(), (0, 0));
-        nibbles.resize(runs.len(), (0, 0));
-        let (mut n_planes, mut n_nibbles, mut unheld) = (0, 0, false);
-        let table = &self.plan.planes;
-        let (to_planes, to_nibbles) = (&mut planes[..], &mut nibbles[..]);
+        planes.clear();
+        nibbles.clear();
         for &(col, count) in runs {
-            let entry = table.entry(col);
-            let nibble = entry.is_none();
-            unheld |= nibble && !has_nibbles;
-            // the plane kernel reads the table's entries, not the model's columns
-            to_planes[n_planes] = (entry.unwrap_or(0), count);
-            to_nibbles[n_nibbles] = (col, count);
-            n_planes += usize::from(!nibble);
-            n_nibbles += usize::from(nibble);
+            match self.plan.planes.entry(col) {
+                // the plane kernel reads the table's entries, not the model's columns
+                Some(entry) => planes.push((entry, count)),
+                None if has_nibbles => nibbles.push((col, count)),
+                None => return false,
+            }
         }
-        if unheld {
-            return false;
-        }
-        planes.truncate(n_planes);
-        nibbles.truncate(n_nibbles);
+        self.pair_split(tap)
+    }
+
+    /// Pairs the split runs of `tap` (as [`HistogramModel::prepare_planes`] or
+    /// [`HistogramModel::tap_pairs`] left them); whether they fit the kernels.
+    pub(super) fn pair_split(&self, tap: &mut TapPairs) -> bool {
+        let [planes, nibbles] = &tap.split;
         tap.planes.prepare(planes);
         tap.nibbles.prepare(nibbles);
         #[cfg(target_arch = "x86_64")]
@@ -459,7 +454,7 @@ pub(super) fn kernel_fits(runs: &[(u32, u32)]) -> bool {
 pub(super) struct TapPairs {
     pub(super) planes: PairedRuns,
     pub(super) nibbles: PairedRuns,
-    split: [Vec<(u32, u32)>; 2],
+    pub(super) split: [Vec<(u32, u32)>; 2],
 }
 
 /// Reused per-thread buffers of the single-tap path (no allocation per tap once warm).

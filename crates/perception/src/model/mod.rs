@@ -598,22 +598,21 @@ impl HistogramModel {
                     return;
                 }
             }
-            self.tap_runs(tap, &mut scratch.bins);
-            let runs = std::mem::take(&mut scratch.bins.runs);
             if self.uses_planes() {
                 let sums = &mut scratch.sums;
                 sums.paired
                     .resize_with(sums.paired.len().max(1), Default::default);
-                if self.prepare_planes(&runs, &mut sums.paired[0]) {
+                if self.tap_pairs(tap, &mut scratch.bins, &mut sums.paired[0]) {
                     // SAFETY: `MaybeUninit<f64>` has the layout of f64, and the evaluation
                     // only writes initialised values, so `out` stays initialised.
                     let slots =
                         unsafe { &mut *(out as *mut [f64] as *mut [std::mem::MaybeUninit<f64>]) };
                     self.evaluate_planes(&sums.paired[..1], &[scale], slots, &mut sums.wide);
-                    scratch.bins.runs = runs;
                     return;
                 }
             }
+            self.tap_runs(tap, &mut scratch.bins);
+            let runs = std::mem::take(&mut scratch.bins.runs);
             match self.plan.kernel {
                 Kernel::Portable if !self.plan.dense_q.is_empty() => {
                     self.evaluate_q(out, &runs, &mut scratch.sums, scale)

@@ -1,7 +1,7 @@
 use super::arch::portable::{plane_sums_chunk, PairedRuns, PLANE_CHUNK, ROW_TILE};
 use super::batch::{BatchKernel, Taps, LINE_TAPS};
 use super::binning::{BinScratch, PlainRuns};
-use super::evaluate::{CodedRuns, SumScratch};
+use super::evaluate::{CodedRuns, SumScratch, TapPairs};
 use super::*;
 use crate::DatasetMetadata;
 
@@ -889,4 +889,62 @@ fn counts_as_shifts_are_exact() {
     assert!(forms.iter().all(|&n| n > 0), "{forms:?}");
     assert_eq!(shifts_of(7), Some(Shifts::Difference(3, 0)));
     assert_eq!(shifts_of(11), None);
+}
+
+/// Pairing runs none of which is split (the fast path) gives the pairs and windows of the
+/// splitting pairing, windows closed where the 16-bit lanes would overflow included.
+#[test]
+fn pairing_without_splits_matches_the_splitting_pairing() {
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = |n: u32| {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state % u64::from(n)) as u32
+    };
+    for len in [0, 1, 2, 3, 7, 64, 301] {
+        let runs: Vec<(u32, u32)> = (0..len).map(|i| (3 * i + next(3), 1 + next(64))).collect();
+        let (mut short, mut splitting) = (PairedRuns::default(), PairedRuns::default());
+        short.prepare(&runs);
+        splitting.prepare_splitting(&runs);
+        assert_eq!(short, splitting, "{len} runs");
+        if len == 301 {
+            assert!(short.windows.len() > 10, "windows: {}", short.windows.len());
+        }
+    }
+}
+
+/// Runs split and paired while binning (the AVX2 level's single-tap and batch path) are the
+/// pairs of the tap's runs split afterwards, on models with nibble-coded and wider columns.
+#[test]
+fn pairs_made_while_binning_are_the_split_runs_paired() {
+    if !Level::Avx2.is_supported() {
+        eprintln!("not checked: this CPU lacks AVX2/FMA/BMI2");
+        return;
+    }
+    let models = [
+        synthetic_model(150, (20, 30, 0.5), (16, 0.01), 4),
+        synthetic_model(599, (25, 40, 0.15), (20, 0.01), 2),
+    ];
+    for (m, test) in models {
+        let m = m.with_level(Level::Avx2).unwrap();
+        assert!(m.uses_planes());
+        let codes = &m.plan.column_code;
+        assert!(
+            codes.contains(&ColumnCode::Nibble) && codes.iter().any(|&c| c != ColumnCode::Nibble)
+        );
+        for tap in test.taps().iter().step_by(5) {
+            let (mut fused, mut split) = (TapPairs::default(), TapPairs::default());
+            let mut bins = BinScratch::default();
+            let fits = m.tap_pairs(tap.view(), &mut bins, &mut fused);
+            m.tap_runs(tap.view(), &mut bins);
+            assert_eq!(fits, m.prepare_planes(&bins.runs, &mut split));
+            assert!(fits);
+            assert_eq!(
+                (&fused.planes, &fused.nibbles),
+                (&split.planes, &split.nibbles)
+            );
+            assert!(!fused.nibbles.pairs.is_empty() && !fused.planes.pairs.is_empty());
+        }
+    }
 }

@@ -143,6 +143,30 @@ impl Avx2 {
 }
 
 impl Avx2 {
+    /// Bit `j` set where `chunk[j]` is not zero (`chunk` has 64 cells): two byte compares
+    /// and two mask moves.
+    #[inline(always)]
+    pub(in crate::model) fn occupied(self, chunk: &[u8]) -> u64 {
+        let chunk: &[u8; 64] = chunk[..64].try_into().expect("64 cells");
+        #[target_feature(enable = "avx2")]
+        #[inline]
+        unsafe fn occupied(chunk: &[u8; 64]) -> u64 {
+            let zero = _mm256_setzero_si256();
+            // SAFETY: 64 bytes.
+            let (lo, hi) = unsafe {
+                (
+                    _mm256_loadu_si256(chunk.as_ptr().cast()),
+                    _mm256_loadu_si256(chunk.as_ptr().add(32).cast()),
+                )
+            };
+            let empty_lo = _mm256_movemask_epi8(_mm256_cmpeq_epi8(lo, zero)) as u32;
+            let empty_hi = _mm256_movemask_epi8(_mm256_cmpeq_epi8(hi, zero)) as u32;
+            !(u64::from(empty_lo) | (u64::from(empty_hi) << 32))
+        }
+        // SAFETY: the witness proves the CPU has AVX2.
+        unsafe { occupied(chunk) }
+    }
+
     /// `wide[k][p][i] += Σ count · byte p of q(code of class 32 · k + i)` over the runs
     /// (nibble-coded columns), for every chunk `k` at once (`wide` has one entry per chunk),
     /// looked up from their count bytes in `table` (`code_q`: `q` per count; only its first 16

@@ -247,7 +247,7 @@ pub(in crate::model) fn combine(wide: &WideSums, sums: &mut [u64; PLANE_CHUNK]) 
 }
 
 /// A pair of runs for the plane kernels: their columns and counts.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub(in crate::model) struct RunPair {
     pub(in crate::model) a: u32,
     pub(in crate::model) b: u32,
@@ -257,7 +257,7 @@ pub(in crate::model) struct RunPair {
 
 /// A tap's runs prepared for the plane kernels: pairs (counts above [`MAX_RUN`] split), and
 /// the pair ranges whose counts fit the 16-bit lanes together.
-#[derive(Debug, Default, Clone)]
+#[derive(Debug, Default, Clone, PartialEq)]
 pub(in crate::model) struct PairedRuns {
     pub(in crate::model) pairs: Vec<RunPair>,
     pub(in crate::model) windows: Vec<(u32, u32)>,
@@ -269,6 +269,17 @@ pub(in crate::model) struct PairedRuns {
 impl PairedRuns {
     /// Pairs the runs `(column, count)` of a tap.
     pub(in crate::model) fn prepare(&mut self, runs: &[(u32, u32)]) {
+        self.pairs.clear();
+        self.windows.clear();
+        if runs.iter().all(|&(_, count)| count <= MAX_RUN) {
+            self.prepare_short(runs);
+        } else {
+            self.prepare_splitting(runs);
+        }
+    }
+
+    /// [`PairedRuns::prepare`] of any runs: those above [`MAX_RUN`] split.
+    pub(in crate::model) fn prepare_splitting(&mut self, runs: &[(u32, u32)]) {
         self.pairs.clear();
         self.windows.clear();
         let (mut weight_sum, mut column_end) = (0u64, 0usize);
@@ -308,6 +319,34 @@ impl PairedRuns {
         if !self.pairs.is_empty() {
             self.windows.push((start, self.pairs.len() as u32));
         }
+    }
+
+    /// [`PairedRuns::prepare`] of runs none of which is split: runs `2k` and `2k + 1` are
+    /// pair `k` (the last run of an odd number with a weightless copy of itself).
+    fn prepare_short(&mut self, runs: &[(u32, u32)]) {
+        let (mut weight_sum, mut column_end) = (0u64, 0usize);
+        let (mut start, mut sum) = (0u32, 0u32);
+        self.pairs.reserve(runs.len().div_ceil(2));
+        for (k, two) in runs.chunks(2).enumerate() {
+            let (a, b) = (two[0], two.get(1).copied().unwrap_or((two[0].0, 0)));
+            let w = a.1 + b.1;
+            weight_sum += u64::from(w);
+            column_end = column_end.max(a.0.max(b.0) as usize + 1);
+            if k as u32 > start && sum + w > WINDOW {
+                self.windows.push((start, k as u32));
+                (start, sum) = (k as u32, 0);
+            }
+            sum += w;
+            self.pairs.push(RunPair {
+                a: a.0,
+                b: b.0,
+                weights: [a.1 as u8, b.1 as u8],
+            });
+        }
+        if !self.pairs.is_empty() {
+            self.windows.push((start, self.pairs.len() as u32));
+        }
+        (self.weight_sum, self.column_end) = (weight_sum, column_end);
     }
 
     /// The sum of the runs' counts.
