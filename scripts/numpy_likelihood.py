@@ -5,7 +5,7 @@ Trains the histogram model on a training dataset .npz (as written by `activetouc
 `Dataset::save_npz`) and evaluates a test dataset, writing `loglik` float64
 [n_taps, n_locations, n_identities] like `activetouch likelihood`, so both can be compared.
 
-Definition (crates/perception/src/model/mod.rs, issue 2):
+Definition (crates/perception/src/model/mod.rs):
   per dim k: min_k, max_k over all training values; bin = floor((v - min_k) / (max_k - min_k) * n_bins)
   clamped to [0, n_bins - 1] (constant dim -> bin 0), in float64 from the float32 values;
   P_k(b|c) = (n_kc(b) + eps) / sum_b n_kc(b)   (manipulation paper eq. 3);
@@ -15,6 +15,7 @@ Usage:
   OPENBLAS_NUM_THREADS=1 python3 scripts/numpy_likelihood.py --train train.npz --test test.npz \
       [--bins 100] [--epsilon 0.01] --out loglik.npz [--compare rust.npz] [--repeat N] [--reuse-out]
       [--method bincount|gather]
+`--blas-info` prints the BLAS numpy's matmul uses and, for OpenBLAS, the CPU kernels it chose.
 Prints the evaluation time per test tap (training excluded; with --repeat N, the fastest of N
 evaluations, as timeit reports). With --compare, also checks the
 `loglik` of `activetouch likelihood --model M.bin --data test.npz --out rust.npz` (M.bin trained on
@@ -94,8 +95,34 @@ def loglik_gather(taps, mins, maxs, table, n_bins, block=16, out=None):
     return out
 
 
+def blas_core():
+    """The BLAS numpy's matmul runs and, for OpenBLAS, the CPU kernels it chose (e.g. Haswell:
+    AVX2; SkylakeX: AVX-512), read from the library numpy loaded; None where unknown."""
+    import ctypes
+    import glob
+    import os
+    libs = glob.glob(os.path.join(os.path.dirname(np.__file__) + ".libs", "lib*openblas*.so*"))
+    for lib in libs:
+        try:
+            handle = ctypes.CDLL(lib)
+        except OSError:
+            continue
+        for name in ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename",
+                     "openblas_get_corename64_", "openblas_get_corename"):
+            if hasattr(handle, name):
+                fn = getattr(handle, name)
+                fn.restype = ctypes.c_char_p
+                return f"OpenBLAS, core {fn().decode()}"
+    return None
+
+
 def main():
+    if "--blas-info" in sys.argv[1:]:
+        print(f"numpy {np.__version__}, BLAS: {blas_core() or 'unknown'}")
+        return
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--blas-info", action="store_true",
+                    help="print the BLAS numpy uses (and its chosen CPU kernels) and exit")
     ap.add_argument("--train", required=True)
     ap.add_argument("--test", required=True)
     ap.add_argument("--bins", type=int, default=100)

@@ -3,7 +3,7 @@
 
 Trains the histogram model with `numpy_likelihood.py` (beside this script) on a training .npz,
 evaluates every test tap once, then runs the offline Monte Carlo validation of the angle/position
-paper (section III-B/C) as issue 2 states it, written from the papers, not from the Rust code:
+paper (section III-B/C), written from the papers, not from the Rust code:
 
   * a trial draws a random true class (uniform over the grid) and starts from a uniform belief;
   * each tap is a random test tap of the current true class (uniform, with replacement); the

@@ -253,6 +253,10 @@ fn likelihood(c: &mut Criterion) {
     // every SIMD level this CPU has.
     println!("{}", cpu_line());
     activetouch_benches::write_summary_line(&cpu_line());
+    if let Some(line) = numpy_blas_line() {
+        println!("{line}");
+        activetouch_benches::write_summary_line(&line);
+    }
     for kind in SensorKind::ALL {
         let train = sim(kind, Split::Train, 1, None);
         let test = sim(kind, Split::Test, 2, None);
@@ -280,6 +284,22 @@ fn cpu_line() -> String {
         levels.join(", "),
         Level::detect()
     )
+}
+
+/// The BLAS numpy's matmul runs, with the CPU kernels OpenBLAS chose (its AVX2 `Haswell`
+/// kernels or AVX-512 `SkylakeX`, whatever this CPU has): what the batch ratios compare
+/// against. `None` without python3 + numpy.
+fn numpy_blas_line() -> Option<String> {
+    let script =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/numpy_likelihood.py");
+    let run = std::process::Command::new("python3")
+        .arg(script)
+        .arg("--blas-info")
+        .output()
+        .ok()
+        .filter(|r| r.status.success())?;
+    let info = String::from_utf8_lossy(&run.stdout).trim().to_string();
+    Some(format!("perception numpy side: {info}"))
 }
 
 /// Rounds of [`numpy_side_by_side`]; each round evaluates numpy [`PER_ROUND`] times on one

@@ -2,7 +2,7 @@
 //! (`numpy.allclose` on the written `loglik`), and `activetouch validate` against the independent
 //! numpy Monte Carlo validation
 //! `scripts/numpy_validate.py` (its own training, likelihoods, trials and random numbers, written
-//! from issue 2 and the papers): on the same `.npz` files, with the same model settings, every
+//! from the papers): on the same `.npz` files, with the same model settings, every
 //! mean (angle error, position error, reaction time per threshold, passive and active) must lie
 //! within four standard errors. A deliberately shifted result must be refused, so the comparison
 //! can fail. Skipped, with a printed reason, without python3 + numpy — unless

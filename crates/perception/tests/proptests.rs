@@ -1,4 +1,4 @@
-//! Property tests of the numerical invariants (issue 2, item 5).
+//! Property tests of the numerical invariants of the perception core.
 
 use activetouch_perception::synthetic::{synthetic_dataset, SyntheticSpec};
 use activetouch_perception::validation::{
