@@ -7,10 +7,11 @@
 //! before they could overflow). The bytes come from the plan's [`PlaneTable`] (the three byte
 //! planes of each column's `q`, for the columns with a count of 16 or more), or, for the
 //! nibble-coded columns (every count below 16), by an in-lane lookup (`vpshufb`, 16 entries)
-//! of their counts, two per byte, in the [`NibbleTable`], a sixth of the bytes. Both tables hold a column's classes together, and a tap's runs are added
-//! run by run into every class chunk at once (the 16-bit sums of all chunks kept in L1), so
-//! each run reads one contiguous stretch of the table. The same integers as the scalar
-//! reference, so the same bits.
+//! of their counts, two per byte, in the [`NibbleTable`], a sixth of the bytes. Both tables
+//! hold a column's classes together, and a tap's runs are added two pairs at a time into every
+//! class chunk at once (the 16-bit sums of all chunks kept in L1), so each run reads one
+//! contiguous stretch of the table. The same integers as the scalar reference, so the same
+//! bits.
 //!
 //! Every entry point is a safe method of the witness [`Avx2`], which only exists where the CPU
 //! has the features.
@@ -251,8 +252,7 @@ fn prefetch_column(at: *const i8, bytes: usize) {
     }
 }
 
-/// Pairs ahead of the two being added whose columns the run-by-run kernels ask for (two,
-/// four, eight: within noise on an AVX-512 EPYC with AVX2 forced; one was slower).
+/// Pairs ahead of the two being added whose columns the run-by-run kernels ask for.
 const PREFETCH_PAIRS: usize = 4;
 
 /// Pairs `i` and `i + 1` of a window ending at `end`, the second weightless (it adds
