@@ -179,7 +179,8 @@ impl HistogramModel {
         if cells.len() < DIM_BLOCK * stride {
             cells.resize(DIM_BLOCK * stride, C::default());
         }
-        // a model of 2³¹ bins or more cannot exist (its counts alone would not fit memory)
+        // models have at most 65535 bins (checked when trained or loaded), so every bin and
+        // every clamped x converts to i32
         assert!(nb <= i32::MAX as usize, "at most 2³¹ − 1 bins");
         let top = (nb - 1) as i32;
         let nbf = nb as f64;
@@ -236,6 +237,7 @@ impl HistogramModel {
                     .zip(offsets)
                 {
                     let x = (f64::from(v) - lo) * scale;
+                    // max gives 0 for NaN, as the definition's `x >= 0` test does
                     let xm = x.max(0.0).min(nbf);
                     // SAFETY: `xm` is finite and in [0, n_bins], and n_bins < 2³¹.
                     let i = unsafe { xm.to_int_unchecked::<i32>() };

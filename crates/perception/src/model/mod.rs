@@ -22,10 +22,12 @@
 //! — tactile data are sparse: a bin far from a pin's rest value is seen by few classes. A tap's
 //! samples are binned and, per dim, repeated bins are counted, so each distinct (dim, bin) row is
 //! added once, weighted by its count: `loglik_c = base_c + Σ count · δ / (n_samples · n_dims)`.
-//! Evaluation bins with the definition's own f64 operations (`(v − min_k) / range_k · n_bins`,
-//! vectorised over a block of 64 dims, eight divides per instruction), so the bins are exactly
-//! the defined ones (tested, including values where a multiply by `n_bins / range_k` would round
-//! across an edge). Samples are counted per block of dims in a per-thread
+//! Evaluation bins a block of 64 dims at a time by a vectorised multiply,
+//! `(v − min_k) · (n_bins / range_k)`, which differs from the definition's
+//! `(v − min_k) / range_k · n_bins` by at most four roundings; a pass with a value that close to
+//! an interior bin edge is binned again by the definition's own f64 operations, so the bins
+//! are exactly the defined ones (tested, including values where the multiply rounds across an
+//! edge). Samples are counted per block of dims in a per-thread
 //! table of one byte per (dim, bin) that stays in L1, reused with the other buffers, so a warm
 //! single-tap call does not allocate.
 //!
