@@ -657,7 +657,8 @@ fn a_model_larger_than_the_available_memory_is_refused_before_it_is_built() {
 
 /// Every level the CPU has gives the scalar reference's log-likelihoods bit for bit, single
 /// taps and batches, on models with nibble, narrow, wide and uncoded columns, dense and
-/// sparse rows and a partly used last class chunk; a level it lacks is refused by name.
+/// sparse rows, a partly used last class chunk and taps of more than 255 samples; a level it
+/// lacks is refused by name.
 #[test]
 fn every_level_gives_the_scalar_references_bits() {
     let models = [
@@ -665,6 +666,8 @@ fn every_level_gives_the_scalar_references_bits() {
         synthetic_model(599, (25, 40, 0.15), (20, 0.01), 2),
         synthetic_model(130, (150, 6, 0.05), (12, 1e-9), 1),
         synthetic_model(33, (30, 70, 0.3), (100, 0.01), 3),
+        // more than 255 samples (four-byte cells, runs split above 64)
+        synthetic_model(40, (300, 8, 0.3), (16, 0.01), 1),
     ];
     for (m, test) in models {
         let scalar = m.clone().with_level(Level::Scalar).unwrap();
@@ -925,6 +928,8 @@ fn pairs_made_while_binning_are_the_split_runs_paired() {
     let models = [
         synthetic_model(150, (20, 30, 0.5), (16, 0.01), 4),
         synthetic_model(599, (25, 40, 0.15), (20, 0.01), 2),
+        // more than 255 samples: the four-byte cell table
+        synthetic_model(40, (300, 8, 0.3), (16, 0.01), 1),
     ];
     for (m, test) in models {
         let m = m.with_level(Level::Avx2).unwrap();
