@@ -255,10 +255,30 @@ fn prefetch_column(at: *const i8, bytes: usize) {
 /// Pairs ahead of the two being added whose columns the run-by-run kernels ask for.
 const PREFETCH_PAIRS: usize = 4;
 
-/// Pairs `i` and `i + 1` of a window ending at `end`, the second weightless (it adds
-/// nothing) when `i` is the window's last pair.
-#[inline(always)]
-fn two_pairs(runs: &PairedRuns, i: usize, end: usize) -> [RunPair; 2] {
+/// Pairs `i` and `i + 1` of a window ending at `end` as the run-by-run kernels take them
+/// (the second weightless, adding nothing, when `i` is the window's last pair): their
+/// broadcast weights and the starts of their columns `[a, b]` of each, in a table at `table`
+/// holding `stride` entries per column — after asking for the columns of the two pairs
+/// [`PREFETCH_PAIRS`] ahead.
+///
+/// # Safety
+/// The CPU has AVX2; every pair's column `c` has its `stride` entries at `table + c · stride`.
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn two_pairs<T>(
+    runs: &PairedRuns,
+    i: usize,
+    end: usize,
+    table: *const T,
+    stride: usize,
+) -> ([__m256i; 2], [*const T; 4]) {
+    for ahead in runs.pairs.iter().skip(i + PREFETCH_PAIRS).take(2) {
+        for col in [ahead.a, ahead.b] {
+            // SAFETY: the column is in the table (the caller's contract).
+            let at = unsafe { table.add(col as usize * stride) };
+            prefetch_column(at.cast(), stride * std::mem::size_of::<T>());
+        }
+    }
     let first = runs.pairs[i];
     let second = if i + 1 < end {
         runs.pairs[i + 1]
@@ -268,7 +288,11 @@ fn two_pairs(runs: &PairedRuns, i: usize, end: usize) -> [RunPair; 2] {
             ..first
         }
     };
-    [first, second]
+    let weights = [first, second].map(|p| _mm256_set1_epi16(i16::from_le_bytes(p.weights)));
+    // SAFETY: the columns are in the table (the caller's contract).
+    let columns = [first.a, first.b, second.a, second.b]
+        .map(|col| unsafe { table.add(col as usize * stride) });
+    (weights, columns)
 }
 
 /// Plane `p` of one chunk of columns `a` and `b` as `[lo, hi]` 16-bit lanes of (a's byte,
@@ -302,24 +326,13 @@ unsafe fn plane_add_all(
     wide: &mut [WideSums],
 ) {
     let mut acc = take_acc(n_chunks);
-    let column_bytes = n_chunks * std::mem::size_of::<Slot>();
     for &(start, end) in &runs.windows {
         acc.fill([_mm256_setzero_si256(); 6]);
         // two pairs at a time, as in `nibble_add_all`
         for i in (start as usize..end as usize).step_by(2) {
-            let [first, second] = two_pairs(runs, i, end as usize);
-            for ahead in runs.pairs.iter().skip(i + PREFETCH_PAIRS).take(2) {
-                for col in [ahead.a, ahead.b] {
-                    // SAFETY: the column is in the table (checked by the caller).
-                    let at = unsafe { slots.add(col as usize * n_chunks) };
-                    prefetch_column(at.cast(), column_bytes);
-                }
-            }
-            let [w0, w1] =
-                [first, second].map(|p| _mm256_set1_epi16(i16::from_le_bytes(p.weights)));
-            // SAFETY: the columns are in the table (checked by the caller).
-            let [a0, b0, a1, b1] = [first.a, first.b, second.a, second.b]
-                .map(|col| unsafe { slots.add(col as usize * n_chunks) });
+            // SAFETY: every column is in the table (checked by the caller).
+            let ([w0, w1], [a0, b0, a1, b1]) =
+                unsafe { two_pairs(runs, i, end as usize, slots, n_chunks) };
             for (k, acc) in acc.iter_mut().enumerate() {
                 for p in 0..3 {
                     // SAFETY: chunk `k` of the columns is in the table; each plane is 32
@@ -403,25 +416,14 @@ unsafe fn nibble_add_all(
     let low_nibbles = _mm256_set1_epi8(0x0f);
     // one chunk's sums per half group (the last one only padding when the chunks are odd)
     let mut acc = take_acc(2 * n_groups);
-    let column_bytes = n_groups * CHUNK;
     for &(start, end) in &runs.windows {
         acc.fill([_mm256_setzero_si256(); 6]);
         // two pairs at a time, so that each chunk's sums are loaded and stored once per two
         // (a window of an odd number of pairs ends with its last pair and a weightless one)
         for i in (start as usize..end as usize).step_by(2) {
-            let [first, second] = two_pairs(runs, i, end as usize);
-            for ahead in runs.pairs.iter().skip(i + PREFETCH_PAIRS).take(2) {
-                for col in [ahead.a, ahead.b] {
-                    // SAFETY: the column is in the table (checked by the caller).
-                    let at = unsafe { data.add(col as usize * n_groups) };
-                    prefetch_column(at.cast(), column_bytes);
-                }
-            }
-            let [w0, w1] =
-                [first, second].map(|p| _mm256_set1_epi16(i16::from_le_bytes(p.weights)));
-            // SAFETY: the columns are in the table (checked by the caller).
-            let [a0, b0, a1, b1] = [first.a, first.b, second.a, second.b]
-                .map(|col| unsafe { data.add(col as usize * n_groups) });
+            // SAFETY: every column is in the table (checked by the caller).
+            let ([w0, w1], [a0, b0, a1, b1]) =
+                unsafe { two_pairs(runs, i, end as usize, data, n_groups) };
             for (g, acc) in acc.chunks_exact_mut(2).enumerate() {
                 // SAFETY: group `g` of the columns is in the table.
                 let [x0, x1] = unsafe {

@@ -269,8 +269,6 @@ pub(in crate::model) struct PairedRuns {
 impl PairedRuns {
     /// Pairs the runs `(column, count)` of a tap.
     pub(in crate::model) fn prepare(&mut self, runs: &[(u32, u32)]) {
-        self.pairs.clear();
-        self.windows.clear();
         if runs.iter().all(|&(_, count)| count <= MAX_RUN) {
             self.prepare_short(runs);
         } else {
@@ -324,6 +322,8 @@ impl PairedRuns {
     /// [`PairedRuns::prepare`] of runs none of which is split: runs `2k` and `2k + 1` are
     /// pair `k` (the last run of an odd number with a weightless copy of itself).
     fn prepare_short(&mut self, runs: &[(u32, u32)]) {
+        self.pairs.clear();
+        self.windows.clear();
         let (mut weight_sum, mut column_end) = (0u64, 0usize);
         let (mut start, mut sum) = (0u32, 0u32);
         self.pairs.reserve(runs.len().div_ceil(2));
