@@ -299,16 +299,14 @@ impl HistogramModel {
         self.plan.kernel.vectorize(
             #[inline(always)]
             || {
+                let has_nibbles = self.has_nibble_table();
                 #[cfg(target_arch = "x86_64")]
-                let (has_nibbles, avx2) = (
-                    !self.plan.nibbles.is_empty(),
-                    match self.plan.kernel {
-                        super::arch::Kernel::Avx2(t) => Some(t),
-                        _ => None,
-                    },
-                );
+                let avx2 = match self.plan.kernel {
+                    super::arch::Kernel::Avx2(t) => Some(t),
+                    _ => None,
+                };
                 #[cfg(not(target_arch = "x86_64"))]
-                let (has_nibbles, avx2) = (false, None);
+                let avx2 = None;
                 let [planes, nibbles] = &mut pairs.split;
                 let most = tap.n_dims() * tap.n_samples().min(self.config.n_bins);
                 planes.resize(most, (0, 0));

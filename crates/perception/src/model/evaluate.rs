@@ -157,11 +157,8 @@ impl HistogramModel {
     /// fit the kernels. The reference [`HistogramModel::tap_pairs`] is tested against.
     #[cfg(test)]
     pub(super) fn prepare_planes(&self, runs: &[(u32, u32)], tap: &mut TapPairs) -> bool {
+        let has_nibbles = self.has_nibble_table();
         let [planes, nibbles] = &mut tap.split;
-        #[cfg(target_arch = "x86_64")]
-        let has_nibbles = !self.plan.nibbles.is_empty();
-        #[cfg(not(target_arch = "x86_64"))]
-        let has_nibbles = false;
         planes.clear();
         nibbles.clear();
         for &(col, count) in runs {
@@ -173,6 +170,15 @@ impl HistogramModel {
             }
         }
         self.pair_split(tap)
+    }
+
+    /// Whether the plan has the AVX2 nibble table (then a column its plane table does not hold
+    /// is nibble-coded).
+    pub(super) fn has_nibble_table(&self) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        return !self.plan.nibbles.is_empty();
+        #[cfg(not(target_arch = "x86_64"))]
+        false
     }
 
     /// Pairs the split runs of `tap` (as [`HistogramModel::prepare_planes`] or

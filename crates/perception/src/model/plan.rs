@@ -107,7 +107,7 @@ pub(super) struct Plan {
     /// model whose table would exceed [`MAX_CODE_BYTES`]).
     pub(super) planes: PlaneTable,
     /// The AVX2 level's nibble table: the nibble-coded columns' counts, which its kernel
-    /// looks up (a third of the plane table's bytes for those columns); empty elsewhere.
+    /// looks up, two per byte (a sixth of their planes' bytes); empty elsewhere.
     #[cfg(target_arch = "x86_64")]
     pub(super) nibbles: super::arch::avx2::NibbleTable,
 }
