@@ -3,8 +3,7 @@
 
 use rayon::prelude::*;
 
-use super::arch::portable::{add_blocked_generic, DenseRuns};
-#[cfg(target_arch = "x86_64")]
+use super::arch::portable::{add_blocked_generic, DenseRuns, Q_STRETCH_BYTES};
 use super::arch::Kernel;
 use super::binning::BinScratch;
 use super::evaluate::prefetch_slice;
@@ -29,6 +28,18 @@ pub(super) const LINE_TAPS: usize = 16;
 /// Taps prepared together for the plane kernels of the AVX2 level (see
 /// [`HistogramModel::evaluate_planes_uninit`]): a whole block.
 pub(super) const PLANE_TAPS: usize = CODED_BATCH_BLOCK;
+
+/// Bytes of u32 lanes (one per class) that the taps of one [`HistogramModel::evaluate_q_block`]
+/// keep beside its stretch of the table: the more taps share a walk of the table, the fewer
+/// times each row comes from memory (simulated TacTip batch, AMD EPYC Zen 5, 2 threads: 64 /
+/// 128 / 256 taps per walk ≈ 104 / 97 / 94 µs per tap, the last with blocks unevenly shared).
+const Q_LANE_BYTES: usize = 256 * 1024;
+
+/// Taps per walk of the dense table for `n_classes` classes: [`Q_LANE_BYTES`] of lanes, 16 to
+/// 128 taps.
+pub(super) fn q_taps(n_classes: usize) -> usize {
+    (Q_LANE_BYTES / (4 * n_classes.max(1))).clamp(16, 128)
+}
 
 /// Largest one-line slice of a model's columns (64 bytes each) for which batches are
 /// evaluated line by line (see [`HistogramModel::batches_by_line`]).
@@ -213,9 +224,20 @@ impl HistogramModel {
             });
             return;
         }
-        // Per tap with the level's single-tap kernel (at the portable level its integer kernel,
-        // which measured faster per tap than the class-blocked f64 table on every paper setup:
-        // simulated TacTip 158 against 220 µs of CPU per tap on AMD EPYC, under load).
+        if kernel == BatchKernel::Auto && self.batches_q_by_stretch() {
+            // The portable integer kernel (faster per tap than the class-blocked f64 table on
+            // every paper setup): blocks of taps, each walking the dense table once.
+            let block = q_taps(n_classes);
+            out.par_chunks_mut(block * n_classes)
+                .enumerate()
+                .for_each(|(i, piece)| {
+                    let start = i * block;
+                    let taps = taps.slice(start..(start + block).min(taps.len()));
+                    self.evaluate_q_block(taps, zero_filled(piece), Q_STRETCH_BYTES);
+                });
+            return;
+        }
+        // Per tap with the level's single-tap kernel.
         let coded = kernel == BatchKernel::Auto
             && (!self.plan.dense_code.is_empty() || !self.plan.dense_q.is_empty());
         let block = if coded {
@@ -261,6 +283,12 @@ impl HistogramModel {
                 self.batch_block(tap_block, zero_filled(out_block), force_matmul)
             });
         }
+    }
+
+    /// Whether the batch takes the portable integer kernel a block of taps at a time
+    /// ([`HistogramModel::evaluate_q_block`]): the portable level with a dense `q` table.
+    pub(super) fn batches_q_by_stretch(&self) -> bool {
+        matches!(self.plan.kernel, Kernel::Portable) && !self.plan.dense_q.is_empty()
     }
 
     /// Whether [`HistogramModel::log_likelihood_batch`] evaluates taps line by line

@@ -4,11 +4,11 @@
 #[cfg(target_arch = "x86_64")]
 use super::arch::avx512::Avx512;
 use super::arch::portable::{
-    combine, plane_add_windows, q_row_sums, PairedRuns, QRuns, WideSums, PLANE_CHUNK,
+    combine, plane_add_windows, q_row_sums, PairedRuns, QBlockTap, QRuns, WideSums, PLANE_CHUNK,
 };
 #[cfg(target_arch = "x86_64")]
 use super::arch::Kernel;
-use super::batch::PLANE_TAPS;
+use super::batch::{Taps, PLANE_TAPS};
 use super::binning::BinScratch;
 use super::{code_pos, ColumnCode, HistogramModel, Row, CODE_LUT};
 
@@ -271,16 +271,7 @@ impl HistogramModel {
             total,
             ..
         } = sums;
-        q_runs.clear();
-        for &(col, count) in runs {
-            let row = self.plan.rows[col as usize];
-            if row.is_dense() {
-                // the dense table has fewer than 2³¹ entries (`MAX_TABLE_ENTRIES`)
-                q_runs.push(row.start * n as u32, count);
-            } else if row.len > 0 {
-                self.add_sparse_row(out, row, f64::from(count));
-            }
-        }
+        self.split_q_runs(out, runs, q_runs);
         total.clear();
         total.resize(n, 0);
         let q = &self.plan.dense_q;
@@ -289,6 +280,77 @@ impl HistogramModel {
             || q_row_sums(q, q_runs, q_acc, total),
         );
         self.finish_fixed(out, total, true, scale);
+    }
+
+    /// A tap's runs for the portable integer kernel: the sparse rows added to `out` (length
+    /// `n_classes`) in f64, the dense rows into `q_runs` (cleared first) by their offsets in
+    /// the `q` table.
+    #[inline(always)]
+    fn split_q_runs(&self, out: &mut [f64], runs: &[(u32, u32)], q_runs: &mut QRuns) {
+        let n = out.len() as u32;
+        q_runs.clear();
+        for &(col, count) in runs {
+            let row = self.plan.rows[col as usize];
+            if row.is_dense() {
+                // the dense table has fewer than 2³¹ entries (`MAX_TABLE_ENTRIES`)
+                q_runs.push(row.start * n, count);
+            } else if row.len > 0 {
+                self.add_sparse_row(out, row, f64::from(count));
+            }
+        }
+    }
+
+    /// [`HistogramModel::evaluate_q`] of every tap of a block at once, the dense table walked
+    /// once for them all, a stretch of `stretch_bytes` (whole rows, at least one;
+    /// [`Q_STRETCH_BYTES`](super::arch::portable::Q_STRETCH_BYTES) in batches) at a time: each stretch is read
+    /// from memory once and then from cache by every tap with runs in it, where tap by tap
+    /// every run's row came from memory (the portable kernel's rows are 4 bytes a class; a
+    /// TacTip tap reads ≈ 3.6 MB of them). The same exact integer sums, so the same bits.
+    pub(super) fn evaluate_q_block(&self, taps: Taps<'_>, out: &mut [f64], stretch_bytes: usize) {
+        let n = self.grid.n_classes();
+        assert_eq!(out.len(), taps.len() * n);
+        SCRATCH.with(|scratch| {
+            let mut scratch = scratch.borrow_mut();
+            let Scratch { bins, sums, .. } = &mut *scratch;
+            let block = &mut sums.q_block;
+            if block.len() < taps.len() {
+                block.resize_with(taps.len(), Default::default);
+            }
+            let block = &mut block[..taps.len()];
+            for ((tap, row), state) in taps
+                .iter()
+                .zip(out.chunks_exact_mut(n))
+                .zip(block.iter_mut())
+            {
+                self.tap_runs(tap, bins);
+                row.fill(0.0);
+                self.split_q_runs(row, &bins.runs, &mut state.runs);
+                state.done = (0, 0);
+                state.lanes.reset(n);
+                state.total.clear();
+                state.total.resize(n, 0);
+                state.scale = 1.0 / (tap.n_samples() * tap.n_dims()) as f64;
+            }
+            let q = &self.plan.dense_q;
+            // whole rows per stretch, at least one
+            let stretch = (stretch_bytes / (4 * n)).max(1) * n;
+            self.plan.kernel.vectorize(
+                #[inline(always)]
+                || {
+                    let mut end = 0usize;
+                    while end < q.len() {
+                        end = (end + stretch).min(q.len());
+                        for state in block.iter_mut() {
+                            state.add_below(q, end as u32);
+                        }
+                    }
+                },
+            );
+            for (row, state) in out.chunks_exact_mut(n).zip(block.iter_mut()) {
+                state.lanes.widen_into(&mut state.total);
+                self.finish_fixed(row, &state.total, true, state.scale);
+            }
+        });
     }
 
     /// `out = base + (out + total · 2^−s) · scale` (`out` ignored unless `has_f32_part`).
@@ -488,6 +550,8 @@ pub(super) struct SumScratch {
     /// The portable integer kernel's dense runs and u32 lanes.
     pub(super) q_runs: QRuns,
     pub(super) q_acc: Vec<u32>,
+    /// The taps of [`HistogramModel::evaluate_q_block`].
+    pub(super) q_block: Vec<QBlockTap>,
 }
 
 thread_local! {

@@ -655,6 +655,43 @@ fn a_model_larger_than_the_available_memory_is_refused_before_it_is_built() {
     }
 }
 
+/// Whether `a` and `b` hold the same f64 values bit for bit.
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+/// The portable batch walks the dense table a stretch at a time for a block of taps: stretches
+/// of one row, of a few rows and of the whole table give the scalar reference's bits (runs
+/// of counts above the lanes' window, sparse rows beside the dense ones, taps whose runs end
+/// before the last stretch).
+#[test]
+fn portable_batch_stretches_give_the_scalar_references_bits() {
+    let models = [
+        synthetic_model(150, (20, 30, 0.5), (16, 0.01), 4),
+        synthetic_model(40, (300, 8, 0.3), (16, 0.01), 1),
+    ];
+    for (m, test) in models {
+        let scalar = m.clone().with_level(Level::Scalar).unwrap();
+        let portable = m.with_level(Level::Portable).unwrap();
+        assert!(portable.batches_q_by_stretch());
+        let taps: Vec<Tap> = test.taps().iter().step_by(5).take(40).cloned().collect();
+        let want: Vec<f64> = taps
+            .iter()
+            .flat_map(|t| scalar.log_likelihood(t).unwrap())
+            .collect();
+        let n = portable.n_classes();
+        for stretch_bytes in [0, 4 * n, 3 * 4 * n + 1, usize::MAX / 2] {
+            let mut got = vec![f64::NAN; want.len()];
+            portable.evaluate_q_block(Taps::Owned(&taps), &mut got, stretch_bytes);
+            let same = same_bits(&got, &want);
+            assert!(
+                same,
+                "stretch of {stretch_bytes} bytes differs from the scalar reference"
+            );
+        }
+    }
+}
+
 /// Every level the CPU has gives the scalar reference's log-likelihoods bit for bit, single
 /// taps and batches, on models with nibble, narrow, wide and uncoded columns, dense and
 /// sparse rows, a partly used last class chunk and taps of more than 255 samples; a level it
@@ -693,20 +730,14 @@ fn every_level_gives_the_scalar_references_bits() {
             assert_eq!(at.level(), level);
             for (tap, want) in taps.iter().zip(&want_single) {
                 let got = at.log_likelihood(tap).unwrap();
-                let same = got
-                    .iter()
-                    .zip(want)
-                    .all(|(g, w)| g.to_bits() == w.to_bits());
+                let same = same_bits(&got, want);
                 assert!(
                     same,
                     "level {level}: single tap differs from the scalar reference"
                 );
             }
             let got = at.log_likelihood_batch(&taps).unwrap();
-            let same = got
-                .iter()
-                .zip(&want_batch)
-                .all(|(g, w)| g.to_bits() == w.to_bits());
+            let same = same_bits(&got, &want_batch);
             assert!(
                 same,
                 "level {level}: batch differs from the scalar reference"

@@ -1,7 +1,10 @@
 //! The portable level: no `core::arch`, only plain loops over fixed-size arrays that the
 //! compiler vectorises for the target it builds (SSE2 on any x86-64, NEON on aarch64).
 //!
-//! The level sums every tap on its own, batches too (`HistogramModel::evaluate_q`): the
+//! The level sums a single tap on its own (`HistogramModel::evaluate_q`) and a batch up to 128
+//! taps at a time (`HistogramModel::evaluate_q_block`: the dense table walked once for the block, a
+//! [`Q_STRETCH_BYTES`] stretch at a time for every tap, [`QBlockTap`], so that each row comes
+//! from memory once per block instead of once per tap that uses it): the
 //! sparse rows scattered in f64, the dense rows as their fixed-point deltas `q` (u32) in exact
 //! integer sums, up to eight rows per pass over u32 lanes ([`q_row_sums`]; on x86-64's SSE2
 //! baseline, which has no 32-bit lane multiply, a count `2^a ± 2^b` as shifted rows) — a
@@ -450,6 +453,11 @@ pub(in crate::model) fn shifts_of(w: u32) -> Option<Shifts> {
         .then(|| Shifts::Difference(above.trailing_zeros(), low))
 }
 
+/// Bytes of the dense table [`HistogramModel::evaluate_q_block`](crate::model::HistogramModel)
+/// adds from for every tap of a block before it moves on: well inside a core's L2 (512 KiB
+/// on AMD Zen 3, 1–2 MiB on later x86 and most aarch64 cores), beside the taps' lanes.
+pub(in crate::model) const Q_STRETCH_BYTES: usize = 256 * 1024;
+
 /// Counts up to which a dense run is added as that many plain row adds by [`q_row_sums`]
 /// (cheaper than a u32 multiply where the target has none, as SSE2).
 pub(in crate::model) const Q_REPEAT: u32 = 3;
@@ -493,91 +501,170 @@ impl QRuns {
 /// level's features, when called inside its `vectorize`).
 #[inline(always)]
 pub(in crate::model) fn q_row_sums(q: &[u32], runs: &QRuns, acc: &mut Vec<u32>, total: &mut [u64]) {
-    let n = total.len();
-    acc.clear();
-    acc.resize(n, 0);
-    let acc = &mut acc[..n];
-    let row = |offset: u32| &q[offset as usize..offset as usize + n];
-    let flush = |acc: &mut [u32], total: &mut [u64]| {
-        for (t, a) in total.iter_mut().zip(acc.iter_mut()) {
-            *t += u64::from(*a);
-            *a = 0;
-        }
+    let mut lanes = QLanes {
+        acc: std::mem::take(acc),
+        used: 0,
     };
-    let mut used = 0u32;
-    // Takes `units` more weight units into the lanes, widening them first if they would overflow.
-    let make_room = |used: &mut u32, units: u32, acc: &mut [u32], total: &mut [u64]| {
-        if *used + units > Q_WINDOW {
-            flush(acc, total);
-            *used = 0;
-        }
-        *used += units;
-    };
-    let mut octets = runs.ones.chunks_exact(8);
-    for g in octets.by_ref() {
-        make_room(&mut used, 8, acc, total);
-        let (r0, r1, r2, r3) = (row(g[0]), row(g[1]), row(g[2]), row(g[3]));
-        let (r4, r5, r6, r7) = (row(g[4]), row(g[5]), row(g[6]), row(g[7]));
-        for i in 0..n {
-            let a = r0[i]
-                .wrapping_add(r1[i])
-                .wrapping_add(r2[i].wrapping_add(r3[i]));
-            let b = r4[i]
-                .wrapping_add(r5[i])
-                .wrapping_add(r6[i].wrapping_add(r7[i]));
-            acc[i] = acc[i].wrapping_add(a.wrapping_add(b));
-        }
+    lanes.reset(total.len());
+    lanes.add(q, &runs.ones, &runs.weighted, total);
+    lanes.widen_into(total);
+    *acc = lanes.acc;
+}
+
+/// The u32 lanes of [`q_row_sums`] kept between calls, so that one tap's runs can be added
+/// a stretch of the table at a time ([`QBlockTap`]): the lanes and the weight units they
+/// hold since they were last widened.
+#[derive(Default)]
+pub(in crate::model) struct QLanes {
+    acc: Vec<u32>,
+    used: u32,
+}
+
+impl QLanes {
+    /// Zeroes the lanes, for `n` classes.
+    pub(in crate::model) fn reset(&mut self, n: usize) {
+        self.acc.clear();
+        self.acc.resize(n, 0);
+        self.used = 0;
     }
-    let mut quads = octets.remainder().chunks_exact(4);
-    for g in quads.by_ref() {
-        make_room(&mut used, 4, acc, total);
-        let (r0, r1, r2, r3) = (row(g[0]), row(g[1]), row(g[2]), row(g[3]));
-        for i in 0..n {
-            acc[i] = acc[i].wrapping_add(
-                r0[i]
-                    .wrapping_add(r1[i])
-                    .wrapping_add(r2[i].wrapping_add(r3[i])),
-            );
-        }
-    }
-    for &offset in quads.remainder() {
-        make_room(&mut used, 1, acc, total);
-        let r = row(offset);
-        for i in 0..n {
-            acc[i] = acc[i].wrapping_add(r[i]);
-        }
-    }
-    for &(offset, w) in &runs.weighted {
-        make_room(&mut used, w, acc, total);
-        let r = row(offset);
-        // `w ≤ 256`, so every shift is at most 8 and `q << 8 < 2³²`: each form is `w · q`
-        let shifts = if MULTIPLY_BY_SHIFTS {
-            shifts_of(w)
-        } else {
-            None
+
+    /// Adds `Σ w · q[row]` over the runs (`ones`: offsets of rows added once each;
+    /// `weighted`: offsets with their counts, each at most [`Q_WINDOW`]) into the lanes,
+    /// widening them into `total` whenever more units would overflow them.
+    #[inline(always)]
+    pub(in crate::model) fn add(
+        &mut self,
+        q: &[u32],
+        ones: &[u32],
+        weighted: &[(u32, u32)],
+        total: &mut [u64],
+    ) {
+        let n = total.len();
+        let QLanes { acc, used } = self;
+        let acc = &mut acc[..n];
+        let row = |offset: u32| &q[offset as usize..offset as usize + n];
+        // Takes `units` more weight units into the lanes, widening them first if they would overflow.
+        let make_room = |used: &mut u32, units: u32, acc: &mut [u32], total: &mut [u64]| {
+            if *used + units > Q_WINDOW {
+                widen(acc, total);
+                *used = 0;
+            }
+            *used += units;
         };
-        match shifts {
-            Some(Shifts::One(a)) => {
-                for i in 0..n {
-                    acc[i] = acc[i].wrapping_add(r[i] << a);
-                }
+        let mut octets = ones.chunks_exact(8);
+        for g in octets.by_ref() {
+            make_room(used, 8, acc, total);
+            let (r0, r1, r2, r3) = (row(g[0]), row(g[1]), row(g[2]), row(g[3]));
+            let (r4, r5, r6, r7) = (row(g[4]), row(g[5]), row(g[6]), row(g[7]));
+            for i in 0..n {
+                let a = r0[i]
+                    .wrapping_add(r1[i])
+                    .wrapping_add(r2[i].wrapping_add(r3[i]));
+                let b = r4[i]
+                    .wrapping_add(r5[i])
+                    .wrapping_add(r6[i].wrapping_add(r7[i]));
+                acc[i] = acc[i].wrapping_add(a.wrapping_add(b));
             }
-            Some(Shifts::Sum(a, b)) => {
-                for i in 0..n {
-                    acc[i] = acc[i].wrapping_add((r[i] << a).wrapping_add(r[i] << b));
-                }
+        }
+        let mut quads = octets.remainder().chunks_exact(4);
+        for g in quads.by_ref() {
+            make_room(used, 4, acc, total);
+            let (r0, r1, r2, r3) = (row(g[0]), row(g[1]), row(g[2]), row(g[3]));
+            for i in 0..n {
+                acc[i] = acc[i].wrapping_add(
+                    r0[i]
+                        .wrapping_add(r1[i])
+                        .wrapping_add(r2[i].wrapping_add(r3[i])),
+                );
             }
-            Some(Shifts::Difference(a, b)) => {
-                for i in 0..n {
-                    acc[i] = acc[i].wrapping_add((r[i] << a).wrapping_sub(r[i] << b));
-                }
+        }
+        for &offset in quads.remainder() {
+            make_room(used, 1, acc, total);
+            let r = row(offset);
+            for i in 0..n {
+                acc[i] = acc[i].wrapping_add(r[i]);
             }
-            None => {
-                for i in 0..n {
-                    acc[i] = acc[i].wrapping_add(w.wrapping_mul(r[i]));
+        }
+        for &(offset, w) in weighted {
+            make_room(used, w, acc, total);
+            let r = row(offset);
+            // `w ≤ 256`, so every shift is at most 8 and `q << 8 < 2³²`: each form is `w · q`
+            let shifts = if MULTIPLY_BY_SHIFTS {
+                shifts_of(w)
+            } else {
+                None
+            };
+            match shifts {
+                Some(Shifts::One(a)) => {
+                    for i in 0..n {
+                        acc[i] = acc[i].wrapping_add(r[i] << a);
+                    }
+                }
+                Some(Shifts::Sum(a, b)) => {
+                    for i in 0..n {
+                        acc[i] = acc[i].wrapping_add((r[i] << a).wrapping_add(r[i] << b));
+                    }
+                }
+                Some(Shifts::Difference(a, b)) => {
+                    for i in 0..n {
+                        acc[i] = acc[i].wrapping_add((r[i] << a).wrapping_sub(r[i] << b));
+                    }
+                }
+                None => {
+                    for i in 0..n {
+                        acc[i] = acc[i].wrapping_add(w.wrapping_mul(r[i]));
+                    }
                 }
             }
         }
     }
-    flush(acc, total);
+
+    /// Widens what the lanes hold into `total` (and zeroes them).
+    pub(in crate::model) fn widen_into(&mut self, total: &mut [u64]) {
+        widen(&mut self.acc[..total.len()], total);
+        self.used = 0;
+    }
+}
+
+/// `total += acc`, and `acc` zeroed.
+#[inline(always)]
+fn widen(acc: &mut [u32], total: &mut [u64]) {
+    for (t, a) in total.iter_mut().zip(acc.iter_mut()) {
+        *t += u64::from(*a);
+        *a = 0;
+    }
+}
+
+/// One tap of a block evaluated by [`HistogramModel::evaluate_q_block`](crate::model::HistogramModel):
+/// its dense runs, how far along them the table's walk is, its lanes and its exact sums.
+#[derive(Default)]
+pub(in crate::model) struct QBlockTap {
+    pub(in crate::model) runs: QRuns,
+    /// Runs of `runs.ones` and `runs.weighted` already added.
+    pub(in crate::model) done: (usize, usize),
+    pub(in crate::model) lanes: QLanes,
+    pub(in crate::model) total: Vec<u64>,
+    /// `1 / (samples · dims)` of the tap.
+    pub(in crate::model) scale: f64,
+}
+
+impl QBlockTap {
+    /// Adds the tap's runs of the rows whose offsets are below `end` (those above the
+    /// ones already added): the next stretch of the table.
+    #[inline(always)]
+    pub(in crate::model) fn add_below(&mut self, q: &[u32], end: u32) {
+        let ones = &self.runs.ones[self.done.0..];
+        let weighted = &self.runs.weighted[self.done.1..];
+        // a stretch holds a few of a tap's runs: a scan from where the last one ended beats a
+        // binary search (whose dependent loads miss the cache)
+        let k = ones.iter().position(|&o| o >= end).unwrap_or(ones.len());
+        let m = weighted
+            .iter()
+            .position(|&(o, _)| o >= end)
+            .unwrap_or(weighted.len());
+        self.lanes
+            .add(q, &ones[..k], &weighted[..m], &mut self.total);
+        self.done.0 += k;
+        self.done.1 += m;
+    }
 }
