@@ -40,9 +40,11 @@
 //!
 //! Any other line fails the test: a new kind of command in the docs needs a rule here.
 
-use std::io::{BufRead, BufReader};
+mod common;
+
+use common::{free_udp_port, spawn_ready, KillOnDrop};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// EGM motion runs in real time (the controller's 4 ms cycle is not scaled), so a documented
@@ -198,45 +200,16 @@ fn missing_device(args: &[String], dir: &Path) -> Option<String> {
 
 /// A running `activetouch abb serve`, stopped when dropped.
 struct Server {
-    child: Child,
+    child: KillOnDrop,
     rapid: Option<String>,
     egm_to: Option<String>,
 }
 
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn free_udp_port() -> u16 {
-    std::net::UdpSocket::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
 /// Starts `activetouch abb serve args…` and waits for its ready line.
 fn start_server(dir: &Path, args: &[String], what: &str) -> Server {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_activetouch"))
-        .current_dir(dir)
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let ready: serde_json::Value = serde_json::from_str(&line).unwrap_or_else(|e| {
-        let _ = child.kill();
-        let mut err = String::new();
-        let _ = std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err);
-        panic!("{what}: no ready line from `abb serve` ({e}): {line:?} {err}")
-    });
+    let mut command = Command::new(env!("CARGO_BIN_EXE_activetouch"));
+    command.current_dir(dir).args(args).stderr(Stdio::piped());
+    let (child, ready) = spawn_ready(command, what);
     let field = |k: &str| ready[k].as_str().map(str::to_string);
     Server {
         rapid: field("rapid"),
@@ -516,7 +489,7 @@ fn check_server(dir: &Path, args: &[String], at: &str) {
     let mut server = start_server(dir, &args, at);
     std::thread::sleep(Duration::from_secs(1));
     assert!(
-        server.child.try_wait().unwrap().is_none(),
+        server.child.0.try_wait().unwrap().is_none(),
         "{at}: {args:?} stopped by itself"
     );
 }

@@ -6,13 +6,9 @@
 
 mod common;
 
-use common::ok;
-use std::io::{BufRead, BufReader};
+use common::{bin, free_udp_port, ok, spawn_ready, spawn_until_logged, KillOnDrop};
+use std::io::BufReader;
 use std::process::{Command, Stdio};
-
-fn bin() -> &'static str {
-    env!("CARGO_BIN_EXE_activetouch")
-}
 
 fn follow(robot: &str, out: &std::path::Path) -> serde_json::Value {
     let output = Command::new(bin())
@@ -65,51 +61,25 @@ fn following_over_rapid_matches_the_pure_simulation() {
     );
 }
 
-/// A free local UDP port for the EGM sensor side (bound, read and released).
-fn free_udp_port() -> u16 {
-    std::net::UdpSocket::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
-/// A virtual controller process, killed when dropped (also when a test fails part-way).
-struct Controller(std::process::Child);
-
-impl Drop for Controller {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
 /// `abb serve` with `args`; returns once it has printed its ready line (JSON, the bound
 /// addresses).
-fn controller(args: &[&str]) -> (Controller, serde_json::Value) {
-    let mut server = Command::new(bin())
+fn controller(args: &[&str]) -> (KillOnDrop, serde_json::Value) {
+    let mut command = Command::new(bin());
+    command
         .args(["abb", "serve"])
         .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(server.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let server = Controller(server);
-    (server, serde_json::from_str(&line).unwrap())
+        .stderr(Stdio::null());
+    spawn_ready(command, "abb serve")
 }
 
 /// The RAPID server on a free port, 100× faster than real time, and its address.
-fn rapid_controller() -> (Controller, String) {
+fn rapid_controller() -> (KillOnDrop, String) {
     let (server, ready) = controller(&["--rapid", "127.0.0.1:0", "--time-scale", "100"]);
     (server, ready["rapid"].as_str().unwrap().to_string())
 }
 
 /// `abb serve` sending EGM to `port`.
-fn egm_controller(port: u16) -> Controller {
+fn egm_controller(port: u16) -> KillOnDrop {
     let (server, ready) = controller(&["--egm-to", &format!("127.0.0.1:{port}")]);
     assert!(ready["egm_to"].is_string(), "ready line: {ready}");
     server
@@ -117,8 +87,6 @@ fn egm_controller(port: u16) -> Controller {
 
 /// Starts `follow` over EGM to `port` with per-tap logs on stderr and returns it once it has
 /// logged its first tap (with the rest of its stderr).
-// The child is handed to the caller, which waits for it.
-#[allow(clippy::zombie_processes)]
 fn follow_until_first_tap(
     port: u16,
     out: &std::path::Path,
@@ -128,29 +96,13 @@ fn follow_until_first_tap(
     if let Some(dir) = run_dir {
         command.arg("--run-dir").arg(dir);
     }
-    let mut follow = command
+    command
         .args(["follow", "--object", "disk:radius=20", "--max-taps", "200"])
         .args(["--robot", &format!("egm://127.0.0.1:{port}")])
         .args(["--log", "activetouch_control=info"])
         .arg("--out")
-        .arg(out)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stderr = BufReader::new(follow.stderr.take().unwrap());
-    let mut log = String::new();
-    loop {
-        let mut line = String::new();
-        if stderr.read_line(&mut line).unwrap_or(0) == 0 {
-            let _ = follow.wait();
-            panic!("follow ended before its first tap: {log}");
-        }
-        log.push_str(&line);
-        if line.contains("tap 1 at") {
-            return (follow, stderr);
-        }
-    }
+        .arg(out);
+    spawn_until_logged(command, "tap 1 at")
 }
 
 #[test]

@@ -9,7 +9,6 @@ use activetouch_control::{DecisionRecord, FollowStep};
 use activetouch_ros::read_recording;
 use common::ok;
 use serde_json::Value;
-use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Command, Stdio};
 
@@ -185,59 +184,27 @@ fn a_recording_may_not_overwrite_the_run_log() {
     assert_eq!(out.status.code(), Some(2));
 }
 
-/// A virtual controller process, killed when dropped.
-struct Controller(std::process::Child);
-
-impl Drop for Controller {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
 #[test]
 fn a_link_lost_mid_run_keeps_a_readable_recording_of_the_taps_so_far() {
-    let port = std::net::UdpSocket::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let bin = env!("CARGO_BIN_EXE_activetouch");
-    let mut server = Command::new(bin)
+    let port = common::free_udp_port();
+    let bin = common::bin();
+    let mut command = Command::new(bin);
+    command
         .args(["abb", "serve", "--egm-to", &format!("127.0.0.1:{port}")])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut ready = String::new();
-    BufReader::new(server.stdout.take().unwrap())
-        .read_line(&mut ready)
-        .unwrap();
-    let server = Controller(server);
+        .stderr(Stdio::null());
+    let (server, _) = common::spawn_ready(command, "abb serve");
     let dir = tempfile::tempdir().unwrap();
     let (out, mcap) = (dir.path().join("lost.json"), dir.path().join("lost.mcap"));
-    let mut follow = Command::new(bin)
+    let mut command = Command::new(bin);
+    command
         .args(["follow", "--object", "disk:radius=20", "--max-taps", "200"])
         .args(["--robot", &format!("egm://127.0.0.1:{port}")])
         .args(["--log", "activetouch_control=info"])
         .arg("--out")
         .arg(&out)
         .arg("--record")
-        .arg(&mcap)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stderr = BufReader::new(follow.stderr.take().unwrap());
-    let mut seen = String::new();
-    while !seen.contains("tap 1 at") {
-        let mut line = String::new();
-        if stderr.read_line(&mut line).unwrap_or(0) == 0 {
-            let _ = follow.wait();
-            panic!("follow ended before its first tap: {seen}");
-        }
-        seen.push_str(&line);
-    }
+        .arg(&mcap);
+    let (mut follow, mut stderr) = common::spawn_until_logged(command, "tap 1 at");
     drop(server);
     let mut rest = String::new();
     std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();

@@ -5,14 +5,9 @@
 
 mod common;
 
-use common::{activetouch, fails, ok};
-use std::io::{BufRead, BufReader};
+use common::{activetouch, bin, fails, free_udp_port, ok, spawn_ready, KillOnDrop};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-
-fn bin() -> &'static str {
-    env!("CARGO_BIN_EXE_activetouch")
-}
 
 fn fixtures() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/setups")
@@ -267,50 +262,17 @@ fn a_lost_run_exits_3_with_status_lost_and_run_dirs_offer_force() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("which is kept"));
 }
 
-/// A virtual controller process, killed when dropped.
-struct Controller(std::process::Child);
-
-impl Drop for Controller {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
 /// `abb serve` with a RAPID server on a free port and EGM sent to `egm_port`, 100× faster than
 /// real time; returns it and the RAPID address once ready.
-fn serve(egm_port: u16) -> (Controller, String) {
-    let mut server = Command::new(bin())
-        .args([
-            "abb",
-            "serve",
-            "--rapid",
-            "127.0.0.1:0",
-            "--time-scale",
-            "100",
-        ])
+fn serve(egm_port: u16) -> (KillOnDrop, String) {
+    let mut command = Command::new(bin());
+    command
+        .args(["abb", "serve", "--rapid", "127.0.0.1:0"])
+        .args(["--time-scale", "100"])
         .args(["--egm-to", &format!("127.0.0.1:{egm_port}")])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(server.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let ready: serde_json::Value = serde_json::from_str(&line).unwrap();
-    (
-        Controller(server),
-        ready["rapid"].as_str().unwrap().to_string(),
-    )
-}
-
-fn free_udp_port() -> u16 {
-    std::net::UdpSocket::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
+        .stderr(Stdio::null());
+    let (server, ready) = spawn_ready(command, "abb serve");
+    (server, ready["rapid"].as_str().unwrap().to_string())
 }
 
 fn follow_status(d: &Path, robot: &str, out: &str) -> serde_json::Value {

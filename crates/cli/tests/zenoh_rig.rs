@@ -9,51 +9,20 @@
 
 mod common;
 
+use common::{bin, free_tcp_port, spawn_ready, KillOnDrop};
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
-
-fn bin() -> &'static str {
-    env!("CARGO_BIN_EXE_activetouch")
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
-/// A node process, killed when dropped.
-struct Node(Child);
-
-impl Drop for Node {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
+use std::process::{Command, Stdio};
 
 /// Starts `activetouch node …` and returns once it printed its ready line.
-fn node(args: &[&str]) -> (Node, Value) {
-    let mut child = Command::new(bin())
-        .arg("node")
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let ready = serde_json::from_str(&line).unwrap_or_else(|_| panic!("ready line: {line:?}"));
-    (Node(child), ready)
+fn node(args: &[&str]) -> (KillOnDrop, Value) {
+    let mut command = Command::new(bin());
+    command.arg("node").args(args).stderr(Stdio::null());
+    spawn_ready(command, "node")
 }
 
-fn nodes(robot_port: u16, sensor_port: u16) -> (Node, Node) {
+fn nodes(robot_port: u16, sensor_port: u16) -> (KillOnDrop, KillOnDrop) {
     let robot = node(&[
         "robot",
         "--robot",
@@ -157,7 +126,7 @@ fn three_processes_follow_a_disk_with_the_one_process_decisions() {
             "one.json",
         ],
     );
-    let (rp, sp) = (free_port(), free_port());
+    let (rp, sp) = (free_tcp_port(), free_tcp_port());
     let _nodes = nodes(rp, sp);
     let out = split_follow(rp, sp, "split.json")
         .current_dir(d)
@@ -191,25 +160,13 @@ fn killing_the_sensor_node_mid_run_fails_the_run_and_keeps_its_log() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     model(d);
-    let (rp, sp) = (free_port(), free_port());
+    let (rp, sp) = (free_tcp_port(), free_tcp_port());
     let (_robot, mut sensor) = nodes(rp, sp);
-    let mut follow = split_follow(rp, sp, "lost.json")
+    let mut command = split_follow(rp, sp, "lost.json");
+    command
         .args(["--record", "lost.mcap", "--log", "activetouch_control=info"])
-        .current_dir(d)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stderr = BufReader::new(follow.stderr.take().unwrap());
-    let mut seen = String::new();
-    while !seen.contains("tap 3 at") {
-        let mut line = String::new();
-        if stderr.read_line(&mut line).unwrap_or(0) == 0 {
-            let _ = follow.wait();
-            panic!("follow ended before its third tap: {seen}");
-        }
-        seen.push_str(&line);
-    }
+        .current_dir(d);
+    let (mut follow, mut stderr) = common::spawn_until_logged(command, "tap 3 at");
     let _ = sensor.0.kill();
     let _ = sensor.0.wait();
     let mut rest = String::new();
@@ -252,7 +209,7 @@ fn zenoh_python() -> Option<String> {
 #[test]
 fn a_python_zenoh_peer_decodes_the_pose_topic_as_pose_stamped() {
     let Some(python) = zenoh_python() else { return };
-    let port = free_port();
+    let port = free_tcp_port();
     let (_robot, ready) = node(&[
         "robot",
         "--robot",
