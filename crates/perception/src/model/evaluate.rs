@@ -4,7 +4,8 @@
 #[cfg(target_arch = "x86_64")]
 use super::arch::avx512::Avx512;
 use super::arch::portable::{
-    combine, plane_add_windows, q_row_sums, PairedRuns, QBlockTap, QRuns, WideSums, PLANE_CHUNK,
+    combine, plane_add_windows, q_row_sums, PairedRuns, QBlockTap, QLanes, QRuns, WideSums,
+    PLANE_CHUNK,
 };
 #[cfg(target_arch = "x86_64")]
 use super::arch::Kernel;
@@ -267,7 +268,7 @@ impl HistogramModel {
         out.fill(0.0);
         let SumScratch {
             q_runs,
-            q_acc,
+            q_lanes,
             total,
             ..
         } = sums;
@@ -277,7 +278,7 @@ impl HistogramModel {
         let q = &self.plan.dense_q;
         self.plan.kernel.vectorize(
             #[inline(always)]
-            || q_row_sums(q, q_runs, q_acc, total),
+            || q_row_sums(q, q_runs, q_lanes, total),
         );
         self.finish_fixed(out, total, true, scale);
     }
@@ -549,7 +550,7 @@ pub(super) struct SumScratch {
     pub(super) partial: Vec<[i32; 16]>,
     /// The portable integer kernel's dense runs and u32 lanes.
     pub(super) q_runs: QRuns,
-    pub(super) q_acc: Vec<u32>,
+    pub(super) q_lanes: QLanes,
     /// The taps of [`HistogramModel::evaluate_q_block`].
     pub(super) q_block: Vec<QBlockTap>,
 }

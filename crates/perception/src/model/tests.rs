@@ -867,7 +867,7 @@ fn paired_runs_keep_every_count_in_windows_the_16_bit_lanes_hold() {
 /// than its u32 lanes hold, counts above them (split) and the largest deltas.
 #[test]
 fn integer_row_sums_are_exact_past_their_windows() {
-    use super::arch::portable::{q_row_sums, QRuns};
+    use super::arch::portable::{q_row_sums, QLanes, QRuns};
     let n = 37;
     let rows = 9;
     let q: Vec<u32> = (0..rows * n)
@@ -892,8 +892,8 @@ fn integer_row_sums_are_exact_past_their_windows() {
             *t += u64::from(w) * u64::from(q[row as usize * n + c]);
         }
     }
-    let (mut acc, mut got) = (Vec::new(), vec![0u64; n]);
-    q_row_sums(&q, &prepared, &mut acc, &mut got);
+    let (mut lanes, mut got) = (QLanes::default(), vec![0u64; n]);
+    q_row_sums(&q, &prepared, &mut lanes, &mut got);
     assert_eq!(got, want);
 }
 

@@ -496,19 +496,14 @@ impl QRuns {
 
 /// `total[c] += Σ w · q[row][c]` over the runs, exactly: the dense rows' fixed-point deltas
 /// `q` (u32, each below 2²⁴; `q` holds `n = total.len()` per row) are added eight rows at a
-/// time (the accumulator loaded and stored once per eight) into u32 lanes (`acc`, reused), widened into `total` before [`Q_WINDOW`] weight units
+/// time (the accumulator loaded and stored once per eight) into u32 lanes (`lanes`, reused), widened into `total` before [`Q_WINDOW`] weight units
 /// could overflow them. Plain loops: the compiler vectorises them for the target (or the
 /// level's features, when called inside its `vectorize`).
 #[inline(always)]
-pub(in crate::model) fn q_row_sums(q: &[u32], runs: &QRuns, acc: &mut Vec<u32>, total: &mut [u64]) {
-    let mut lanes = QLanes {
-        acc: std::mem::take(acc),
-        used: 0,
-    };
+pub(in crate::model) fn q_row_sums(q: &[u32], runs: &QRuns, lanes: &mut QLanes, total: &mut [u64]) {
     lanes.reset(total.len());
     lanes.add(q, &runs.ones, &runs.weighted, total);
     lanes.widen_into(total);
-    *acc = lanes.acc;
 }
 
 /// The u32 lanes of [`q_row_sums`] kept between calls, so that one tap's runs can be added
